@@ -1,0 +1,76 @@
+cmake_minimum_required(VERSION 3.22)
+project(airhockey VERSION 0.1.0 LANGUAGES C CXX)
+
+# Safe online fine-tuning of an air hockey robot: services over DDS, libraries in common/.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(AIRHOCKEY_WERROR "Treat compiler warnings as errors" OFF)
+option(AIRHOCKEY_BUILD_TESTS "Build the tests" ON)
+option(AIRHOCKEY_BUILD_BENCH "Build the benchmarks" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(AirhockeyHelpers)
+
+# Every executable lands in build/bin so the launcher finds services by name.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+if(AIRHOCKEY_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+
+# The IDL contract: one generated library, airhockey::msgs.
+add_subdirectory(idl)
+
+# common/: libraries that know nothing of DDS (except common/dds, the DDS layer itself).
+set(AIRHOCKEY_COMPONENTS
+  config      # YAML into typed config structs, with validation
+  runtime     # time, logging, signals, command line
+  dds         # participants from XML profiles, typed writers and readers, heartbeat
+  health      # the health monitor's logic (service table, topic rates)
+  launcher    # manifest, process supervision
+  iiwa_kinematics        # forward kinematics and Jacobians of the iiwa 14 with its mallet
+  atacom                 # the ATACOM safety controller (general, Eigen)
+  airhockey_constraints  # the 21 constraints of the air hockey task
+  physics                # MuJoCo model of robot, table, puck; in-process environment core
+  robot_driver           # 50 Hz velocity command -> 1 kHz interpolation + PD torque
+  camera_model           # emulated pinhole camera rendering frames with OpenCV
+  pa10                   # emulated PA10 reset arm
+  sac                    # SAC learner (LibTorch), replay buffer, checkpoints
+)
+foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
+  # Components are added as their folders appear (work in progress lands folder by folder).
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/common/${component}/CMakeLists.txt)
+    add_subdirectory(common/${component})
+  endif()
+endforeach()
+
+# services/: thin DDS shells, one process each.
+set(AIRHOCKEY_SERVICES
+  status      # health monitor and `airhockey status`
+  launcher    # airhockey-launch: starts and supervises a manifest
+  simulator   # MuJoCo stand-in for the hardware
+)
+foreach(service IN LISTS AIRHOCKEY_SERVICES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/services/${service}/CMakeLists.txt)
+    add_subdirectory(services/${service})
+  endif()
+endforeach()
+
+if(AIRHOCKEY_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()
+if(AIRHOCKEY_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  # One file per component: bench/<component>.cmake, added as it appears.
+  file(GLOB AIRHOCKEY_BENCH_FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cmake)
+  foreach(bench_file IN LISTS AIRHOCKEY_BENCH_FILES)
+    include(${bench_file})
+  endforeach()
+endif()

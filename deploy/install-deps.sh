@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs every Debian package the project needs to build, test and run.
+# Idempotent and non-interactive; Debian packages only, nothing downloaded from elsewhere.
+# Usage: deploy/install-deps.sh            (uses sudo when not root)
+set -euo pipefail
+
+packages=(
+  # build tools
+  build-essential cmake ninja-build pkg-config git
+  # DDS: Fast DDS 2.9, Fast CDR, the IDL code generator and the fastdds CLI
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools libtinyxml2-dev libasio-dev libssl-dev
+  # maths, configuration, logging, command lines
+  libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  # physics, vision, learning (used by the simulator, vision and learner components)
+  libmujoco-dev libopencv-dev libopencv-contrib-dev libtorch-dev libopenblas0-pthread
+  # pictures of results
+  gnuplot-nox
+  # process tools used by the launcher tests
+  procps psmisc
+)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "install-deps: done"
