@@ -26,7 +26,9 @@ if(AIRHOCKEY_BUILD_TESTS)
 endif()
 
 # The IDL contract: one generated library, airhockey::msgs.
-add_subdirectory(idl)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/idl/CMakeLists.txt)
+  add_subdirectory(idl)
+endif()
 
 # common/: libraries that know nothing of DDS (except common/dds, the DDS layer itself).
 set(AIRHOCKEY_COMPONENTS
