@@ -221,20 +221,24 @@ T load_config_file(const std::string& path);
 YAML::Node parse_yaml_file(const std::string& path);
 YAML::Node parse_yaml_string(const std::string& text, const std::string& file);
 
+/// Reads an already parsed document; an empty document counts as an empty map.
 template <typename T>
-T load_config_string(const std::string& text, const std::string& file) {
-  Node root(parse_yaml_string(text, file), file, "");
+T load_config_node(YAML::Node yaml, const std::string& file) {
+  if (yaml.IsNull()) yaml = YAML::Node(YAML::NodeType::Map);
+  Node root(yaml, file, "");
   T value{};
-  if (!root.yaml().IsNull()) root.get(value);
+  root.get(value);
   return value;
 }
 
 template <typename T>
+T load_config_string(const std::string& text, const std::string& file) {
+  return load_config_node<T>(parse_yaml_string(text, file), file);
+}
+
+template <typename T>
 T load_config_file(const std::string& path) {
-  Node root(parse_yaml_file(path), path, "");
-  T value{};
-  if (!root.yaml().IsNull()) root.get(value);
-  return value;
+  return load_config_node<T>(parse_yaml_file(path), path);
 }
 
 }  // namespace airhockey::config
