@@ -13,6 +13,7 @@ endif()
 option(AIRHOCKEY_WERROR "Treat compiler warnings as errors" OFF)
 option(AIRHOCKEY_BUILD_TESTS "Build the tests" ON)
 option(AIRHOCKEY_BUILD_BENCH "Build the benchmarks" ON)
+set(AIRHOCKEY_EXCLUDE "" CACHE STRING "Components or services not to build (a ;-list of folder names)")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AirhockeyHelpers)
@@ -48,7 +49,8 @@ set(AIRHOCKEY_COMPONENTS
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
   # Components are added as their folders appear (work in progress lands folder by folder).
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/common/${component}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/common/${component}/CMakeLists.txt
+     AND NOT component IN_LIST AIRHOCKEY_EXCLUDE)
     add_subdirectory(common/${component})
   endif()
 endforeach()
@@ -60,7 +62,8 @@ set(AIRHOCKEY_SERVICES
   simulator   # MuJoCo stand-in for the hardware
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/services/${service}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/services/${service}/CMakeLists.txt
+     AND NOT service IN_LIST AIRHOCKEY_EXCLUDE)
     add_subdirectory(services/${service})
   endif()
 endforeach()
@@ -73,6 +76,9 @@ if(AIRHOCKEY_BUILD_BENCH)
   # One file per component: bench/<component>.cmake, added as it appears.
   file(GLOB AIRHOCKEY_BENCH_FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cmake)
   foreach(bench_file IN LISTS AIRHOCKEY_BENCH_FILES)
-    include(${bench_file})
+    get_filename_component(bench_name ${bench_file} NAME_WE)
+    if(NOT bench_name IN_LIST AIRHOCKEY_EXCLUDE)
+      include(${bench_file})
+    endif()
   endforeach()
 endif()
