@@ -1,0 +1,13 @@
+airhockey_add_library(dds
+  SOURCES src/participant.cpp src/validation.cpp src/heartbeat.cpp
+  PUBLIC_LIBS airhockey::msgs
+  PRIVATE_LIBS airhockey::runtime)
+
+if(AIRHOCKEY_BUILD_TESTS)
+  airhockey_add_test(dds_serialization_test SOURCES test/serialization_test.cpp
+    LIBS airhockey::dds LABELS unit)
+  airhockey_add_test(dds_validation_test SOURCES test/validation_test.cpp
+    LIBS airhockey::dds LABELS unit)
+  airhockey_add_test(dds_topic_table_test SOURCES test/topic_table_test.cpp
+    LIBS airhockey::dds airhockey::runtime LABELS unit)
+endif()

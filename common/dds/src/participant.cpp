@@ -1,0 +1,116 @@
+#include "dds/participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+namespace airhockey::dds {
+
+using fastdds::dds::DomainParticipantFactory;
+using fastrtps::types::ReturnCode_t;
+
+const char* qos_class_name(QosClass qos) {
+  switch (qos) {
+    case QosClass::kSensorStream: return "sensor_stream";
+    case QosClass::kCommand: return "command";
+    case QosClass::kLatchedState: return "latched_state";
+    case QosClass::kEvent: return "event";
+  }
+  return "unknown";
+}
+
+namespace {
+std::mutex& profiles_mutex() {
+  static std::mutex m;
+  return m;
+}
+}  // namespace
+
+Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  if (options_.domain_id < 0 || options_.domain_id > 232)
+    throw DdsError("DDS domain id " + std::to_string(options_.domain_id) + " is outside [0, 232]");
+  auto* factory = DomainParticipantFactory::get_instance();
+  {
+    // Profiles are process-wide in Fast DDS; loading the same file twice is harmless.
+    std::lock_guard<std::mutex> lock(profiles_mutex());
+    if (factory->load_XML_profiles_file(options_.profiles_file) != ReturnCode_t::RETCODE_OK)
+      throw DdsError("cannot load Fast DDS profiles from '" + options_.profiles_file + "'");
+  }
+  fastdds::dds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
+    throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
+  qos.name(options_.service_name);
+  participant_ = factory->create_participant(options_.domain_id, qos);
+  if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(options_.domain_id));
+  publisher_ = participant_->create_publisher(fastdds::dds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) {
+    factory->delete_participant(participant_);
+    throw DdsError("cannot create the DDS publisher and subscriber");
+  }
+}
+
+Participant::~Participant() {
+  participant_->delete_contained_entities();
+  DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+std::shared_ptr<EndpointCounters> Participant::register_counters(const std::string& topic, bool is_writer) {
+  auto counters = std::make_shared<EndpointCounters>();
+  counters->topic = topic;
+  counters->is_writer = is_writer;
+  std::lock_guard<std::mutex> lock(mutex_);
+  counters_.push_back(counters);
+  return counters;
+}
+
+std::vector<std::shared_ptr<const EndpointCounters>> Participant::counters() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return {counters_.begin(), counters_.end()};
+}
+
+fastdds::dds::Topic* Participant::topic_for(const std::string& topic, const std::string& type_name,
+                                            std::unique_ptr<fastdds::dds::TopicDataType> type) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  // One Topic per name per participant, shared by all its endpoints.
+  if (auto* description = participant_->lookup_topicdescription(topic))
+    return static_cast<fastdds::dds::Topic*>(description);
+  fastdds::dds::TypeSupport support(type.release());
+  if (participant_->find_type(support.get_type_name()) == nullptr &&
+      support.register_type(participant_) != ReturnCode_t::RETCODE_OK)
+    throw DdsError("cannot register type " + type_name);
+  auto* created = participant_->create_topic(topic, support.get_type_name(), fastdds::dds::TOPIC_QOS_DEFAULT);
+  if (!created) throw DdsError("cannot create topic '" + topic + "' of type " + type_name);
+  return created;
+}
+
+fastdds::dds::DataWriter* Participant::create_raw_writer(const std::string& topic, const std::string& type_name,
+                                                         std::unique_ptr<fastdds::dds::TopicDataType> type,
+                                                         QosClass qos) {
+  auto* t = topic_for(topic, type_name, std::move(type));
+  const std::string profile = std::string(qos_class_name(qos)) + ".writer";
+  auto* writer = publisher_->create_datawriter_with_profile(t, profile);
+  if (!writer) throw DdsError("cannot create a writer for '" + topic + "' with profile '" + profile + "'");
+  return writer;
+}
+
+fastdds::dds::DataReader* Participant::create_raw_reader(const std::string& topic, const std::string& type_name,
+                                                         std::unique_ptr<fastdds::dds::TopicDataType> type,
+                                                         QosClass qos, fastdds::dds::DataReaderListener* listener) {
+  auto* t = topic_for(topic, type_name, std::move(type));
+  const std::string profile = std::string(qos_class_name(qos)) + ".reader";
+  auto* reader = subscriber_->create_datareader_with_profile(t, profile, listener);
+  if (!reader) throw DdsError("cannot create a reader for '" + topic + "' with profile '" + profile + "'");
+  return reader;
+}
+
+void Participant::delete_writer(fastdds::dds::DataWriter* writer) { publisher_->delete_datawriter(writer); }
+
+void Participant::delete_reader(fastdds::dds::DataReader* reader) {
+  reader->set_listener(nullptr);
+  subscriber_->delete_datareader(reader);
+}
+
+}  // namespace airhockey::dds

@@ -1,0 +1,44 @@
+#pragma once
+// The command line every service takes, and the resolution of the DDS settings.
+//
+//   <service> --config FILE [--domain N] [--dds-profiles FILE] [--log-level LEVEL] [--name NAME]
+//
+// Domain id: --domain, else the AIRHOCKEY_DOMAIN_ID environment variable, else the config
+// file's value, else 0. Profiles: --dds-profiles, else AIRHOCKEY_DDS_PROFILES, else the
+// repository's configs/dds/profiles.xml.
+#include <optional>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace airhockey::runtime {
+
+struct ServiceOptions {
+  std::string config_file;
+  std::optional<int> domain_id;
+  std::string dds_profiles_file;
+  std::string log_level = "info";
+  std::string name;  ///< instance name; defaults to the service's own name
+};
+
+/// Adds the common options to `app`. `config_required` makes --config mandatory.
+void add_service_options(CLI::App& app, ServiceOptions& options, bool config_required = true);
+
+constexpr int kMaxDomainId = 232;
+
+/// Resolves the domain id as documented above; throws std::invalid_argument if out of [0, 232]
+/// or if the environment variable is not an integer.
+int resolve_domain_id(const ServiceOptions& options, std::optional<int> from_config = std::nullopt);
+
+/// Resolves the XML profiles file as documented above.
+std::string resolve_dds_profiles(const ServiceOptions& options);
+
+/// The repository's root, for default config paths (AIRHOCKEY_SOURCE_DIR overrides).
+std::string source_dir();
+
+/// This host's name.
+std::string host_name();
+
+}  // namespace airhockey::runtime

@@ -1,0 +1,69 @@
+#include "runtime/service_options.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <stdexcept>
+
+#include <CLI/CLI.hpp>
+
+#ifndef AIRHOCKEY_SOURCE_DIR_DEFAULT
+#error "AIRHOCKEY_SOURCE_DIR_DEFAULT must be defined by the build"
+#endif
+
+namespace airhockey::runtime {
+
+void add_service_options(CLI::App& app, ServiceOptions& options, bool config_required) {
+  auto* config = app.add_option("-c,--config", options.config_file, "service configuration (YAML)");
+  if (config_required) config->required();
+  config->check(CLI::ExistingFile);
+  app.add_option("-d,--domain", options.domain_id,
+                 "DDS domain id (default: $AIRHOCKEY_DOMAIN_ID, then the config, then 0)")
+      ->check(CLI::Range(0, kMaxDomainId));
+  app.add_option("--dds-profiles", options.dds_profiles_file,
+                 "Fast DDS XML profiles (default: $AIRHOCKEY_DDS_PROFILES, then configs/dds/profiles.xml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  app.add_option("--name", options.name, "instance name shown by `airhockey status`");
+}
+
+int resolve_domain_id(const ServiceOptions& options, std::optional<int> from_config) {
+  int domain = 0;
+  if (options.domain_id) {
+    domain = *options.domain_id;
+  } else if (const char* env = std::getenv("AIRHOCKEY_DOMAIN_ID"); env && *env) {
+    std::size_t used = 0;
+    try {
+      domain = std::stoi(env, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || env[used] != '\0')
+      throw std::invalid_argument(std::string("AIRHOCKEY_DOMAIN_ID is not an integer: '") + env + "'");
+  } else if (from_config) {
+    domain = *from_config;
+  }
+  if (domain < 0 || domain > kMaxDomainId)
+    throw std::invalid_argument("DDS domain id " + std::to_string(domain) + " is outside [0, 232]");
+  return domain;
+}
+
+std::string source_dir() {
+  if (const char* env = std::getenv("AIRHOCKEY_SOURCE_DIR"); env && *env) return env;
+  return AIRHOCKEY_SOURCE_DIR_DEFAULT;
+}
+
+std::string resolve_dds_profiles(const ServiceOptions& options) {
+  if (!options.dds_profiles_file.empty()) return options.dds_profiles_file;
+  if (const char* env = std::getenv("AIRHOCKEY_DDS_PROFILES"); env && *env) return env;
+  return source_dir() + "/configs/dds/profiles.xml";
+}
+
+std::string host_name() {
+  char buffer[256] = {};
+  if (gethostname(buffer, sizeof(buffer) - 1) != 0) return "unknown";
+  return buffer;
+}
+
+}  // namespace airhockey::runtime
