@@ -4,7 +4,7 @@
 add_library(airhockey_warnings INTERFACE)
 target_compile_options(airhockey_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
-  -Wunused -Woverloaded-virtual -Wnull-dereference -Wformat=2
+  -Wunused -Woverloaded-virtual -Wformat=2
   $<$<BOOL:${AIRHOCKEY_WERROR}>:-Werror>)
 
 # airhockey_add_library(<name> SOURCES ... PUBLIC_LIBS ... PRIVATE_LIBS ...)

@@ -1,0 +1,69 @@
+#pragma once
+// Starts the services of a manifest that run on this host and keeps them running according to
+// their restart policy, until stop_all().
+#include <chrono>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "launcher/manifest.hpp"
+#include "launcher/process.hpp"
+
+namespace airhockey::launcher {
+
+struct SupervisorOptions {
+  std::string host;                      ///< this host's name (which entries to start)
+  std::string config_root;               ///< relative config paths are resolved against this
+  std::vector<std::string> extra_args;   ///< appended to every service (e.g. --domain 17)
+  std::vector<std::string> extra_env;    ///< KEY=VALUE for every service
+};
+
+struct ServiceStatus {
+  std::string name;
+  pid_t pid = -1;
+  bool running = false;
+  int restarts = 0;
+  bool gave_up = false;                  ///< restart budget spent, or policy says no
+  std::optional<ExitStatus> last_exit;
+};
+
+class Supervisor {
+ public:
+  using EventLog = std::function<void(const std::string& line)>;
+
+  Supervisor(Manifest manifest, SupervisorOptions options, EventLog log = {});
+  ~Supervisor();  ///< stop_all()
+
+  /// Starts every entry for this host. Throws if an executable is missing.
+  void start_all();
+  /// Reaps exited children and restarts them per policy; call periodically.
+  void poll();
+  /// Stops every child: SIGTERM, then SIGKILL after the manifest's stop timeout.
+  void stop_all();
+
+  std::vector<ServiceStatus> status() const;
+  /// The full command line of an entry, as it is started.
+  std::vector<std::string> command_line(const ServiceEntry& entry) const;
+  const Manifest& manifest() const { return manifest_; }
+  std::string log_file(const std::string& service) const;
+
+ private:
+  struct Child {
+    ServiceEntry entry;
+    Process process;
+    int restarts = 0;
+    bool gave_up = false;
+    std::optional<ExitStatus> last_exit;
+    std::chrono::steady_clock::time_point restart_at{};
+    bool restart_pending = false;
+  };
+  void launch(Child& child);
+
+  Manifest manifest_;
+  SupervisorOptions options_;
+  EventLog log_;
+  std::vector<Child> children_;
+  bool stopping_ = false;
+};
+
+}  // namespace airhockey::launcher

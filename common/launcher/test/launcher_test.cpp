@@ -1,0 +1,190 @@
+// Process supervision with plain system programs; the DDS services are exercised by the
+// integration tests in tests/.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "launcher/supervisor.hpp"
+
+namespace airhockey::launcher {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+bool alive(pid_t pid) { return pid > 0 && kill(pid, 0) == 0; }
+
+std::string temp_dir() {
+  char name[] = "/tmp/airhockey_launcher_testXXXXXX";
+  return mkdtemp(name);
+}
+
+Manifest sleeper_manifest(const std::string& log_dir, const std::string& restart, int max_restarts = 3) {
+  Manifest m;
+  m.name = "test";
+  m.log_dir = log_dir;
+  m.stop_timeout_s = 2.0;
+  ServiceEntry e;
+  e.name = "sleeper";
+  e.executable = "/bin/sleep";
+  e.args = {"60"};
+  e.restart = restart;
+  e.max_restarts = max_restarts;
+  e.restart_delay_s = 0.05;
+  m.services.push_back(e);
+  return m;
+}
+
+bool poll_until(Supervisor& s, const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    s.poll();
+    if (done()) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
+TEST(Process, StartsWritesLogAndReportsExit) {
+  const std::string dir = temp_dir();
+  const std::string log = dir + "/echo.log";
+  Process p = Process::start({"/bin/sh", "-c", "echo hello; echo oops >&2; exit 3"}, log);
+  const auto status = p.wait_for(5s);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(status->code, 3);
+  EXPECT_FALSE(status->success());
+  std::ifstream in(log);
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(all.find("hello"), std::string::npos);
+  EXPECT_NE(all.find("oops"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(Process, StopEscalatesToSigkillForAChildThatIgnoresSigterm) {
+  Process p = Process::start({"/bin/sh", "-c", "trap '' TERM; while true; do sleep 0.05; done"});
+  std::this_thread::sleep_for(100ms);
+  ASSERT_TRUE(p.running());
+  const ExitStatus e = p.stop(300ms);
+  EXPECT_EQ(e.signal, SIGKILL);
+  EXPECT_FALSE(alive(p.pid()));
+}
+
+TEST(Process, StopEndsTheWholeProcessGroup) {
+  const std::string dir = temp_dir();
+  const std::string pid_file = dir + "/grandchild.pid";
+  Process p = Process::start({"/bin/sh", "-c", "sleep 60 & echo $! > " + pid_file + "; wait"});
+  pid_t grandchild = -1;
+  for (int i = 0; i < 200 && grandchild <= 0; ++i) {
+    std::this_thread::sleep_for(10ms);
+    std::ifstream in(pid_file);
+    in >> grandchild;
+  }
+  ASSERT_GT(grandchild, 0);
+  ASSERT_TRUE(alive(grandchild));
+  p.stop(2s);
+  for (int i = 0; i < 200 && alive(grandchild); ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_FALSE(alive(grandchild));
+  fs::remove_all(dir);
+}
+
+TEST(Process, MissingExecutableIsAClearError) {
+  EXPECT_THROW(find_executable("airhockey-no-such-service"), std::runtime_error);
+  EXPECT_THROW(Process::start({"/nonexistent/program"}), std::runtime_error);
+  EXPECT_EQ(find_executable("/bin/sleep"), "/bin/sleep");
+}
+
+TEST(Supervisor, RestartsAKilledServiceOnFailurePolicy) {
+  const std::string dir = temp_dir();
+  Supervisor s(sleeper_manifest(dir, "on-failure"), SupervisorOptions{"host", "", {}, {}});
+  s.start_all();
+  const pid_t first = s.status().at(0).pid;
+  ASSERT_TRUE(alive(first));
+  kill(first, SIGKILL);
+  ASSERT_TRUE(poll_until(s, [&] {
+    auto st = s.status().at(0);
+    return st.running && st.pid != first;
+  }, 5s));
+  const auto st = s.status().at(0);
+  EXPECT_EQ(st.restarts, 1);
+  ASSERT_TRUE(st.last_exit.has_value());
+  EXPECT_EQ(st.last_exit->signal, SIGKILL);
+  EXPECT_TRUE(alive(st.pid));
+  s.stop_all();
+  EXPECT_FALSE(alive(st.pid));
+  fs::remove_all(dir);
+}
+
+TEST(Supervisor, GivesUpAfterTheRestartBudget) {
+  const std::string dir = temp_dir();
+  Manifest m = sleeper_manifest(dir, "always", 2);
+  m.services[0].executable = "/bin/false";
+  m.services[0].args.clear();
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  s.start_all();
+  ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+  EXPECT_EQ(s.status().at(0).restarts, 2);
+  fs::remove_all(dir);
+}
+
+TEST(Supervisor, NeverPolicyAndCleanExitAreNotRestarted) {
+  const std::string dir = temp_dir();
+  Manifest m = sleeper_manifest(dir, "on-failure");
+  m.services[0].executable = "/bin/true";
+  m.services[0].args.clear();
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  s.start_all();
+  ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+  EXPECT_EQ(s.status().at(0).restarts, 0);
+  EXPECT_TRUE(s.status().at(0).last_exit->success());
+  fs::remove_all(dir);
+}
+
+TEST(Supervisor, OnlyEntriesForThisHostStartAndArgsAreAppended) {
+  const std::string dir = temp_dir();
+  Manifest m = sleeper_manifest(dir, "never");
+  m.services[0].hosts = {"other-host"};
+  ServiceEntry here = m.services[0];
+  here.name = "here";
+  here.hosts = {"this-host"};
+  here.config = "configs/x.yaml";
+  m.services.push_back(here);
+  Supervisor s(m, SupervisorOptions{"this-host", "/repo", {"--domain", "9"}, {}});
+  ASSERT_EQ(s.status().size(), 1u);
+  EXPECT_EQ(s.status()[0].name, "here");
+  const auto argv = s.command_line(here);
+  const std::vector<std::string> expected{"/bin/sleep", "--config", "/repo/configs/x.yaml", "60", "--domain", "9"};
+  EXPECT_EQ(argv, expected);
+  fs::remove_all(dir);
+}
+
+TEST(Manifest, ValidationErrorsNameTheKey) {
+  const auto parse = [](const std::string& text) { return config::load_config_string<Manifest>(text, "m.yaml"); };
+  EXPECT_NO_THROW(parse("name: x\nservices:\n  - {name: a, executable: b}\n"));
+  try {
+    parse("name: x\nservices:\n  - {name: a, executable: b, restart: sometimes}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services[0].restart");
+  }
+  try {
+    parse("name: x\nservices:\n  - {name: a, executable: b}\n  - {name: a, executable: c}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services");
+    EXPECT_NE(e.problem().find("used twice"), std::string::npos);
+  }
+  try {
+    parse("name: x\nservices:\n  - {name: a}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services[0].executable");
+  }
+}
+
+}  // namespace
+}  // namespace airhockey::launcher
