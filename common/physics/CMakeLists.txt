@@ -21,5 +21,5 @@ target_compile_definitions(airhockey_physics PRIVATE
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(physics_test SOURCES test/physics_test.cpp
-    LIBS airhockey::physics airhockey::config LABELS unit TIMEOUT 120)
+    LIBS airhockey::physics airhockey::config airhockey_mujoco Eigen3::Eigen LABELS unit TIMEOUT 120)
 endif()

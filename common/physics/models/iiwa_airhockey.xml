@@ -52,6 +52,9 @@
       <geom name="puck_visual" type="cylinder" size="0.03165 0.005" rgba="0.9 0.1 0.1 1"/>
     </body>
 
+    <!-- Armature: rotor inertia reflected through the gears. Not in the facts sheet: an assumed
+         order of magnitude for a geared arm. Without it the facts' PD gains are unstable at 1 kHz
+         where joints 1 and 3 align (q2 near 0: the internal mode has almost no inertia). -->
     <!-- iiwa 14: link frame i rotates with joint i about its own z axis; the fixed rotations are
          Rz(pi)Rx(pi/2) (quat 0 0 1 1) and Rx(pi/2) (quat 1 1 0 0), so that a positive joint 2
          angle leans the arm towards +x. Masses, centres of mass and inertias per link frame. -->
@@ -59,37 +62,37 @@
       <body name="iiwa_link_1" pos="0 0 0.1575">
         <inertial pos="4.0e-06 -0.033936 0.122467" mass="8.240527"
                   fullinertia="0.021981 0.022182 0.008234 -2.9e-07 6.3e-07 0.003285"/>
-        <joint name="iiwa_joint_1" class="iiwa" range="-2.96706 2.96706" damping="0.330" frictionloss="0.384"/>
+        <joint name="iiwa_joint_1" class="iiwa" armature="0.4" range="-2.96706 2.96706" damping="0.330" frictionloss="0.384"/>
         <geom type="capsule" fromto="0 0 0 0 0 0.2" size="0.07"/>
         <body name="iiwa_link_2" pos="0 0 0.2025" quat="0 0 1 1">
           <inertial pos="0.003402 0.034792 0.046725" mass="6.357896"
                     fullinertia="0.015565 0.005180 0.015484 -4.1e-06 1.19e-05 0.002538"/>
-          <joint name="iiwa_joint_2" class="iiwa" range="-2.0944 2.0944" damping="0.212" frictionloss="0.496"/>
+          <joint name="iiwa_joint_2" class="iiwa" armature="0.4" range="-2.0944 2.0944" damping="0.212" frictionloss="0.496"/>
           <geom type="capsule" fromto="0 0 0 0 0.2045 0" size="0.07"/>
           <body name="iiwa_link_3" pos="0 0.2045 0" quat="0 0 1 1">
             <inertial pos="-0.001452 0.031526 0.133584" mass="4.042756"
                       fullinertia="0.010914 0.010381 0.003139 -3.5e-06 -9.1e-06 -0.002128"/>
-            <joint name="iiwa_joint_3" class="iiwa" range="-2.96706 2.96706" damping="0.1" frictionloss="0.174"/>
+            <joint name="iiwa_joint_3" class="iiwa" armature="0.2" range="-2.96706 2.96706" damping="0.1" frictionloss="0.174"/>
             <geom type="capsule" fromto="0 0 0 0 0 0.2155" size="0.065"/>
             <body name="iiwa_link_4" pos="0 0 0.2155" quat="1 1 0 0">
               <inertial pos="-0.002527 0.053508 0.037205" mass="3.642249"
                         fullinertia="0.007536 0.002538 0.007206 -5.7e-06 2.8e-06 0.001256"/>
-              <joint name="iiwa_joint_4" class="iiwa" range="-2.0944 2.0944" damping="0.219" frictionloss="0.375"/>
+              <joint name="iiwa_joint_4" class="iiwa" armature="0.2" range="-2.0944 2.0944" damping="0.219" frictionloss="0.375"/>
               <geom type="capsule" fromto="0 0 0 0 0.1845 0" size="0.065"/>
               <body name="iiwa_link_5" pos="0 0.1845 0" quat="0 0 1 1">
                 <inertial pos="0.001855 0.024573 0.080131" mass="2.580896"
                           fullinertia="0.005201 0.004488 0.002242 1.1e-07 9.0e-07 -0.001613"/>
-                <joint name="iiwa_joint_5" class="iiwa" range="-2.96706 2.96706" damping="0.186" frictionloss="0.481"/>
+                <joint name="iiwa_joint_5" class="iiwa" armature="0.1" range="-2.96706 2.96706" damping="0.186" frictionloss="0.481"/>
                 <geom type="capsule" fromto="0 0 0 0 0 0.2155" size="0.06"/>
                 <body name="iiwa_link_6" pos="0 0 0.2155" quat="1 1 0 0">
                   <inertial pos="-0.001739 -0.001973 -0.002502" mass="2.760564"
                             fullinertia="0.002534 0.001821 0.002393 -1.3e-06 9.5e-07 0.000134"/>
-                  <joint name="iiwa_joint_6" class="iiwa" range="-2.0944 2.0944" damping="0.1" frictionloss="0.196"/>
+                  <joint name="iiwa_joint_6" class="iiwa" armature="0.05" range="-2.0944 2.0944" damping="0.1" frictionloss="0.196"/>
                   <geom type="capsule" fromto="0 0 0 0 0.081 0" size="0.06"/>
                   <body name="iiwa_link_7" pos="0 0.081 0" quat="0 0 1 1">
                     <inertial pos="0.000735 0.000387 0.026460" mass="1.285417"
                               fullinertia="0.000151 0.000150 0.000187 -7.2e-08 2.0e-06 -3.4e-07"/>
-                    <joint name="iiwa_joint_7" class="iiwa" range="-3.05433 3.05433" damping="0.1" frictionloss="0.299"/>
+                    <joint name="iiwa_joint_7" class="iiwa" armature="0.05" range="-3.05433 3.05433" damping="0.1" frictionloss="0.299"/>
                     <!-- flange (0.045) and striker rod (0.585) along z7 -->
                     <geom name="striker_rod" type="capsule" fromto="0 0 0 0 0 0.63" size="0.015"/>
                     <!-- passive universal joint at the end of the striker: hinge about x, then y -->

@@ -95,8 +95,7 @@ PhysicsCore::PhysicsCore(const std::string& model_path, const Profile& profile) 
     rim_pairs_.push_back(require_id(model_, mjOBJ_PAIR, name));
   mallet_pair_ = require_id(model_, mjOBJ_PAIR, "puck_mallet");
 
-  qacc_scratch_.assign(static_cast<std::size_t>(model_->nv), 0.0);
-  tau_scratch_.assign(static_cast<std::size_t>(model_->nv), 0.0);
+  dense_m_.assign(static_cast<std::size_t>(model_->nv * model_->nv), 0.0);
   last_contacts_.reserve(16);
   apply_profile(profile);
   reset();
@@ -290,13 +289,35 @@ void PhysicsCore::update_referee() {
 }
 
 JointArray PhysicsCore::inverse_dynamics(const JointArray& qdd) const {
-  // tau = M qacc + qfrc_bias, with M and bias of the prepared (current) state.
-  std::fill(qacc_scratch_.begin(), qacc_scratch_.end(), 0.0);
-  for (int i = 0; i < kNumJoints; ++i) qacc_scratch_[static_cast<std::size_t>(arm_dof_[i])] = qdd[static_cast<std::size_t>(i)];
-  mj_mulM(model_, data_, tau_scratch_.data(), qacc_scratch_.data());
+  // With M and the bias of the prepared (current) state, split into the actuated arm joints (a)
+  // and the passive universal joint (p), whose generalised force is only its passive damping:
+  //   M_pa qdd_a + M_pp qdd_p + bias_p = passive_p   ->  qdd_p
+  //   tau_a = M_aa qdd_a + M_ap qdd_p + bias_a
+  // (the puck is a separate tree: no coupling).
+  const int nv = model_->nv;
+  mj_fullM(model_, dense_m_.data(), data_->qM);
+  auto M = [&](int r, int c) { return dense_m_[static_cast<std::size_t>(r * nv + c)]; };
+  double rhs[2];
+  for (int r = 0; r < 2; ++r) {
+    const int pr = uj_dof_[r];
+    rhs[r] = data_->qfrc_passive[pr] - data_->qfrc_bias[pr];
+    for (int i = 0; i < kNumJoints; ++i) rhs[r] -= M(pr, arm_dof_[i]) * qdd[static_cast<std::size_t>(i)];
+  }
+  const double m00 = M(uj_dof_[0], uj_dof_[0]), m01 = M(uj_dof_[0], uj_dof_[1]);
+  const double m10 = M(uj_dof_[1], uj_dof_[0]), m11 = M(uj_dof_[1], uj_dof_[1]);
+  const double det = m00 * m11 - m01 * m10;
+  double qdd_p[2] = {0.0, 0.0};
+  if (std::abs(det) > 1e-12) {
+    qdd_p[0] = (m11 * rhs[0] - m01 * rhs[1]) / det;
+    qdd_p[1] = (m00 * rhs[1] - m10 * rhs[0]) / det;
+  }
   JointArray tau{};
-  for (int i = 0; i < kNumJoints; ++i)
-    tau[static_cast<std::size_t>(i)] = tau_scratch_[static_cast<std::size_t>(arm_dof_[i])] + data_->qfrc_bias[arm_dof_[i]];
+  for (int i = 0; i < kNumJoints; ++i) {
+    const int r = arm_dof_[i];
+    double t = data_->qfrc_bias[r] + M(r, uj_dof_[0]) * qdd_p[0] + M(r, uj_dof_[1]) * qdd_p[1];
+    for (int j = 0; j < kNumJoints; ++j) t += M(r, arm_dof_[j]) * qdd[static_cast<std::size_t>(j)];
+    tau[static_cast<std::size_t>(i)] = t;
+  }
   return tau;
 }
 

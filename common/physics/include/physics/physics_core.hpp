@@ -56,8 +56,9 @@ class PhysicsCore {
   void tick(const JointArray& tau);
 
   /// Inverse dynamics of the arm at the current state: tau = M(q) qdd + c(q, qd) + g(q) for the
-  /// 7 actuated joints (the passive joints and the puck at zero acceleration). Joint damping and
-  /// friction are not included (a real controller does not know them either). No allocation.
+  /// 7 actuated joints, with the passive universal joint accelerating as it must under zero
+  /// motor torque (exact for the model). The arm's joint damping and friction are not included
+  /// (the controller does not know them). No allocation.
   JointArray inverse_dynamics(const JointArray& qdd) const;
 
   RobotState robot_state() const;
@@ -121,7 +122,7 @@ class PhysicsCore {
   int mallet_pair_ = -1;
   double nominal_damping_[kNumJoints]{};
   double nominal_friction_[kNumJoints]{};
-  mutable std::vector<double> qacc_scratch_, tau_scratch_;
+  mutable std::vector<double> dense_m_;
 };
 
 }  // namespace airhockey::physics
