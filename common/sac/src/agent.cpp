@@ -1,0 +1,406 @@
+#include "sac/agent.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include "nets.hpp"
+
+namespace airhockey::sac {
+
+using detail::Actor;
+using detail::Critic;
+
+namespace {
+
+constexpr const char* kCheckpointFormat = "airhockey-sac-checkpoint-1";
+constexpr const char* kPolicyFormat = "airhockey-sac-policy-1";
+
+torch::Tensor gaussian(std::mt19937_64& rng, std::int64_t rows, std::int64_t cols) {
+  // A fresh distribution per call: its cached value never outlives the call, so the engine state
+  // alone is the complete RNG state (what checkpoints save).
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  auto t = torch::empty({rows, cols}, torch::kFloat32);
+  float* p = t.data_ptr<float>();
+  for (std::int64_t i = 0; i < rows * cols; ++i) p[i] = normal(rng);
+  return t;
+}
+
+std::string rng_state(const std::mt19937_64& rng) {
+  std::ostringstream os;
+  os << rng;
+  return os.str();
+}
+
+void set_rng_state(std::mt19937_64& rng, const std::string& s) {
+  std::istringstream is(s);
+  is >> rng;
+  if (!is) throw std::runtime_error("checkpoint: malformed RNG state");
+}
+
+void write_meta(torch::serialize::OutputArchive& ar, const SacConfig& c, const char* format) {
+  ar.write("format", c10::IValue(std::string(format)));
+  ar.write("obs_dim", c10::IValue(c.obs_dim));
+  ar.write("act_dim", c10::IValue(c.act_dim));
+  ar.write("hidden", torch::tensor(c.hidden, torch::kInt64));
+  ar.write("activation", c10::IValue(c.activation));
+  ar.write("log_std_min", c10::IValue(c.log_std_min));
+  ar.write("log_std_max", c10::IValue(c.log_std_max));
+}
+
+struct Meta {
+  std::string format;
+  std::int64_t obs_dim = 0, act_dim = 0;
+  std::vector<std::int64_t> hidden;
+  std::string activation;
+  double log_std_min = 0, log_std_max = 0;
+};
+
+Meta read_meta(torch::serialize::InputArchive& ar, const std::string& path) {
+  Meta m;
+  try {
+    c10::IValue v;
+    ar.read("format", v);
+    m.format = v.toStringRef();
+    ar.read("obs_dim", v);
+    m.obs_dim = v.toInt();
+    ar.read("act_dim", v);
+    m.act_dim = v.toInt();
+    torch::Tensor h;
+    ar.read("hidden", h);
+    for (std::int64_t i = 0; i < h.numel(); ++i) m.hidden.push_back(h[i].item<std::int64_t>());
+    ar.read("activation", v);
+    m.activation = v.toStringRef();
+    ar.read("log_std_min", v);
+    m.log_std_min = v.toDouble();
+    ar.read("log_std_max", v);
+    m.log_std_max = v.toDouble();
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": missing or malformed metadata: " + e.what_without_backtrace());
+  }
+  return m;
+}
+
+void atomic_save(torch::serialize::OutputArchive& ar, const std::string& path) {
+  const std::string tmp = path + ".tmp";
+  try {
+    ar.save_to(tmp);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error("cannot write " + tmp + ": " + e.what_without_backtrace());
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("cannot rename " + tmp + " to " + path);
+}
+
+void load_archive(torch::serialize::InputArchive& ar, const std::string& path) {
+  try {
+    ar.load_from(path);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error("cannot read " + path + ": " + e.what_without_backtrace());
+  }
+}
+
+std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
+  // splitmix64 of (seed, stream): independent engines for sampling batches and for acting.
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
+struct Agent::Impl {
+  explicit Impl(const SacConfig& c)
+      : cfg(c),
+        replay(static_cast<std::size_t>(c.obs_dim), static_cast<std::size_t>(c.act_dim),
+               static_cast<std::size_t>(c.replay_capacity)),
+        update_rng(mix_seed(c.seed, 0)),
+        act_rng(mix_seed(c.seed, 1)) {
+    torch::set_num_threads(static_cast<int>(c.num_threads));
+    torch::manual_seed(c.seed);
+    actor = Actor(c.obs_dim, c.act_dim, c.hidden, c.activation, c.log_std_min, c.log_std_max);
+    critic1 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    critic2 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    target1 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    target2 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    detail::hard_update(*target1, *critic1);
+    detail::hard_update(*target2, *critic2);
+    for (auto& p : target1->parameters()) p.set_requires_grad(false);
+    for (auto& p : target2->parameters()) p.set_requires_grad(false);
+    log_alpha = torch::full({1}, std::log(c.initial_alpha), torch::kFloat32).set_requires_grad(true);
+
+    critic_params = critic1->parameters();
+    for (auto& p : critic2->parameters()) critic_params.push_back(p);
+    actor_opt = std::make_unique<torch::optim::Adam>(actor->parameters(),
+                                                     torch::optim::AdamOptions(c.actor_lr));
+    critic_opt = std::make_unique<torch::optim::Adam>(critic_params,
+                                                      torch::optim::AdamOptions(c.critic_lr));
+    alpha_opt = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{log_alpha},
+                                                     torch::optim::AdamOptions(c.alpha_lr));
+  }
+
+  double target_entropy() const {
+    const auto count = cfg.target_entropy.unit == "episodes" ? counters.episodes
+                                                             : counters.actor_steps;
+    return cfg.target_entropy.at(count);
+  }
+
+  torch::Tensor critic_loss(const torch::Tensor& q, const torch::Tensor& y) const {
+    return cfg.critic_loss == "huber" ? detail::huber_loss(q, y, cfg.huber_delta)
+                                      : detail::mse_loss(q, y);
+  }
+
+  void step(bool train_actor, UpdateStats& s) {
+    const std::int64_t B = cfg.batch_size, O = cfg.obs_dim, A = cfg.act_dim;
+    auto obs = torch::empty({B, O});
+    auto act = torch::empty({B, A});
+    auto rew = torch::empty({B});
+    auto next = torch::empty({B, O});
+    auto term = torch::empty({B});
+    replay.sample(update_rng, static_cast<std::size_t>(B), obs.data_ptr<float>(),
+                  act.data_ptr<float>(), rew.data_ptr<float>(), next.data_ptr<float>(),
+                  term.data_ptr<float>());
+    const auto eps_next = gaussian(update_rng, B, A);
+    const auto alpha = log_alpha.detach().exp();
+
+    torch::Tensor y;
+    {
+      torch::NoGradGuard no_grad;
+      auto [mu2, ls2] = actor->forward(next);
+      auto [a2, lp2] = detail::sample_action(mu2, ls2, eps_next);
+      auto q_next = torch::min(target1->forward(next, a2), target2->forward(next, a2)) - alpha * lp2;
+      y = rew + cfg.gamma * (1.0 - term) * q_next;
+    }
+    auto q1 = critic1->forward(obs, act);
+    auto q2 = critic2->forward(obs, act);
+    auto loss = critic_loss(q1, y) + critic_loss(q2, y);
+    critic_opt->zero_grad();
+    loss.backward();
+    critic_opt->step();
+    s.critic_loss += loss.item<double>();
+    s.mean_q += q1.detach().mean().item<double>();
+    ++s.critic_steps;
+    ++counters.critic_steps;
+
+    if (train_actor) {
+      const auto eps = gaussian(update_rng, B, A);
+      for (auto& p : critic_params) p.set_requires_grad(false);
+      auto [mu, ls] = actor->forward(obs);
+      auto [a, lp] = detail::sample_action(mu, ls, eps);
+      auto q_pi = torch::min(critic1->forward(obs, a), critic2->forward(obs, a));
+      auto actor_loss = (alpha * lp - q_pi).mean();
+      actor_opt->zero_grad();
+      actor_loss.backward();
+      actor_opt->step();
+      for (auto& p : critic_params) p.set_requires_grad(true);
+
+      const double h_target = target_entropy();
+      auto lp_d = lp.detach();
+      auto alpha_loss = -(log_alpha * (lp_d + h_target)).mean();
+      alpha_opt->zero_grad();
+      alpha_loss.backward();
+      alpha_opt->step();
+      s.actor_loss += actor_loss.item<double>();
+      s.alpha_loss += alpha_loss.item<double>();
+      s.entropy += -lp_d.mean().item<double>();
+      ++s.actor_steps;
+      ++counters.actor_steps;
+    }
+    detail::soft_update(*target1, *critic1, cfg.tau);
+    detail::soft_update(*target2, *critic2, cfg.tau);
+  }
+
+  torch::nn::Module& net(Net n) {
+    switch (n) {
+      case Net::Actor: return *actor;
+      case Net::Critic1: return *critic1;
+      case Net::Critic2: return *critic2;
+      case Net::Target1: return *target1;
+      case Net::Target2: return *target2;
+    }
+    throw std::invalid_argument("unknown network");
+  }
+
+  SacConfig cfg;
+  Actor actor{nullptr};
+  Critic critic1{nullptr}, critic2{nullptr}, target1{nullptr}, target2{nullptr};
+  torch::Tensor log_alpha;
+  std::vector<torch::Tensor> critic_params;
+  std::unique_ptr<torch::optim::Adam> actor_opt, critic_opt, alpha_opt;
+  ReplayBuffer replay;
+  std::mt19937_64 update_rng, act_rng;
+  AgentCounters counters;
+};
+
+Agent::Agent(const SacConfig& cfg) {
+  cfg.validate();
+  impl_ = std::make_unique<Impl>(cfg);
+}
+Agent::~Agent() = default;
+Agent::Agent(Agent&&) noexcept = default;
+Agent& Agent::operator=(Agent&&) noexcept = default;
+
+const SacConfig& Agent::config() const { return impl_->cfg; }
+ReplayBuffer& Agent::replay() { return impl_->replay; }
+const ReplayBuffer& Agent::replay() const { return impl_->replay; }
+
+void Agent::act(const float* obs, float* action, bool deterministic) {
+  auto& m = *impl_;
+  torch::NoGradGuard no_grad;
+  auto o = torch::from_blob(const_cast<float*>(obs), {1, m.cfg.obs_dim}, torch::kFloat32);
+  auto [mu, ls] = m.actor->forward(o);
+  torch::Tensor a;
+  if (deterministic) a = torch::tanh(mu);
+  else a = torch::tanh(mu + ls.exp() * gaussian(m.act_rng, 1, m.cfg.act_dim));
+  a = a.contiguous();
+  std::copy(a.data_ptr<float>(), a.data_ptr<float>() + m.cfg.act_dim, action);
+}
+
+std::vector<float> Agent::act(const std::vector<float>& obs, bool deterministic) {
+  if (static_cast<std::int64_t>(obs.size()) != impl_->cfg.obs_dim)
+    throw std::invalid_argument("Agent::act: expected " + std::to_string(impl_->cfg.obs_dim) +
+                                " observation numbers, got " + std::to_string(obs.size()));
+  std::vector<float> a(static_cast<std::size_t>(impl_->cfg.act_dim));
+  act(obs.data(), a.data(), deterministic);
+  return a;
+}
+
+void Agent::add_episode(const Episode& episode) {
+  impl_->replay.add_episode(episode);
+  impl_->counters.env_steps += static_cast<std::int64_t>(episode.size());
+  ++impl_->counters.episodes;
+}
+
+bool Agent::ready() const {
+  return static_cast<std::int64_t>(impl_->replay.size()) >= impl_->cfg.initial_replay_size;
+}
+
+UpdateStats Agent::update(std::int64_t n, UpdateMode mode) {
+  if (n < 0) throw std::invalid_argument("Agent::update: n must be >= 0");
+  auto& m = *impl_;
+  UpdateStats s;
+  if (ready()) {
+    const bool actor = mode == UpdateMode::Full &&
+                       static_cast<std::int64_t>(m.replay.size()) > m.cfg.warmup_transitions;
+    for (std::int64_t i = 0; i < n; ++i) m.step(actor, s);
+  }
+  if (s.critic_steps > 0) {
+    s.critic_loss /= static_cast<double>(s.critic_steps);
+    s.mean_q /= static_cast<double>(s.critic_steps);
+  }
+  if (s.actor_steps > 0) {
+    s.actor_loss /= static_cast<double>(s.actor_steps);
+    s.alpha_loss /= static_cast<double>(s.actor_steps);
+    s.entropy /= static_cast<double>(s.actor_steps);
+  }
+  s.alpha = alpha();
+  s.target_entropy = target_entropy();
+  return s;
+}
+
+double Agent::alpha() const { return std::exp(impl_->log_alpha.item<double>()); }
+double Agent::target_entropy() const { return impl_->target_entropy(); }
+AgentCounters Agent::counters() const { return impl_->counters; }
+
+void Agent::save_checkpoint(const std::string& path) const {
+  auto& m = *impl_;
+  torch::serialize::OutputArchive ar;
+  write_meta(ar, m.cfg, kCheckpointFormat);
+  const std::pair<const char*, torch::nn::Module*> nets[] = {
+      {"actor", m.actor.get()},     {"critic1", m.critic1.get()}, {"critic2", m.critic2.get()},
+      {"target1", m.target1.get()}, {"target2", m.target2.get()}};
+  for (const auto& [name, module] : nets) {
+    torch::serialize::OutputArchive sub;
+    module->save(sub);
+    ar.write(name, sub);
+  }
+  const std::pair<const char*, torch::optim::Optimizer*> opts[] = {
+      {"actor_opt", m.actor_opt.get()},
+      {"critic_opt", m.critic_opt.get()},
+      {"alpha_opt", m.alpha_opt.get()}};
+  for (const auto& [name, opt] : opts) {
+    torch::serialize::OutputArchive sub;
+    opt->save(sub);
+    ar.write(name, sub);
+  }
+  ar.write("log_alpha", m.log_alpha.detach().clone());
+  ar.write("counters", torch::tensor(std::vector<std::int64_t>{m.counters.critic_steps,
+                                                               m.counters.actor_steps,
+                                                               m.counters.env_steps,
+                                                               m.counters.episodes},
+                                     torch::kInt64));
+  ar.write("update_rng", c10::IValue(rng_state(m.update_rng)));
+  ar.write("act_rng", c10::IValue(rng_state(m.act_rng)));
+  ar.write("replay_total_added", c10::IValue(static_cast<std::int64_t>(m.replay.total_added())));
+  atomic_save(ar, path);
+}
+
+void Agent::load_checkpoint(const std::string& path) {
+  auto& m = *impl_;
+  torch::serialize::InputArchive ar;
+  load_archive(ar, path);
+  const Meta meta = read_meta(ar, path);
+  if (meta.format != kCheckpointFormat)
+    throw std::runtime_error(path + ": not a SAC checkpoint (format '" + meta.format + "')");
+  if (meta.obs_dim != m.cfg.obs_dim || meta.act_dim != m.cfg.act_dim ||
+      meta.hidden != m.cfg.hidden || meta.activation != m.cfg.activation)
+    throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden "
+                                    "layers or activation than this agent's config");
+  try {
+    const std::pair<const char*, torch::nn::Module*> nets[] = {
+        {"actor", m.actor.get()},     {"critic1", m.critic1.get()}, {"critic2", m.critic2.get()},
+        {"target1", m.target1.get()}, {"target2", m.target2.get()}};
+    for (const auto& [name, module] : nets) {
+      torch::serialize::InputArchive sub;
+      ar.read(name, sub);
+      module->load(sub);
+    }
+    const std::pair<const char*, torch::optim::Optimizer*> opts[] = {
+        {"actor_opt", m.actor_opt.get()},
+        {"critic_opt", m.critic_opt.get()},
+        {"alpha_opt", m.alpha_opt.get()}};
+    for (const auto& [name, opt] : opts) {
+      torch::serialize::InputArchive sub;
+      ar.read(name, sub);
+      opt->load(sub);
+    }
+    torch::Tensor la;
+    ar.read("log_alpha", la);
+    {
+      torch::NoGradGuard no_grad;
+      m.log_alpha.copy_(la);
+    }
+    torch::Tensor c;
+    ar.read("counters", c);
+    m.counters.critic_steps = c[0].item<std::int64_t>();
+    m.counters.actor_steps = c[1].item<std::int64_t>();
+    m.counters.env_steps = c[2].item<std::int64_t>();
+    m.counters.episodes = c[3].item<std::int64_t>();
+    c10::IValue v;
+    ar.read("update_rng", v);
+    set_rng_state(m.update_rng, v.toStringRef());
+    ar.read("act_rng", v);
+    set_rng_state(m.act_rng, v.toStringRef());
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": malformed checkpoint: " + e.what_without_backtrace());
+  }
+  for (auto& p : m.target1->parameters()) p.set_requires_grad(false);
+  for (auto& p : m.target2->parameters()) p.set_requires_grad(false);
+}
+
+void Agent::export_policy(const std::string& path) const {
+  torch::serialize::OutputArchive ar;
+  write_meta(ar, impl_->cfg, kPolicyFormat);
+  torch::serialize::OutputArchive sub;
+  impl_->actor->save(sub);
+  ar.write("actor", sub);
+  atomic_save(ar, path);
+}
+
+std::vector<float> Agent::parameters(Net net) const {
+  return detail::flat_parameters(impl_->net(net));
+}
+
+}  // namespace airhockey::sac

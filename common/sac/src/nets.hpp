@@ -1,0 +1,63 @@
+#pragma once
+// Internal: the LibTorch networks and maths of SAC (not a public header: includes torch).
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace airhockey::sac::detail {
+
+/// Linear layers of widths in -> hidden... -> out with `activation` ("selu"/"relu") between them
+/// (none after the last).
+torch::nn::Sequential make_mlp(std::int64_t in, const std::vector<std::int64_t>& hidden,
+                               std::int64_t out, const std::string& activation);
+
+/// Gaussian policy head: obs [B, obs_dim] -> mean and clamped log std, both [B, act_dim].
+struct ActorImpl : torch::nn::Module {
+  ActorImpl(std::int64_t obs_dim, std::int64_t act_dim, const std::vector<std::int64_t>& hidden,
+            const std::string& activation, double log_std_min, double log_std_max);
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& obs);
+
+  torch::nn::Sequential net{nullptr};
+  std::int64_t act_dim;
+  double log_std_min, log_std_max;
+};
+TORCH_MODULE(Actor);
+
+/// Q network: (obs [B, obs_dim], act [B, act_dim]) -> Q [B].
+struct CriticImpl : torch::nn::Module {
+  CriticImpl(std::int64_t obs_dim, std::int64_t act_dim, const std::vector<std::int64_t>& hidden,
+             const std::string& activation);
+  torch::Tensor forward(const torch::Tensor& obs, const torch::Tensor& act);
+
+  torch::nn::Sequential net{nullptr};
+};
+TORCH_MODULE(Critic);
+
+/// log pi(a|s) of a = tanh(u), u = mu + exp(log_std) * eps, summed over the action dimension:
+///   sum_i [ -eps_i^2 / 2 - log_std_i - log(2 pi) / 2 - log(1 - tanh(u_i)^2) ],
+/// with log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2 u)) for stability. Shapes [B, A] -> [B].
+torch::Tensor squashed_log_prob(const torch::Tensor& eps, const torch::Tensor& log_std,
+                                const torch::Tensor& u);
+
+/// Reparameterised sample: returns (a = tanh(u), log pi(a|s)) with u = mu + std * eps.
+std::pair<torch::Tensor, torch::Tensor> sample_action(const torch::Tensor& mu,
+                                                      const torch::Tensor& log_std,
+                                                      const torch::Tensor& eps);
+
+/// Mean Huber loss of the paper: 0.5 d^2 if |d| <= delta, else delta (|d| - delta / 2), d = q - y.
+torch::Tensor huber_loss(const torch::Tensor& q, const torch::Tensor& y, double delta);
+/// Mean squared error.
+torch::Tensor mse_loss(const torch::Tensor& q, const torch::Tensor& y);
+
+/// target <- tau * online + (1 - tau) * target, parameter by parameter (same architecture).
+void soft_update(torch::nn::Module& target, const torch::nn::Module& online, double tau);
+/// target <- online exactly.
+void hard_update(torch::nn::Module& target, const torch::nn::Module& online);
+
+/// All parameters of a module, flattened and concatenated.
+std::vector<float> flat_parameters(const torch::nn::Module& m);
+
+}  // namespace airhockey::sac::detail

@@ -1,0 +1,247 @@
+// The SAC agent: warm-up rules, value-only mode, soft targets, temperature schedule, actions,
+// checkpoints (bit-identical continuation) and the exported policy.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "sac/agent.hpp"
+#include "sac/policy.hpp"
+#include "test_util.hpp"
+
+namespace sac = airhockey::sac;
+using sac::Agent;
+using Net = sac::Agent::Net;
+using sac_test::TempDir;
+
+namespace {
+
+sac::SacConfig small_config() {
+  sac::SacConfig c;
+  c.obs_dim = 5;
+  c.act_dim = 2;
+  c.hidden = {32, 32};
+  c.batch_size = 16;
+  c.initial_replay_size = 100;
+  c.warmup_transitions = 200;
+  c.replay_capacity = 1000;
+  c.tau = 0.01;
+  c.actor_lr = 1e-3;
+  c.critic_lr = 1e-3;
+  c.alpha_lr = 1e-3;
+  c.seed = 42;
+  c.num_threads = 1;
+  return c;
+}
+
+// Random transitions, deterministic in `seed`.
+sac::Episode random_episode(const sac::SacConfig& c, std::size_t length, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> N(0.0f, 1.0f);
+  sac::Episode e(static_cast<std::size_t>(c.obs_dim), static_cast<std::size_t>(c.act_dim));
+  std::vector<float> o(e.obs_dim), a(e.act_dim), n(e.obs_dim);
+  for (std::size_t t = 0; t < length; ++t) {
+    for (auto& x : o) x = N(rng);
+    for (auto& x : n) x = N(rng);
+    for (auto& x : a) x = std::tanh(N(rng));
+    e.add(o, a, N(rng), n, t + 1 == length);
+  }
+  return e;
+}
+
+bool same(const std::vector<float>& a, const std::vector<float>& b) { return a == b; }
+
+}  // namespace
+
+TEST(Agent, WarmupRules) {
+  const auto c = small_config();
+  Agent agent(c);
+  const auto actor0 = agent.parameters(Net::Actor);
+  const auto critic0 = agent.parameters(Net::Critic1);
+  agent.add_episode(random_episode(c, 99, 1));
+  EXPECT_FALSE(agent.ready());
+  auto s = agent.update(10);
+  EXPECT_EQ(s.critic_steps, 0);
+  EXPECT_TRUE(same(agent.parameters(Net::Critic1), critic0));
+
+  agent.add_episode(random_episode(c, 101, 2));  // 200 transitions: ready, still warming up
+  EXPECT_TRUE(agent.ready());
+  s = agent.update(10);
+  EXPECT_EQ(s.critic_steps, 10);
+  EXPECT_EQ(s.actor_steps, 0);
+  EXPECT_FALSE(same(agent.parameters(Net::Critic1), critic0));
+  EXPECT_TRUE(same(agent.parameters(Net::Actor), actor0));
+  EXPECT_EQ(agent.alpha(), 1.0);
+
+  agent.add_episode(random_episode(c, 1, 3));  // 201 > warmup_transitions
+  s = agent.update(10);
+  EXPECT_EQ(s.actor_steps, 10);
+  EXPECT_FALSE(same(agent.parameters(Net::Actor), actor0));
+  EXPECT_NE(agent.alpha(), 1.0);
+  EXPECT_TRUE(std::isfinite(s.critic_loss) && std::isfinite(s.actor_loss));
+  const auto k = agent.counters();
+  EXPECT_EQ(k.critic_steps, 20);
+  EXPECT_EQ(k.actor_steps, 10);
+  EXPECT_EQ(k.env_steps, 201);
+  EXPECT_EQ(k.episodes, 3);
+}
+
+TEST(Agent, ValueOnlyModeLeavesActorAndTemperatureUnchanged) {
+  auto c = small_config();
+  c.critic_loss = "huber";
+  Agent agent(c);
+  agent.add_episode(random_episode(c, 400, 4));
+  const auto actor0 = agent.parameters(Net::Actor);
+  const auto critic0 = agent.parameters(Net::Critic2);
+  const auto target0 = agent.parameters(Net::Target2);
+  const double alpha0 = agent.alpha();
+  const auto s = agent.update(25, sac::UpdateMode::ValueOnly);
+  EXPECT_EQ(s.critic_steps, 25);
+  EXPECT_EQ(s.actor_steps, 0);
+  EXPECT_TRUE(same(agent.parameters(Net::Actor), actor0));
+  EXPECT_EQ(agent.alpha(), alpha0);
+  EXPECT_FALSE(same(agent.parameters(Net::Critic2), critic0));
+  EXPECT_FALSE(same(agent.parameters(Net::Target2), target0));
+  // Then a full update does move the actor.
+  agent.update(1);
+  EXPECT_FALSE(same(agent.parameters(Net::Actor), actor0));
+}
+
+TEST(Agent, TargetsStartEqualAndFollowSoftly) {
+  auto c = small_config();
+  c.tau = 0.2;
+  Agent agent(c);
+  EXPECT_TRUE(same(agent.parameters(Net::Target1), agent.parameters(Net::Critic1)));
+  agent.add_episode(random_episode(c, 300, 5));
+  const auto t0 = agent.parameters(Net::Target1);
+  agent.update(1);
+  const auto t1 = agent.parameters(Net::Target1);
+  const auto q1 = agent.parameters(Net::Critic1);
+  for (std::size_t i = 0; i < t1.size(); ++i)
+    ASSERT_NEAR(t1[i], 0.2 * q1[i] + 0.8 * t0[i], 1e-6) << i;
+  EXPECT_FALSE(same(t1, q1));
+}
+
+TEST(Agent, TemperatureMovesTowardsTargetEntropyAndScheduleFollowsCounters) {
+  auto c = small_config();
+  c.target_entropy.type = "linear";
+  c.target_entropy.start = -2;
+  c.target_entropy.end = -7;
+  c.target_entropy.steps = 10;
+  Agent agent(c);
+  agent.add_episode(random_episode(c, 300, 6));
+  EXPECT_DOUBLE_EQ(agent.target_entropy(), -2.0);
+  agent.update(5);
+  EXPECT_DOUBLE_EQ(agent.target_entropy(), -4.5);
+  agent.update(20);
+  EXPECT_DOUBLE_EQ(agent.target_entropy(), -7.0);
+
+  // Entropy far above the target (a wide initial policy, H* = -7): alpha must decrease.
+  const double a0 = agent.alpha();
+  const auto s = agent.update(20);
+  EXPECT_GT(s.entropy, -7.0);
+  EXPECT_LT(agent.alpha(), a0);
+
+  auto ce = c;
+  ce.target_entropy.unit = "episodes";
+  ce.target_entropy.steps = 4;
+  Agent by_episode(ce);
+  for (int i = 0; i < 2; ++i) by_episode.add_episode(random_episode(ce, 10, 7 + static_cast<std::uint64_t>(i)));
+  EXPECT_DOUBLE_EQ(by_episode.target_entropy(), -4.5);
+}
+
+TEST(Agent, ActionsAreBoundedDeterministicModeIsRepeatable) {
+  const auto c = small_config();
+  Agent agent(c);
+  const std::vector<float> obs = {0.5f, -1.0f, 2.0f, 0.0f, 3.0f};
+  const auto d1 = agent.act(obs, true), d2 = agent.act(obs, true);
+  EXPECT_EQ(d1, d2);
+  bool differs = false;
+  for (int i = 0; i < 20; ++i) {
+    const auto s = agent.act(obs, false);
+    for (float x : s) EXPECT_TRUE(x >= -1.0f && x <= 1.0f);
+    differs |= s != d1;
+  }
+  EXPECT_TRUE(differs);
+  EXPECT_THROW(agent.act(std::vector<float>(4), true), std::invalid_argument);
+}
+
+// Train, checkpoint, train more; a fresh agent that loads the checkpoint and the replay file
+// and gets the same later episodes ends bit-identical: every network, target, temperature,
+// counter and RNG (the next stochastic action).
+TEST(Agent, CheckpointContinuationIsBitIdentical) {
+  TempDir dir;
+  const auto c = small_config();
+  const auto replay = dir.file("replay.bin"), ckpt = dir.file("agent.pt");
+
+  Agent a(c);
+  a.replay().attach_file(replay, {});
+  for (std::uint64_t e = 0; e < 5; ++e) a.add_episode(random_episode(c, 50, 100 + e));
+  a.update(60);
+  a.act(std::vector<float>(5, 0.1f), false);
+  a.save_checkpoint(ckpt);
+  a.replay().detach_file();
+
+  Agent b(c);  // same seed, but everything comes from the files
+  b.replay().attach_file(replay, {});
+  b.load_checkpoint(ckpt);
+  EXPECT_EQ(b.replay().size(), a.replay().size());
+
+  for (Agent* x : {&a, &b}) {
+    x->add_episode(random_episode(c, 40, 999));
+    x->update(40);
+    x->add_episode(random_episode(c, 30, 1000));
+    x->update(30, sac::UpdateMode::ValueOnly);
+    x->update(10);
+  }
+  for (Net n : {Net::Actor, Net::Critic1, Net::Critic2, Net::Target1, Net::Target2})
+    EXPECT_TRUE(same(a.parameters(n), b.parameters(n))) << "net " << static_cast<int>(n);
+  EXPECT_EQ(a.alpha(), b.alpha());
+  EXPECT_EQ(a.counters().actor_steps, b.counters().actor_steps);
+  EXPECT_EQ(a.counters().episodes, b.counters().episodes);
+  const std::vector<float> obs(5, 0.3f);
+  EXPECT_EQ(a.act(obs, false), b.act(obs, false));
+
+  // And an agent that did not load the checkpoint is different (the test can fail).
+  Agent fresh(c);
+  fresh.replay().attach_file(replay, {});
+  fresh.update(80);
+  EXPECT_FALSE(same(fresh.parameters(Net::Actor), a.parameters(Net::Actor)));
+}
+
+TEST(Agent, CheckpointErrors) {
+  TempDir dir;
+  const auto c = small_config();
+  Agent a(c);
+  a.save_checkpoint(dir.file("a.pt"));
+  auto other = c;
+  other.hidden = {16, 16};
+  Agent b(other);
+  EXPECT_THROW(b.load_checkpoint(dir.file("a.pt")), std::runtime_error);
+  EXPECT_THROW(b.load_checkpoint(dir.file("missing.pt")), std::runtime_error);
+  std::ofstream(dir.file("junk.pt")) << "not a checkpoint";
+  EXPECT_THROW(a.load_checkpoint(dir.file("junk.pt")), std::runtime_error);
+  a.export_policy(dir.file("policy.pt"));
+  EXPECT_THROW(a.load_checkpoint(dir.file("policy.pt")), std::runtime_error);
+}
+
+TEST(Policy, ExportedPolicyActsLikeTheAgent) {
+  TempDir dir;
+  const auto c = small_config();
+  Agent agent(c);
+  agent.add_episode(random_episode(c, 300, 8));
+  agent.update(20);
+  agent.export_policy(dir.file("policy.pt"));
+  const auto policy = sac::Policy::load(dir.file("policy.pt"));
+  EXPECT_EQ(policy.obs_dim(), 5);
+  EXPECT_EQ(policy.act_dim(), 2);
+  std::mt19937 rng(1);
+  std::normal_distribution<float> N;
+  for (int i = 0; i < 10; ++i) {
+    std::vector<float> obs(5);
+    for (auto& x : obs) x = N(rng);
+    EXPECT_EQ(policy.act(obs), agent.act(obs, true));
+  }
+  EXPECT_THROW(sac::Policy::load(dir.file("nope.pt")), std::runtime_error);
+}
