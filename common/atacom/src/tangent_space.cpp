@@ -1,0 +1,99 @@
+#include "atacom/tangent_space.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace airhockey::atacom {
+
+TangentSpaceSolver::TangentSpaceSolver(int m, int n, int basis_dim)
+    : m_(m), n_(n), p_(basis_dim) {
+  if (m < 0 || basis_dim < 1 || m + basis_dim > n)
+    throw std::invalid_argument("TangentSpaceSolver: need m >= 0, basis_dim >= 1 and m + basis_dim <= n");
+  jt_.resize(n, m);
+  qr_ = Eigen::ColPivHouseholderQR<Eigen::MatrixXd>(n, m);
+  kernel_.resize(n, n);
+  basis_.resize(n, p_);
+  procrustes_.resize(n, p_);
+  rotation_.resize(n, p_);
+  svd_small_ = Eigen::JacobiSVD<Eigen::MatrixXd>(n - m, p_, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  work_n_.resize(n);
+  work_m_.resize(m);
+  y_.resize(n);
+  q_full_.resize(n, n);
+}
+
+void TangentSpaceSolver::set_rank_threshold(double threshold) {
+  if (!(threshold > 0.0) || !std::isfinite(threshold))
+    throw std::invalid_argument("TangentSpaceSolver: rank threshold must be positive and finite");
+  threshold_ = threshold;
+}
+
+int TangentSpaceSolver::compute(const Eigen::Ref<const Eigen::MatrixXd>& j, BasisMethod method) {
+  method_ = method;
+  jt_ = j.transpose();
+  if (m_ == 0) {
+    rank_ = 0;
+    kernel_.setIdentity();
+    return 0;
+  }
+  // J^T P = Q R: the first rank columns of Q span the row space of J, the rest its kernel.
+  qr_.setThreshold(threshold_);
+  qr_.compute(jt_);
+  rank_ = static_cast<int>(qr_.rank());
+  q_full_.setIdentity();
+  qr_.householderQ().applyThisOnTheLeft(q_full_, work_n_);
+  if (method == BasisMethod::qr) {
+    kernel_.leftCols(n_ - rank_) = q_full_.rightCols(n_ - rank_);
+  } else {
+    // Right singular vectors of the zero singular values span the kernel.
+    if (svd_full_.rows() != m_ || svd_full_.cols() != n_)
+      svd_full_ = Eigen::JacobiSVD<Eigen::MatrixXd>(m_, n_, Eigen::ComputeFullV);
+    svd_full_.compute(j, Eigen::ComputeFullV);
+    kernel_.leftCols(n_ - rank_) = svd_full_.matrixV().rightCols(n_ - rank_);
+  }
+  return rank_;
+}
+
+double TangentSpaceSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& b,
+                                 Eigen::Ref<Eigen::VectorXd> x) {
+  if (m_ == 0) {
+    x.setZero();
+    return 0.0;
+  }
+  // J = P R^T Q^T; the minimum-norm solution lies in span(Q_1): x = Q_1 y, P R_1^T y = b.
+  const auto& r = qr_.matrixQR();
+  work_m_ = qr_.colsPermutation().transpose() * b;
+  y_.setZero();
+  if (rank_ == m_) {
+    y_.head(m_) = r.topLeftCorner(m_, m_).triangularView<Eigen::Upper>().transpose().solve(work_m_);
+  } else if (rank_ > 0) {
+    // Rank lost: least squares on the rank x m upper-trapezoidal part (allocates; rare path).
+    const Eigen::MatrixXd rt = r.topRows(rank_).triangularView<Eigen::Upper>().toDenseMatrix().transpose();
+    y_.head(rank_) = rt.householderQr().solve(work_m_);
+  }
+  x.noalias() = q_full_ * y_;
+  work_m_.noalias() = jt_.transpose() * x;
+  work_m_ -= b;
+  return work_m_.norm();
+}
+
+const Eigen::MatrixXd& TangentSpaceSolver::plain_basis() {
+  basis_ = kernel_.leftCols(p_);
+  return basis_;
+}
+
+const Eigen::MatrixXd& TangentSpaceSolver::smooth_basis(const Eigen::Ref<const Eigen::MatrixXd>& t) {
+  const int k = n_ - rank_;
+  // U0 = B^T T, SVD U0 = A S V^T, Q = A V^T, B' = B Q.
+  auto u0 = procrustes_.topRows(k);
+  u0.noalias() = kernel_.leftCols(k).transpose() * t;
+  if (svd_small_.rows() != k)
+    svd_small_ = Eigen::JacobiSVD<Eigen::MatrixXd>(k, p_, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  svd_small_.compute(u0, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  auto q = rotation_.topRows(k);
+  q.noalias() = svd_small_.matrixU() * svd_small_.matrixV().transpose();
+  basis_.noalias() = kernel_.leftCols(k) * q;
+  return basis_;
+}
+
+}  // namespace airhockey::atacom
