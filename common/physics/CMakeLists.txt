@@ -11,8 +11,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
 airhockey_add_library(physics
-  SOURCES src/profile.cpp src/physics_core.cpp
-  PUBLIC_LIBS airhockey::robot_driver
+  SOURCES src/profile.cpp src/physics_core.cpp src/simulation.cpp
+  PUBLIC_LIBS airhockey::robot_driver airhockey::camera_model airhockey::pa10
   PRIVATE_LIBS airhockey_mujoco Eigen3::Eigen airhockey::config)
 # Default locations of the model and of configs/sim, baked in for tools and tests.
 target_compile_definitions(airhockey_physics PRIVATE
@@ -22,4 +22,6 @@ target_compile_definitions(airhockey_physics PRIVATE
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(physics_test SOURCES test/physics_test.cpp
     LIBS airhockey::physics airhockey::config airhockey_mujoco Eigen3::Eigen LABELS unit TIMEOUT 120)
+  airhockey_add_test(simulation_test SOURCES test/simulation_test.cpp
+    LIBS airhockey::physics airhockey::config LABELS unit TIMEOUT 120)
 endif()
