@@ -1,6 +1,7 @@
 #include "atacom/tangent_space.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <stdexcept>
 
 namespace airhockey::atacom {
@@ -19,7 +20,9 @@ TangentSpaceSolver::TangentSpaceSolver(int m, int n, int basis_dim)
   work_n_.resize(n);
   work_m_.resize(m);
   y_.resize(n);
-  q_full_.resize(n, n);
+  gram_.resize(p_, p_);
+  inv_sqrt_.resize(p_, p_);
+  eig_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(p_);
 }
 
 void TangentSpaceSolver::set_rank_threshold(double threshold) {
@@ -40,10 +43,13 @@ int TangentSpaceSolver::compute(const Eigen::Ref<const Eigen::MatrixXd>& j, Basi
   qr_.setThreshold(threshold_);
   qr_.compute(jt_);
   rank_ = static_cast<int>(qr_.rank());
-  q_full_.setIdentity();
-  qr_.householderQ().applyThisOnTheLeft(q_full_, work_n_);
   if (method == BasisMethod::qr) {
-    kernel_.leftCols(n_ - rank_) = q_full_.rightCols(n_ - rank_);
+    // Only the kernel block of Q is formed: Q [0; I].
+    const int k = n_ - rank_;
+    auto ker = kernel_.leftCols(k);
+    ker.setZero();
+    ker.bottomRows(k).setIdentity();
+    qr_.householderQ().applyThisOnTheLeft(ker, work_n_);
   } else {
     // Right singular vectors of the zero singular values span the kernel.
     if (svd_full_.rows() != m_ || svd_full_.cols() != n_)
@@ -71,7 +77,8 @@ double TangentSpaceSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& b,
     const Eigen::MatrixXd rt = r.topRows(rank_).triangularView<Eigen::Upper>().toDenseMatrix().transpose();
     y_.head(rank_) = rt.householderQr().solve(work_m_);
   }
-  x.noalias() = q_full_ * y_;
+  qr_.householderQ().applyThisOnTheLeft(y_, work_n_);
+  x = y_;
   work_m_.noalias() = jt_.transpose() * x;
   work_m_ -= b;
   return work_m_.norm();
@@ -87,11 +94,27 @@ const Eigen::MatrixXd& TangentSpaceSolver::smooth_basis(const Eigen::Ref<const E
   // U0 = B^T T, SVD U0 = A S V^T, Q = A V^T, B' = B Q.
   auto u0 = procrustes_.topRows(k);
   u0.noalias() = kernel_.leftCols(k).transpose() * t;
-  if (svd_small_.rows() != k)
-    svd_small_ = Eigen::JacobiSVD<Eigen::MatrixXd>(k, p_, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  svd_small_.compute(u0, Eigen::ComputeThinU | Eigen::ComputeThinV);
   auto q = rotation_.topRows(k);
-  q.noalias() = svd_small_.matrixU() * svd_small_.matrixV().transpose();
+  // A V^T is the orthogonal polar factor of U0 = A S V^T. For square, well-conditioned U0 it is
+  // computed faster as U0 (U0^T U0)^(-1/2) from a symmetric eigen-decomposition.
+  bool done = false;
+  if (k == p_) {
+    gram_.noalias() = u0.transpose() * u0;
+    eig_.compute(gram_);
+    const auto& d = eig_.eigenvalues();
+    if (eig_.info() == Eigen::Success && d.minCoeff() > 1e-10 * std::max(1.0, d.maxCoeff())) {
+      inv_sqrt_.noalias() = eig_.eigenvectors() * d.cwiseSqrt().cwiseInverse().asDiagonal() *
+                            eig_.eigenvectors().transpose();
+      q.noalias() = u0 * inv_sqrt_;
+      done = true;
+    }
+  }
+  if (!done) {
+    if (svd_small_.rows() != k)
+      svd_small_ = Eigen::JacobiSVD<Eigen::MatrixXd>(k, p_, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    svd_small_.compute(u0, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    q.noalias() = svd_small_.matrixU() * svd_small_.matrixV().transpose();
+  }
   basis_.noalias() = kernel_.leftCols(k) * q;
   return basis_;
 }

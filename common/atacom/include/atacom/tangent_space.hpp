@@ -7,6 +7,7 @@
 // with a matrix of that size does not allocate in the full-rank case.
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
@@ -60,7 +61,8 @@ class TangentSpaceSolver {
   Eigen::JacobiSVD<Eigen::MatrixXd> svd_small_; // of B^T T
   Eigen::MatrixXd rotation_;                    // (n - rank) x p
   Eigen::VectorXd work_n_, work_m_, y_;
-  Eigen::MatrixXd q_full_;                      // Q of the QR, n x n
+  Eigen::MatrixXd gram_, inv_sqrt_;             // U0^T U0 and its inverse square root
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_;
 };
 
 }  // namespace airhockey::atacom
