@@ -10,7 +10,6 @@
 namespace airhockey::sac {
 
 using detail::Actor;
-using detail::Critic;
 
 namespace {
 
@@ -121,24 +120,25 @@ struct Agent::Impl {
     torch::set_num_threads(static_cast<int>(c.num_threads));
     torch::manual_seed(c.seed);
     actor = Actor(c.obs_dim, c.act_dim, c.hidden, c.activation, c.log_std_min, c.log_std_max);
-    critic1 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    critic2 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    target1 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    target2 = Critic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    detail::hard_update(*target1, *critic1);
-    detail::hard_update(*target2, *critic2);
-    for (auto& p : target1->parameters()) p.set_requires_grad(false);
-    for (auto& p : target2->parameters()) p.set_requires_grad(false);
+    critics = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    targets = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    // Flat parameter groups (actor, critics, targets with the critics' layout), so that Adam and
+    // the soft update are a handful of tensor ops per group.
+    std::vector<torch::Tensor> cp = critics->parameters(), tp = targets->parameters();
+    critic_params = cp;
+    actor_g = detail::flatten(actor->parameters(), true);
+    critic_g = detail::flatten(cp, true);
+    for (auto& p : tp) p.set_requires_grad(false);
+    target_g = detail::flatten(tp, false);
+    {
+      torch::NoGradGuard no_grad;
+      target_g.data.copy_(critic_g.data);
+    }
     log_alpha = torch::full({1}, std::log(c.initial_alpha), torch::kFloat32).set_requires_grad(true);
-
-    critic_params = critic1->parameters();
-    for (auto& p : critic2->parameters()) critic_params.push_back(p);
-    actor_opt = std::make_unique<torch::optim::Adam>(actor->parameters(),
-                                                     torch::optim::AdamOptions(c.actor_lr));
-    critic_opt = std::make_unique<torch::optim::Adam>(critic_params,
-                                                      torch::optim::AdamOptions(c.critic_lr));
-    alpha_opt = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{log_alpha},
-                                                     torch::optim::AdamOptions(c.alpha_lr));
+    log_alpha.mutable_grad() = torch::zeros({1}, torch::kFloat32);
+    actor_adam.init(actor_g.data, c.actor_lr);
+    critic_adam.init(critic_g.data, c.critic_lr);
+    alpha_adam.init(log_alpha.detach(), c.alpha_lr);
   }
 
   double target_entropy() const {
@@ -170,15 +170,16 @@ struct Agent::Impl {
       torch::NoGradGuard no_grad;
       auto [mu2, ls2] = actor->forward(next);
       auto [a2, lp2] = detail::sample_action(mu2, ls2, eps_next);
-      auto q_next = torch::min(target1->forward(next, a2), target2->forward(next, a2)) - alpha * lp2;
+      auto q_next = std::get<0>(targets->forward(next, a2).min(0)) - alpha * lp2;
       y = rew + cfg.gamma * (1.0 - term) * q_next;
     }
-    auto q1 = critic1->forward(obs, act);
-    auto q2 = critic2->forward(obs, act);
-    auto loss = critic_loss(q1, y) + critic_loss(q2, y);
-    critic_opt->zero_grad();
+    // Both critics at once; the mean over [2, B] is half the sum of the two critics' means.
+    auto q = critics->forward(obs, act);
+    auto loss = 2.0 * critic_loss(q, y.unsqueeze(0).expand({2, B}));
+    auto q1 = q[0];
+    critic_g.grad.zero_();
     loss.backward();
-    critic_opt->step();
+    critic_adam.step(critic_g.data, critic_g.grad);
     s.critic_loss += loss.item<double>();
     s.mean_q += q1.detach().mean().item<double>();
     ++s.critic_steps;
@@ -189,46 +190,50 @@ struct Agent::Impl {
       for (auto& p : critic_params) p.set_requires_grad(false);
       auto [mu, ls] = actor->forward(obs);
       auto [a, lp] = detail::sample_action(mu, ls, eps);
-      auto q_pi = torch::min(critic1->forward(obs, a), critic2->forward(obs, a));
+      auto q_pi = std::get<0>(critics->forward(obs, a).min(0));
       auto actor_loss = (alpha * lp - q_pi).mean();
-      actor_opt->zero_grad();
+      actor_g.grad.zero_();
       actor_loss.backward();
-      actor_opt->step();
+      actor_adam.step(actor_g.data, actor_g.grad);
       for (auto& p : critic_params) p.set_requires_grad(true);
 
       const double h_target = target_entropy();
       auto lp_d = lp.detach();
       auto alpha_loss = -(log_alpha * (lp_d + h_target)).mean();
-      alpha_opt->zero_grad();
+      log_alpha.mutable_grad().zero_();
       alpha_loss.backward();
-      alpha_opt->step();
+      auto la = log_alpha.detach();
+      alpha_adam.step(la, log_alpha.grad());
       s.actor_loss += actor_loss.item<double>();
       s.alpha_loss += alpha_loss.item<double>();
       s.entropy += -lp_d.mean().item<double>();
       ++s.actor_steps;
       ++counters.actor_steps;
     }
-    detail::soft_update(*target1, *critic1, cfg.tau);
-    detail::soft_update(*target2, *critic2, cfg.tau);
+    {
+      torch::NoGradGuard no_grad;
+      target_g.data.mul_(1.0 - cfg.tau).add_(critic_g.data, cfg.tau);
+    }
   }
 
-  torch::nn::Module& net(Net n) {
+  std::vector<float> parameters(Net n) const {
     switch (n) {
-      case Net::Actor: return *actor;
-      case Net::Critic1: return *critic1;
-      case Net::Critic2: return *critic2;
-      case Net::Target1: return *target1;
-      case Net::Target2: return *target2;
+      case Net::Actor: return detail::flat_parameters(*actor);
+      case Net::Critic1: return critics->member_parameters(0);
+      case Net::Critic2: return critics->member_parameters(1);
+      case Net::Target1: return targets->member_parameters(0);
+      case Net::Target2: return targets->member_parameters(1);
     }
     throw std::invalid_argument("unknown network");
   }
 
   SacConfig cfg;
   Actor actor{nullptr};
-  Critic critic1{nullptr}, critic2{nullptr}, target1{nullptr}, target2{nullptr};
+  detail::TwinCritic critics{nullptr}, targets{nullptr};
   torch::Tensor log_alpha;
   std::vector<torch::Tensor> critic_params;
-  std::unique_ptr<torch::optim::Adam> actor_opt, critic_opt, alpha_opt;
+  detail::FlatGroup actor_g, critic_g, target_g;
+  detail::FlatAdam actor_adam, critic_adam, alpha_adam;
   ReplayBuffer replay;
   std::mt19937_64 update_rng, act_rng;
   AgentCounters counters;
@@ -308,21 +313,16 @@ void Agent::save_checkpoint(const std::string& path) const {
   auto& m = *impl_;
   torch::serialize::OutputArchive ar;
   write_meta(ar, m.cfg, kCheckpointFormat);
-  const std::pair<const char*, torch::nn::Module*> nets[] = {
-      {"actor", m.actor.get()},     {"critic1", m.critic1.get()}, {"critic2", m.critic2.get()},
-      {"target1", m.target1.get()}, {"target2", m.target2.get()}};
-  for (const auto& [name, module] : nets) {
-    torch::serialize::OutputArchive sub;
-    module->save(sub);
-    ar.write(name, sub);
-  }
-  const std::pair<const char*, torch::optim::Optimizer*> opts[] = {
-      {"actor_opt", m.actor_opt.get()},
-      {"critic_opt", m.critic_opt.get()},
-      {"alpha_opt", m.alpha_opt.get()}};
+  ar.write("actor_params", m.actor_g.data.clone());
+  ar.write("critic_params", m.critic_g.data.clone());
+  ar.write("target_params", m.target_g.data.clone());
+  const std::pair<const char*, const detail::FlatAdam*> opts[] = {
+      {"actor_adam", &m.actor_adam}, {"critic_adam", &m.critic_adam}, {"alpha_adam", &m.alpha_adam}};
   for (const auto& [name, opt] : opts) {
     torch::serialize::OutputArchive sub;
-    opt->save(sub);
+    sub.write("m", opt->m.clone());
+    sub.write("v", opt->v.clone());
+    sub.write("t", c10::IValue(opt->t));
     ar.write(name, sub);
   }
   ar.write("log_alpha", m.log_alpha.detach().clone());
@@ -349,29 +349,36 @@ void Agent::load_checkpoint(const std::string& path) {
     throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden "
                                     "layers or activation than this agent's config");
   try {
-    const std::pair<const char*, torch::nn::Module*> nets[] = {
-        {"actor", m.actor.get()},     {"critic1", m.critic1.get()}, {"critic2", m.critic2.get()},
-        {"target1", m.target1.get()}, {"target2", m.target2.get()}};
-    for (const auto& [name, module] : nets) {
-      torch::serialize::InputArchive sub;
-      ar.read(name, sub);
-      module->load(sub);
-    }
-    const std::pair<const char*, torch::optim::Optimizer*> opts[] = {
-        {"actor_opt", m.actor_opt.get()},
-        {"critic_opt", m.critic_opt.get()},
-        {"alpha_opt", m.alpha_opt.get()}};
+    torch::NoGradGuard no_grad;
+    auto read_into = [&](const char* key, torch::Tensor& dst) {
+      torch::Tensor t;
+      ar.read(key, t);
+      if (t.sizes() != dst.sizes())
+        throw std::runtime_error(path + ": '" + key + "' has the wrong size");
+      dst.copy_(t);
+    };
+    read_into("actor_params", m.actor_g.data);
+    read_into("critic_params", m.critic_g.data);
+    read_into("target_params", m.target_g.data);
+    const std::pair<const char*, detail::FlatAdam*> opts[] = {
+        {"actor_adam", &m.actor_adam}, {"critic_adam", &m.critic_adam}, {"alpha_adam", &m.alpha_adam}};
     for (const auto& [name, opt] : opts) {
       torch::serialize::InputArchive sub;
       ar.read(name, sub);
-      opt->load(sub);
+      torch::Tensor mt, vt;
+      sub.read("m", mt);
+      sub.read("v", vt);
+      if (mt.sizes() != opt->m.sizes() || vt.sizes() != opt->v.sizes())
+        throw std::runtime_error(path + ": optimiser state '" + name + "' has the wrong size");
+      opt->m.copy_(mt);
+      opt->v.copy_(vt);
+      c10::IValue t;
+      sub.read("t", t);
+      opt->t = t.toInt();
     }
     torch::Tensor la;
     ar.read("log_alpha", la);
-    {
-      torch::NoGradGuard no_grad;
-      m.log_alpha.copy_(la);
-    }
+    m.log_alpha.copy_(la);
     torch::Tensor c;
     ar.read("counters", c);
     m.counters.critic_steps = c[0].item<std::int64_t>();
@@ -386,21 +393,17 @@ void Agent::load_checkpoint(const std::string& path) {
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": malformed checkpoint: " + e.what_without_backtrace());
   }
-  for (auto& p : m.target1->parameters()) p.set_requires_grad(false);
-  for (auto& p : m.target2->parameters()) p.set_requires_grad(false);
 }
 
 void Agent::export_policy(const std::string& path) const {
   torch::serialize::OutputArchive ar;
   write_meta(ar, impl_->cfg, kPolicyFormat);
-  torch::serialize::OutputArchive sub;
-  impl_->actor->save(sub);
-  ar.write("actor", sub);
+  ar.write("actor_params", impl_->actor_g.data.clone());
   atomic_save(ar, path);
 }
 
 std::vector<float> Agent::parameters(Net net) const {
-  return detail::flat_parameters(impl_->net(net));
+  return impl_->parameters(net);
 }
 
 }  // namespace airhockey::sac

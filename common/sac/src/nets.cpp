@@ -43,6 +43,44 @@ torch::Tensor CriticImpl::forward(const torch::Tensor& obs, const torch::Tensor&
   return net->forward(torch::cat({obs, act}, 1)).squeeze(1);
 }
 
+TwinCriticImpl::TwinCriticImpl(std::int64_t obs_dim, std::int64_t act_dim,
+                               const std::vector<std::int64_t>& hidden,
+                               const std::string& activation)
+    : selu(activation == "selu") {
+  if (activation != "selu" && activation != "relu")
+    throw std::invalid_argument("unknown activation '" + activation + "'");
+  std::vector<std::int64_t> widths = {obs_dim + act_dim};
+  widths.insert(widths.end(), hidden.begin(), hidden.end());
+  widths.push_back(1);
+  torch::NoGradGuard no_grad;
+  for (std::size_t l = 0; l + 1 < widths.size(); ++l) {
+    const double bound = 1.0 / std::sqrt(static_cast<double>(widths[l]));
+    auto w = torch::empty({2, widths[l], widths[l + 1]}).uniform_(-bound, bound);
+    auto b = torch::empty({2, 1, widths[l + 1]}).uniform_(-bound, bound);
+    weights.push_back(register_parameter("w" + std::to_string(l), w));
+    biases.push_back(register_parameter("b" + std::to_string(l), b));
+  }
+}
+
+torch::Tensor TwinCriticImpl::forward(const torch::Tensor& obs, const torch::Tensor& act) {
+  auto x = torch::cat({obs, act}, 1).unsqueeze(0).expand({2, obs.size(0), obs.size(1) + act.size(1)});
+  for (std::size_t l = 0; l < weights.size(); ++l) {
+    x = torch::baddbmm(biases[l], x, weights[l]);
+    if (l + 1 < weights.size()) x = selu ? torch::selu(x) : torch::relu(x);
+  }
+  return x.squeeze(2);
+}
+
+std::vector<float> TwinCriticImpl::member_parameters(int k) const {
+  std::vector<float> out;
+  for (std::size_t l = 0; l < weights.size(); ++l)
+    for (const auto* t : {&weights[l], &biases[l]}) {
+      auto c = (*t)[k].detach().contiguous();
+      out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+    }
+  return out;
+}
+
 torch::Tensor squashed_log_prob(const torch::Tensor& eps, const torch::Tensor& log_std,
                                 const torch::Tensor& u) {
   static const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
@@ -83,6 +121,58 @@ void hard_update(torch::nn::Module& target, const torch::nn::Module& online) {
   auto op = online.parameters();
   if (tp.size() != op.size()) throw std::logic_error("hard_update: architectures differ");
   for (std::size_t i = 0; i < tp.size(); ++i) tp[i].copy_(op[i]);
+}
+
+FlatGroup flatten(const std::vector<torch::Tensor>& params, bool with_grad) {
+  torch::NoGradGuard no_grad;
+  FlatGroup g;
+  std::int64_t total = 0;
+  for (const auto& p : params) total += p.numel();
+  g.data = torch::empty({total}, torch::kFloat32);
+  if (with_grad) g.grad = torch::zeros({total}, torch::kFloat32);
+  std::int64_t at = 0;
+  for (auto p : params) {
+    const auto n = p.numel();
+    auto slice = g.data.narrow(0, at, n);
+    slice.copy_(p.detach().reshape({n}));
+    p.set_data(slice.view(p.sizes()));
+    if (with_grad) p.mutable_grad() = g.grad.narrow(0, at, n).view(p.sizes());
+    g.params.push_back(p);
+    at += n;
+  }
+  return g;
+}
+
+void FlatAdam::init(const torch::Tensor& like, double learning_rate) {
+  lr = learning_rate;
+  m = torch::zeros_like(like);
+  v = torch::zeros_like(like);
+  t = 0;
+}
+
+void FlatAdam::step(torch::Tensor& param, const torch::Tensor& grad) {
+  torch::NoGradGuard no_grad;
+  ++t;
+  m.mul_(beta1).add_(grad, 1.0 - beta1);
+  v.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
+  const double bc1 = 1.0 - std::pow(beta1, static_cast<double>(t));
+  const double bc2 = 1.0 - std::pow(beta2, static_cast<double>(t));
+  auto denom = (v.sqrt() / std::sqrt(bc2)).add_(eps);
+  param.addcdiv_(m, denom, -lr / bc1);
+}
+
+void load_flat_parameters(torch::nn::Module& m, const torch::Tensor& flat) {
+  torch::NoGradGuard no_grad;
+  std::int64_t at = 0, total = 0;
+  auto params = m.parameters();
+  for (const auto& p : params) total += p.numel();
+  if (flat.dim() != 1 || flat.numel() != total)
+    throw std::runtime_error("parameter count " + std::to_string(flat.numel()) +
+                             " does not match the network's " + std::to_string(total));
+  for (auto& p : params) {
+    p.copy_(flat.narrow(0, at, p.numel()).view(p.sizes()));
+    at += p.numel();
+  }
 }
 
 std::vector<float> flat_parameters(const torch::nn::Module& m) {

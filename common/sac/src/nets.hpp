@@ -36,6 +36,22 @@ struct CriticImpl : torch::nn::Module {
 };
 TORCH_MODULE(Critic);
 
+/// The twin critics as one module: every layer holds both critics' weights, W [2, in, out] and
+/// b [2, 1, out], evaluated with one batched matmul (half the tensor ops of two modules).
+/// (obs [B, obs_dim], act [B, act_dim]) -> Q [2, B] (row k is critic k). Initialised like
+/// torch::nn::Linear: W and b uniform in +-1/sqrt(in).
+struct TwinCriticImpl : torch::nn::Module {
+  TwinCriticImpl(std::int64_t obs_dim, std::int64_t act_dim,
+                 const std::vector<std::int64_t>& hidden, const std::string& activation);
+  torch::Tensor forward(const torch::Tensor& obs, const torch::Tensor& act);
+  /// Parameters of critic k (0 or 1), flattened layer by layer (W then b).
+  std::vector<float> member_parameters(int k) const;
+
+  std::vector<torch::Tensor> weights, biases;
+  bool selu;
+};
+TORCH_MODULE(TwinCritic);
+
 /// log pi(a|s) of a = tanh(u), u = mu + exp(log_std) * eps, summed over the action dimension:
 ///   sum_i [ -eps_i^2 / 2 - log_std_i - log(2 pi) / 2 - log(1 - tanh(u_i)^2) ],
 /// with log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2 u)) for stability. Shapes [B, A] -> [B].
@@ -56,6 +72,27 @@ torch::Tensor mse_loss(const torch::Tensor& q, const torch::Tensor& y);
 void soft_update(torch::nn::Module& target, const torch::nn::Module& online, double tau);
 /// target <- online exactly.
 void hard_update(torch::nn::Module& target, const torch::nn::Module& online);
+
+/// The parameters of one or more modules made views into one contiguous tensor `data`, with
+/// gradients as views into `grad` (so a whole group is zeroed, stepped and blended in a few ops).
+/// Backward accumulates in place into those views; never reset the grads to undefined.
+struct FlatGroup {
+  torch::Tensor data, grad;
+  std::vector<torch::Tensor> params;
+};
+FlatGroup flatten(const std::vector<torch::Tensor>& params, bool with_grad);
+
+/// Adam (Kingma and Ba; PyTorch's formulation, no weight decay) on one flat tensor.
+struct FlatAdam {
+  double lr = 1e-3, beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+  torch::Tensor m, v;
+  std::int64_t t = 0;
+  void init(const torch::Tensor& like, double learning_rate);
+  void step(torch::Tensor& param, const torch::Tensor& grad);
+};
+
+/// Copies `flat` (as from flat_parameters) into the module's parameters, in order.
+void load_flat_parameters(torch::nn::Module& m, const torch::Tensor& flat);
 
 /// All parameters of a module, flattened and concatenated.
 std::vector<float> flat_parameters(const torch::nn::Module& m);

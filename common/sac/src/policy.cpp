@@ -41,9 +41,9 @@ Policy Policy::load(const std::string& path) {
     ar.read("log_std_max", v);
     const double hi = v.toDouble();
     impl->actor = detail::Actor(impl->obs_dim, impl->act_dim, hidden, activation, lo, hi);
-    torch::serialize::InputArchive sub;
-    ar.read("actor", sub);
-    impl->actor->load(sub);
+    torch::Tensor flat;
+    ar.read("actor_params", flat);
+    detail::load_flat_parameters(*impl->actor, flat);
     impl->actor->eval();
   } catch (const c10::Error& e) {
     throw std::runtime_error("cannot load policy " + path + ": " + e.what_without_backtrace());
