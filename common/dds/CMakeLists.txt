@@ -1,7 +1,6 @@
 airhockey_add_library(dds
-  SOURCES src/participant.cpp src/validation.cpp src/heartbeat.cpp
-  PUBLIC_LIBS airhockey::msgs
-  PRIVATE_LIBS airhockey::runtime)
+  SOURCES src/participant.cpp src/validation.cpp src/heartbeat.cpp src/service.cpp
+  PUBLIC_LIBS airhockey::msgs airhockey::runtime airhockey::config)
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(dds_serialization_test SOURCES test/serialization_test.cpp

@@ -1,5 +1,5 @@
 airhockey_add_library(launcher
-  SOURCES src/manifest.cpp src/process.cpp src/supervisor.cpp
+  SOURCES src/manifest.cpp src/process.cpp src/supervisor.cpp src/shm_cleanup.cpp
   PUBLIC_LIBS airhockey::config)
 
 if(AIRHOCKEY_BUILD_TESTS)

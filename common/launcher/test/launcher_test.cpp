@@ -188,3 +188,34 @@ TEST(Manifest, ValidationErrorsNameTheKey) {
 
 }  // namespace
 }  // namespace airhockey::launcher
+
+#include "launcher/shm_cleanup.hpp"
+
+namespace airhockey::launcher {
+namespace {
+
+TEST(ShmCleanup, RemovesLocklessPortsOfTheDomainOnly) {
+  const std::string dir = temp_dir();
+  const auto touch = [&](const std::string& name) { std::ofstream(dir + "/" + name) << "x"; };
+  const PortRange r = domain_ports(3);
+  EXPECT_EQ(r.first, 8150);
+  const std::string orphan = "fastrtps_port" + std::to_string(r.first + 12);
+  const std::string held = "fastrtps_port" + std::to_string(r.first + 14);
+  const std::string other_domain = "fastrtps_port" + std::to_string(r.last + 12);
+  touch(orphan);
+  touch("sem." + orphan + "_mutex");
+  touch(held);
+  touch(held + "_el");
+  touch(other_domain);
+  const auto removed = clean_shared_memory(3, dir);
+  ASSERT_EQ(removed.size(), 1u);
+  EXPECT_EQ(removed[0], orphan);
+  EXPECT_FALSE(fs::exists(dir + "/" + orphan));
+  EXPECT_FALSE(fs::exists(dir + "/sem." + orphan + "_mutex"));
+  EXPECT_TRUE(fs::exists(dir + "/" + held));
+  EXPECT_TRUE(fs::exists(dir + "/" + other_domain));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace airhockey::launcher

@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <thread>
+#include <type_traits>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -74,8 +75,8 @@ class Participant {
   /// the owner calls take() / wait_for_data().
   template <typename Msg>
   std::unique_ptr<Reader<Msg>> create_reader(const TopicSpec<Msg>& spec,
-                                             std::function<void(const Msg&, const fastdds::dds::SampleInfo&)> on_message = {},
-                                             Validator<Msg> validator = default_validator<Msg>()) {
+                                             std::common_type_t<std::function<void(const Msg&)>> on_message = {},
+                                             std::common_type_t<Validator<Msg>> validator = default_validator<Msg>()) {
     auto counters = register_counters(spec.name, false);
     auto reader = std::unique_ptr<Reader<Msg>>(new Reader<Msg>(this, counters, std::move(validator), std::move(on_message)));
     reader->reader_ = create_raw_reader(spec.name, MessageTraits<Msg>::type_name,
@@ -171,7 +172,7 @@ bool Writer<Msg>::wait_for_readers(std::size_t n, std::chrono::milliseconds time
 template <typename Msg>
 class Reader {
  public:
-  using Callback = std::function<void(const Msg&, const fastdds::dds::SampleInfo&)>;
+  using Callback = std::function<void(const Msg&)>;
   ~Reader() {
     if (reader_) owner_->delete_reader(reader_);
   }
@@ -183,13 +184,7 @@ class Reader {
     fastdds::dds::SampleInfo info;
     return take(out, info);
   }
-  bool take(Msg& out, fastdds::dds::SampleInfo& info) {
-    while (reader_->take_next_sample(&out, &info) == fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;  // instance state changes carry no data
-      if (accept(out)) return true;
-    }
-    return false;
-  }
+  bool take(Msg& out, fastdds::dds::SampleInfo& info) { return take_from(reader_, out, info); }
   /// Waits until an unread sample is available; false on timeout.
   bool wait_for_data(std::chrono::milliseconds timeout) {
     return reader_->wait_for_unread_message(fastrtps::Duration_t(static_cast<double>(timeout.count()) * 1e-3));
@@ -211,7 +206,8 @@ class Reader {
   class Listener : public fastdds::dds::DataReaderListener {
    public:
     explicit Listener(Reader* owner) : owner_(owner) {}
-    void on_data_available(fastdds::dds::DataReader* /*reader*/) override { owner_->drain(); }
+    // May run before create_datareader returns (intra-process delivery): use `reader`.
+    void on_data_available(fastdds::dds::DataReader* reader) override { owner_->drain(reader); }
 
    private:
     Reader* owner_;
@@ -243,9 +239,18 @@ class Reader {
     counters_->messages.fetch_add(1, std::memory_order_relaxed);
     return true;
   }
-  void drain() {
+  bool take_from(fastdds::dds::DataReader* reader, Msg& out, fastdds::dds::SampleInfo& info) {
+    while (reader->take_next_sample(&out, &info) == fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;  // instance state changes carry no data
+      if (accept(out)) return true;
+    }
+    return false;
+  }
+  // Listener callbacks may come from more than one DDS thread; one drains at a time.
+  void drain(fastdds::dds::DataReader* reader) {
+    std::lock_guard<std::mutex> lock(drain_mutex_);
     fastdds::dds::SampleInfo info;
-    while (take(sample_, info)) callback_(sample_, info);
+    while (take_from(reader, sample_, info)) callback_(sample_);
   }
 
   Participant* owner_;
@@ -254,6 +259,7 @@ class Reader {
   Validator<Msg> validator_;
   Callback callback_;
   std::unique_ptr<Listener> listener_;
+  std::mutex drain_mutex_;
   Msg sample_;
   mutable std::mutex mutex_;
   std::string last_rejection_;

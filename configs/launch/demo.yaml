@@ -1,0 +1,12 @@
+# The default set of services on one host. Grows as services land: today the health monitor;
+# the simulator and the rest join here as they are built.
+name: demo
+log_dir: logs/demo
+stop_timeout_s: 5.0
+services:
+  - name: health
+    executable: airhockey-health
+    config: configs/health.yaml
+    restart: on-failure
+    max_restarts: 5
+    restart_delay_s: 1.0

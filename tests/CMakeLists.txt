@@ -1,0 +1,20 @@
+# Integration tests: real service processes talking over DDS on this machine.
+
+# A test peer that publishes / receives the sample messages of any topic.
+add_executable(airhockey-dds-peer support/dds_peer_main.cpp)
+target_include_directories(airhockey-dds-peer PRIVATE ${PROJECT_SOURCE_DIR}/common/dds/test)
+target_link_libraries(airhockey-dds-peer PRIVATE airhockey::dds airhockey_warnings)
+
+add_library(airhockey_test_support INTERFACE)
+target_include_directories(airhockey_test_support INTERFACE support)
+target_link_libraries(airhockey_test_support INTERFACE airhockey::launcher)
+
+airhockey_add_test(dds_exchange_test SOURCES integration/dds_exchange_test.cpp
+  LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 600)
+add_dependencies(dds_exchange_test airhockey-dds-peer)
+
+airhockey_add_test(launch_integration_test SOURCES integration/launch_test.cpp
+  LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
+add_dependencies(launch_integration_test airhockey-dds-peer airhockey-launch airhockey-health airhockey-status airhockey)
+# It checks /dev/shm before and after, so nothing else may run beside it.
+set_tests_properties(launch_integration_test PROPERTIES RUN_SERIAL TRUE)
