@@ -46,6 +46,9 @@ set(AIRHOCKEY_COMPONENTS
   camera_model           # emulated pinhole camera rendering frames with OpenCV
   pa10                   # emulated PA10 reset arm
   sac                    # SAC learner (LibTorch), replay buffer, checkpoints
+  vision                 # puck detection and camera calibration (OpenCV)
+  estimator              # puck Kalman filter and world-state assembly
+  safety                 # the safety service's logic: guards, modes, ATACOM in the loop
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
   # Components are added as their folders appear (work in progress lands folder by folder).
@@ -60,6 +63,9 @@ set(AIRHOCKEY_SERVICES
   status      # health monitor and `airhockey status`
   launcher    # airhockey-launch: starts and supervises a manifest
   simulator   # MuJoCo stand-in for the hardware
+  vision      # camera frames -> puck detections
+  estimator   # detections + joint states -> world state
+  safety      # actions -> safe joint velocity commands (ATACOM), and the test agent
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/services/${service}/CMakeLists.txt
