@@ -29,6 +29,9 @@ sac::SacConfig bench_config(int threads) {
   c.warmup_transitions = 1000;
   c.replay_capacity = 20000;
   c.num_threads = threads;
+  // SAC_BENCH_BLAS_THREADS=0 leaves OpenBLAS's pool as the environment set it (to measure
+  // oversubscription); the library's default is 1.
+  if (const char* b = std::getenv("SAC_BENCH_BLAS_THREADS")) c.blas_threads = std::atoi(b);
   c.seed = 3;
   return c;
 }
@@ -102,7 +105,7 @@ int print_blas(struct dl_phdr_info* info, size_t, void*) {
 
 int main(int argc, char** argv) {
   dl_iterate_phdr(print_blas, nullptr);
-  for (const char* v : {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"})
+  for (const char* v : {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "SAC_BENCH_BLAS_THREADS"})
     std::printf("%s=%s\n", v, std::getenv(v) ? std::getenv(v) : "(unset)");
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

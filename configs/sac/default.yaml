@@ -26,3 +26,4 @@ warmup_transitions: 10000    # critics only until the replay holds more than thi
 replay_capacity: 150000
 seed: 0
 num_threads: 1
+blas_threads: 1           # OpenBLAS pool size (0: leave alone); 1 avoids oversubscription

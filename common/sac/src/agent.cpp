@@ -1,7 +1,10 @@
 #include "sac/agent.hpp"
 
+#include <dlfcn.h>
+
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -100,6 +103,19 @@ void load_archive(torch::serialize::InputArchive& ar, const std::string& path) {
   }
 }
 
+// OpenBLAS's pool size, if the process's BLAS is OpenBLAS (looked up at run time: the BLAS is
+// chosen by the alternatives system, not at link time).
+void set_blas_threads(std::int64_t n) {
+  if (n <= 0) return;
+  using Fn = void (*)(int);
+  if (void* sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads")) {
+    Fn fn;
+    static_assert(sizeof(fn) == sizeof(sym), "function and object pointers differ in size");
+    std::memcpy(&fn, &sym, sizeof fn);
+    fn(static_cast<int>(n));
+  }
+}
+
 std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
   // splitmix64 of (seed, stream): independent engines for sampling batches and for acting.
   std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
@@ -118,6 +134,7 @@ struct Agent::Impl {
         update_rng(mix_seed(c.seed, 0)),
         act_rng(mix_seed(c.seed, 1)) {
     torch::set_num_threads(static_cast<int>(c.num_threads));
+    set_blas_threads(c.blas_threads);
     torch::manual_seed(c.seed);
     actor = Actor(c.obs_dim, c.act_dim, c.hidden, c.activation, c.log_std_min, c.log_std_max);
     critics = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);

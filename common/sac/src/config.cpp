@@ -38,6 +38,7 @@ void SacConfig::validate() const {
     fail("target_entropy.unit must be updates or episodes");
   if (target_entropy.steps < 1) fail("target_entropy.steps must be >= 1");
   if (num_threads < 1) fail("num_threads must be >= 1");
+  if (blas_threads < 0) fail("blas_threads must be >= 0");
 }
 
 void read_config(config::Node& n, EntropyScheduleConfig& c) {
@@ -70,6 +71,7 @@ void read_config(config::Node& n, SacConfig& c) {
   n.optional("replay_capacity", c.replay_capacity, config::Range{1, 1e12});
   n.optional("seed", c.seed);
   n.optional("num_threads", c.num_threads, config::Range{1, 1024});
+  n.optional("blas_threads", c.blas_threads, config::Range{0, 1024});
   try {
     c.validate();
   } catch (const std::invalid_argument& e) {

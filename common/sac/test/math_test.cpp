@@ -132,3 +132,41 @@ TEST(EntropySchedule, ConstantAndLinear) {
   EXPECT_DOUBLE_EQ(c.at(5000), -7.0);
   EXPECT_DOUBLE_EQ(c.at(-3), -2.0);
 }
+
+// The flat Adam must match torch::optim::Adam step for step (same formula, same rounding).
+TEST(FlatAdam, MatchesTorchAdam) {
+  torch::manual_seed(9);
+  auto p_ref = torch::randn({50}).set_requires_grad(true);
+  auto p_flat = p_ref.detach().clone();
+  torch::optim::Adam adam({p_ref}, torch::optim::AdamOptions(3e-3));
+  sd::FlatAdam flat;
+  flat.init(p_flat, 3e-3);
+  for (int i = 0; i < 20; ++i) {
+    auto g = torch::randn({50});
+    adam.zero_grad();
+    p_ref.mutable_grad() = g.clone();
+    adam.step();
+    flat.step(p_flat, g);
+  }
+  EXPECT_TRUE(torch::allclose(p_ref.detach(), p_flat, 1e-6, 1e-7));
+  EXPECT_EQ(flat.t, 20);
+}
+
+// Row k of the twin critic equals an MLP evaluated by hand with critic k's weights.
+TEST(TwinCritic, EachRowIsItsOwnMlp) {
+  torch::manual_seed(4);
+  const std::vector<std::int64_t> hidden = {8, 6};
+  sd::TwinCritic twin(3, 2, hidden, "selu");
+  auto obs = torch::randn({5, 3}), act = torch::randn({5, 2});
+  auto q = twin->forward(obs, act);
+  ASSERT_EQ(q.sizes(), (std::vector<std::int64_t>{2, 5}));
+  for (int k = 0; k < 2; ++k) {
+    auto x = torch::cat({obs, act}, 1);
+    for (std::size_t l = 0; l < twin->weights.size(); ++l) {
+      x = torch::matmul(x, twin->weights[l][k]) + twin->biases[l][k];
+      if (l + 1 < twin->weights.size()) x = torch::selu(x);
+    }
+    EXPECT_TRUE(torch::allclose(q[k], x.squeeze(1), 1e-5, 1e-6)) << "critic " << k;
+  }
+  EXPECT_FALSE(torch::allclose(q[0], q[1]));  // independently initialised
+}

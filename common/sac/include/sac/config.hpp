@@ -60,6 +60,10 @@ struct SacConfig {
   // Reproducibility and threads. num_threads sets LibTorch's intra-op threads (process-wide).
   std::uint64_t seed = 0;
   std::int64_t num_threads = 1;
+  // Threads of OpenBLAS's own pool (process-wide, set through openblas_set_num_threads when the
+  // loaded BLAS is OpenBLAS); 0 leaves it alone. 1 avoids oversubscription: LibTorch's OpenMP
+  // threads plus OpenBLAS's pthreads made two threads ~3x slower than one (docs/sac.md).
+  std::int64_t blas_threads = 1;
 
   /// Throws std::invalid_argument if fields are inconsistent (checked also by read_config).
   void validate() const;
