@@ -1,0 +1,274 @@
+// Calibration: the table pose from the ArUco markers in a frame rendered by the emulated camera
+// recovers the camera pose of configs/sim/camera.yaml; measured corners do too; a calibration
+// that does not fit is refused with a clear message; intrinsics from synthetic chessboard views;
+// calibration files round-trip.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "camera_model/camera_model.hpp"
+#include "config/config.hpp"
+#include "vision/calibration.hpp"
+
+namespace airhockey::vision {
+namespace {
+
+namespace cm = camera_model;
+
+// Tolerances of the recovered camera pose (stated in docs/vision.md).
+constexpr double kPositionTolM = 0.005;   // camera centre within 5 mm
+constexpr double kAngleTolRad = 0.002;    // roll, pitch, yaw within 2 mrad
+
+cm::CameraConfig sim_camera() {
+  return cm::load_camera_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/sim/camera.yaml");
+}
+
+Intrinsics intrinsics_of(const cm::CameraConfig& c) {
+  Intrinsics in;
+  in.width = c.width;
+  in.height = c.height;
+  in.fx = c.fx;
+  in.fy = c.fy;
+  in.cx = c.cx;
+  in.cy = c.cy;
+  in.distortion = c.distortion;
+  return in;
+}
+
+MarkerLayout layout_of(const cm::CameraConfig& c) {
+  MarkerLayout l;
+  l.dictionary = c.aruco_dictionary;
+  l.marker_size = c.marker_size;
+  l.markers.clear();
+  for (const auto& m : c.markers) l.markers.push_back({m.id, m.center, m.z});
+  return l;
+}
+
+void expect_pose_near(const TablePose& pose, const cm::CameraConfig& c, const char* what) {
+  const auto p = pose.camera_position();
+  const auto rpy = pose.camera_rpy();
+  const double dp = std::sqrt(std::pow(p[0] - c.position[0], 2) + std::pow(p[1] - c.position[1], 2) +
+                              std::pow(p[2] - c.position[2], 2));
+  double da = 0;
+  for (int i = 0; i < 3; ++i)
+    da = std::max(da, std::abs(std::remainder(rpy[static_cast<std::size_t>(i)] - c.rpy[static_cast<std::size_t>(i)], 2 * M_PI)));
+  std::printf("%-28s camera at (%.4f, %.4f, %.4f) m [true (%.4f, %.4f, %.4f)]: error %.2f mm, angles %.3f mrad\n",
+              what, p[0], p[1], p[2], c.position[0], c.position[1], c.position[2], 1e3 * dp, 1e3 * da);
+  EXPECT_LT(dp, kPositionTolM);
+  EXPECT_LT(da, kAngleTolRad);
+}
+
+TEST(Calibration, TablePoseFromTheMarkersRecoversTheCameraPose) {
+  const auto cfg = sim_camera();
+  cm::CameraModel camera(cfg);
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 3; ++k) {
+    cm::SceneState s;
+    s.puck_x = -0.4 + 0.3 * k;
+    cv::Mat img;
+    camera.render(s, k * 8'333'333LL, img);
+    frames.push_back(img);
+  }
+  // One frame alone, and three frames together (noise averages out).
+  const auto one = calibrate_table_pose_markers({frames[0]}, layout_of(cfg), intrinsics_of(cfg), 1.0);
+  std::printf("markers (1 frame): %zu markers, %d points, RMS %.3f px, max %.3f px\n", one.marker_ids.size(),
+              one.points, one.rms_px, one.max_px);
+  EXPECT_EQ(one.marker_ids.size(), 4u);
+  expect_pose_near(one.pose, cfg, "markers, 1 frame:");
+  const auto three = calibrate_table_pose_markers(frames, layout_of(cfg), intrinsics_of(cfg), 1.0);
+  EXPECT_EQ(three.points, 48);
+  expect_pose_near(three.pose, cfg, "markers, 3 frames:");
+}
+
+TEST(Calibration, TablePoseFromMeasuredCorners) {
+  const auto cfg = sim_camera();
+  cm::CameraModel camera(cfg);
+  // The four inner rim corners and the goal posts, "measured" in the image with 0.3 px noise.
+  std::vector<cv::Point3d> pts{{-0.974, -0.519, 0}, {0.974, -0.519, 0}, {0.974, 0.519, 0}, {-0.974, 0.519, 0},
+                               {-0.974, -0.125, 0}, {-0.974, 0.125, 0}, {0.974, -0.125, 0}, {0.974, 0.125, 0}};
+  auto px = camera.project(pts);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 0.3);
+  for (auto& p : px) p += cv::Point2d(n(rng), n(rng));
+  const auto r = calibrate_table_pose_points(pts, px, intrinsics_of(cfg), 1.0);
+  std::printf("measured corners: %d points, RMS %.3f px\n", r.points, r.rms_px);
+  expect_pose_near(r.pose, cfg, "measured corners:");
+}
+
+TEST(Calibration, APoseThatDoesNotFitIsRefusedWithAClearMessage) {
+  const auto cfg = sim_camera();
+  cm::CameraModel camera(cfg);
+  cv::Mat img;
+  camera.render(cm::SceneState{}, 0, img);
+  // The layout says marker 1 sits 6 cm from where it really is.
+  MarkerLayout wrong = layout_of(cfg);
+  wrong.markers[1].center[0] -= 0.06;
+  try {
+    calibrate_table_pose_markers({img}, wrong, intrinsics_of(cfg), 1.0);
+    FAIL() << "a wrong marker layout was accepted";
+  } catch (const CalibrationError& e) {
+    const std::string what = e.what();
+    std::printf("refused: %s\n", what.c_str());
+    EXPECT_NE(what.find("refused"), std::string::npos);
+    EXPECT_NE(what.find("exceeds the bound of 1.000 px"), std::string::npos);
+  }
+  // Too few markers in view.
+  cv::Mat half = img.clone();
+  half(cv::Rect(0, 0, 640, 480)).setTo(cv::Scalar(128, 128, 128));
+  EXPECT_THROW(calibrate_table_pose_markers({half}, layout_of(cfg), intrinsics_of(cfg)), CalibrationError);
+  // Correspondences that cannot fit one pose.
+  std::vector<cv::Point3d> pts{{-0.9, -0.5, 0}, {0.9, -0.5, 0}, {0.9, 0.5, 0}, {-0.9, 0.5, 0}, {0, 0, 0}};
+  auto px = camera.project(pts);
+  px[4] += cv::Point2d(25, -20);
+  EXPECT_THROW(calibrate_table_pose_points(pts, px, intrinsics_of(cfg), 1.0), CalibrationError);
+  EXPECT_THROW(calibrate_table_pose_points({pts.begin(), pts.begin() + 3}, {px.begin(), px.begin() + 3},
+                                           intrinsics_of(cfg)),
+               CalibrationError);
+}
+
+// A synthetic chessboard view through a distorted pinhole camera: every pixel's ray (undistorted
+// point by point) meets the board plane; 3x3 supersampling anti-aliases the edges.
+cv::Mat render_chessboard(const Intrinsics& in, const cv::Vec3d& rvec, const cv::Vec3d& tvec, int sq_x, int sq_y,
+                          double square) {
+  constexpr int kS = 3;
+  // The rays of every sub-pixel, computed once (same intrinsics for every view).
+  static std::vector<cv::Point2d> norm;
+  if (norm.empty()) {
+    std::vector<cv::Point2d> px;
+    px.reserve(static_cast<std::size_t>(in.width * in.height * kS * kS));
+    for (int v = 0; v < in.height; ++v)
+      for (int u = 0; u < in.width; ++u)
+        for (int a = 0; a < kS; ++a)
+          for (int b = 0; b < kS; ++b) px.emplace_back(u + (b + 0.5) / kS - 0.5, v + (a + 0.5) / kS - 0.5);
+    cv::undistortPoints(px, norm, cv::Mat(in.camera_matrix()), in.distortion_mat(), cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 40, 1e-12));
+  }
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  const cv::Vec3d n(R(0, 2), R(1, 2), R(2, 2));
+  cv::Mat img(in.height, in.width, CV_8U);
+  std::size_t i = 0;
+  for (int v = 0; v < in.height; ++v)
+    for (int u = 0; u < in.width; ++u) {
+      double sum = 0;
+      for (int k = 0; k < kS * kS; ++k, ++i) {
+        const cv::Vec3d d(norm[i].x, norm[i].y, 1.0);
+        const double s = n.dot(tvec) / n.dot(d);
+        const cv::Vec3d b = R.t() * (s * d - tvec);
+        // The board: sq_x x sq_y squares starting black at the origin, a white margin of one square.
+        const int cx = static_cast<int>(std::floor(b[0] / square)), cy = static_cast<int>(std::floor(b[1] / square));
+        double colour = 200;
+        if (cx >= -1 && cy >= -1 && cx <= sq_x - 2 && cy <= sq_y - 2) colour = ((cx + cy) & 1) ? 200 : 30;
+        else if (cx < -2 || cy < -2 || cx > sq_x - 1 || cy > sq_y - 1) colour = 110;
+        sum += colour;
+      }
+      img.at<std::uint8_t>(v, u) = cv::saturate_cast<std::uint8_t>(sum / (kS * kS));
+    }
+  return img;
+}
+
+TEST(Calibration, IntrinsicsFromChessboardViews) {
+  const auto cfg = sim_camera();
+  const Intrinsics truth = intrinsics_of(cfg);
+  BoardConfig board;
+  board.squares_x = 9;
+  board.squares_y = 7;
+  board.square_size = 0.04;
+  // Inner corners run from (0, 0) to (7, 5) squares; views tilted around the board's centre.
+  std::vector<cv::Mat> views;
+  const double bx = 0.5 * 7 * 0.04, by = 0.5 * 5 * 0.04;
+  const std::vector<std::array<double, 5>> poses{  // rx, ry, rz, centre offset x, y [m]
+      {0.0, 0.0, 0.0, 0.0, 0.0},     {0.45, 0.0, 0.1, -0.1, 0.05}, {-0.45, 0.1, -0.1, 0.1, -0.05},
+      {0.0, 0.5, 0.2, 0.12, 0.08},   {0.1, -0.5, -0.2, -0.12, -0.08}, {0.35, 0.35, 0.5, 0.0, 0.1},
+      {-0.35, -0.3, -0.4, 0.05, -0.1}, {0.2, -0.25, 1.2, -0.15, 0.1},
+      // Towards the image corners, where the distortion is strongest.
+      {0.3, 0.2, 0.0, 0.2, 0.15},    {-0.3, 0.2, 0.1, -0.2, 0.15}, {0.3, -0.2, -0.1, 0.2, -0.15},
+      {-0.3, -0.2, 0.0, -0.2, -0.15}};
+  for (const auto& p : poses) {
+    cv::Matx33d R;
+    cv::Rodrigues(cv::Vec3d(p[0], p[1], p[2]), R);
+    const cv::Vec3d centre(p[3], p[4], 0.75);
+    const cv::Vec3d t = centre - R * cv::Vec3d(bx, by, 0.0);
+    views.push_back(render_chessboard(truth, cv::Vec3d(p[0], p[1], p[2]), t, board.squares_x, board.squares_y,
+                                      board.square_size));
+  }
+  const auto r = calibrate_intrinsics(views, board, 0.5);
+  const auto& in = r.intrinsics;
+  std::printf("intrinsics from %d views (%d corners): RMS %.3f px; fx %.2f [%.2f] fy %.2f [%.2f] cx %.2f [%.2f] "
+              "cy %.2f [%.2f] k1 %.4f [%.4f] k2 %.4f [%.4f]\n",
+              r.views_used, r.points_used, r.rms_px, in.fx, truth.fx, in.fy, truth.fy, in.cx, truth.cx, in.cy,
+              truth.cy, in.distortion[0], truth.distortion[0], in.distortion[1], truth.distortion[1]);
+  EXPECT_EQ(r.views_used, static_cast<int>(poses.size()));
+  EXPECT_LT(r.rms_px, 0.2);
+  EXPECT_NEAR(in.fx, truth.fx, 0.01 * truth.fx);
+  EXPECT_NEAR(in.fy, truth.fy, 0.01 * truth.fy);
+  EXPECT_NEAR(in.cx, truth.cx, 3.0);
+  EXPECT_NEAR(in.cy, truth.cy, 3.0);
+  EXPECT_NEAR(in.distortion[0], truth.distortion[0], 0.02);
+  // Projections with the recovered intrinsics agree over the image (what matters for tracking).
+  std::vector<cv::Point3d> rays;
+  for (double x = -0.5; x <= 0.5; x += 0.1)
+    for (double y = -0.38; y <= 0.38; y += 0.095) rays.emplace_back(x, y, 1.0);
+  std::vector<cv::Point2d> a, b;
+  const cv::Vec3d zero(0, 0, 0);
+  cv::projectPoints(rays, zero, zero, cv::Mat(truth.camera_matrix()), truth.distortion_mat(), a);
+  cv::projectPoints(rays, zero, zero, cv::Mat(in.camera_matrix()), in.distortion_mat(), b);
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::hypot(a[i].x - b[i].x, a[i].y - b[i].y));
+  std::printf("largest projection difference over the image: %.3f px\n", worst);
+  EXPECT_LT(worst, 1.0);
+  // A bound the data cannot meet is refused, and too few views are refused.
+  try {
+    calibrate_intrinsics(views, board, 0.05);
+    FAIL() << "an RMS above the bound was accepted";
+  } catch (const CalibrationError& e) {
+    std::printf("refused: %s\n", e.what());
+    EXPECT_NE(std::string(e.what()).find("exceeds the bound"), std::string::npos);
+  }
+  EXPECT_THROW(calibrate_intrinsics({views[0], views[1]}, board, 1.0), CalibrationError);
+}
+
+TEST(Calibration, FileRoundTripAndErrors) {
+  const auto cfg = sim_camera();
+  Calibration c;
+  c.intrinsics = intrinsics_of(cfg);
+  c.table_pose = TablePose::from_camera_position_rpy(cfg.position, cfg.rpy);
+  c.pose_rms_px = 0.123;
+  c.pose_points = 16;
+  c.method = "markers";
+  const std::string path = std::filesystem::temp_directory_path() / "vision_calibration_roundtrip.yaml";
+  save_calibration(path, c);
+  const Calibration back = load_calibration(path);
+  EXPECT_EQ(back.method, "markers");
+  EXPECT_EQ(back.intrinsics.width, 640);
+  EXPECT_DOUBLE_EQ(back.intrinsics.fy, cfg.fy);
+  EXPECT_DOUBLE_EQ(back.intrinsics.distortion[2], cfg.distortion[2]);
+  ASSERT_TRUE(back.table_pose.has_value());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(back.table_pose->rvec[static_cast<std::size_t>(i)], c.table_pose->rvec[static_cast<std::size_t>(i)]);
+    EXPECT_DOUBLE_EQ(back.table_pose->tvec[static_cast<std::size_t>(i)], c.table_pose->tvec[static_cast<std::size_t>(i)]);
+    EXPECT_NEAR(back.table_pose->camera_position()[i], cfg.position[static_cast<std::size_t>(i)], 1e-12);
+  }
+  std::filesystem::remove(path);
+  // Without a pose (to be found from the markers at start); unknown keys name the file and key.
+  const auto no_pose = config::load_config_string<Calibration>(
+      "intrinsics: {width: 640, height: 480, fx: 530, fy: 531, cx: 320, cy: 240}\n", "cal.yaml");
+  EXPECT_FALSE(no_pose.table_pose.has_value());
+  try {
+    config::load_config_string<Calibration>(
+        "intrinsics: {width: 640, height: 480, fx: 530, fy: 531, cx: 320, cy: 240, fz: 1}\n", "cal.yaml");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("cal.yaml"), std::string::npos);
+    EXPECT_EQ(e.key(), "intrinsics.fz");
+  }
+}
+
+}  // namespace
+}  // namespace airhockey::vision
