@@ -1,0 +1,58 @@
+#pragma once
+// Two small pieces of the simulator service that the libraries leave to it (no DDS):
+//  - the referee event published with the ground truth: the first of goal, own goal, puck off
+//    the table, or puck returned from the far side, latched until the next episode starts;
+//  - the emulated PA10 gripper position, which the PA10 emulator does not model: a straight-line
+//    motion through the phases (home -> above the pick -> down and up -> above the place ->
+//    down and up -> home), by the phase progress.
+// Frames and units: table frame, metres, m/s.
+#include <array>
+
+#include "pa10/pa10.hpp"
+#include "physics/simulation.hpp"
+#include "sim_service_config.hpp"
+
+namespace airhockey::simulator {
+
+enum class Referee { kNone, kGoalOpponent, kGoalOwn, kOffTable, kReturned };
+const char* to_string(Referee r);
+
+class RefereeTracker {
+ public:
+  /// "Returned": the puck, on the table and not held, is in the far half (x > 0) moving back
+  /// towards the robot faster than this [m/s] (a drifting resting puck is not a return).
+  static constexpr double kReturnSpeed = 0.05;
+
+  /// The latched event after this ground truth (the first event since clear()).
+  Referee update(const physics::GroundTruth& truth);
+  Referee event() const { return event_; }
+  void clear() { event_ = Referee::kNone; }
+
+ private:
+  Referee event_ = Referee::kNone;
+};
+
+/// The puck lies inside the rims and the PA10 does not hold it.
+bool puck_on_table(const physics::GroundTruth& truth, const physics::TableGeometry& table = {});
+
+class GripperTrack {
+ public:
+  using Vec3 = std::array<double, 3>;
+  explicit GripperTrack(const Pa10ServiceConfig& config);
+
+  /// A pick-and-place command the PA10 accepted: its positions become the targets.
+  void on_accepted(const pa10::Command& command);
+  /// The gripper position for the PA10's current state.
+  Vec3 update(const pa10::State& state);
+  const Vec3& position() const { return position_; }
+
+ private:
+  Pa10ServiceConfig config_;
+  double pick_x_ = 0.0, pick_y_ = 0.0, place_x_ = 0.0, place_y_ = 0.0;
+  Vec3 position_;
+  Vec3 origin_;  // where the current phase started
+  pa10::Phase phase_ = pa10::Phase::kIdle;
+  std::int64_t phase_start_ns_ = 0;
+};
+
+}  // namespace airhockey::simulator

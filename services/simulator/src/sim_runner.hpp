@@ -1,0 +1,204 @@
+#pragma once
+// The simulator service's loop, without DDS: one physics thread owns the physics::Simulation,
+// feeds it the commands posted from other threads, steps it under the configured clock and hands
+// what it produces to an Outputs sink (the DDS adapter publishes it) and camera frames to a
+// FrameQueue (published from a thread of their own, so that 900 KB frames never stall physics).
+//
+// Clock modes (simulated time is the Simulation's; wall time is CLOCK_MONOTONIC):
+//  - real time / scaled: tick k is due at wall t0 + k * 1 ms / time_scale. The loop computes one
+//    tick ahead: it sleeps to the absolute deadline of the state it already computed (no drift),
+//    publishes it, applies the commands received meanwhile, and computes the next one. Falling
+//    more than max_lag behind (a stalled machine) starts a new time base instead of a burst.
+//  - lock-step: each joint velocity command received advances exactly one control period
+//    (20 ticks, published as 20 joint states 1 ms apart and one ground truth at its end). A
+//    command only advances the clock if its stamp is newer than the last one that did (one
+//    period per period of the sender; repeats are counted as duplicates). No command within the
+//    timeout: advance one period anyway, or hold (config). While waiting, the newest joint state
+//    and ground truth are published again every republish period (same stamps, so a late joiner
+//    can start the exchange). Frames are never dropped in lock-step (the loop waits for the
+//    frame publisher), so a lock-step run is reproducible.
+//
+// Published: a joint state every tick; a ground truth every control period (with the latched
+// referee event); the PA10 state on every change and every state period; camera frames as the
+// Simulation delivers them. Stamps are the Simulation's clock (ns since reset).
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <vector>
+
+#include "camera_model/camera_model.hpp"
+#include "physics/simulation.hpp"
+#include "sim_events.hpp"
+#include "sim_service_config.hpp"
+
+namespace airhockey::simulator {
+
+struct GroundTruthSample {
+  physics::GroundTruth truth;
+  Referee event = Referee::kNone;
+  bool puck_on_table = true;
+};
+
+struct Pa10Sample {
+  std::int64_t stamp_ns = 0;
+  pa10::State state;
+  std::array<double, 3> gripper{};  ///< emulated gripper position, table frame [m]
+};
+
+/// Where the loop's products go (called on the physics thread only).
+class Outputs {
+ public:
+  virtual ~Outputs() = default;
+  virtual void joint_state(const physics::JointStateSample& sample) = 0;
+  virtual void ground_truth(const GroundTruthSample& sample) = 0;
+  virtual void pa10_state(const Pa10Sample& sample) = 0;
+};
+
+/// Camera frames from the physics thread to the publisher thread. Buffers are recycled: push()
+/// and pop() swap frames in and out, so that no frame is allocated after the first few.
+class FrameQueue {
+ public:
+  explicit FrameQueue(std::size_t depth);
+  /// Moves `frame` in (leaving a recycled buffer in it). When full: wait == false drops the
+  /// oldest queued frame (counted); wait == true blocks until there is room or close().
+  /// False if the queue is closed.
+  bool push(camera_model::CameraFrame& frame, bool wait);
+  /// Moves the oldest frame into `out`; false on timeout or when closed and empty.
+  bool pop(camera_model::CameraFrame& out, std::chrono::milliseconds timeout);
+  void close();
+  std::uint64_t dropped() const { return dropped_.load(); }
+
+ private:
+  std::size_t depth_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<camera_model::CameraFrame> queue_;
+  std::vector<camera_model::CameraFrame> spares_;
+  bool closed_ = false;
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+struct RunnerConfig {
+  ClockMode mode = ClockMode::kRealTime;
+  double time_scale = 1.0;
+  std::int64_t lock_step_timeout_ns = 200'000'000;
+  TimeoutAction on_timeout = TimeoutAction::kAdvance;
+  std::int64_t republish_ns = 250'000'000;  ///< 0: never
+  std::int64_t max_lag_ns = 50'000'000;
+  int realtime_priority = 0;
+  Pa10ServiceConfig pa10;
+};
+/// From the service config (validated there).
+RunnerConfig make_runner_config(const SimulatorServiceConfig& c);
+
+/// Counters shown in the heartbeat (written by the physics thread, read by anyone).
+struct RunnerStats {
+  std::atomic<std::uint64_t> ticks{0};
+  std::atomic<std::int64_t> sim_time_ns{0};
+  std::atomic<std::uint64_t> commands_accepted{0};
+  std::atomic<std::uint64_t> rejected_period{0};     ///< period_s is not the control period
+  std::atomic<std::uint64_t> rejected_future{0};     ///< stamped after now + one control period
+  std::atomic<std::uint64_t> rejected_stale{0};      ///< older than the newest (driver)
+  std::atomic<std::uint64_t> rejected_nonfinite{0};
+  std::atomic<std::uint64_t> lock_step_duplicates{0};  ///< lock-step: stamp not newer, no advance
+  std::atomic<std::uint64_t> lock_step_timeouts{0};    ///< periods advanced without a command
+  std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
+  std::atomic<std::uint64_t> episode_starts{0};
+  std::atomic<std::uint64_t> frames{0};               ///< frames handed to the publisher
+  std::atomic<std::uint64_t> deadline_misses{0};      ///< woke more than one tick late
+  std::atomic<std::uint64_t> resyncs{0};              ///< new time base after a stall
+  std::uint64_t rejected() const {
+    return rejected_period + rejected_future + rejected_stale + rejected_nonfinite;
+  }
+};
+
+/// Spacing of consecutive joint-state publications in wall time (real time / scaled).
+struct TimingReport {
+  std::uint64_t samples = 0;
+  double median_us = 0.0, p99_us = 0.0, max_us = 0.0;
+  double max_wake_lag_us = 0.0;  ///< latest wake-up after a deadline
+};
+
+class Runner {
+ public:
+  /// `frames` may be null (camera off). The Simulation must outlive the Runner and is used only
+  /// by the thread that calls run() / lock_step_cycle().
+  Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs, FrameQueue* frames);
+
+  // Inputs, from any thread (DDS callbacks). Checked and applied on the physics thread.
+  void post_joint_velocity(const physics::JointArray& qd, std::int64_t stamp_ns, double period_s);
+  void post_pa10(const pa10::Command& command);
+  void post_episode_start(std::uint64_t episode_id);
+  /// Makes run() return (from any thread).
+  void stop();
+
+  /// The physics thread: publishes the initial state, then runs the configured mode until stop().
+  void run();
+
+  // Building blocks of run(), for tests (physics thread only).
+  void publish_initial();
+  /// Lock-step: waits up to timeout_ns (wall) for a command; true if one control period was
+  /// advanced (by a command, or by the timeout with on_timeout = advance).
+  bool lock_step_cycle(std::int64_t timeout_ns);
+
+  const RunnerStats& stats() const { return stats_; }
+  /// Period statistics since the last call (any thread).
+  TimingReport take_timing();
+  std::int64_t control_period_ns() const { return control_period_ns_; }
+
+ private:
+  struct Input {
+    enum class Kind { kJointVelocity, kPa10, kEpisodeStart } kind;
+    physics::JointArray qd{};
+    std::int64_t stamp_ns = 0;
+    double period_s = 0.0;
+    pa10::Command pa10{};
+    std::uint64_t episode_id = 0;
+  };
+  void push_input(const Input& in);
+  /// Applies one input; true if it is a joint velocity command that was accepted.
+  bool apply(const Input& in);
+  void run_timed();
+  void advance_period();
+  void step_and_publish(bool wait_for_frames);
+  void publish_tick(bool wait_for_frames);
+  void publish_truth();
+  void publish_pa10(bool force);
+  void record_period(std::int64_t wake_ns, std::int64_t deadline_ns);
+
+  physics::Simulation& sim_;
+  RunnerConfig config_;
+  Outputs& outputs_;
+  FrameQueue* frames_;
+  std::int64_t tick_ns_ = 1'000'000;
+  std::int64_t control_period_ns_ = 20'000'000;
+  int ticks_per_period_ = 20;
+
+  std::mutex input_mutex_;
+  std::condition_variable input_cv_;
+  std::deque<Input> inputs_;
+  std::atomic<bool> stop_{false};
+
+  RefereeTracker referee_;
+  GripperTrack gripper_;
+  pa10::State last_pa10_;
+  std::int64_t next_pa10_ns_ = 0;
+  std::int64_t pa10_period_ns_ = 50'000'000;
+  std::int64_t last_advance_stamp_ns_ = -1;
+  camera_model::CameraFrame frame_;
+  RunnerStats stats_;
+
+  // Timing: period histogram in 10 us bins up to 20 ms (physics thread writes, take_timing reads).
+  static constexpr std::size_t kBins = 2000;
+  static constexpr std::int64_t kBinNs = 10'000;
+  std::mutex timing_mutex_;
+  std::vector<std::uint32_t> period_bins_ = std::vector<std::uint32_t>(kBins + 1, 0);
+  std::uint64_t period_samples_ = 0;
+  std::int64_t period_max_ns_ = 0, wake_lag_max_ns_ = 0;
+  std::int64_t last_wake_ns_ = -1;
+};
+
+}  // namespace airhockey::simulator

@@ -1,0 +1,96 @@
+#pragma once
+// The simulator service's own configuration (configs/sim/service.yaml): which profile, which
+// clock mode, camera on/off, the initial puck position, and the few numbers the DDS shell needs.
+// The physics, driver, camera and PA10 files it points to are the libraries' own
+// (configs/sim/<profile>.yaml, driver.yaml, camera.yaml, pa10.yaml).
+//
+// Units: seconds, metres; positions in the TABLE frame (origin at the table centre, x towards
+// the opponent, z up, surface z = 0).
+#include <array>
+#include <optional>
+#include <string>
+
+#include "physics/simulation.hpp"
+
+namespace airhockey::config {
+class Node;
+}
+
+namespace airhockey::simulator {
+
+/// How simulated time relates to wall time.
+enum class ClockMode {
+  kRealTime,  ///< one simulated second per wall second
+  kScaled,    ///< time_scale simulated seconds per wall second (2.0: twice as fast)
+  kLockStep,  ///< one control period (20 ticks) per joint velocity command received
+};
+const char* to_string(ClockMode mode);
+/// "real_time" | "scaled" | "lock_step"; throws std::invalid_argument otherwise.
+ClockMode parse_clock_mode(const std::string& text);
+
+/// What lock-step does when no command comes within the timeout.
+enum class TimeoutAction {
+  kAdvance,  ///< advance one control period anyway (the driver safe-stops without commands)
+  kHold,     ///< keep waiting: the clock only moves with commands
+};
+
+struct ClockConfig {
+  std::string mode = "real_time";      ///< real_time | scaled | lock_step
+  double time_scale = 1.0;             ///< scaled: simulated s per wall s; must be 1 for real_time
+  /// lock_step: wall time to wait for a command before on_timeout applies [s].
+  double lock_step_timeout_s = 0.2;
+  std::string lock_step_on_timeout = "advance";  ///< advance | hold
+  /// lock_step: while waiting, the newest joint state and ground truth are published again
+  /// this often (same stamps), so that a late joiner can start the exchange [s]; 0: never.
+  double lock_step_republish_s = 0.25;
+  /// real_time / scaled: when the loop falls further behind its deadlines than this (a stalled
+  /// machine) it starts a new time base instead of running a burst to catch up [s].
+  double max_lag_s = 0.05;
+  /// SCHED_FIFO priority of the physics thread (1..99); 0: normal scheduling. Needs
+  /// CAP_SYS_NICE; without it a warning is logged and the thread runs normally.
+  int realtime_priority = 0;
+};
+
+struct CameraServiceConfig {
+  bool enabled = true;               ///< false: no frames are rendered or published
+  std::string camera_id = "sim_camera";  ///< key of the published frames
+  /// Frames waiting for the publisher thread. Real time: the oldest is dropped when full
+  /// (physics never waits); lock-step: the physics thread waits (every frame is published).
+  int queue_depth = 2;
+};
+
+struct Pa10ServiceConfig {
+  double state_period_s = 0.05;  ///< state published this often (simulated time) and on every change
+  /// Where the emulated gripper waits, outside the table (table frame) [m].
+  std::array<double, 3> home_position{0.0, 0.9, 0.45};
+  double transit_height = 0.15;  ///< gripper height while moving above the table [m]
+  double grip_height = 0.01;     ///< gripper height at the puck (its top face) [m]
+};
+
+struct SimulatorServiceConfig {
+  std::optional<int> domain_id;
+  std::string profile = "nominal";   ///< nominal | real_world: <config_dir>/<profile>.yaml
+  /// Folder with the profile, driver.yaml, camera.yaml and pa10.yaml; relative to the folder
+  /// of this config file. Empty: the source tree's configs/sim.
+  std::string config_dir;
+  ClockConfig clock;
+  CameraServiceConfig camera;
+  Pa10ServiceConfig pa10;
+  std::array<double, 2> initial_puck{-0.5, 0.0};  ///< puck at rest here at start (table frame) [m]
+  double report_period_s = 10.0;     ///< timing statistics logged this often (wall time)
+
+  std::string file_dir;  ///< folder of the loaded file (set by read_config, not a key)
+};
+
+void read_config(config::Node& n, ClockConfig& c);
+void read_config(config::Node& n, CameraServiceConfig& c);
+void read_config(config::Node& n, Pa10ServiceConfig& c);
+void read_config(config::Node& n, SimulatorServiceConfig& c);
+
+/// The folder of the simulation files, config_dir resolved.
+std::string resolve_config_dir(const SimulatorServiceConfig& c);
+/// Loads the four library files for c.profile and applies camera.enabled. Throws
+/// config::ConfigError (file and key) or std::invalid_argument.
+physics::SimulationConfig load_simulation_config(const SimulatorServiceConfig& c);
+
+}  // namespace airhockey::simulator

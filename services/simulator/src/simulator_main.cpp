@@ -1,0 +1,181 @@
+// airhockey-simulator: the stand-in for the lab's hardware. A thin DDS shell around
+// physics::Simulation (MuJoCo iiwa, table, puck, driver, camera, PA10) driven by the Runner
+// (sim_runner.hpp: clock modes, command checks, what is published when).
+//
+//   airhockey-simulator --config configs/sim/service.yaml [--profile nominal|real_world]
+//                       [--clock real_time|scaled|lock_step] [--time-scale X] [common options]
+//
+// Publishes joint states (1 kHz of simulated time), camera frames (camera rate), the PA10 state
+// (latched, on change and every 50 ms) and the ground truth (every control period, with the
+// referee event), all stamped with the simulation clock. Subscribes to the joint velocity command,
+// the PA10 command and the episode control (START clears the referee). Every received message is
+// validated by the DDS layer and checked again by the Runner; rejections are counted and shown in
+// the heartbeat (DEGRADED while any were rejected).
+#include <cstdio>
+#include <thread>
+
+#include "dds/service.hpp"
+#include "runtime/time.hpp"
+#include "sim_messages.hpp"
+
+namespace airhockey::simulator {
+namespace {
+
+std::string cli_profile;
+std::string cli_clock;
+double cli_time_scale = 0.0;
+
+/// The Runner's products onto DDS (physics thread only; each writer has one user).
+class DdsOutputs : public Outputs {
+ public:
+  explicit DdsOutputs(dds::Participant& p)
+      : joint_(p.create_writer(dds::topics::kJointState)),
+        truth_(p.create_writer(dds::topics::kGroundTruth)),
+        pa10_(p.create_writer(dds::topics::kPa10State)) {}
+  void joint_state(const physics::JointStateSample& s) override {
+    to_msg(s, joint_msg_);
+    joint_->write(joint_msg_);
+  }
+  void ground_truth(const GroundTruthSample& s) override {
+    to_msg(s, truth_msg_);
+    truth_->write(truth_msg_);
+  }
+  void pa10_state(const Pa10Sample& s) override {
+    to_msg(s, pa10_msg_);
+    pa10_->write(pa10_msg_);
+  }
+
+ private:
+  std::unique_ptr<dds::Writer<msgs::JointState>> joint_;
+  std::unique_ptr<dds::Writer<msgs::GroundTruth>> truth_;
+  std::unique_ptr<dds::Writer<msgs::Pa10State>> pa10_;
+  msgs::JointState joint_msg_;
+  msgs::GroundTruth truth_msg_;
+  msgs::Pa10State pa10_msg_;
+};
+
+int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
+  SimulatorServiceConfig cfg = file_config;
+  if (!cli_profile.empty()) cfg.profile = cli_profile;
+  if (!cli_clock.empty()) cfg.clock.mode = cli_clock;
+  if (cli_time_scale > 0.0) cfg.clock.time_scale = cli_time_scale;
+  RunnerConfig runner_config;
+  physics::SimulationConfig sim_config;
+  try {
+    runner_config = make_runner_config(cfg);
+    if (runner_config.mode == ClockMode::kRealTime && cfg.clock.time_scale != 1.0)
+      throw std::invalid_argument("--time-scale applies to the scaled clock only");
+    sim_config = load_simulation_config(cfg);
+  } catch (const std::exception& e) {
+    spdlog::critical("configuration error: {}", e.what());
+    return 2;
+  }
+  physics::Simulation sim(sim_config);
+  sim.reset(cfg.initial_puck[0], cfg.initial_puck[1]);
+
+  DdsOutputs outputs(ctx.participant);
+  FrameQueue frames(static_cast<std::size_t>(cfg.camera.queue_depth));
+  std::unique_ptr<dds::Writer<msgs::CameraFrame>> frame_writer;
+  if (cfg.camera.enabled) frame_writer = ctx.participant.create_writer(dds::topics::kCameraFrame);
+  Runner runner(sim, runner_config, outputs, cfg.camera.enabled ? &frames : nullptr);
+
+  auto command_reader = ctx.participant.create_reader(dds::topics::kJointVelocityCommand,
+      [&](const msgs::JointVelocityCommand& m) {
+        runner.post_joint_velocity(m.velocity_rad_s(), m.header().stamp_ns(), m.period_s());
+      });
+  auto pa10_reader = ctx.participant.create_reader(dds::topics::kPa10Command,
+      [&](const msgs::Pa10Command& m) { runner.post_pa10(from_msg(m)); });
+  auto episode_reader = ctx.participant.create_reader(dds::topics::kEpisodeControl,
+      [&](const msgs::EpisodeControl& m) {
+        if (m.command() == msgs::EPISODE_START) runner.post_episode_start(m.episode_id());
+      });
+
+  spdlog::info("simulator: profile {}, clock {} (time scale {:.3g}), camera {}, puck at ({:.3f}, {:.3f}), config {}",
+               cfg.profile, to_string(runner_config.mode), runner_config.time_scale,
+               cfg.camera.enabled ? cfg.camera.camera_id : std::string("off"), cfg.initial_puck[0],
+               cfg.initial_puck[1], resolve_config_dir(cfg));
+
+  // Frames leave from their own thread: a 900 KB write never delays a physics tick.
+  std::atomic<bool> frames_done{false};
+  std::thread frame_thread([&] {
+    msgs::CameraFrame msg;
+    camera_model::CameraFrame frame;
+    while (!frames_done) {
+      if (!frames.pop(frame, std::chrono::milliseconds(100))) continue;
+      frame_to_msg(frame, cfg.camera.camera_id, msg);
+      frame_writer->write(msg);
+      frame_from_msg(msg, frame);
+    }
+  });
+  std::thread physics_thread([&] {
+    try {
+      runner.run();
+    } catch (const std::exception& e) {
+      spdlog::critical("physics thread failed: {}", e.what());
+      ctx.shutdown.request();
+    }
+  });
+
+  const RunnerStats& st = runner.stats();
+  std::int64_t last_wall = runtime::monotonic_ns(), last_sim = st.sim_time_ns.load();
+  std::int64_t next_report = last_wall + runtime::s_to_ns(cfg.report_period_s);
+  TimingReport timing;
+  while (!ctx.shutdown.wait_for(std::chrono::seconds(1))) {
+    const std::int64_t wall = runtime::monotonic_ns(), simt = st.sim_time_ns.load();
+    const double scale = static_cast<double>(simt - last_sim) / static_cast<double>(std::max<std::int64_t>(wall - last_wall, 1));
+    last_wall = wall;
+    last_sim = simt;
+    const TimingReport t = runner.take_timing();
+    if (t.samples > 0) timing = t;
+    const std::uint64_t dds_rejected = command_reader->counters().rejected + pa10_reader->counters().rejected +
+                                       episode_reader->counters().rejected;
+    const std::uint64_t rejected = st.rejected() + dds_rejected + sim.driver_status().commands_rejected;
+    char detail[256];
+    std::snprintf(detail, sizeof(detail),
+                  "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu "
+                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu",
+                  to_string(runner_config.mode), cfg.profile.c_str(), runtime::ns_to_s(simt), scale,
+                  static_cast<unsigned long long>(st.commands_accepted.load()),
+                  static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(dds_rejected),
+                  static_cast<unsigned long long>(st.rejected_period.load()),
+                  static_cast<unsigned long long>(st.rejected_future.load()),
+                  static_cast<unsigned long long>(st.rejected_stale.load() + sim.driver_status().commands_rejected),
+                  static_cast<unsigned long long>(st.lock_step_duplicates.load()),
+                  static_cast<unsigned long long>(st.lock_step_timeouts.load()),
+                  static_cast<unsigned long long>(st.pa10_accepted.load()),
+                  static_cast<unsigned long long>(st.pa10_refused.load()),
+                  static_cast<unsigned long long>(st.frames.load()), static_cast<unsigned long long>(frames.dropped()),
+                  timing.median_us, timing.p99_us, timing.max_us,
+                  static_cast<unsigned long long>(st.deadline_misses.load()));
+    ctx.heartbeat.set_state(rejected ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
+    if (wall >= next_report) {
+      next_report = wall + runtime::s_to_ns(cfg.report_period_s);
+      spdlog::info("{} | resyncs {} | wake lag max {:.0f} us", detail, st.resyncs.load(), timing.max_wake_lag_us);
+    }
+  }
+  runner.stop();
+  physics_thread.join();
+  frames_done = true;
+  frames.close();
+  frame_thread.join();
+  spdlog::info("simulator stopped at t={:.3f}s after {} ticks", runtime::ns_to_s(st.sim_time_ns.load()),
+               st.ticks.load());
+  return 0;
+}
+
+}  // namespace
+}  // namespace airhockey::simulator
+
+int main(int argc, char** argv) {
+  using namespace airhockey::simulator;
+  return airhockey::dds::run_service<SimulatorServiceConfig>(
+      "simulator", argc, argv, run,
+      [](CLI::App& app) {
+        app.add_option("--profile", cli_profile, "simulation profile (overrides the config): nominal | real_world");
+        app.add_option("--clock", cli_clock, "clock mode (overrides the config): real_time | scaled | lock_step")
+            ->check(CLI::IsMember({"real_time", "scaled", "lock_step"}));
+        app.add_option("--time-scale", cli_time_scale, "simulated seconds per wall second (scaled clock)")
+            ->check(CLI::Range(0.01, 1000.0));
+      },
+      /*config_required=*/false);
+}

@@ -1,0 +1,349 @@
+// The simulator service's loop without DDS: lock-step advances exactly one control period per
+// accepted command, every command check, timeout advance/hold, joint velocity moves the arm,
+// camera frames are never dropped in lock-step, the real-time loop's stamps, the referee events,
+// the PA10 gripper track, the frame queue, the message conversions, the service config.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "config/config.hpp"
+#include "sim_messages.hpp"
+
+namespace airhockey::simulator {
+namespace {
+
+struct Recording : Outputs {
+  std::vector<physics::JointStateSample> joints;
+  std::vector<GroundTruthSample> truths;
+  std::vector<Pa10Sample> pa10;
+  void joint_state(const physics::JointStateSample& s) override { joints.push_back(s); }
+  void ground_truth(const GroundTruthSample& s) override { truths.push_back(s); }
+  void pa10_state(const Pa10Sample& s) override { pa10.push_back(s); }
+};
+
+physics::SimulationConfig sim_config(bool camera) {
+  physics::SimulationConfig c = physics::load_default_simulation_config("nominal");
+  c.camera_enabled = camera;
+  return c;
+}
+
+RunnerConfig lock_step(TimeoutAction on_timeout) {
+  RunnerConfig r;
+  r.mode = ClockMode::kLockStep;
+  r.on_timeout = on_timeout;
+  r.lock_step_timeout_ns = 30'000'000;
+  r.republish_ns = 0;
+  return r;
+}
+
+constexpr std::int64_t kMs = 1'000'000;
+
+TEST(Runner, LockStepAdvancesOnePeriodPerAcceptedCommand) {
+  physics::Simulation sim(sim_config(false));
+  Recording out;
+  Runner runner(sim, lock_step(TimeoutAction::kHold), out, nullptr);
+  runner.publish_initial();
+  ASSERT_EQ(out.joints.size(), 1u);
+  EXPECT_EQ(out.joints[0].stamp_ns, 0);
+
+  std::int64_t t = 0;
+  for (int k = 0; k < 5; ++k) {
+    const std::size_t before = out.joints.size(), truths = out.truths.size();
+    runner.post_joint_velocity(physics::JointArray{}, t, 0.02);
+    ASSERT_TRUE(runner.lock_step_cycle(30 * kMs));
+    ASSERT_EQ(out.joints.size() - before, 20u);
+    for (std::size_t i = 0; i < 20; ++i) EXPECT_EQ(out.joints[before + i].stamp_ns, t + static_cast<std::int64_t>(i + 1) * kMs);
+    ASSERT_EQ(out.truths.size() - truths, 1u);
+    EXPECT_EQ(out.truths.back().truth.stamp_ns, t + 20 * kMs);
+    t += 20 * kMs;
+    EXPECT_EQ(sim.time_ns(), t);
+  }
+
+  // Checks: none of these advances the clock (hold on timeout).
+  const std::size_t before = out.joints.size();
+  runner.post_joint_velocity(physics::JointArray{}, t - 20 * kMs, 0.02);  // repeat of the last stamp
+  EXPECT_FALSE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(runner.stats().lock_step_duplicates.load(), 1u);
+  runner.post_joint_velocity(physics::JointArray{}, t + 1'000 * kMs, 0.02);  // another clock
+  EXPECT_FALSE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(runner.stats().rejected_future.load(), 1u);
+  runner.post_joint_velocity(physics::JointArray{}, t, 0.01);  // wrong period
+  EXPECT_FALSE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(runner.stats().rejected_period.load(), 1u);
+  physics::JointArray bad{};
+  bad[2] = std::numeric_limits<double>::quiet_NaN();
+  runner.post_joint_velocity(bad, t, 0.02);
+  EXPECT_FALSE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(runner.stats().rejected_nonfinite.load(), 1u);
+  EXPECT_EQ(out.joints.size(), before);
+  EXPECT_EQ(sim.time_ns(), t);
+  EXPECT_EQ(runner.stats().commands_accepted.load(), 5u);
+  EXPECT_EQ(runner.stats().rejected(), 3u);
+
+  // Two commands queued: two periods, one per call.
+  runner.post_joint_velocity(physics::JointArray{}, t, 0.02);
+  runner.post_joint_velocity(physics::JointArray{}, t + 10 * kMs, 0.02);
+  EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(sim.time_ns(), t + 40 * kMs);
+}
+
+TEST(Runner, LockStepTimeoutAdvancesOrHolds) {
+  physics::Simulation sim(sim_config(false));
+  Recording out;
+  Runner advance(sim, lock_step(TimeoutAction::kAdvance), out, nullptr);
+  advance.publish_initial();
+  EXPECT_TRUE(advance.lock_step_cycle(10 * kMs));
+  EXPECT_EQ(sim.time_ns(), 20 * kMs);
+  EXPECT_EQ(advance.stats().lock_step_timeouts.load(), 1u);
+
+  physics::Simulation sim2(sim_config(false));
+  Recording out2;
+  RunnerConfig hold = lock_step(TimeoutAction::kHold);
+  hold.republish_ns = 5 * kMs;
+  Runner holding(sim2, hold, out2, nullptr);
+  holding.publish_initial();
+  EXPECT_FALSE(holding.lock_step_cycle(40 * kMs));
+  EXPECT_EQ(sim2.time_ns(), 0);
+  // Republished while waiting: the same stamp again.
+  EXPECT_GT(out2.joints.size(), 2u);
+  for (const auto& j : out2.joints) EXPECT_EQ(j.stamp_ns, 0);
+}
+
+TEST(Runner, CommandedJointVelocityMovesTheArm) {
+  physics::Simulation sim(sim_config(false));
+  Recording out;
+  Runner runner(sim, lock_step(TimeoutAction::kHold), out, nullptr);
+  runner.publish_initial();
+  const auto q0 = out.truths.back().truth.robot.q;
+  physics::JointArray v{};
+  v[0] = 0.3;
+  for (int k = 0; k < 50; ++k) {
+    runner.post_joint_velocity(v, sim.time_ns(), 0.02);
+    ASSERT_TRUE(runner.lock_step_cycle(30 * kMs));
+  }
+  const auto q1 = out.truths.back().truth.robot.q;
+  const double dq0 = q1[0] - q0[0];
+  std::printf("joint 0 moved %.4f rad in 1 s at 0.3 rad/s commanded\n", dq0);
+  EXPECT_GT(dq0, 0.27);
+  EXPECT_LT(dq0, 0.31);
+  for (std::size_t j = 1; j < 7; ++j) EXPECT_LT(std::abs(q1[j] - q0[j]), 0.01) << "joint " << j;
+  EXPECT_NEAR(out.truths.back().truth.robot.qd[0], 0.3, 0.02);
+}
+
+TEST(Runner, LockStepPublishesEveryCameraFrame) {
+  physics::Simulation sim(sim_config(true));
+  Recording out;
+  FrameQueue frames(1);
+  Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, &frames);
+  std::vector<std::uint64_t> sequences;
+  std::vector<std::int64_t> stamps;
+  std::atomic<bool> done{false};
+  std::thread consumer([&] {
+    camera_model::CameraFrame f;
+    while (!done)
+      if (frames.pop(f, std::chrono::milliseconds(20))) {
+        sequences.push_back(f.sequence);
+        stamps.push_back(f.stamp_ns);
+        EXPECT_EQ(f.bgr.size(), 640u * 480u * 3u);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));  // a slow publisher
+      }
+  });
+  runner.publish_initial();
+  for (int k = 0; k < 10; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  done = true;
+  consumer.join();
+  // 200 ms at 120 Hz: exposures start every 8.33 ms; frames are due 4 ms after their start.
+  EXPECT_GE(sequences.size(), 23u);
+  EXPECT_EQ(frames.dropped(), 0u);
+  for (std::size_t i = 1; i < sequences.size(); ++i) {
+    EXPECT_EQ(sequences[i], sequences[i - 1] + 1);
+    EXPECT_NEAR(static_cast<double>(stamps[i] - stamps[i - 1]), 1e9 / 120.0, 1.0);
+  }
+}
+
+TEST(Runner, RealTimeLoopPublishesEveryTickInOrder) {
+  physics::Simulation sim(sim_config(false));
+  Recording out;
+  RunnerConfig cfg;  // real time
+  cfg.time_scale = 4.0;  // quicker test; the same loop
+  Runner runner(sim, cfg, out, nullptr);
+  std::thread t([&] { runner.run(); });
+  while (runner.stats().sim_time_ns.load() < 200 * kMs) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  runner.stop();
+  t.join();
+  ASSERT_GT(out.joints.size(), 200u);
+  for (std::size_t i = 0; i < out.joints.size(); ++i) ASSERT_EQ(out.joints[i].stamp_ns, static_cast<std::int64_t>(i) * kMs);
+  for (std::size_t i = 0; i < out.truths.size(); ++i) ASSERT_EQ(out.truths[i].truth.stamp_ns, static_cast<std::int64_t>(i) * 20 * kMs);
+  const TimingReport r = runner.take_timing();
+  std::printf("scaled x4: %llu periods, median %.1f us p99 %.1f us max %.1f us\n",
+              static_cast<unsigned long long>(r.samples), r.median_us, r.p99_us, r.max_us);
+  EXPECT_GT(r.samples, 100u);
+}
+
+TEST(Runner, PuckIsPlacedFromConfigAndPa10CommandsAreCounted) {
+  physics::Simulation sim(sim_config(false));
+  sim.reset(0.2, -0.1);
+  Recording out;
+  Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, nullptr);
+  runner.publish_initial();
+  EXPECT_DOUBLE_EQ(out.truths.back().truth.puck.x, 0.2);
+  EXPECT_DOUBLE_EQ(out.truths.back().truth.puck.y, -0.1);
+  pa10::Command c;
+  c.id = 7;
+  c.pick_x = 0.2;
+  c.pick_y = -0.1;
+  c.place_x = -0.5;
+  c.place_y = 0.1;
+  runner.post_pa10(c);
+  c.id = 8;
+  runner.post_pa10(c);  // busy: refused
+  EXPECT_TRUE(runner.lock_step_cycle(1 * kMs));
+  EXPECT_EQ(runner.stats().pa10_accepted.load(), 1u);
+  EXPECT_EQ(runner.stats().pa10_refused.load(), 1u);
+  ASSERT_FALSE(out.pa10.empty());
+  EXPECT_EQ(out.pa10.back().state.phase, pa10::Phase::kMovingToPick);
+  EXPECT_EQ(out.pa10.back().state.command_id, 7u);
+}
+
+TEST(Referee, LatchesTheFirstEventUntilCleared) {
+  RefereeTracker r;
+  physics::GroundTruth g;
+  g.puck.x = 0.5;
+  g.puck.vx = -0.01;  // drifting back slowly: not a return
+  EXPECT_EQ(r.update(g), Referee::kNone);
+  g.puck.vx = -0.5;
+  g.puck_held = true;
+  EXPECT_EQ(r.update(g), Referee::kNone);
+  g.puck_held = false;
+  EXPECT_EQ(r.update(g), Referee::kReturned);
+  g.events.outcome = physics::Outcome::kGoalHome;
+  EXPECT_EQ(r.update(g), Referee::kReturned) << "the first event stays";
+  r.clear();
+  EXPECT_EQ(r.update(g), Referee::kGoalOwn);
+  r.clear();
+  g.events.outcome = physics::Outcome::kGoalAway;
+  EXPECT_EQ(r.update(g), Referee::kGoalOpponent);
+  r.clear();
+  g.events.outcome = physics::Outcome::kOffTable;
+  EXPECT_EQ(r.update(g), Referee::kOffTable);
+  EXPECT_EQ(to_msg(Referee::kGoalOpponent), msgs::REFEREE_GOAL_OPPONENT);
+  EXPECT_EQ(to_msg(Referee::kGoalOwn), msgs::REFEREE_GOAL_OWN);
+  EXPECT_EQ(to_msg(Referee::kOffTable), msgs::REFEREE_PUCK_OFF_TABLE);
+  EXPECT_EQ(to_msg(Referee::kReturned), msgs::REFEREE_PUCK_RETURNED);
+  EXPECT_EQ(to_msg(Referee::kNone), msgs::REFEREE_NONE);
+
+  physics::GroundTruth on;
+  EXPECT_TRUE(puck_on_table(on));
+  on.puck.x = 1.2;
+  EXPECT_FALSE(puck_on_table(on));
+}
+
+TEST(Gripper, FollowsThePhases) {
+  Pa10ServiceConfig cfg;
+  GripperTrack g(cfg);
+  pa10::State s;
+  EXPECT_EQ(g.update(s), cfg.home_position);
+  pa10::Command c;
+  c.pick_x = 0.3;
+  c.pick_y = 0.1;
+  c.place_x = -0.6;
+  c.place_y = -0.2;
+  g.on_accepted(c);
+  s.phase = pa10::Phase::kMovingToPick;
+  s.phase_start_ns = 1;
+  s.phase_progress = 0.5;
+  auto p = g.update(s);
+  EXPECT_NEAR(p[0], 0.5 * (cfg.home_position[0] + 0.3), 1e-12);
+  EXPECT_NEAR(p[2], 0.5 * (cfg.home_position[2] + cfg.transit_height), 1e-12);
+  s.phase_progress = 1.0;
+  g.update(s);
+  s.phase = pa10::Phase::kPicking;
+  s.phase_start_ns = 2;
+  s.phase_progress = 0.5;
+  p = g.update(s);
+  EXPECT_NEAR(p[0], 0.3, 1e-12);
+  EXPECT_NEAR(p[2], cfg.grip_height, 1e-12);
+  s.phase = pa10::Phase::kTransporting;
+  s.phase_start_ns = 3;
+  s.phase_progress = 1.0;
+  p = g.update(s);
+  EXPECT_NEAR(p[0], -0.6, 1e-12);
+  EXPECT_NEAR(p[1], -0.2, 1e-12);
+  msgs::Pa10State m;
+  to_msg(Pa10Sample{5, s, p}, m);
+  EXPECT_EQ(m.phase(), msgs::PA10_CARRYING);
+  EXPECT_DOUBLE_EQ(m.gripper_position_m().x(), -0.6);
+  EXPECT_EQ(m.header().stamp_ns(), 5);
+}
+
+TEST(FrameQueue, DropsTheOldestOrWaits) {
+  FrameQueue q(2);
+  camera_model::CameraFrame f;
+  for (std::uint64_t i = 0; i < 3; ++i) {
+    f.sequence = i;
+    f.bgr.assign(10, static_cast<std::uint8_t>(i));
+    ASSERT_TRUE(q.push(f, false));
+  }
+  EXPECT_EQ(q.dropped(), 1u);
+  camera_model::CameraFrame out;
+  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
+  EXPECT_EQ(out.sequence, 1u);
+  EXPECT_EQ(out.bgr[0], 1);
+  f.sequence = 3;
+  ASSERT_TRUE(q.push(f, false));
+  std::atomic<bool> pushed{false};
+  std::thread t([&] {
+    camera_model::CameraFrame g;
+    g.sequence = 4;
+    q.push(g, true);  // full: waits for a pop
+    pushed = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(pushed.load());
+  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
+  t.join();
+  EXPECT_TRUE(pushed.load());
+  EXPECT_EQ(q.dropped(), 1u);
+  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
+  EXPECT_EQ(out.sequence, 3u);
+  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
+  EXPECT_EQ(out.sequence, 4u);
+  EXPECT_FALSE(q.pop(out, std::chrono::milliseconds(1)));
+}
+
+TEST(ServiceConfig, LoadsTheShippedFileAndRejectsBadValues) {
+  const std::string shipped = physics::default_config_dir() + "/service.yaml";
+  const auto c = config::load_config_file<SimulatorServiceConfig>(shipped);
+  EXPECT_EQ(c.clock.mode, "real_time");
+  EXPECT_EQ(resolve_config_dir(c), std::filesystem::path(physics::default_config_dir()).lexically_normal().string());
+  const auto sim = load_simulation_config(c);
+  EXPECT_EQ(sim.profile.name, "nominal");
+
+  const std::string bad = ::testing::TempDir() + "/sim_service_bad.yaml";
+  const auto expect_error = [&](const std::string& text, const std::string& key) {
+    std::ofstream(bad) << text;
+    try {
+      config::load_config_file<SimulatorServiceConfig>(bad);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const config::ConfigError& e) {
+      EXPECT_EQ(e.key(), key) << e.what();
+    }
+  };
+  expect_error("clock: {mode: fast}\n", "clock.mode");
+  expect_error("clock: {mode: real_time, time_scale: 2.0}\n", "clock.time_scale");
+  expect_error("clock: {mode: scaled, time_scale: 0}\n", "clock.time_scale");
+  expect_error("clock: {lock_step_on_timeout: wait}\n", "clock.lock_step_on_timeout");
+  expect_error("initial_puck: [3.0, 0.0]\n", "initial_puck[0]");
+  expect_error("camera: {queue_depth: 0}\n", "camera.queue_depth");
+  expect_error("speed: 3\n", "speed");
+  std::ofstream(bad) << "profile: nowhere\nconfig_dir: " << physics::default_config_dir() << "\n";
+  const auto missing = config::load_config_file<SimulatorServiceConfig>(bad);
+  EXPECT_THROW(load_simulation_config(missing), config::ConfigError);
+}
+
+}  // namespace
+}  // namespace airhockey::simulator
