@@ -49,6 +49,7 @@ set(AIRHOCKEY_COMPONENTS
   vision                 # puck detection and camera calibration (OpenCV)
   estimator              # puck Kalman filter and world-state assembly
   safety                 # the safety service's logic: guards, modes, ATACOM in the loop
+  hitting_task           # the air hockey hitting task environment and in-process pre-training
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
   # Components are added as their folders appear (work in progress lands folder by folder).

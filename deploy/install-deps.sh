@@ -15,6 +15,8 @@ packages=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   # physics, vision, learning (used by the simulator, vision and learner components)
   libmujoco-dev libopencv-dev libopencv-contrib-dev libtorch-dev libopenblas0-pthread
+  # the PyTorch peer of the SAC benchmark (bench/sac/peer_pytorch.py, run with /usr/bin/python3)
+  python3-torch
   # pictures of results
   gnuplot-nox
   # process tools used by the launcher tests
