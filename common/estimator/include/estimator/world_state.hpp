@@ -1,0 +1,163 @@
+#pragma once
+// The world state the learner observes, assembled from the puck filter and the joint states at
+// the control rate, with every input checked before use.
+//
+// Clock: the joint states (1 kHz, from the robot or the simulator) are the clock. "Now" is the
+// newest accepted joint-state stamp; a world state is due every control period (ticks at integer
+// multiples of the period on that clock) and is stamped with the joint state that crossed the
+// tick; the puck is predicted from its last detection to that stamp (latency compensation).
+// Inputs whose stamps lie more than future_tolerance_s ahead of now are "from the future" and
+// rejected (a joint state jumping ahead is accepted after resync_after consistent ones: a
+// restarted clock); a joint state stamped more than clock_reset_s before now means the clock owner
+// restarted (a simulator reset): the assembler starts over.
+//
+// Observation (the paper's 33 numbers, in this order, table frame, SI units):
+//   [0..2]   puck x, y, yaw             [3..5]   puck vx, vy, yaw rate
+//   [6..12]  joint positions q1..q7     [13..19] joint velocities
+//   [20..22] puck - mallet position (x, y, z; the puck point at z = puck_point_z)
+//   [23..25] puck - mallet velocity     [26..32] previous action (the learner's last, zeros at the
+//                                                start of an episode)
+// The mallet is the universal joint's centre from forward kinematics (iiwa_kinematics), moved from
+// the robot base frame to the table frame; its velocity is J(q) qd.
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "estimator/puck_filter.hpp"
+#include "iiwa_kinematics/iiwa_kinematics.hpp"
+
+namespace airhockey::config {
+class Node;
+}
+
+namespace airhockey::estimator {
+
+constexpr int kObservationSize = 33;
+constexpr int kActionSize = 7;
+using JointArray = std::array<double, kinematics::kNumJoints>;
+
+struct WorldStateConfig {
+  PuckFilterConfig filter;
+  double control_rate_hz = 50.0;
+  double puck_stale_s = 0.05;        ///< no accepted detection for this long: puck_stale
+  double joints_stale_s = 0.01;      ///< the joint state used is older than this: joints_stale
+  double future_tolerance_s = 0.005; ///< stamps ahead of now by more than this are refused
+  double clock_reset_s = 1.0;        ///< a joint state this far in the past restarts the assembler
+  int resync_after = 3;              ///< consecutive consistent future joint states re-sync the clock
+  double puck_point_z = 0.005;       ///< height of the puck point in the relative position [m]
+  double min_detection_confidence = 0.2;  ///< weaker detections are ignored
+  double table_margin = 0.1;         ///< detections further outside the rims are refused [m]
+  double joint_position_margin = 0.1;    ///< beyond the hard limits [rad]
+  double joint_velocity_factor = 1.5;    ///< times the velocity limits
+  double max_action = 100.0;         ///< |action_i| above this is refused
+};
+void read_config(config::Node& n, WorldStateConfig& c);
+
+struct JointInput {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+  std::string source;
+  JointArray q{}, qd{};
+};
+struct DetectionInput {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+  std::string source;
+  bool detected = false;
+  double x = 0, y = 0, yaw = 0;
+  bool yaw_valid = false;
+  double confidence = 0;
+};
+struct ActionInput {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t seq = 0;
+  std::string source;
+  std::uint64_t episode_id = 0;
+  std::vector<double> action;
+};
+
+enum class InputStatus {
+  kAccepted,
+  kNotDetected,     ///< a detection message without a puck (counted, not an error)
+  kNonFinite,
+  kOutOfRange,
+  kFromTheFuture,
+  kStale,           ///< older than what was already used
+  kClockReset,      ///< accepted; the assembler started over
+};
+const char* to_string(InputStatus s);
+
+struct InputCounters {
+  std::uint64_t accepted = 0, not_detected = 0, non_finite = 0, out_of_range = 0, from_future = 0, stale = 0,
+                sequence_gaps = 0, clock_resets = 0;
+  std::uint64_t rejected() const { return non_finite + out_of_range + from_future + stale; }
+};
+
+struct WorldState {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t episode_id = 0;
+  std::uint32_t step = 0;
+  PuckEstimate puck;  ///< predicted to stamp_ns
+  JointArray q{}, qd{};
+  std::array<double, 3> mallet_position{}, mallet_velocity{};  ///< table frame
+  std::array<double, kObservationSize> observation{};
+  bool puck_stale = true, puck_lost = true, joints_stale = true;
+};
+
+class WorldStateAssembler {
+ public:
+  explicit WorldStateAssembler(const WorldStateConfig& config = {});
+
+  const WorldStateConfig& config() const { return config_; }
+  InputStatus on_joint_state(const JointInput& in);
+  /// Feeds the filter; the filter's verdict (accepted, outlier, ...) in *result when given.
+  InputStatus on_detection(const DetectionInput& in, UpdateResult* result = nullptr);
+  InputStatus on_action(const ActionInput& in);
+  /// A new episode: step counter and previous action to zero.
+  void start_episode(std::uint64_t episode_id);
+
+  /// Newest accepted joint-state stamp (-1 before the first).
+  std::int64_t now_ns() const { return now_ns_; }
+  /// True when a control tick was crossed since the last assemble(); the world state is then
+  /// assembled at now_ns().
+  bool due() const;
+  /// The world state at `stamp_ns` (normally now_ns()); advances the step counter.
+  WorldState assemble(std::int64_t stamp_ns);
+  /// The puck predicted to `stamp_ns`.
+  PuckEstimate puck_at(std::int64_t stamp_ns) const { return filter_.predict(stamp_ns); }
+
+  const PuckFilter& filter() const { return filter_; }
+  const InputCounters& joint_counters() const { return joint_counters_; }
+  const InputCounters& detection_counters() const { return detection_counters_; }
+  const InputCounters& action_counters() const { return action_counters_; }
+  std::int64_t last_detection_ns() const { return last_detection_ns_; }
+
+ private:
+  void count(InputCounters& c, InputStatus s);
+  void track_sequence(InputCounters& c, const std::string& source, std::uint64_t seq);
+  void restart();
+
+  WorldStateConfig config_;
+  kinematics::IiwaKinematics kinematics_;
+  kinematics::JointLimits limits_;
+  PuckFilter filter_;
+  std::int64_t period_ns_;
+  std::int64_t now_ns_ = -1;
+  std::int64_t next_tick_ns_ = 0;
+  bool tick_pending_ = false;
+  std::optional<JointInput> joints_;
+  int future_joint_count_ = 0;
+  std::int64_t future_joint_last_ = 0;
+  std::int64_t last_detection_ns_ = -1;
+  std::array<double, kActionSize> previous_action_{};
+  std::uint64_t episode_id_ = 0;
+  std::uint32_t step_ = 0;
+  InputCounters joint_counters_, detection_counters_, action_counters_;
+  std::map<std::string, std::uint64_t> last_seq_;
+};
+
+}  // namespace airhockey::estimator

@@ -1,0 +1,193 @@
+// World-state assembly: the control rate on the joint-state clock, the 33-number observation
+// (layout, forward kinematics of the mallet against the MuJoCo model's own mallet position),
+// latency compensation of the puck, stale / lost flags, and the input checks (non-finite, range,
+// from the future, stale, sequence gaps, clock reset, wrong action size).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "estimator/world_state.hpp"
+#include "physics/simulation.hpp"
+
+namespace airhockey::estimator {
+namespace {
+
+JointInput joints(std::int64_t stamp, std::uint64_t seq, const JointArray& q = {0, 0.5, 0, -1.2, 0, 1.0, 0},
+                  const JointArray& qd = {}) {
+  JointInput in;
+  in.stamp_ns = stamp;
+  in.seq = seq;
+  in.source = "sim";
+  in.q = q;
+  in.qd = qd;
+  return in;
+}
+
+DetectionInput detection(std::int64_t stamp, std::uint64_t seq, double x, double y) {
+  DetectionInput d;
+  d.stamp_ns = stamp;
+  d.seq = seq;
+  d.source = "vision";
+  d.detected = true;
+  d.x = x;
+  d.y = y;
+  d.confidence = 0.9;
+  return d;
+}
+
+TEST(WorldState, ControlRateOnTheJointClock) {
+  WorldStateAssembler a;
+  std::vector<std::int64_t> stamps;
+  for (int ms = 3; ms <= 1002; ++ms) {
+    ASSERT_EQ(a.on_joint_state(joints(ms * 1'000'000LL, static_cast<std::uint64_t>(ms))), InputStatus::kAccepted);
+    if (a.due()) stamps.push_back(a.assemble(a.now_ns()).stamp_ns);
+  }
+  // The first joint state, then every 20 ms tick.
+  ASSERT_EQ(stamps.size(), 51u);
+  EXPECT_EQ(stamps[0], 3'000'000);
+  for (std::size_t i = 1; i < stamps.size(); ++i) EXPECT_EQ(stamps[i], static_cast<std::int64_t>(i) * 20'000'000);
+}
+
+TEST(WorldState, ObservationLayoutAndMalletFromForwardKinematics) {
+  // The physics model's mallet (MuJoCo) against the estimator's forward kinematics.
+  auto cfg = physics::load_default_simulation_config("nominal");
+  cfg.camera_enabled = false;
+  physics::Simulation sim(cfg);
+  sim.reset(-0.5, 0.1);
+  WorldStateAssembler a;
+  double worst = 0, worst_v = 0;
+  for (int k = 0; k < 400; ++k) {
+    // Sweep the arm with a slow joint velocity command.
+    if (k % 20 == 0) sim.set_joint_velocity_command({0.3 * std::sin(0.01 * k), 0.2, 0.0, -0.2, 0.0, 0.1, 0.0},
+                                                    sim.time_ns());
+    sim.step();
+    const auto& js = sim.joint_state();
+    JointInput in;
+    in.stamp_ns = js.stamp_ns;
+    in.seq = static_cast<std::uint64_t>(k + 1);
+    in.q = js.q;
+    in.qd = js.qd;
+    ASSERT_EQ(a.on_joint_state(in), InputStatus::kAccepted);
+    const auto gt = sim.ground_truth();
+    const auto w = a.assemble(js.stamp_ns);
+    for (int i = 0; i < 3; ++i) {
+      worst = std::max(worst, std::abs(w.mallet_position[static_cast<std::size_t>(i)] - gt.mallet.position[static_cast<std::size_t>(i)]));
+      worst_v = std::max(worst_v, std::abs(w.mallet_velocity[static_cast<std::size_t>(i)] - gt.mallet.velocity[static_cast<std::size_t>(i)]));
+    }
+  }
+  std::printf("mallet from forward kinematics vs MuJoCo: position %.2e m, velocity %.2e m/s\n", worst, worst_v);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(worst_v, 1e-4);
+
+  // The layout of the 33 numbers.
+  a.start_episode(7);
+  ActionInput act;
+  act.stamp_ns = a.now_ns();
+  act.episode_id = 7;
+  act.action = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
+  ASSERT_EQ(a.on_action(act), InputStatus::kAccepted);
+  ASSERT_EQ(a.on_detection(detection(a.now_ns(), 1, 0.2, -0.1)), InputStatus::kAccepted);
+  const auto w = a.assemble(a.now_ns());
+  const auto& o = w.observation;
+  EXPECT_EQ(w.episode_id, 7u);
+  EXPECT_EQ(w.step, 0u);
+  EXPECT_NEAR(o[0], 0.2, 1e-9);
+  EXPECT_NEAR(o[1], -0.1, 1e-9);
+  for (std::size_t i = 0; i < 7; ++i) {
+    EXPECT_EQ(o[6 + i], w.q[i]);
+    EXPECT_EQ(o[13 + i], w.qd[i]);
+    EXPECT_EQ(o[26 + i], act.action[i]);
+  }
+  EXPECT_NEAR(o[20], o[0] - w.mallet_position[0], 1e-12);
+  EXPECT_NEAR(o[21], o[1] - w.mallet_position[1], 1e-12);
+  EXPECT_NEAR(o[22], 0.005 - w.mallet_position[2], 1e-12);
+  EXPECT_NEAR(o[23], o[3] - w.mallet_velocity[0], 1e-12);
+  EXPECT_NEAR(o[25], -w.mallet_velocity[2], 1e-12);
+  EXPECT_EQ(a.assemble(a.now_ns()).step, 1u);
+  a.start_episode(8);
+  const auto w8 = a.assemble(a.now_ns());
+  EXPECT_EQ(w8.step, 0u);
+  EXPECT_EQ(w8.observation[26], 0.0) << "the previous action starts at zero";
+}
+
+TEST(WorldState, PuckPredictedToTheStampAndFlags) {
+  WorldStateAssembler a;
+  // The puck moving at 1.5 m/s along y; detections 25 ms old when the world state is made.
+  std::int64_t t = 0;
+  std::uint64_t seq = 0;
+  for (int k = 0; k < 40; ++k) {
+    const std::int64_t stamp = k * 8'333'333LL;
+    const double y = -0.3 + 1.5 * (1 - std::exp(-0.5 * stamp * 1e-9)) / 0.5;
+    while (t < stamp + 25'000'000) {
+      t += 1'000'000;
+      a.on_joint_state(joints(t, ++seq));
+    }
+    a.on_detection(detection(stamp, static_cast<std::uint64_t>(k + 1), 0.1, y));
+  }
+  const auto w = a.assemble(a.now_ns());
+  const double truth = -0.3 + 1.5 * (1 - std::exp(-0.5 * w.stamp_ns * 1e-9)) / 0.5;
+  std::printf("prediction over %.1f ms: error %.3f mm\n", (w.stamp_ns - a.last_detection_ns()) * 1e-6,
+              1e3 * std::abs(w.puck.state[1] - truth));
+  EXPECT_NEAR(w.puck.state[1], truth, 0.001);
+  EXPECT_FALSE(w.puck_stale);
+  EXPECT_FALSE(w.puck_lost);
+  EXPECT_FALSE(w.joints_stale);
+  // No detections for 60 ms: stale; for 0.6 s: lost. Joints older than 10 ms: stale.
+  const std::int64_t last = a.last_detection_ns();
+  EXPECT_TRUE(a.assemble(last + 60'000'000).puck_stale);
+  EXPECT_FALSE(a.assemble(last + 60'000'000).puck_lost);
+  EXPECT_TRUE(a.assemble(last + 600'000'000).puck_lost);
+  EXPECT_TRUE(a.assemble(a.now_ns() + 20'000'000).joints_stale);
+}
+
+TEST(WorldState, InputChecks) {
+  WorldStateAssembler a;
+  ASSERT_EQ(a.on_joint_state(joints(1'000'000, 1)), InputStatus::kAccepted);
+  auto bad = joints(2'000'000, 2);
+  bad.q[3] = std::nan("");
+  EXPECT_EQ(a.on_joint_state(bad), InputStatus::kNonFinite);
+  bad = joints(2'000'000, 3);
+  bad.q[1] = 2.5;  // beyond joint 2's limit of 2.09 rad + 0.1
+  EXPECT_EQ(a.on_joint_state(bad), InputStatus::kOutOfRange);
+  bad = joints(2'000'000, 4);
+  bad.qd[6] = 10.0;
+  EXPECT_EQ(a.on_joint_state(bad), InputStatus::kOutOfRange);
+  EXPECT_EQ(a.on_joint_state(joints(1'000'000, 5)), InputStatus::kStale);
+  EXPECT_EQ(a.on_joint_state(joints(9'000'000, 9)), InputStatus::kAccepted);
+  EXPECT_EQ(a.joint_counters().sequence_gaps, 3u) << "seq 6, 7, 8 never came";
+  EXPECT_EQ(a.joint_counters().rejected(), 4u);
+
+  // Detections: from the future, out of the table, non-finite, not detected, stale.
+  EXPECT_EQ(a.on_detection(detection(20'000'000, 1, 0.0, 0.0)), InputStatus::kFromTheFuture);
+  EXPECT_EQ(a.on_detection(detection(8'000'000, 2, 3.0, 0.0)), InputStatus::kOutOfRange);
+  EXPECT_EQ(a.on_detection(detection(8'000'000, 3, std::nan(""), 0.0)), InputStatus::kNonFinite);
+  auto none = detection(8'000'000, 4, 0, 0);
+  none.detected = false;
+  EXPECT_EQ(a.on_detection(none), InputStatus::kNotDetected);
+  EXPECT_EQ(a.on_detection(detection(8'000'000, 5, 0.1, 0.1)), InputStatus::kAccepted);
+  EXPECT_EQ(a.on_detection(detection(7'000'000, 6, 0.1, 0.1)), InputStatus::kStale);
+  EXPECT_EQ(a.on_detection(detection(9'000'000, 9, 0.1, 0.1)), InputStatus::kAccepted);
+  EXPECT_EQ(a.detection_counters().sequence_gaps, 2u);
+
+  // Actions: the size of the action space, finite values.
+  ActionInput act;
+  act.stamp_ns = 9'000'000;
+  act.action = {1, 2, 3};
+  EXPECT_EQ(a.on_action(act), InputStatus::kOutOfRange);
+  act.action = {1, 2, 3, 4, 5, 6, std::nan("")};
+  EXPECT_EQ(a.on_action(act), InputStatus::kNonFinite);
+
+  // A joint clock far ahead is refused, until it persists (a clock that moved on).
+  EXPECT_EQ(a.on_joint_state(joints(100'000'000'000, 10)), InputStatus::kFromTheFuture);
+  EXPECT_EQ(a.on_joint_state(joints(100'001'000'000, 11)), InputStatus::kFromTheFuture);
+  EXPECT_EQ(a.on_joint_state(joints(100'002'000'000, 12)), InputStatus::kClockReset);
+  EXPECT_FALSE(a.filter().has_track()) << "the restart forgets the puck";
+  // A simulator reset: the clock starts again near 0.
+  EXPECT_EQ(a.on_joint_state(joints(1'000'000, 1)), InputStatus::kClockReset);
+  EXPECT_EQ(a.now_ns(), 1'000'000);
+  EXPECT_EQ(a.joint_counters().clock_resets, 2u);
+}
+
+}  // namespace
+}  // namespace airhockey::estimator
