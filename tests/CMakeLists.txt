@@ -18,3 +18,15 @@ airhockey_add_test(launch_integration_test SOURCES integration/launch_test.cpp
 add_dependencies(launch_integration_test airhockey-dds-peer airhockey-launch airhockey-health airhockey-status airhockey)
 # It checks /dev/shm before and after, so nothing else may run beside it.
 set_tests_properties(launch_integration_test PROPERTIES RUN_SERIAL TRUE)
+
+# The simulator service with a DDS client process: real-time rate and frames, scaled clock,
+# lock-step exactness, the arm moves as commanded, bad commands counted.
+if(TARGET airhockey-simulator)
+  add_executable(airhockey-sim-probe support/sim_probe_main.cpp)
+  target_link_libraries(airhockey-sim-probe PRIVATE airhockey::dds airhockey_warnings)
+  airhockey_add_test(simulator_integration_test SOURCES integration/simulator_test.cpp
+    LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
+  add_dependencies(simulator_integration_test airhockey-simulator airhockey-sim-probe airhockey-status)
+  # It checks /dev/shm before and after, and measures rates: nothing else may run beside it.
+  set_tests_properties(simulator_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()

@@ -35,49 +35,46 @@ bool same_pa10(const pa10::State& a, const pa10::State& b) {
 
 }  // namespace
 
-// ---- FrameQueue ----
+// ---- Camera ----
 
-FrameQueue::FrameQueue(std::size_t depth) : depth_(std::max<std::size_t>(depth, 1)) {}
+CameraTiming camera_timing(const physics::SimulationConfig& c) {
+  CameraTiming t;
+  t.period_ns = static_cast<std::int64_t>(std::llround(1e9 / c.camera.rate_hz));
+  t.exposure_ns = static_cast<std::int64_t>(std::llround(c.camera.exposure_s * 1e9));
+  t.latency_ns = static_cast<std::int64_t>(std::llround(c.profile.sensors.camera_latency_s * 1e9));
+  return t;
+}
 
-bool FrameQueue::push(camera_model::CameraFrame& frame, bool wait) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  if (closed_) return false;
-  if (queue_.size() >= depth_) {
-    if (wait) {
-      cv_.wait(lock, [&] { return closed_ || queue_.size() < depth_; });
-      if (closed_) return false;
-    } else {
-      spares_.push_back(std::move(queue_.front()));
-      queue_.pop_front();
-      dropped_.fetch_add(1, std::memory_order_relaxed);
+camera_model::CameraConfig profile_camera_config(const physics::SimulationConfig& c) {
+  camera_model::CameraConfig cam = c.camera;
+  cam.noise_std = c.profile.sensors.camera_noise_std;
+  cam.lighting_variation = c.profile.sensors.camera_lighting_variation;
+  return cam;
+}
+
+CameraPublisher::CameraPublisher(const camera_model::CameraConfig& config, CameraJobQueue& jobs, Sink sink)
+    : camera_(config), jobs_(jobs), sink_(std::move(sink)) {}
+
+void CameraPublisher::run(const std::atomic<bool>& stop, const std::atomic<std::int64_t>& sim_time_ns) {
+  CameraJob job;
+  while (!stop) {
+    // Deliver what is due; then render the next job (short waits while frames are pending).
+    while (!pending_.empty() && pending_.front().first <= sim_time_ns.load()) {
+      sink_(pending_.front().second);
+      ++published_;
+      spare_.push_back(std::move(pending_.front().second));
+      pending_.pop_front();
     }
+    const auto wait = pending_.empty() ? std::chrono::nanoseconds(100'000'000) : std::chrono::nanoseconds(250'000);
+    if (!jobs_.pop(job, wait)) continue;
+    camera_model::CameraFrame frame;
+    if (!spare_.empty()) {
+      frame = std::move(spare_.back());
+      spare_.pop_back();
+    }
+    camera_.render(job.scene, job.exposure_start_ns, frame);
+    pending_.emplace_back(job.due_ns, std::move(frame));
   }
-  camera_model::CameraFrame slot;
-  if (!spares_.empty()) {
-    slot = std::move(spares_.back());
-    spares_.pop_back();
-  }
-  std::swap(slot, frame);  // the caller keeps a recycled buffer
-  queue_.push_back(std::move(slot));
-  cv_.notify_all();
-  return true;
-}
-
-bool FrameQueue::pop(camera_model::CameraFrame& out, std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  if (!cv_.wait_for(lock, timeout, [&] { return closed_ || !queue_.empty(); })) return false;
-  if (queue_.empty()) return false;
-  std::swap(out, queue_.front());
-  spares_.push_back(std::move(queue_.front()));
-  queue_.pop_front();
-  cv_.notify_all();
-  return true;
-}
-
-void FrameQueue::close() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  closed_ = true;
-  cv_.notify_all();
 }
 
 // ---- Runner ----
@@ -95,8 +92,10 @@ RunnerConfig make_runner_config(const SimulatorServiceConfig& c) {
   return r;
 }
 
-Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs, FrameQueue* frames)
-    : sim_(sim), config_(config), outputs_(outputs), frames_(frames), gripper_(config.pa10) {
+Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs,
+               CameraJobQueue* camera_jobs, const CameraTiming& camera)
+    : sim_(sim), config_(config), outputs_(outputs), camera_jobs_(camera_jobs), camera_(camera),
+      gripper_(config.pa10) {
   if (!(config.time_scale > 0.0)) throw std::invalid_argument("Runner: time_scale must be positive");
   tick_ns_ = sim.physics().tick_ns();
   control_period_ns_ = static_cast<std::int64_t>(std::llround(sim.config().driver.control_period_s * 1e9));
@@ -232,9 +231,30 @@ void Runner::publish_tick(bool wait_for_frames) {
   outputs_.joint_state(sim_.joint_state());
   if (now % control_period_ns_ == 0) publish_truth();
   publish_pa10(false);
-  if (frames_)
-    while (sim_.take_camera_frame(frame_))
-      if (frames_->push(frame_, wait_for_frames)) ++stats_.frames;
+  if (camera_jobs_) take_exposure(wait_for_frames);
+}
+
+void Runner::take_exposure(bool wait) {
+  const std::int64_t now = sim_.time_ns();
+  if (now < next_exposure_ns_ + camera_.exposure_ns / 2) return;
+  CameraJob job;
+  const physics::PuckState p = sim_.physics().puck_state();
+  const physics::MalletPose m = sim_.physics().mallet_pose();
+  job.scene.puck_x = p.x;
+  job.scene.puck_y = p.y;
+  job.scene.puck_yaw = p.yaw;
+  job.scene.puck_vx = p.vx;
+  job.scene.puck_vy = p.vy;
+  job.scene.puck_yaw_rate = p.yaw_rate;
+  job.scene.puck_visible = !sim_.physics().puck_parked();
+  job.scene.mallet_x = m.tip[0];
+  job.scene.mallet_y = m.tip[1];
+  job.scene.mallet_vx = m.tip_velocity[0];
+  job.scene.mallet_vy = m.tip_velocity[1];
+  job.exposure_start_ns = next_exposure_ns_;
+  job.due_ns = next_exposure_ns_ + camera_.exposure_ns + camera_.latency_ns;
+  next_exposure_ns_ += camera_.period_ns;
+  if (camera_jobs_->push(job, wait)) ++stats_.exposures;
 }
 
 void Runner::advance_period() {

@@ -1,8 +1,13 @@
 #pragma once
 // The simulator service's loop, without DDS: one physics thread owns the physics::Simulation,
 // feeds it the commands posted from other threads, steps it under the configured clock and hands
-// what it produces to an Outputs sink (the DDS adapter publishes it) and camera frames to a
-// FrameQueue (published from a thread of their own, so that 900 KB frames never stall physics).
+// what it produces to an Outputs sink (the DDS adapter publishes it). Camera frames are rendered
+// and published by a CameraPublisher on a thread of its own: the physics thread only takes the
+// scene snapshot at mid-exposure (a few hundred bytes), so neither the ~1 ms render nor the
+// 900 KB write ever delays a physics tick. (The Simulation runs with its own camera off; the
+// timing below is the same as physics::Simulation's: exposures every 1/rate from t = 0, the scene
+// taken at the first tick at or after mid-exposure, the frame delivered exposure + camera
+// latency after the exposure started.)
 //
 // Clock modes (simulated time is the Simulation's; wall time is CLOCK_MONOTONIC):
 //  - real time / scaled: tick k is due at wall t0 + k * 1 ms / time_scale. The loop computes one
@@ -16,7 +21,7 @@
 //    timeout: advance one period anyway, or hold (config). While waiting, the newest joint state
 //    and ground truth are published again every republish period (same stamps, so a late joiner
 //    can start the exchange). Frames are never dropped in lock-step (the loop waits for the
-//    frame publisher), so a lock-step run is reproducible.
+//    camera thread when it is behind), so a lock-step run is reproducible.
 //
 // Published: a joint state every tick; a ground truth every control period (with the latched
 // referee event); the PA10 state on every change and every state period; camera frames as the
@@ -26,6 +31,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <vector>
 
@@ -57,28 +63,91 @@ class Outputs {
   virtual void pa10_state(const Pa10Sample& sample) = 0;
 };
 
-/// Camera frames from the physics thread to the publisher thread. Buffers are recycled: push()
-/// and pop() swap frames in and out, so that no frame is allocated after the first few.
-class FrameQueue {
+/// A bounded hand-over queue between two threads. When full, push(wait = false) drops the
+/// oldest element (counted); push(wait = true) blocks until there is room or close().
+template <typename T>
+class BoundedQueue {
  public:
-  explicit FrameQueue(std::size_t depth);
-  /// Moves `frame` in (leaving a recycled buffer in it). When full: wait == false drops the
-  /// oldest queued frame (counted); wait == true blocks until there is room or close().
+  explicit BoundedQueue(std::size_t depth) : depth_(depth > 0 ? depth : 1) {}
   /// False if the queue is closed.
-  bool push(camera_model::CameraFrame& frame, bool wait);
-  /// Moves the oldest frame into `out`; false on timeout or when closed and empty.
-  bool pop(camera_model::CameraFrame& out, std::chrono::milliseconds timeout);
-  void close();
+  bool push(T item, bool wait) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (closed_) return false;
+    if (queue_.size() >= depth_) {
+      if (wait) {
+        cv_.wait(lock, [&] { return closed_ || queue_.size() < depth_; });
+        if (closed_) return false;
+      } else {
+        queue_.pop_front();
+        dropped_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    queue_.push_back(std::move(item));
+    cv_.notify_all();
+    return true;
+  }
+  /// The oldest element; false on timeout, or when closed and empty.
+  bool pop(T& out, std::chrono::nanoseconds timeout) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!cv_.wait_for(lock, timeout, [&] { return closed_ || !queue_.empty(); })) return false;
+    if (queue_.empty()) return false;
+    out = std::move(queue_.front());
+    queue_.pop_front();
+    cv_.notify_all();
+    return true;
+  }
+  void close() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+    cv_.notify_all();
+  }
   std::uint64_t dropped() const { return dropped_.load(); }
 
  private:
   std::size_t depth_;
-  mutable std::mutex mutex_;
+  std::mutex mutex_;
   std::condition_variable cv_;
-  std::deque<camera_model::CameraFrame> queue_;
-  std::vector<camera_model::CameraFrame> spares_;
+  std::deque<T> queue_;
   bool closed_ = false;
   std::atomic<std::uint64_t> dropped_{0};
+};
+
+/// One exposure to render: the scene at mid-exposure and when the frame is due.
+struct CameraJob {
+  camera_model::SceneState scene;
+  std::int64_t exposure_start_ns = 0;
+  std::int64_t due_ns = 0;  ///< exposure end + camera latency (simulated time)
+};
+using CameraJobQueue = BoundedQueue<CameraJob>;
+
+/// Exposure timing of the camera, from the simulation config (rate, exposure, profile latency).
+struct CameraTiming {
+  std::int64_t period_ns = 8'333'333;
+  std::int64_t exposure_ns = 4'000'000;
+  std::int64_t latency_ns = 0;
+};
+CameraTiming camera_timing(const physics::SimulationConfig& c);
+/// The camera config with the profile's sensor noise and flicker applied (as the Simulation does).
+camera_model::CameraConfig profile_camera_config(const physics::SimulationConfig& c);
+
+/// The camera thread: renders every job in order (one camera, one random sequence: lock-step
+/// frames are reproducible) and hands each frame to `sink` once the simulated time has reached
+/// its due time.
+class CameraPublisher {
+ public:
+  using Sink = std::function<void(camera_model::CameraFrame&)>;
+  CameraPublisher(const camera_model::CameraConfig& config, CameraJobQueue& jobs, Sink sink);
+  /// Runs until stop is set; sim_time_ns is the simulated time now (the Runner's stats).
+  void run(const std::atomic<bool>& stop, const std::atomic<std::int64_t>& sim_time_ns);
+  std::uint64_t published() const { return published_.load(); }
+
+ private:
+  camera_model::CameraModel camera_;
+  CameraJobQueue& jobs_;
+  Sink sink_;
+  std::deque<std::pair<std::int64_t, camera_model::CameraFrame>> pending_;
+  std::vector<camera_model::CameraFrame> spare_;
+  std::atomic<std::uint64_t> published_{0};
 };
 
 struct RunnerConfig {
@@ -107,7 +176,7 @@ struct RunnerStats {
   std::atomic<std::uint64_t> lock_step_timeouts{0};    ///< periods advanced without a command
   std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
   std::atomic<std::uint64_t> episode_starts{0};
-  std::atomic<std::uint64_t> frames{0};               ///< frames handed to the publisher
+  std::atomic<std::uint64_t> exposures{0};            ///< scenes handed to the camera thread
   std::atomic<std::uint64_t> deadline_misses{0};      ///< woke more than one tick late
   std::atomic<std::uint64_t> resyncs{0};              ///< new time base after a stall
   std::uint64_t rejected() const {
@@ -124,9 +193,11 @@ struct TimingReport {
 
 class Runner {
  public:
-  /// `frames` may be null (camera off). The Simulation must outlive the Runner and is used only
-  /// by the thread that calls run() / lock_step_cycle().
-  Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs, FrameQueue* frames);
+  /// `camera_jobs` may be null (camera off); the Simulation's own camera should be off. The
+  /// Simulation must outlive the Runner and is used only by the thread that calls run() /
+  /// lock_step_cycle().
+  Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs,
+         CameraJobQueue* camera_jobs = nullptr, const CameraTiming& camera = {});
 
   // Inputs, from any thread (DDS callbacks). Checked and applied on the physics thread.
   void post_joint_velocity(const physics::JointArray& qd, std::int64_t stamp_ns, double period_s);
@@ -167,12 +238,15 @@ class Runner {
   void publish_tick(bool wait_for_frames);
   void publish_truth();
   void publish_pa10(bool force);
+  void take_exposure(bool wait);
   void record_period(std::int64_t wake_ns, std::int64_t deadline_ns);
 
   physics::Simulation& sim_;
   RunnerConfig config_;
   Outputs& outputs_;
-  FrameQueue* frames_;
+  CameraJobQueue* camera_jobs_;
+  CameraTiming camera_;
+  std::int64_t next_exposure_ns_ = 0;
   std::int64_t tick_ns_ = 1'000'000;
   std::int64_t control_period_ns_ = 20'000'000;
   int ticks_per_period_ = 20;
@@ -188,7 +262,6 @@ class Runner {
   std::int64_t next_pa10_ns_ = 0;
   std::int64_t pa10_period_ns_ = 50'000'000;
   std::int64_t last_advance_stamp_ns_ = -1;
-  camera_model::CameraFrame frame_;
   RunnerStats stats_;
 
   // Timing: period histogram in 10 us bins up to 20 ms (physics thread writes, take_timing reads).

@@ -60,7 +60,7 @@ void read_config(config::Node& n, SimulatorServiceConfig& c) {
   n.optional("report_period_s", c.report_period_s, config::Range{0.5, 3600.0});
   if (c.profile.empty() || c.profile.find('/') != std::string::npos)
     n.fail("profile", "must be a profile name in the config folder (nominal, real_world)");
-  c.file_dir = std::filesystem::path(n.file()).parent_path().string();
+  c.file_dir = std::filesystem::absolute(std::filesystem::path(n.file())).parent_path().string();
 }
 
 namespace {
@@ -82,7 +82,8 @@ physics::SimulationConfig load_simulation_config(const SimulatorServiceConfig& c
   const std::string d = resolve_config_dir(c) + "/";
   physics::SimulationConfig s = physics::load_simulation_config(d + c.profile + ".yaml", d + "driver.yaml",
                                                                 d + "camera.yaml", d + "pa10.yaml");
-  s.camera_enabled = c.camera.enabled;
+  // The service renders frames on its camera thread (sim_runner.hpp), never inside a tick.
+  s.camera_enabled = false;
   return s;
 }
 

@@ -89,7 +89,8 @@ void read_config(config::Node& n, SimulatorServiceConfig& c);
 
 /// The folder of the simulation files, config_dir resolved.
 std::string resolve_config_dir(const SimulatorServiceConfig& c);
-/// Loads the four library files for c.profile and applies camera.enabled. Throws
+/// Loads the four library files for c.profile, with the Simulation's own camera off (the
+/// service renders frames on a thread of its own; camera.enabled says whether it does). Throws
 /// config::ConfigError (file and key) or std::invalid_argument.
 physics::SimulationConfig load_simulation_config(const SimulatorServiceConfig& c);
 

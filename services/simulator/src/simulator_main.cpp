@@ -11,6 +11,10 @@
 // the PA10 command and the episode control (START clears the referee). Every received message is
 // validated by the DDS layer and checked again by the Runner; rejections are counted and shown in
 // the heartbeat (DEGRADED while any were rejected).
+#include <signal.h>
+#include <ucontext.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <thread>
 
@@ -74,10 +78,21 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
   sim.reset(cfg.initial_puck[0], cfg.initial_puck[1]);
 
   DdsOutputs outputs(ctx.participant);
-  FrameQueue frames(static_cast<std::size_t>(cfg.camera.queue_depth));
+  CameraJobQueue camera_jobs(static_cast<std::size_t>(cfg.camera.queue_depth));
+  Runner runner(sim, runner_config, outputs, cfg.camera.enabled ? &camera_jobs : nullptr, camera_timing(sim_config));
+  // Frames are rendered and written on their own thread: a tick never waits for them in real time.
   std::unique_ptr<dds::Writer<msgs::CameraFrame>> frame_writer;
-  if (cfg.camera.enabled) frame_writer = ctx.participant.create_writer(dds::topics::kCameraFrame);
-  Runner runner(sim, runner_config, outputs, cfg.camera.enabled ? &frames : nullptr);
+  std::unique_ptr<CameraPublisher> camera;
+  msgs::CameraFrame frame_msg;
+  if (cfg.camera.enabled) {
+    frame_writer = ctx.participant.create_writer(dds::topics::kCameraFrame);
+    camera = std::make_unique<CameraPublisher>(profile_camera_config(sim_config), camera_jobs,
+                                               [&](camera_model::CameraFrame& frame) {
+                                                 frame_to_msg(frame, cfg.camera.camera_id, frame_msg);
+                                                 frame_writer->write(frame_msg);
+                                                 frame_from_msg(frame_msg, frame);
+                                               });
+  }
 
   auto command_reader = ctx.participant.create_reader(dds::topics::kJointVelocityCommand,
       [&](const msgs::JointVelocityCommand& m) {
@@ -95,18 +110,9 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                cfg.camera.enabled ? cfg.camera.camera_id : std::string("off"), cfg.initial_puck[0],
                cfg.initial_puck[1], resolve_config_dir(cfg));
 
-  // Frames leave from their own thread: a 900 KB write never delays a physics tick.
-  std::atomic<bool> frames_done{false};
-  std::thread frame_thread([&] {
-    msgs::CameraFrame msg;
-    camera_model::CameraFrame frame;
-    while (!frames_done) {
-      if (!frames.pop(frame, std::chrono::milliseconds(100))) continue;
-      frame_to_msg(frame, cfg.camera.camera_id, msg);
-      frame_writer->write(msg);
-      frame_from_msg(msg, frame);
-    }
-  });
+  std::atomic<bool> camera_done{false};
+  std::thread camera_thread;
+  if (camera) camera_thread = std::thread([&] { camera->run(camera_done, runner.stats().sim_time_ns); });
   std::thread physics_thread([&] {
     try {
       runner.run();
@@ -144,7 +150,8 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                   static_cast<unsigned long long>(st.lock_step_timeouts.load()),
                   static_cast<unsigned long long>(st.pa10_accepted.load()),
                   static_cast<unsigned long long>(st.pa10_refused.load()),
-                  static_cast<unsigned long long>(st.frames.load()), static_cast<unsigned long long>(frames.dropped()),
+                  static_cast<unsigned long long>(camera ? camera->published() : 0),
+                  static_cast<unsigned long long>(camera_jobs.dropped()),
                   timing.median_us, timing.p99_us, timing.max_us,
                   static_cast<unsigned long long>(st.deadline_misses.load()));
     ctx.heartbeat.set_state(rejected ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
@@ -154,13 +161,35 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     }
   }
   runner.stop();
+  camera_jobs.close();  // a lock-step physics thread may wait for room
   physics_thread.join();
-  frames_done = true;
-  frames.close();
-  frame_thread.join();
+  camera_done = true;
+  if (camera_thread.joinable()) camera_thread.join();
   spdlog::info("simulator stopped at t={:.3f}s after {} ticks", runtime::ns_to_s(st.sim_time_ns.load()),
                st.ticks.load());
   return 0;
+}
+
+// runtime::ShutdownSignal blocks SIGINT/SIGTERM in every thread created after it and takes them
+// with sigwait. OpenBLAS (loaded with OpenCV) starts its thread pool in a library constructor,
+// before main, with the signals unblocked: the kernel delivers SIGTERM there and the default
+// action kills the process without a clean stop. This handler, which only ever runs in such a
+// foreign thread, blocks the signals in it for good (the mask restored on return) and raises the
+// signal again, so that it stays pending until the ShutdownSignal thread takes it.
+void forward_to_shutdown_thread(int sig, siginfo_t*, void* context) {
+  auto* uc = static_cast<ucontext_t*>(context);
+  sigaddset(&uc->uc_sigmask, SIGINT);
+  sigaddset(&uc->uc_sigmask, SIGTERM);
+  kill(getpid(), sig);
+}
+
+void install_signal_forwarding() {
+  struct sigaction action {};
+  action.sa_sigaction = forward_to_shutdown_thread;
+  action.sa_flags = SA_SIGINFO | SA_RESTART;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
 }
 
 }  // namespace
@@ -168,6 +197,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
 
 int main(int argc, char** argv) {
   using namespace airhockey::simulator;
+  install_signal_forwarding();
   return airhockey::dds::run_service<SimulatorServiceConfig>(
       "simulator", argc, argv, run,
       [](CLI::App& app) {

@@ -133,35 +133,36 @@ TEST(Runner, CommandedJointVelocityMovesTheArm) {
   EXPECT_NEAR(out.truths.back().truth.robot.qd[0], 0.3, 0.02);
 }
 
-TEST(Runner, LockStepPublishesEveryCameraFrame) {
-  physics::Simulation sim(sim_config(true));
+TEST(Runner, LockStepPublishesEveryCameraFrameInOrderAtItsDueTime) {
+  const physics::SimulationConfig cfg = sim_config(false);
+  physics::Simulation sim(cfg);
   Recording out;
-  FrameQueue frames(1);
-  Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, &frames);
-  std::vector<std::uint64_t> sequences;
-  std::vector<std::int64_t> stamps;
-  std::atomic<bool> done{false};
-  std::thread consumer([&] {
-    camera_model::CameraFrame f;
-    while (!done)
-      if (frames.pop(f, std::chrono::milliseconds(20))) {
-        sequences.push_back(f.sequence);
-        stamps.push_back(f.stamp_ns);
-        EXPECT_EQ(f.bgr.size(), 640u * 480u * 3u);
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));  // a slow publisher
-      }
+  CameraJobQueue jobs(1);
+  const CameraTiming timing = camera_timing(cfg);
+  Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, &jobs, timing);
+  struct Seen { std::uint64_t sequence; std::int64_t stamp, exposure_start, sim_time; std::size_t bytes; };
+  std::vector<Seen> seen;
+  CameraPublisher camera(profile_camera_config(cfg), jobs, [&](camera_model::CameraFrame& f) {
+    seen.push_back({f.sequence, f.stamp_ns, f.exposure_start_ns, runner.stats().sim_time_ns.load(), f.bgr.size()});
+    std::this_thread::sleep_for(std::chrono::milliseconds(3));  // a slow publisher
   });
+  std::atomic<bool> done{false};
+  std::thread t([&] { camera.run(done, runner.stats().sim_time_ns); });
   runner.publish_initial();
   for (int k = 0; k < 10; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
   done = true;
-  consumer.join();
-  // 200 ms at 120 Hz: exposures start every 8.33 ms; frames are due 4 ms after their start.
-  EXPECT_GE(sequences.size(), 23u);
-  EXPECT_EQ(frames.dropped(), 0u);
-  for (std::size_t i = 1; i < sequences.size(); ++i) {
-    EXPECT_EQ(sequences[i], sequences[i - 1] + 1);
-    EXPECT_NEAR(static_cast<double>(stamps[i] - stamps[i - 1]), 1e9 / 120.0, 1.0);
+  t.join();
+  // 200 ms at 120 Hz: 24 exposures start before 200 ms; the 24th is due at 195.7 ms.
+  EXPECT_EQ(runner.stats().exposures.load(), 24u);
+  EXPECT_EQ(jobs.dropped(), 0u);
+  ASSERT_EQ(seen.size(), 24u);
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    EXPECT_EQ(seen[i].sequence, i + 1);  // the camera counts from 1
+    EXPECT_EQ(seen[i].bytes, 640u * 480u * 3u);
+    EXPECT_EQ(seen[i].exposure_start, static_cast<std::int64_t>(i) * timing.period_ns);
+    EXPECT_EQ(seen[i].stamp, seen[i].exposure_start + timing.exposure_ns / 2);
+    EXPECT_GE(seen[i].sim_time, seen[i].exposure_start + timing.exposure_ns) << "delivered before it was due";
   }
 }
 
@@ -280,26 +281,17 @@ TEST(Gripper, FollowsThePhases) {
   EXPECT_EQ(m.header().stamp_ns(), 5);
 }
 
-TEST(FrameQueue, DropsTheOldestOrWaits) {
-  FrameQueue q(2);
-  camera_model::CameraFrame f;
-  for (std::uint64_t i = 0; i < 3; ++i) {
-    f.sequence = i;
-    f.bgr.assign(10, static_cast<std::uint8_t>(i));
-    ASSERT_TRUE(q.push(f, false));
-  }
+TEST(BoundedQueue, DropsTheOldestOrWaits) {
+  BoundedQueue<int> q(2);
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(q.push(i, false));
   EXPECT_EQ(q.dropped(), 1u);
-  camera_model::CameraFrame out;
+  int out = -1;
   ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
-  EXPECT_EQ(out.sequence, 1u);
-  EXPECT_EQ(out.bgr[0], 1);
-  f.sequence = 3;
-  ASSERT_TRUE(q.push(f, false));
+  EXPECT_EQ(out, 1);
+  ASSERT_TRUE(q.push(3, false));
   std::atomic<bool> pushed{false};
   std::thread t([&] {
-    camera_model::CameraFrame g;
-    g.sequence = 4;
-    q.push(g, true);  // full: waits for a pop
+    q.push(4, true);  // full: waits for a pop
     pushed = true;
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -308,11 +300,13 @@ TEST(FrameQueue, DropsTheOldestOrWaits) {
   t.join();
   EXPECT_TRUE(pushed.load());
   EXPECT_EQ(q.dropped(), 1u);
-  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
-  EXPECT_EQ(out.sequence, 3u);
-  ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
-  EXPECT_EQ(out.sequence, 4u);
+  for (int expected : {3, 4}) {
+    ASSERT_TRUE(q.pop(out, std::chrono::milliseconds(10)));
+    EXPECT_EQ(out, expected);
+  }
   EXPECT_FALSE(q.pop(out, std::chrono::milliseconds(1)));
+  q.close();
+  EXPECT_FALSE(q.push(5, true));
 }
 
 TEST(ServiceConfig, LoadsTheShippedFileAndRejectsBadValues) {
