@@ -1,5 +1,5 @@
-# The default set of services on one host. Grows as services land: today the health monitor;
-# the simulator and the rest join here as they are built.
+# The default set of services on one host. Grows as services land: today the health monitor and
+# the simulator (real time, nominal profile); the rest join here as they are built.
 name: demo
 log_dir: logs/demo
 stop_timeout_s: 5.0
@@ -7,6 +7,12 @@ services:
   - name: health
     executable: airhockey-health
     config: configs/health.yaml
+    restart: on-failure
+    max_restarts: 5
+    restart_delay_s: 1.0
+  - name: simulator
+    executable: airhockey-simulator
+    config: configs/sim/service.yaml   # real time, nominal profile, camera on
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
