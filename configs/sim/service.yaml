@@ -9,7 +9,8 @@ clock:
   lock_step_on_timeout: advance    # ... advance one control period anyway | hold
   lock_step_republish_s: 0.25      # lock_step: repeat the newest state while waiting (late joiners)
   max_lag_s: 0.05         # real_time/scaled: further behind than this -> new time base, no burst
-  realtime_priority: 0    # SCHED_FIFO priority of the physics thread (needs CAP_SYS_NICE); 0: off
+  realtime_priority: 10   # real_time: SCHED_FIFO priority of the physics thread; 0: normal scheduling.
+                          # Without CAP_SYS_NICE a warning is logged and it runs normally.
 camera:
   enabled: true
   camera_id: sim_camera

@@ -105,6 +105,7 @@ Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& ou
   pa10_period_ns_ = runtime::s_to_ns(config.pa10.state_period_s);
   last_pa10_ = sim.pa10_state();
   stats_.sim_time_ns = sim.time_ns();
+  unsent_.reserve(16);
 }
 
 void Runner::push_input(const Input& in) {
@@ -236,7 +237,13 @@ void Runner::publish_tick(bool wait_for_frames) {
 
 void Runner::take_exposure(bool wait) {
   const std::int64_t now = sim_.time_ns();
-  if (now < next_exposure_ns_ + camera_.exposure_ns / 2) return;
+  if (now < next_exposure_ns_ + camera_.exposure_ns / 2) {
+    if (!wait && !unsent_.empty() && camera_jobs_->try_push(unsent_.front())) {
+      unsent_.erase(unsent_.begin());
+      ++stats_.exposures;
+    }
+    return;
+  }
   CameraJob job;
   const physics::PuckState p = sim_.physics().puck_state();
   const physics::MalletPose m = sim_.physics().mallet_pose();
@@ -254,7 +261,16 @@ void Runner::take_exposure(bool wait) {
   job.exposure_start_ns = next_exposure_ns_;
   job.due_ns = next_exposure_ns_ + camera_.exposure_ns + camera_.latency_ns;
   next_exposure_ns_ += camera_.period_ns;
-  if (camera_jobs_->push(job, wait)) ++stats_.exposures;
+  if (wait) {
+    if (camera_jobs_->push(job, true)) ++stats_.exposures;
+    return;
+  }
+  // Real time: hand over without waiting for the lock; a busy queue gets it at the next tick.
+  unsent_.push_back(job);
+  std::size_t sent = 0;
+  while (sent < unsent_.size() && camera_jobs_->try_push(unsent_[sent])) ++sent;
+  unsent_.erase(unsent_.begin(), unsent_.begin() + static_cast<std::ptrdiff_t>(sent));
+  stats_.exposures += sent;
 }
 
 void Runner::advance_period() {
@@ -304,53 +320,75 @@ bool Runner::lock_step_cycle(std::int64_t timeout_ns) {
   return false;
 }
 
+void Runner::Histogram::add(std::int64_t period_ns) {
+  const auto bin = static_cast<std::size_t>(std::clamp<std::int64_t>(period_ns / kBinNs, 0, kBins));
+  ++bins[bin];
+  ++samples;
+  max_ns = std::max(max_ns, period_ns);
+}
+
+void Runner::Histogram::clear() {
+  std::fill(bins.begin(), bins.end(), 0u);
+  samples = 0;
+  max_ns = 0;
+  wake_lag_max_ns = 0;
+}
+
+TimingReport Runner::Histogram::report() const {
+  TimingReport r;
+  r.samples = samples;
+  r.max_us = static_cast<double>(max_ns) * 1e-3;
+  r.max_wake_lag_us = static_cast<double>(wake_lag_max_ns) * 1e-3;
+  const auto quantile = [&](double q) {
+    const auto target = std::max<std::uint64_t>(static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(samples))), 1);
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i <= kBins; ++i) {
+      seen += bins[i];
+      if (seen >= target) return (static_cast<double>(i) + 0.5) * static_cast<double>(kBinNs) * 1e-3;
+    }
+    return r.max_us;
+  };
+  if (samples > 0) {
+    r.median_us = quantile(0.5);
+    r.p99_us = quantile(0.99);
+  }
+  return r;
+}
+
 void Runner::record_period(std::int64_t wake_ns, std::int64_t deadline_ns) {
-  std::lock_guard<std::mutex> lock(timing_mutex_);
-  wake_lag_max_ns_ = std::max(wake_lag_max_ns_, wake_ns - deadline_ns);
+  const std::int64_t lag = wake_ns - deadline_ns;
+  recent_.wake_lag_max_ns = std::max(recent_.wake_lag_max_ns, lag);
+  total_.wake_lag_max_ns = std::max(total_.wake_lag_max_ns, lag);
   if (last_wake_ns_ >= 0) {
-    const std::int64_t p = wake_ns - last_wake_ns_;
-    const auto bin = static_cast<std::size_t>(std::clamp<std::int64_t>(p / kBinNs, 0, kBins));
-    ++period_bins_[bin];
-    ++period_samples_;
-    period_max_ns_ = std::max(period_max_ns_, p);
+    recent_.add(wake_ns - last_wake_ns_);
+    total_.add(wake_ns - last_wake_ns_);
   }
   last_wake_ns_ = wake_ns;
+  if (wake_ns >= next_report_ns_) {
+    next_report_ns_ = wake_ns + runtime::kNsPerSecond;
+    std::unique_lock<std::mutex> lock(timing_mutex_, std::try_to_lock);
+    if (lock.owns_lock()) {
+      last_report_ = recent_.report();
+      recent_.clear();
+    }
+  }
 }
 
 TimingReport Runner::take_timing() {
   std::lock_guard<std::mutex> lock(timing_mutex_);
-  TimingReport r;
-  r.samples = period_samples_;
-  r.max_us = static_cast<double>(period_max_ns_) * 1e-3;
-  r.max_wake_lag_us = static_cast<double>(wake_lag_max_ns_) * 1e-3;
-  const auto quantile = [&](double q) {
-    const auto target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(period_samples_)));
-    std::uint64_t seen = 0;
-    for (std::size_t i = 0; i <= kBins; ++i) {
-      seen += period_bins_[i];
-      if (seen >= std::max<std::uint64_t>(target, 1))
-        return (static_cast<double>(i) + 0.5) * static_cast<double>(kBinNs) * 1e-3;
-    }
-    return r.max_us;
-  };
-  if (period_samples_ > 0) {
-    r.median_us = quantile(0.5);
-    r.p99_us = quantile(0.99);
-  }
-  std::fill(period_bins_.begin(), period_bins_.end(), 0u);
-  period_samples_ = 0;
-  period_max_ns_ = 0;
-  wake_lag_max_ns_ = 0;
-  return r;
+  return last_report_;
 }
 
 void Runner::run_timed() {
   // Absolute deadlines: tick k of this time base is due at base_wall + k * tick / time_scale.
   std::vector<Input> pending;
   pending.reserve(64);
+  // Inputs are taken with try_lock: a DDS thread holding the lock delays them by a tick, never
+  // the tick itself.
   const auto drain = [&] {
     {
-      std::lock_guard<std::mutex> lock(input_mutex_);
+      std::unique_lock<std::mutex> lock(input_mutex_, std::try_to_lock);
+      if (!lock.owns_lock()) return;
       for (auto& in : inputs_) pending.push_back(in);
       inputs_.clear();
     }
@@ -389,7 +427,8 @@ void Runner::run_timed() {
 
 void Runner::run() {
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // wake-ups to the microsecond, not 50 us
-  if (config_.realtime_priority > 0) {
+  // Real time only: a scaled clock faster than the machine would keep a real-time thread busy.
+  if (config_.realtime_priority > 0 && config_.mode == ClockMode::kRealTime) {
     sched_param param{};
     param.sched_priority = config_.realtime_priority;
     const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);

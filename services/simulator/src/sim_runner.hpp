@@ -86,6 +86,19 @@ class BoundedQueue {
     cv_.notify_all();
     return true;
   }
+  /// push(wait = false) that gives up instead of waiting for the lock (a real-time caller never
+  /// blocks on a thread of lower priority): false when busy or closed; `item` is kept then.
+  bool try_push(T& item) {
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock() || closed_) return false;
+    if (queue_.size() >= depth_) {
+      queue_.pop_front();
+      dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    queue_.push_back(std::move(item));
+    cv_.notify_all();
+    return true;
+  }
   /// The oldest element; false on timeout, or when closed and empty.
   bool pop(T& out, std::chrono::nanoseconds timeout) {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -216,8 +229,10 @@ class Runner {
   bool lock_step_cycle(std::int64_t timeout_ns);
 
   const RunnerStats& stats() const { return stats_; }
-  /// Period statistics since the last call (any thread).
+  /// Period statistics of the latest second (wall) of the real-time loop (any thread).
   TimingReport take_timing();
+  /// Period statistics since the start; call after run() returned.
+  TimingReport total_timing() const { return total_.report(); }
   std::int64_t control_period_ns() const { return control_period_ns_; }
 
  private:
@@ -264,13 +279,23 @@ class Runner {
   std::int64_t last_advance_stamp_ns_ = -1;
   RunnerStats stats_;
 
-  // Timing: period histogram in 10 us bins up to 20 ms (physics thread writes, take_timing reads).
-  static constexpr std::size_t kBins = 2000;
-  static constexpr std::int64_t kBinNs = 10'000;
+  // Timing: period histograms in 1 us bins up to 20 ms, owned by the physics thread; it hands a
+  // report of the latest second over under timing_mutex_ with try_lock (it never waits on it).
+  static constexpr std::size_t kBins = 20000;
+  static constexpr std::int64_t kBinNs = 1'000;
   std::mutex timing_mutex_;
-  std::vector<std::uint32_t> period_bins_ = std::vector<std::uint32_t>(kBins + 1, 0);
-  std::uint64_t period_samples_ = 0;
-  std::int64_t period_max_ns_ = 0, wake_lag_max_ns_ = 0;
+  struct Histogram {
+    std::vector<std::uint32_t> bins = std::vector<std::uint32_t>(kBins + 1, 0);
+    std::uint64_t samples = 0;
+    std::int64_t max_ns = 0, wake_lag_max_ns = 0;
+    void add(std::int64_t period_ns);
+    void clear();
+    TimingReport report() const;
+  };
+  Histogram recent_, total_;
+  TimingReport last_report_;
+  std::int64_t next_report_ns_ = 0;
+  std::vector<CameraJob> unsent_;  // real time: jobs whose hand-over found the queue busy
   std::int64_t last_wake_ns_ = -1;
 };
 

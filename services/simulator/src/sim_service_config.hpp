@@ -46,8 +46,9 @@ struct ClockConfig {
   /// real_time / scaled: when the loop falls further behind its deadlines than this (a stalled
   /// machine) it starts a new time base instead of running a burst to catch up [s].
   double max_lag_s = 0.05;
-  /// SCHED_FIFO priority of the physics thread (1..99); 0: normal scheduling. Needs
-  /// CAP_SYS_NICE; without it a warning is logged and the thread runs normally.
+  /// SCHED_FIFO priority of the physics thread in the real_time clock (1..99); 0: normal
+  /// scheduling (always so for scaled and lock_step). Needs CAP_SYS_NICE; without it a warning
+  /// is logged and the thread runs normally.
   int realtime_priority = 0;
 };
 

@@ -167,6 +167,12 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
   if (camera_thread.joinable()) camera_thread.join();
   spdlog::info("simulator stopped at t={:.3f}s after {} ticks", runtime::ns_to_s(st.sim_time_ns.load()),
                st.ticks.load());
+  const TimingReport total = runner.total_timing();
+  if (total.samples > 0)
+    spdlog::info("joint-state period over the run: {} periods, median {:.1f} us, p99 {:.1f} us, max {:.1f} us; "
+                 "deadline misses {}, resyncs {}, max wake-up lag {:.1f} us, frames published {} dropped {}",
+                 total.samples, total.median_us, total.p99_us, total.max_us, st.deadline_misses.load(),
+                 st.resyncs.load(), total.max_wake_lag_us, camera ? camera->published() : 0, camera_jobs.dropped());
   return 0;
 }
 

@@ -133,6 +133,33 @@ TEST(Runner, CommandedJointVelocityMovesTheArm) {
   EXPECT_NEAR(out.truths.back().truth.robot.qd[0], 0.3, 0.02);
 }
 
+TEST(Runner, LockStepRunsAreReproducible) {
+  // The real-world profile (sensor noise, delays) twice with the same commands: the same states.
+  const auto once = [] {
+    physics::SimulationConfig cfg = physics::load_default_simulation_config("real_world");
+    cfg.camera_enabled = false;
+    physics::Simulation sim(cfg);
+    Recording out;
+    Runner runner(sim, lock_step(TimeoutAction::kHold), out, nullptr);
+    runner.publish_initial();
+    for (int k = 0; k < 30; ++k) {
+      physics::JointArray v{};
+      v[static_cast<std::size_t>(k % 7)] = 0.2 * std::sin(0.3 * k);
+      runner.post_joint_velocity(v, sim.time_ns(), 0.02);
+      EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
+    }
+    return out.joints;
+  };
+  const auto a = once(), b = once();
+  ASSERT_EQ(a.size(), 601u);
+  ASSERT_EQ(b.size(), a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].stamp_ns, b[i].stamp_ns);
+    ASSERT_EQ(a[i].q, b[i].q) << "sample " << i;
+    ASSERT_EQ(a[i].qd, b[i].qd) << "sample " << i;
+  }
+}
+
 TEST(Runner, LockStepPublishesEveryCameraFrameInOrderAtItsDueTime) {
   const physics::SimulationConfig cfg = sim_config(false);
   physics::Simulation sim(cfg);
@@ -179,7 +206,7 @@ TEST(Runner, RealTimeLoopPublishesEveryTickInOrder) {
   ASSERT_GT(out.joints.size(), 200u);
   for (std::size_t i = 0; i < out.joints.size(); ++i) ASSERT_EQ(out.joints[i].stamp_ns, static_cast<std::int64_t>(i) * kMs);
   for (std::size_t i = 0; i < out.truths.size(); ++i) ASSERT_EQ(out.truths[i].truth.stamp_ns, static_cast<std::int64_t>(i) * 20 * kMs);
-  const TimingReport r = runner.take_timing();
+  const TimingReport r = runner.total_timing();
   std::printf("scaled x4: %llu periods, median %.1f us p99 %.1f us max %.1f us\n",
               static_cast<unsigned long long>(r.samples), r.median_us, r.p99_us, r.max_us);
   EXPECT_GT(r.samples, 100u);
