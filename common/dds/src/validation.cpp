@@ -120,7 +120,7 @@ bool validate(const msgs::SafetyStatus& m, std::string& why) {
 }
 
 bool validate(const msgs::EpisodeControl& m, std::string& why) {
-  if (!check_header(m.header(), why) || !enum_in_range(m.command(), msgs::EPISODE_HOME, "command", why) ||
+  if (!check_header(m.header(), why) || !enum_in_range(m.command(), msgs::EPISODE_CLEAR_FAULT, "command", why) ||
       !enum_in_range(m.kind(), msgs::EPISODE_EVAL, "kind", why))
     return false;
   return finite(m.puck_start_x_m(), "puck_start_x_m", why) && finite(m.puck_start_y_m(), "puck_start_y_m", why);

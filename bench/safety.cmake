@@ -1,0 +1,8 @@
+# Safety layer: latency benchmark of the airhockey-safety process and the in-process experiments.
+if(TARGET airhockey_safety AND TARGET airhockey_physics)
+  find_package(CLI11 REQUIRED)
+  add_executable(safety_experiments ${CMAKE_SOURCE_DIR}/bench/safety/safety_experiments.cpp)
+  target_include_directories(safety_experiments PRIVATE ${CMAKE_SOURCE_DIR}/common/safety/test)
+  target_link_libraries(safety_experiments PRIVATE airhockey::safety airhockey::physics CLI11::CLI11
+    airhockey_warnings)
+endif()

@@ -1,0 +1,166 @@
+// safety_experiments: the safety layer's experiments, in process (physics::Simulation + the same
+// SafetyController the airhockey-safety service runs; no DDS, so much faster than real time).
+//
+//   safety_experiments --study mismatch   [--episodes N] [--steps S] [--profile real_world]
+//       the paper's Section VII-D / Fig. 10 safety part: nominal velocity limit at 50 ... 150 %
+//       of the true one, uniformly random actions; episode violation rate and largest violation.
+//   safety_experiments --study clipping   drift clipping on / off
+//   safety_experiments --study slack      exponential vs linear slack
+//   safety_experiments --study exact      the exact model on the nominal profile (the closed loop)
+//
+// A violation: the TRUE joint state (the plant's, not the published one) puts a constraint above
+// --tolerance. Prints one markdown table.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "sim_loop.hpp"
+
+using namespace airhockey;
+
+namespace {
+
+struct Setting {
+  std::string name;
+  safety::SafetyConfig config;
+};
+
+struct Row {
+  std::string name;
+  int episodes = 0;
+  int violated = 0;
+  int faults = 0;
+  double largest = -1e9;
+  int largest_row = -1;
+  double fallback_rate = 0.0;
+  double seconds = 0.0;
+};
+
+Row run(const Setting& s, const physics::SimulationConfig& sim_config, int episodes, int steps, double tolerance,
+        std::uint64_t seed, bool verbose) {
+  safety::testing::SimLoop loop(sim_config, s.config, seed);
+  if (std::getenv("AIRHOCKEY_SAFETY_TRACE"))
+    loop.trace = [](std::int64_t t, double k, int row, double measured, const safety::Command&) {
+      if (k > -2e-3) std::printf("    t %.3f true %+.3e (%s) measured %+.3e\n", t * 1e-9, k,
+                                 airhockey_constraints::row_name(row).c_str(), measured);
+    };
+  Row row;
+  row.name = s.name;
+  std::uint64_t fallback = 0, total = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int e = 0; e < episodes; ++e) {
+    const auto q0 = loop.random_start();
+    const auto r = loop.random_episode(q0, steps, tolerance);
+    ++row.episodes;
+    if (r.violated) ++row.violated;
+    if (r.fault) ++row.faults;
+    if (r.max_true_constraint > row.largest) {
+      row.largest = r.max_true_constraint;
+      row.largest_row = r.max_row;
+    }
+    fallback += r.fallback_steps;
+    total += r.steps;
+    if (verbose) {
+      const auto& st = loop.safety().status();
+      std::printf("  episode %d: largest %+.3e (%s) fallback %llu/%llu fault %d | service: violations %llu, "
+                  "late %llu stale %llu rank %llu, largest measured %+.3e\n",
+                  e, r.max_true_constraint, airhockey_constraints::row_name(r.max_row).c_str(),
+                  static_cast<unsigned long long>(r.fallback_steps), static_cast<unsigned long long>(r.steps),
+                  r.fault ? 1 : 0, static_cast<unsigned long long>(st.violations_total),
+                  static_cast<unsigned long long>(st.guards[0]), static_cast<unsigned long long>(st.guards[4]),
+                  static_cast<unsigned long long>(st.guards[7]), st.max_constraint_total);
+      const auto& d = loop.sim().driver_status();
+      std::printf("    driver: accel clamps %llu velocity clamps %llu peak tracking error %.4f\n",
+                  static_cast<unsigned long long>(d.acceleration_clamps),
+                  static_cast<unsigned long long>(d.velocity_clamps), d.peak_tracking_error);
+    }
+  }
+  row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  row.fallback_rate = total ? static_cast<double>(fallback) / static_cast<double>(total) : 0.0;
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"safety layer experiments (in process)"};
+  std::string study = "mismatch", profile;
+  int episodes = 200, steps = 500;
+  double tolerance = 1e-4;
+  std::uint64_t seed = 1;
+  bool verbose = false;
+  app.add_flag("--verbose", verbose, "one line per episode");
+  app.add_option("--study", study, "mismatch | clipping | slack | exact")->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration"}));
+  app.add_option("--episodes", episodes, "episodes per setting");
+  app.add_option("--steps", steps, "control steps per episode (500 = 10 s)");
+  app.add_option("--profile", profile, "simulation profile (default: real_world; exact: nominal)");
+  app.add_option("--tolerance", tolerance, "a constraint value above this is a violation [rad or m]");
+  app.add_option("--seed", seed, "random seed");
+  CLI11_PARSE(app, argc, argv);
+  if (profile.empty()) profile = study == "exact" ? "nominal" : "real_world";
+
+  auto sim_config = physics::load_default_simulation_config(profile);
+  sim_config.camera_enabled = false;
+  const safety::SafetyConfig base = safety::default_config();
+
+  std::vector<Setting> settings;
+  if (study == "mismatch") {
+    for (int pct : {50, 80, 90, 100, 110, 120, 150}) {
+      Setting s{std::to_string(pct) + " %", base};
+      s.config.nominal.velocity_limit_scale = pct / 100.0;
+      settings.push_back(s);
+    }
+  } else if (study == "clipping") {
+    for (bool on : {true, false}) {
+      Setting s{on ? "clipping on" : "clipping off", base};
+      s.config.nominal.constraints.atacom.drift_clipping = on;
+      settings.push_back(s);
+    }
+  } else if (study == "slack") {
+    for (auto type : {atacom::SlackType::exponential, atacom::SlackType::linear}) {
+      Setting s{atacom::to_string(type), base};
+      s.config.nominal.constraints.atacom.slack = type;
+      settings.push_back(s);
+    }
+  } else if (study == "beta") {
+    for (double b : {10.0, 5.0, 3.0, 2.0}) {
+      Setting s{"cartesian beta " + std::to_string(b), base};
+      s.config.nominal.constraints.beta.mallet_z = b;
+      s.config.nominal.constraints.beta.mallet_x = b;
+      s.config.nominal.constraints.beta.mallet_y = b;
+      s.config.nominal.constraints.beta.link_height = b;
+      settings.push_back(s);
+    }
+  } else if (study == "acceleration") {
+    for (double a : {0.0, 1.0, 0.5}) {
+      Setting s{"acceleration scale " + std::to_string(a), base};
+      s.config.nominal.acceleration_limit_scale = a;
+      settings.push_back(s);
+    }
+  } else if (study == "prediction") {
+    for (double lead : {0.0, 0.005, 0.01, 0.02, 0.03}) {
+      Setting s{"prediction " + std::to_string(lead) + " s", base};
+      s.config.state_prediction_s = lead;
+      settings.push_back(s);
+    }
+  } else {
+    settings.push_back({"exact model", base});
+  }
+
+  std::printf("study %s, profile %s, %d episodes x %d steps (%.1f s) per setting, tolerance %.1e\n\n", study.c_str(),
+              profile.c_str(), episodes, steps, steps * base.control_period_s, tolerance);
+  std::printf("| setting | episodes | violation rate | largest constraint value | row | faults | fallback steps | wall s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (const auto& s : settings) {
+    const Row r = run(s, sim_config, episodes, steps, tolerance, seed, verbose);
+    std::printf("| %s | %d | %.3f | %+.2e | %s | %d | %.4f | %.1f |\n", r.name.c_str(), r.episodes,
+                static_cast<double>(r.violated) / r.episodes, r.largest,
+                airhockey_constraints::row_name(r.largest_row).c_str(), r.faults, r.fallback_rate, r.seconds);
+    std::fflush(stdout);
+  }
+  return 0;
+}

@@ -1,0 +1,103 @@
+#pragma once
+// Configuration of the safety layer (airhockey::safety): the nominal model ATACOM uses, the
+// action filter, the guards and their thresholds, homing. YAML: configs/safety/safety.yaml.
+//
+// Units: seconds, rad, rad/s; constraint values in their own units (rad for the 14 joint rows,
+// m for the 7 Cartesian rows, see airhockey_constraints.hpp). Stamps are int64 ns of the clock
+// owned by the simulator or the hardware (the service only reacts to message stamps).
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+#include "config/config.hpp"
+
+namespace airhockey::safety {
+
+constexpr int kNumJoints = 7;
+using JointArray = std::array<double, kNumJoints>;
+
+/// The model ATACOM plans with (the paper's Section VII-D mismatch study varies it).
+struct NominalModelConfig {
+  /// The 21 constraints and the ATACOM settings (lambda, slack, beta, clipping, tolerances). Its
+  /// atacom.velocity_limit are the robot's TRUE velocity limits [rad/s]: the published command
+  /// never exceeds them.
+  airhockey_constraints::AirHockeyConstraintConfig constraints;
+  /// The velocity-controlled nominal model's velocity limits are this fraction of the true ones
+  /// (1 = exact model). ATACOM scales the tangential term into the nominal limits; the final
+  /// command is then clipped to the true limits (as a tracking controller would truncate it).
+  double velocity_limit_scale = 1.0;
+  /// The command changes by at most this many control periods' worth of the acceleration
+  /// limit (acceleration_per_velocity x velocity limit) from the last one, scaled as a whole so
+  /// that its direction is kept (0: no limit). The driver truncates per joint otherwise.
+  double acceleration_limit_scale = 0.0;
+  double acceleration_per_velocity = 9.5;  ///< the driver's reference: 0.95 x 10 x the velocity limit [1/s]
+};
+
+/// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.
+struct GuardConfig {
+  /// An episode's action is late when no accepted action came for this long in joint-state time
+  /// (the simulator's / robot's clock) [s]; default 1.5 control periods.
+  double action_timeout_s = 0.03;
+  /// An action whose stamp is this much newer than the newest joint state finds the joint state
+  /// stale [s].
+  double joint_state_max_age_s = 0.01;
+  /// No joint state for this long in the service's own monotonic time: stale (the source is
+  /// gone; the only clock left is ours) [s].
+  double joint_state_timeout_wall_s = 0.2;
+  /// Accepted action components: |a_i| <= action_limit_scale * nominal velocity limit_i.
+  double action_limit_scale = 1.0;
+  /// A constraint value above this is a violation (counted; contraction only while it lasts)
+  /// [rad or m].
+  double violation_tolerance = 1e-4;
+  /// A constraint value above this latches the fault (controlled stop) [rad or m].
+  double fault_threshold = 0.02;
+  /// Controlled stop: every joint's command ramps to zero within this time [s].
+  double stop_time_s = 0.25;
+};
+
+struct HomingConfig {
+  /// Home: the mallet at this point of the robot base frame [m] (the simulator's home pose), found
+  /// by inverse kinematics from `seed`.
+  std::array<double, 3> mallet_position{0.65, 0.0, 0.1645};
+  JointArray seed{0.0, 0.7, 0.0, -1.3, 0.0, 1.0, 0.0};
+  double gain = 2.0;             ///< desired joint velocity = gain (q_home - q) [1/s]
+  double speed_scale = 0.3;      ///< capped at this fraction of the nominal velocity limits
+  double position_tolerance = 0.01;  ///< home when every |q - q_home| is below [rad]
+  double velocity_tolerance = 0.05;  ///< and every |qd| below [rad/s]
+  double timeout_s = 20.0;       ///< not home after this long: fault
+};
+
+struct SafetyConfig {
+  NominalModelConfig nominal;
+  GuardConfig guards;
+  HomingConfig homing;
+  double control_period_s = 0.02;   ///< one command per period [s] (50 Hz)
+  double action_filter_ratio = 0.3; ///< r_u of u = r_u u_sample + (1 - r_u) u_prev
+  /// ATACOM runs at the joint state predicted this far ahead with the measured joint velocity
+  /// (q + qd t): the command takes effect through the driver's interpolation, not at once [s].
+  double state_prediction_s = 0.0;
+};
+
+/// Absolute path of configs/atacom/airhockey_constraints.yaml in the source tree.
+std::string default_constraints_path();
+/// Absolute path of configs/safety/safety.yaml in the source tree.
+std::string default_config_path();
+
+/// The repository's configs/safety/safety.yaml. Throws config::ConfigError when unusable.
+SafetyConfig default_config();
+
+// YAML keys: control_period_s, action_filter_ratio, nominal_model {constraints_file (relative to
+// the YAML file), velocity_limit_scale, lambda, slack, beta {joint, mallet_x, ...},
+// slack_tolerance, drift_clipping, rank_threshold, acceleration_limit_scale,
+// acceleration_per_velocity}, guards {...}, homing {...}.
+void read_config(config::Node& node, GuardConfig& c);
+void read_config(config::Node& node, HomingConfig& c);
+void read_config(config::Node& node, NominalModelConfig& c);
+void read_config(config::Node& node, SafetyConfig& c);
+
+/// Throws std::invalid_argument for inconsistent values (timeouts, ratios, thresholds).
+void validate(const SafetyConfig& c);
+
+}  // namespace airhockey::safety

@@ -1,0 +1,37 @@
+# airhockey-safety: ATACOM between the learner and the robot driver (docs/safety.md).
+# Times in s, angles in rad, velocities in rad/s; constraint values in rad (joint rows) or m.
+control_period_s: 0.02        # one command per 50 Hz control step
+action_filter_ratio: 0.3      # r_u of u = r_u u_sample + (1 - r_u) u_prev (the paper)
+
+nominal_model:
+  # The 21 constraints and the ATACOM settings; atacom.velocity_limit there are the TRUE limits.
+  constraints_file: ../atacom/airhockey_constraints.yaml
+  velocity_limit_scale: 1.0   # nominal model limits = this x the true ones (Sec. VII-D study)
+  lambda: 10.0                # contraction gain [1/s]
+  slack: exponential          # exponential | linear
+  slack_tolerance: 1.0e-6
+  drift_clipping: true
+  rank_threshold: 1.0e-10     # relative pivot below which J_u counts as rank-deficient
+  # Optional: scale each command's change into the driver's acceleration limit as a whole (keeps
+  # its direction; the driver truncates per joint). Off: it delays braking near a bound, which
+  # costs more than it saves in homing; the figures are in docs/safety.md.
+  acceleration_limit_scale: 0.0
+  acceleration_per_velocity: 9.5   # the driver's reference: 0.95 x 10 x the velocity limit [1/s]
+
+guards:
+  action_timeout_s: 0.03           # no action for 1.5 periods of joint-state time: late
+  joint_state_max_age_s: 0.01      # action stamped 10 ms after our newest joint state: stale
+  joint_state_timeout_wall_s: 0.2  # no joint state for 200 ms of our own clock: stale
+  action_limit_scale: 1.0          # |a_i| <= 1.0 x the nominal velocity limit, else malformed
+  violation_tolerance: 1.0e-4      # k_i > 0.1 mm (or 0.1 mrad): a violation
+  fault_threshold: 0.02            # k_i > 2 cm (or 20 mrad): fault, controlled stop, latched
+  stop_time_s: 0.25                # controlled stop: every joint at rest within 0.25 s
+
+homing:
+  mallet_position: [0.65, 0.0, 0.1645]   # robot base frame, the simulator's home
+  seed: [0.0, 0.7, 0.0, -1.3, 0.0, 1.0, 0.0]
+  gain: 2.0
+  speed_scale: 0.3
+  position_tolerance: 0.01
+  velocity_tolerance: 0.05
+  timeout_s: 20.0

@@ -1,0 +1,246 @@
+// airhockey-safety: ATACOM between the learner and the robot driver. A thin DDS shell around
+// safety::SafetyController (common/safety): every joint state, action and episode control goes to
+// the controller under one mutex; every command it returns is published on
+// joint_velocity_command at once, followed by a SafetyStatus.
+//
+// Readers of actions and joint states check only the header here: the controller's guards see
+// malformed contents (wrong size, NaN, out of range) so that they get their defined fallback and
+// are counted, instead of vanishing in the DDS layer.
+//
+// On exit the service prints the action-to-publication latency (median / p99) and the ATACOM
+// step time it measured on its own monotonic clock:
+//   LATENCY actions=<n> median_us=<m> p99_us=<p> atacom_median_us=<a> beyond_atacom_median_us=<b>
+#include <algorithm>
+#include <cstdio>
+#include <mutex>
+#include <vector>
+
+#include "dds/service.hpp"
+#include "runtime/time.hpp"
+#include "safety/safety_controller.hpp"
+
+namespace airhockey::safety_service {
+
+struct ServiceConfig {
+  std::optional<int> domain_id;
+  safety::SafetyConfig safety;
+  double wall_check_period_s = 0.005;  ///< how often the joint-state watchdog looks [s]
+};
+
+void read_config(config::Node& n, ServiceConfig& c) {
+  n.optional("domain_id", c.domain_id, config::Range{0, 232});
+  n.optional("wall_check_period_s", c.wall_check_period_s, config::Range{1e-4, 1.0});
+  safety::read_config(n, c.safety);
+}
+
+bool header_ok(const msgs::MessageHeader& h, std::string& why) {
+  if (h.stamp_ns() < 0) return why = "header.stamp_ns is negative", false;
+  if (h.source().size() == 0) return why = "header.source is empty", false;
+  if (h.seq() == 0) return why = "header.seq is 0", false;
+  return true;
+}
+
+msgs::SafetyMode to_msg(safety::Mode m) {
+  switch (m) {
+    case safety::Mode::idle: return msgs::SAFETY_IDLE;
+    case safety::Mode::episode: return msgs::SAFETY_EPISODE;
+    case safety::Mode::homing: return msgs::SAFETY_HOMING;
+    case safety::Mode::fault: return msgs::SAFETY_FAULT;
+  }
+  return msgs::SAFETY_FAULT;
+}
+
+msgs::SafetyFallback to_msg(safety::Fallback f) {
+  switch (f) {
+    case safety::Fallback::none: return msgs::FALLBACK_NONE;
+    case safety::Fallback::zero_tangent: return msgs::FALLBACK_ZERO_TANGENT;
+    case safety::Fallback::hold: return msgs::FALLBACK_HOLD;
+    case safety::Fallback::stop: return msgs::FALLBACK_STOP;
+  }
+  return msgs::FALLBACK_STOP;
+}
+
+class SafetyNode {
+ public:
+  SafetyNode(dds::ServiceContext& ctx, const ServiceConfig& cfg) : ctx_(ctx), controller_(cfg.safety) {
+    latency_ns_.reserve(1 << 20);
+    atacom_ns_.reserve(1 << 20);
+    command_writer_ = ctx.participant.create_writer(dds::topics::kJointVelocityCommand);
+    status_writer_ = ctx.participant.create_writer(dds::topics::kSafetyStatus);
+    control_reader_ = ctx.participant.create_reader(dds::topics::kEpisodeControl,
+        [this](const msgs::EpisodeControl& m) { on_control(m); });
+    joint_reader_ = ctx.participant.create_reader(
+        dds::topics::kJointState, [this](const msgs::JointState& m) { on_joint_state(m); },
+        [](const msgs::JointState& m, std::string& why) { return header_ok(m.header(), why); });
+    action_reader_ = ctx.participant.create_reader(
+        dds::topics::kAgentAction, [this](const msgs::AgentAction& m) { on_action(m); },
+        [](const msgs::AgentAction& m, std::string& why) { return header_ok(m.header(), why); });
+  }
+
+  void on_joint_state(const msgs::JointState& m) {
+    safety::JointStateInput js;
+    js.stamp_ns = m.header().stamp_ns();
+    js.position = m.position_rad();
+    js.velocity = m.velocity_rad_s();
+    std::lock_guard<std::mutex> lock(mutex_);
+    publish(controller_.on_joint_state(js, runtime::monotonic_ns()));
+  }
+
+  void on_action(const msgs::AgentAction& m) {
+    const std::int64_t arrival = runtime::monotonic_ns();
+    safety::ActionInput a;
+    a.stamp_ns = m.header().stamp_ns();
+    a.episode_id = m.episode_id();
+    a.step = m.step();
+    a.data = m.action().data();
+    a.size = m.action().size();
+    std::lock_guard<std::mutex> lock(mutex_);
+    const safety::Command c = controller_.on_action(a, arrival);
+    if (publish(c)) {
+      if (latency_ns_.size() < latency_ns_.capacity()) {
+        latency_ns_.push_back(runtime::monotonic_ns() - arrival);
+        atacom_ns_.push_back(controller_.status().compute_ns);
+      }
+    }
+  }
+
+  void on_control(const msgs::EpisodeControl& m) {
+    safety::EpisodeCommand c = safety::EpisodeCommand::start;
+    switch (m.command()) {
+      case msgs::EPISODE_START: c = safety::EpisodeCommand::start; break;
+      case msgs::EPISODE_STOP: c = safety::EpisodeCommand::stop; break;
+      case msgs::EPISODE_ABORT: c = safety::EpisodeCommand::abort; break;
+      case msgs::EPISODE_HOME: c = safety::EpisodeCommand::home; break;
+      case msgs::EPISODE_CLEAR_FAULT: c = safety::EpisodeCommand::clear_fault; break;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto before = controller_.status().mode;
+    publish(controller_.on_episode_control(c, m.episode_id()));
+    spdlog::info("episode control {} for episode {}: {} -> {}", static_cast<int>(m.command()), m.episode_id(),
+                 safety::to_string(before), safety::to_string(controller_.status().mode));
+    publish_status();  // the mode change is visible at once
+  }
+
+  void on_wall_clock() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    publish(controller_.on_wall_clock(runtime::monotonic_ns()));
+    const auto& st = controller_.status();
+    if (st.mode == safety::Mode::fault && !fault_logged_) {
+      spdlog::error("fault latched: {}", st.fault_reason);
+      fault_logged_ = true;
+    }
+    if (st.mode != safety::Mode::fault) fault_logged_ = false;
+  }
+
+  void update_heartbeat() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto& st = controller_.status();
+    std::string detail = std::string("mode ") + safety::to_string(st.mode) + ", violations " +
+                         std::to_string(st.violations_total) + ", commands " + std::to_string(st.commands);
+    if (st.mode == safety::Mode::fault) detail += ", fault: " + st.fault_reason;
+    ctx_.heartbeat.set_state(st.mode == safety::Mode::fault ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING,
+                             detail.substr(0, 250));
+  }
+
+  void print_latency() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto pct = [](std::vector<std::int64_t> v, double p) {
+      if (v.empty()) return 0.0;
+      std::sort(v.begin(), v.end());
+      return static_cast<double>(v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))]) * 1e-3;
+    };
+    std::vector<std::int64_t> beyond(latency_ns_.size());
+    for (std::size_t i = 0; i < latency_ns_.size(); ++i) beyond[i] = latency_ns_[i] - atacom_ns_[i];
+    std::printf("LATENCY actions=%zu median_us=%.2f p99_us=%.2f atacom_median_us=%.2f beyond_atacom_median_us=%.2f "
+                "beyond_atacom_p99_us=%.2f\n",
+                latency_ns_.size(), pct(latency_ns_, 0.5), pct(latency_ns_, 0.99), pct(atacom_ns_, 0.5),
+                pct(beyond, 0.5), pct(beyond, 0.99));
+    const auto& g = controller_.status().guards;
+    std::printf("GUARDS");
+    for (int i = 0; i < safety::kNumGuards; ++i)
+      std::printf(" %s=%llu", safety::to_string(static_cast<safety::Guard>(i)), static_cast<unsigned long long>(g[static_cast<std::size_t>(i)]));
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+
+ private:
+  bool publish(const safety::Command& c) {
+    if (!c.publish) return false;
+    cmd_.header().stamp_ns(c.stamp_ns);
+    cmd_.episode_id(c.episode_id);
+    cmd_.step(c.step);
+    cmd_.velocity_rad_s(c.velocity);
+    cmd_.period_s(c.period_s);
+    command_writer_->write(cmd_);
+    publish_status();
+    return true;
+  }
+
+  void publish_status() {
+    const auto& st = controller_.status();
+    status_.header().stamp_ns(std::max<std::int64_t>(0, controller_.status().have_joint_state ? last_stamp() : 0));
+    status_.mode(to_msg(st.mode));
+    status_.fallback(to_msg(st.fallback));
+    status_.episode_id(st.episode_id);
+    status_.step(st.step);
+    status_.constraint_values().assign(st.constraint_values.begin(), st.constraint_values.end());
+    status_.max_constraint_value(st.max_constraint_episode > -1e8 ? st.max_constraint_episode : st.max_constraint_current);
+    status_.violations_episode(st.violations_episode);
+    status_.violations_total(st.violations_total);
+    auto& g = status_.guards();
+    g.late_action(st.guards[0]);
+    g.malformed_action(st.guards[1]);
+    g.unknown_episode(st.guards[2]);
+    g.out_of_order(st.guards[3]);
+    g.stale_joint_state(st.guards[4]);
+    g.malformed_joint_state(st.guards[5]);
+    g.constraint_violation(st.guards[6]);
+    g.rank_deficient(st.guards[7]);
+    status_.compute_ns(st.compute_ns);
+    status_.fault_reason(st.fault_reason.substr(0, 250));
+    status_writer_->write(status_);
+  }
+  std::int64_t last_stamp() const { return cmd_.header().stamp_ns(); }
+
+  dds::ServiceContext& ctx_;
+  std::mutex mutex_;
+  safety::SafetyController controller_;
+  msgs::JointVelocityCommand cmd_;
+  msgs::SafetyStatus status_;
+  std::vector<std::int64_t> latency_ns_, atacom_ns_;
+  bool fault_logged_ = false;
+  std::unique_ptr<dds::Writer<msgs::JointVelocityCommand>> command_writer_;
+  std::unique_ptr<dds::Writer<msgs::SafetyStatus>> status_writer_;
+  std::unique_ptr<dds::Reader<msgs::EpisodeControl>> control_reader_;
+  std::unique_ptr<dds::Reader<msgs::JointState>> joint_reader_;
+  std::unique_ptr<dds::Reader<msgs::AgentAction>> action_reader_;
+};
+
+int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
+  auto node = std::make_unique<SafetyNode>(ctx, cfg);
+  ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, "mode idle");
+  spdlog::info("safety ready: nominal velocity limit x{}, r_u {}, action timeout {} s",
+               cfg.safety.nominal.velocity_limit_scale, cfg.safety.action_filter_ratio,
+               cfg.safety.guards.action_timeout_s);
+  std::printf("READY\n");
+  std::fflush(stdout);
+  const auto period = std::chrono::nanoseconds(runtime::s_to_ns(cfg.wall_check_period_s));
+  std::int64_t next_heartbeat = 0;
+  while (!ctx.shutdown.wait_for(period)) {
+    node->on_wall_clock();
+    const std::int64_t now = runtime::monotonic_ns();
+    if (now >= next_heartbeat) {
+      node->update_heartbeat();
+      next_heartbeat = now + runtime::kNsPerSecond / 2;
+    }
+  }
+  node->print_latency();
+  return 0;
+}
+
+}  // namespace airhockey::safety_service
+
+int main(int argc, char** argv) {
+  return airhockey::dds::run_service<airhockey::safety_service::ServiceConfig>("safety", argc, argv,
+                                                                             airhockey::safety_service::run);
+}
