@@ -65,6 +65,14 @@ std::string counters_text(const char* what, const estimator::InputCounters& c) {
          std::to_string(c.sequence_gaps) + " gaps";
 }
 
+std::string breakdown(const char* what, const estimator::InputCounters& c) {
+  return std::string(what) + ": accepted " + std::to_string(c.accepted) + ", not detected " +
+         std::to_string(c.not_detected) + ", non-finite " + std::to_string(c.non_finite) + ", out of range " +
+         std::to_string(c.out_of_range) + ", from the future " + std::to_string(c.from_future) + ", stale " +
+         std::to_string(c.stale) + ", sequence gaps " + std::to_string(c.sequence_gaps) + ", clock resets " +
+         std::to_string(c.clock_resets);
+}
+
 int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
   std::mutex mutex;
   estimator::WorldStateAssembler assembler(cfg.world);
@@ -201,6 +209,12 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
       spdlog::info("{}", detail);
     }
   }
+  std::lock_guard<std::mutex> lock(mutex);
+  const auto& f = assembler.filter().counters();
+  spdlog::info("final: {}; {}; {}; filter: accepted {}, outliers {}, track starts {}, restarts {}; world states {}",
+               breakdown("joints", assembler.joint_counters()), breakdown("detections", assembler.detection_counters()),
+               breakdown("actions", assembler.action_counters()), f.accepted, f.rejected_outliers, f.track_starts,
+               f.reinitializations, world_states);
   return 0;
 }
 

@@ -1,0 +1,224 @@
+// Simulator, vision and estimator as separate processes over DDS (airhockey-simulator in real
+// time with the nominal profile, airhockey-vision finding the table pose from the markers at
+// start, airhockey-estimator), observed by this test's own participant: the world state arrives
+// at the control rate (stamps 20 ms apart on the simulator's clock, about 50 per wall second),
+// its puck position matches the simulator's ground truth at the same stamp within 3 mm, its
+// mallet position matches within 1 mm, its flags say fresh, and the observation carries the same
+// numbers. The time from a camera frame's arrival to the arrival of the puck state that contains
+// its detection is printed (median and 99th percentile). Every process is stopped and /dev/shm is
+// left clean.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "dds/participant.hpp"
+#include "runtime/time.hpp"
+#include "test_env.hpp"
+
+namespace airhockey {
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr double kPuckBoundM = 0.003;    // world-state puck vs ground truth
+constexpr double kMalletBoundM = 0.001;  // forward kinematics vs the simulator's mallet
+
+// The /dev/shm files a process has mapped or open. Other engineers' processes may run beside
+// this test, so "left behind" means: held by one of this test's processes while they ran, and
+// still there after all of them stopped.
+std::set<std::string> shm_held_by(const std::string& pid) {
+  std::set<std::string> out;
+  const std::string maps = testing::read_file("/proc/" + pid + "/maps");
+  for (std::size_t pos = maps.find("/dev/shm/"); pos != std::string::npos; pos = maps.find("/dev/shm/", pos + 1))
+    out.insert(maps.substr(pos + 9, maps.find('\n', pos) - pos - 9));
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/" + pid + "/fd", ec)) {
+    const auto target = std::filesystem::read_symlink(e.path(), ec).string();
+    if (target.rfind("/dev/shm/", 0) == 0) out.insert(target.substr(9));
+  }
+  return out;
+}
+
+struct Received {
+  std::mutex mutex;
+  std::vector<msgs::WorldState> world;
+  std::vector<std::int64_t> world_wall;
+  std::map<std::int64_t, msgs::GroundTruth> truth;       // by stamp
+  std::map<std::int64_t, std::int64_t> frame_wall;        // frame stamp -> arrival
+  std::map<std::int64_t, std::int64_t> puck_state_wall;   // measurement stamp -> first arrival
+};
+
+TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
+  const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string src(source);
+  const std::string dir = testing::make_temp_dir();
+  const int domain_id = testing::unique_domain();
+  const std::string domain = std::to_string(domain_id);
+
+  // The simulator's shipped service.yaml with absolute config_dir and the puck off-centre.
+  const double puck_x = 0.31, puck_y = -0.27;
+  {
+    std::istringstream in(testing::read_file(src + "/configs/sim/service.yaml"));
+    std::string line, yaml;
+    while (std::getline(in, line))
+      if (line.rfind("config_dir:", 0) != 0 && line.rfind("initial_puck:", 0) != 0) yaml += line + "\n";
+    yaml += "config_dir: " + src + "/configs/sim\n";
+    yaml += "initial_puck: [" + std::to_string(puck_x) + ", " + std::to_string(puck_y) + "]\n";
+    std::ofstream(dir + "/service.yaml") << yaml;
+  }
+
+  // This test's participant: world states, ground truth, camera frames, puck states.
+  Received rx;
+  dds::ParticipantOptions opts;
+  opts.domain_id = domain_id;
+  opts.profiles_file = src + "/configs/dds/profiles.xml";
+  opts.service_name = "vision_estimator_test";
+  auto participant = std::make_unique<dds::Participant>(opts);
+  auto world_reader = participant->create_reader(dds::topics::kWorldState, [&](const msgs::WorldState& m) {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.world.push_back(m);
+    rx.world_wall.push_back(runtime::monotonic_ns());
+  });
+  auto truth_reader = participant->create_reader(dds::topics::kGroundTruth, [&](const msgs::GroundTruth& m) {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.truth[m.header().stamp_ns()] = m;
+  });
+  auto frame_reader = participant->create_reader(dds::topics::kCameraFrame, [&](const msgs::CameraFrame& m) {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.frame_wall[m.header().stamp_ns()] = runtime::monotonic_ns();
+  });
+  auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.puck_state_wall.emplace(m.last_measurement_ns(), runtime::monotonic_ns());
+  });
+
+  auto sim = testing::start_logged(
+      {testing::bin("airhockey-simulator"), "--config", dir + "/service.yaml", "--domain", domain}, dir, "simulator");
+  auto vision = testing::start_logged(
+      {testing::bin("airhockey-vision"), "--config", src + "/configs/vision/vision.yaml", "--domain", domain}, dir,
+      "vision");
+  auto estimator = testing::start_logged(
+      {testing::bin("airhockey-estimator"), "--config", src + "/configs/estimator/estimator.yaml", "--domain", domain},
+      dir, "estimator");
+  ASSERT_TRUE(sim.wait_for_output("simulator: profile", 30s)) << sim.output();
+  ASSERT_TRUE(vision.wait_for_output("table pose from", 30s)) << vision.output();
+
+  // Warm-up, then 5 s of observation.
+  std::this_thread::sleep_for(2s);
+  {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.world.clear();
+    rx.world_wall.clear();
+  }
+  const std::int64_t wall0 = runtime::monotonic_ns();
+  std::this_thread::sleep_for(5s);
+  const double wall_s = static_cast<double>(runtime::monotonic_ns() - wall0) * 1e-9;
+
+  std::vector<msgs::WorldState> world;
+  std::map<std::int64_t, msgs::GroundTruth> truth;
+  std::vector<double> latency_ms;
+  {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    world = rx.world;
+    truth = rx.truth;
+    for (const auto& [stamp, arrival] : rx.frame_wall) {
+      const auto it = rx.puck_state_wall.find(stamp);
+      if (it != rx.puck_state_wall.end()) latency_ms.push_back(static_cast<double>(it->second - arrival) * 1e-6);
+    }
+  }
+
+  // What this test's processes hold in /dev/shm.
+  std::set<std::string> held = shm_held_by("self");
+  for (auto* p : {&estimator, &vision, &sim})
+    for (const auto& f : shm_held_by(std::to_string(p->process.pid()))) held.insert(f);
+  EXPECT_FALSE(held.empty()) << "the processes talk through shared memory";
+
+  // Stop everything (the estimator and vision first: they follow the simulator's data).
+  for (auto* p : {&estimator, &vision, &sim}) {
+    kill(p->process.pid(), SIGTERM);
+    const auto exit = p->process.wait_for(20s);
+    ASSERT_TRUE(exit.has_value()) << p->output();
+    EXPECT_TRUE(exit->success()) << p->output();
+  }
+  world_reader.reset();
+  truth_reader.reset();
+  frame_reader.reset();
+  puck_reader.reset();
+  participant.reset();
+
+  // The control rate: stamps 20 ms apart on the simulator's clock, ~50 per wall second.
+  ASSERT_GT(world.size(), 100u) << estimator.output();
+  const double rate = static_cast<double>(world.size()) / wall_s;
+  std::size_t exact = 0;
+  for (std::size_t i = 1; i < world.size(); ++i)
+    if (world[i].header().stamp_ns() - world[i - 1].header().stamp_ns() == 20'000'000) ++exact;
+  std::printf("world states: %zu in %.2f s (%.1f Hz), %zu of %zu stamp steps exactly 20 ms\n", world.size(), wall_s,
+              rate, exact, world.size() - 1);
+  EXPECT_GT(rate, 45.0);
+  EXPECT_LT(rate, 55.0);
+  EXPECT_GE(exact, (world.size() - 1) * 95 / 100);
+
+  // Against the ground truth at the same stamps.
+  double max_puck = 0, sum_sq = 0, max_mallet = 0;
+  std::size_t matched = 0, fresh = 0, puck_stale = 0, puck_lost = 0, joints_stale = 0;
+  for (const auto& w : world) {
+    const auto it = truth.find(w.header().stamp_ns());
+    if (it == truth.end()) continue;
+    ++matched;
+    const auto& gt = it->second;
+    const double e = std::hypot(w.puck().x_m() - gt.puck().x_m(), w.puck().y_m() - gt.puck().y_m());
+    max_puck = std::max(max_puck, e);
+    sum_sq += e * e;
+    max_mallet = std::max({max_mallet, std::abs(w.mallet_position_m().x() - gt.mallet_position_m().x()),
+                           std::abs(w.mallet_position_m().y() - gt.mallet_position_m().y()),
+                           std::abs(w.mallet_position_m().z() - gt.mallet_position_m().z())});
+    if (!w.puck_stale() && !w.puck_lost() && !w.joints_stale()) ++fresh;
+    puck_stale += w.puck_stale();
+    puck_lost += w.puck_lost();
+    joints_stale += w.joints_stale();
+    EXPECT_EQ(w.observation()[0], w.puck().x_m());
+    EXPECT_EQ(w.observation()[1], w.puck().y_m());
+    for (std::size_t j = 0; j < 7; ++j) EXPECT_EQ(w.observation()[6 + j], w.position_rad()[j]);
+  }
+  std::printf("puck vs ground truth over %zu world states: RMS %.3f mm, max %.3f mm (bound %.1f mm); "
+              "mallet max %.2e m; %zu fresh (puck stale %zu, lost %zu, joints stale %zu)\n",
+              matched, 1e3 * std::sqrt(sum_sq / std::max<std::size_t>(matched, 1)), 1e3 * max_puck, 1e3 * kPuckBoundM,
+              max_mallet, fresh, puck_stale, puck_lost, joints_stale);
+  EXPECT_GE(matched, world.size() * 9 / 10) << "world states and ground truth share the control ticks";
+  EXPECT_LE(max_puck, kPuckBoundM);
+  EXPECT_LE(max_mallet, kMalletBoundM);
+  // A loaded machine drops camera frames now and then (puck_stale for a tick): most ticks are fresh.
+  EXPECT_GE(fresh, matched * 80 / 100);
+  EXPECT_NEAR(world.back().puck().x_m(), puck_x, kPuckBoundM);
+  EXPECT_NEAR(world.back().puck().y_m(), puck_y, kPuckBoundM);
+
+  if (!latency_ms.empty()) {
+    std::sort(latency_ms.begin(), latency_ms.end());
+    std::printf("camera frame arrival -> puck state arrival (vision + estimator + 2 DDS hops): median %.3f ms, "
+                "p99 %.3f ms over %zu frames\n",
+                latency_ms[latency_ms.size() / 2], latency_ms[latency_ms.size() * 99 / 100], latency_ms.size());
+  }
+  // The services' own accounts (diagnostics, input counters).
+  for (auto* p : {&vision, &estimator}) {
+    const std::string out = p->output();
+    const auto pos = out.find("final:");
+    EXPECT_NE(pos, std::string::npos) << out;
+    if (pos != std::string::npos) std::printf("%s", out.substr(pos, out.find('\n', pos) - pos + 1).c_str());
+  }
+
+  std::string left;
+  for (const auto& f : held)
+    if (std::filesystem::exists("/dev/shm/" + f)) left += f + " ";
+  EXPECT_TRUE(left.empty()) << "left in /dev/shm: " << left;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace airhockey
