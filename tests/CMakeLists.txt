@@ -30,3 +30,13 @@ if(TARGET airhockey-simulator)
   # It checks /dev/shm before and after, and measures rates: nothing else may run beside it.
   set_tests_properties(simulator_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# Simulator, vision and estimator as separate processes: the world state at the control rate,
+# its puck against the ground truth.
+if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
+  airhockey_add_test(vision_estimator_integration_test SOURCES integration/vision_estimator_test.cpp
+    LIBS airhockey_test_support airhockey::dds airhockey::runtime LABELS "integration" TIMEOUT 300)
+  add_dependencies(vision_estimator_integration_test airhockey-simulator airhockey-vision airhockey-estimator)
+  # It checks /dev/shm before and after, and measures rates: nothing else may run beside it.
+  set_tests_properties(vision_estimator_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()
