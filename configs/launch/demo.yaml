@@ -16,3 +16,15 @@ services:
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
+  - name: vision
+    executable: airhockey-vision
+    config: configs/vision/vision.yaml   # camera frames -> puck detections; table pose from the markers
+    restart: on-failure
+    max_restarts: 5
+    restart_delay_s: 1.0
+  - name: estimator
+    executable: airhockey-estimator
+    config: configs/estimator/estimator.yaml   # detections + joint states -> world state at 50 Hz
+    restart: on-failure
+    max_restarts: 5
+    restart_delay_s: 1.0
