@@ -1,0 +1,30 @@
+# The air hockey hitting task over the in-process simulation (no DDS), and the pre-training
+# command airhockey-pretrain (LibTorch through airhockey::sac; torch stays out of the headers).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
+
+airhockey_add_library(hitting_task
+  SOURCES src/task_config.cpp src/hitting_env.cpp
+  PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints
+  PRIVATE_LIBS airhockey::atacom airhockey::iiwa_kinematics Eigen3::Eigen)
+target_compile_definitions(airhockey_hitting_task PRIVATE
+  AIRHOCKEY_TASK_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/hitting_task")
+
+# The pre-training loop (library, so the tests can reach its pieces) and the command.
+airhockey_add_library(hitting_pretrain
+  SOURCES apps/pretrain.cpp
+  PUBLIC_LIBS airhockey::hitting_task airhockey::sac
+  PRIVATE_LIBS airhockey::runtime)
+target_include_directories(airhockey_hitting_pretrain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+add_executable(airhockey-pretrain apps/pretrain_main.cpp)
+target_link_libraries(airhockey-pretrain PRIVATE airhockey::hitting_pretrain airhockey::runtime airhockey_warnings)
+
+if(AIRHOCKEY_BUILD_TESTS)
+  airhockey_add_test(hitting_task_test SOURCES test/hitting_task_test.cpp
+    LIBS airhockey::hitting_task airhockey::atacom airhockey::iiwa_kinematics airhockey::config Eigen3::Eigen
+    LABELS unit TIMEOUT 300)
+  airhockey_add_test(pretrain_test SOURCES test/pretrain_test.cpp
+    LIBS airhockey::hitting_pretrain
+    LABELS integration TIMEOUT 600)
+  add_dependencies(pretrain_test airhockey-pretrain)
+endif()

@@ -1,0 +1,173 @@
+#pragma once
+// The air hockey hitting task as an in-process environment over physics::Simulation (no DDS, no
+// camera): the paper's 33-number observation (observation.hpp), the action through ATACOM on the
+// 21 constraints (the airhockey_constraints controller the safety service runs, with the action
+// low-pass filter), the reward of Appendix A, the referee's termination and success.
+//
+// One step (50 Hz): action a in [-1, 1]^7 -> tangent action a_s = a * action_scale * v_limit ->
+// filter u = r_u a_s + (1 - r_u) u_prev -> ATACOM at the measured joint state -> safe joint
+// velocity (tangential part scaled so that the driver can reach it within its acceleration
+// limit, see HittingTaskConfig::acceleration_aware; clamped to the velocity limits) -> the driver for one control period (20
+// physics ticks). The 21 constraints are measured on the TRUE joint state at every tick.
+// Observation and reward use the measured joint state with forward kinematics (as the estimator
+// does) and the true puck state (no camera in the loop).
+//
+// Not thread-safe; one environment per thread.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+
+#include "hitting_task/observation.hpp"
+#include "hitting_task/task_config.hpp"
+#include "physics/simulation.hpp"
+
+namespace airhockey::atacom {
+class AtacomController;
+class ConstraintSet;
+}  // namespace airhockey::atacom
+namespace airhockey::kinematics {
+class IiwaKinematics;
+}
+
+namespace airhockey::hitting_task {
+
+using Action = std::array<double, kActionSize>;
+
+/// Why an episode ended (the IDL's Termination, without the fault case).
+enum class Termination {
+  kNone,          ///< still running
+  kSuccess,       ///< puck crossed x > 0.974 with |y| < 0.125 (the referee's goal away)
+  kHorizon,       ///< horizon steps done
+  kPuckReturned,  ///< puck on the far half (x > 0) moving back (vx < 0)
+  kOffTable,      ///< puck left the table elsewhere
+  kOwnGoal,       ///< puck entered the robot's own goal
+};
+const char* to_string(Termination t);
+
+/// The referee's verdict for one instant: latched physics events plus the "returned" rule.
+/// Horizon is the environment's business (kNone here).
+Termination classify(const physics::RefereeEvents& events, const physics::PuckState& puck);
+
+/// The three reward terms of one step.
+struct RewardTerms {
+  double approach = 0.0;  ///< r_pe
+  double velocity = 0.0;  ///< r_pv
+  double goal = 0.0;      ///< r_pg (last step only)
+  double total() const { return approach + velocity + goal; }
+};
+
+/// Appendix A's reward, with the episode memory d_pe (smallest puck-mallet distance so far).
+class HittingReward {
+ public:
+  explicit HittingReward(const RewardConfig& config = {}) : config_(config) {}
+  /// Starts an episode: d_pe = the puck-mallet distance at the start.
+  void reset(double initial_distance) { min_distance_ = initial_distance; }
+  /// Reward of a step ending with the puck at (puck_x, puck_y) moving at puck_vx and the mallet
+  /// at (mallet_x, mallet_y); `episode_ended` adds r_pg. Updates d_pe.
+  RewardTerms step(double puck_x, double puck_y, double puck_vx, double mallet_x, double mallet_y,
+                   bool episode_ended);
+  double min_distance() const { return min_distance_; }
+  const RewardConfig& config() const { return config_; }
+
+ private:
+  RewardConfig config_;
+  double min_distance_ = 0.0;
+};
+
+/// Per-episode figures (reset by reset()).
+struct EpisodeStats {
+  int steps = 0;
+  double episode_return = 0.0;
+  RewardTerms reward_sums;            ///< sums of each term
+  Termination termination = Termination::kNone;
+  bool success = false;
+  int mallet_hits = 0;                ///< puck-mallet contact onsets (referee)
+  double puck_speed_at_midline = -1;  ///< |v| when the puck first crossed x = 0 [m/s]; -1 never
+  double puck_start_x = 0, puck_start_y = 0;
+  // Constraints, measured on the true joint state at every physics tick.
+  double max_constraint = -1e9;       ///< largest value of any of the 21 rows [rad or m]
+  int max_constraint_row = -1;
+  std::int64_t violation_ticks = 0;   ///< ticks with some row above violation_tolerance
+  int violation_events = 0;           ///< runs of violating ticks
+  int atacom_not_ok = 0;              ///< steps whose ATACOM status was not ok or saturated
+  int atacom_saturated = 0;
+  int acceleration_scaled = 0;        ///< steps whose tangential part was scaled to stay reachable
+  int invalid_actions = 0;            ///< actions with non-finite or out-of-range entries
+};
+
+/// What one step returns.
+struct StepResult {
+  Observation observation{};
+  double reward = 0.0;
+  RewardTerms terms;
+  bool done = false;      ///< the episode is over (any termination)
+  bool terminal = false;  ///< absorbing: ended by the referee (not by the horizon)
+  Termination termination = Termination::kNone;
+};
+
+class HittingEnv {
+ public:
+  /// Loads the simulation profile and the constraints named in the config. Throws
+  /// config::ConfigError, std::invalid_argument or std::runtime_error when unusable.
+  explicit HittingEnv(const HittingTaskConfig& config);
+  ~HittingEnv();
+  HittingEnv(const HittingEnv&) = delete;
+  HittingEnv& operator=(const HittingEnv&) = delete;
+
+  const HittingTaskConfig& config() const { return config_; }
+
+  /// Uniform puck start in the start region from `rng`.
+  std::array<double, 2> sample_start(std::mt19937_64& rng) const;
+  /// Start of training episode `episode` (from config().seed and the index alone, so a resumed
+  /// run draws the same starts).
+  std::array<double, 2> training_start(std::uint64_t episode) const;
+
+  /// New episode: robot at home at rest, puck at rest at (x, y). Throws std::invalid_argument
+  /// for a start outside the table.
+  Observation reset(double puck_x, double puck_y);
+  /// One control step with the agent's action (entries in [-1, 1]; non-finite entries count as
+  /// 0 and out-of-range ones are clamped, both counted in invalid_actions). Throws
+  /// std::logic_error when called after the episode ended (call reset()).
+  StepResult step(const Action& action);
+
+  const Observation& observation() const { return observation_; }
+  const EpisodeStats& episode_stats() const { return stats_; }
+  int step_count() const { return stats_.steps; }
+  bool done() const { return done_; }
+  /// The filtered action of the last step (tangent-space coordinates).
+  const Action& filtered_action() const { return u_prev_; }
+  /// The safe joint velocity sent to the driver at the last step [rad/s].
+  const physics::JointArray& last_command() const { return last_command_; }
+  /// Tangent-space action per unit of agent action [rad/s] (action_scale * velocity limits).
+  const Action& action_gain() const { return action_gain_; }
+  /// The 21 constraint values at the true joint state now.
+  std::array<double, 21> constraint_values() const;
+
+  physics::Simulation& simulation() { return *sim_; }
+  const physics::Simulation& simulation() const { return *sim_; }
+
+ private:
+  void build_observation();
+  void measure_constraints();
+
+  HittingTaskConfig config_;
+  std::unique_ptr<physics::Simulation> sim_;
+  std::unique_ptr<atacom::AtacomController> atacom_;
+  std::unique_ptr<atacom::ConstraintSet> constraints_;
+  std::unique_ptr<kinematics::IiwaKinematics> kinematics_;
+  HittingReward reward_;
+  Action action_gain_{}, u_prev_{};
+  physics::JointArray velocity_limit_{}, last_command_{}, accel_step_{};
+  Observation observation_{};
+  std::array<double, 3> mallet_{};  // from the measured joint state, table frame
+  EpisodeStats stats_;
+  bool done_ = true;
+  bool in_violation_ = false;
+  struct Workspace;
+  std::unique_ptr<Workspace> ws_;
+};
+
+}  // namespace airhockey::hitting_task

@@ -1,0 +1,78 @@
+#pragma once
+// Configuration of the air hockey hitting task (ATACOM paper, Section VII-D and Appendix A).
+// YAML: configs/hitting_task/task.yaml; keys as the field names below, nested as the structs.
+// Units: metres, seconds, radians; the table frame (origin at the table centre, x towards the
+// opponent, z up).
+
+#include <cstdint>
+#include <string>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+#include "config/config.hpp"
+#include "physics/simulation.hpp"
+
+namespace airhockey::hitting_task {
+
+/// Where the puck starts (uniformly): the robot's half of the table (facts sheet).
+struct StartRegion {
+  double x_min = -0.7, x_max = -0.2;  ///< [m]
+  double y_max = 0.39105;             ///< |y| <= y_max [m]
+};
+
+/// Reward of Appendix A: r = r_pe + r_pv + r_pg,
+///   r_pe = approach_gain * max(d_pe - |p_puck - p_ee|, 0)  (d_pe: smallest distance so far),
+///   r_pv = velocity_gain * vx_puck while x_puck > 0,
+///   r_pg = (goal_offset - |p_puck - p_goal|) / (1 - gamma) at the last step of the episode.
+/// Distances are planar (x, y): puck centre to the mallet (universal joint centre).
+struct RewardConfig {
+  double approach_gain = 10.0;
+  double velocity_gain = 1.5;
+  double goal_offset = 1.5;     ///< [m]
+  double goal_x = 0.974;        ///< p_goal: the centre of the opponent's goal mouth [m]
+  double goal_y = 0.0;
+  /// Discount of the final reward's 1 / (1 - gamma); the pre-training command sets it to the
+  /// SAC config's gamma.
+  double gamma = 0.99;
+};
+
+struct HittingTaskConfig {
+  /// The simulation profile ("nominal" or "real_world"), read from sim_config_dir:
+  /// <profile>.yaml, driver.yaml, camera.yaml, pa10.yaml.
+  std::string profile = "nominal";
+  std::string sim_config_dir = physics::default_config_dir();
+  /// The 21 constraints and ATACOM's settings (the safety service's file).
+  std::string constraints_file;  ///< empty: configs/atacom/airhockey_constraints.yaml
+  int horizon = 500;                 ///< control steps (50 Hz) per episode
+  double action_filter_ratio = 0.3;  ///< r_u of u = r_u u_sample + (1 - r_u) u_prev
+  /// The agent's actions in [-1, 1] are multiplied by this fraction of the velocity limits in
+  /// the constraints file to give ATACOM's tangent-space action [rad/s].
+  double action_scale = 1.0;
+  /// Scale ATACOM's tangential term so that the command differs from the driver's reference
+  /// velocity by at most what the driver's acceleration limit allows in one period (the drift
+  /// and contraction part is kept whole). Without it, the acceleration-limited driver lags the
+  /// velocity model ATACOM plans with and the mallet leaves its bounds by centimetres under
+  /// saturating actions (docs/sac.md).
+  bool acceleration_aware = true;
+  StartRegion start;
+  RewardConfig reward;
+  /// A constraint value above this is a violation [rad or m] (the safety service's default).
+  double violation_tolerance = 1e-4;
+  /// Seed of the training puck starts (episode e draws its start from seed and e).
+  std::uint64_t seed = 0;
+};
+
+void read_config(config::Node& node, StartRegion& c);
+void read_config(config::Node& node, RewardConfig& c);
+void read_config(config::Node& node, HittingTaskConfig& c);
+
+/// Absolute path of configs/hitting_task in the source tree.
+std::string default_config_dir();
+
+/// Loads a task YAML file; relative sim_config_dir and constraints_file are resolved against
+/// the file's folder. Throws config::ConfigError naming the file and key.
+HittingTaskConfig load_task_config(const std::string& path);
+
+/// Throws std::invalid_argument for inconsistent values.
+void validate(const HittingTaskConfig& c);
+
+}  // namespace airhockey::hitting_task

@@ -1,0 +1,310 @@
+#include "hitting_task/hitting_env.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+
+#include <Eigen/Core>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+#include "atacom/controller.hpp"
+#include "iiwa_kinematics/iiwa_kinematics.hpp"
+
+namespace airhockey::hitting_task {
+
+const char* to_string(Termination t) {
+  switch (t) {
+    case Termination::kNone: return "none";
+    case Termination::kSuccess: return "success";
+    case Termination::kHorizon: return "horizon";
+    case Termination::kPuckReturned: return "puck_returned";
+    case Termination::kOffTable: return "off_table";
+    case Termination::kOwnGoal: return "own_goal";
+  }
+  return "unknown";
+}
+
+Termination classify(const physics::RefereeEvents& events, const physics::PuckState& puck) {
+  switch (events.outcome) {
+    case physics::Outcome::kGoalAway: return Termination::kSuccess;
+    case physics::Outcome::kGoalHome: return Termination::kOwnGoal;
+    case physics::Outcome::kOffTable: return Termination::kOffTable;
+    case physics::Outcome::kNone: break;
+  }
+  if (puck.x > 0.0 && puck.vx < 0.0) return Termination::kPuckReturned;
+  return Termination::kNone;
+}
+
+RewardTerms HittingReward::step(double puck_x, double puck_y, double puck_vx, double mallet_x,
+                                double mallet_y, bool episode_ended) {
+  RewardTerms r;
+  const double d = std::hypot(puck_x - mallet_x, puck_y - mallet_y);
+  r.approach = config_.approach_gain * std::max(min_distance_ - d, 0.0);
+  min_distance_ = std::min(min_distance_, d);
+  if (puck_x > 0.0) r.velocity = config_.velocity_gain * puck_vx;
+  if (episode_ended) {
+    const double dg = std::hypot(puck_x - config_.goal_x, puck_y - config_.goal_y);
+    r.goal = (config_.goal_offset - dg) / (1.0 - config_.gamma);
+  }
+  return r;
+}
+
+struct HittingEnv::Workspace {
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd zero = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd u_safe = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd u_full = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd u_drift = Eigen::VectorXd::Zero(7);
+  Eigen::VectorXd k, empty = Eigen::VectorXd::Zero(0);
+  Eigen::MatrixXd jq, jz;
+  int ticks_per_period = 20;
+};
+
+namespace {
+physics::SimulationConfig make_sim_config(const HittingTaskConfig& c) {
+  const std::filesystem::path d(c.sim_config_dir);
+  physics::SimulationConfig s = physics::load_simulation_config(
+      (d / (c.profile + ".yaml")).string(), (d / "driver.yaml").string(), (d / "camera.yaml").string(),
+      (d / "pa10.yaml").string());
+  s.camera_enabled = false;  // pre-training observes the true puck; no frames are rendered
+  return s;
+}
+
+std::string constraints_path(const HittingTaskConfig& c) {
+  if (!c.constraints_file.empty()) return c.constraints_file;
+  return (std::filesystem::path(physics::default_config_dir()).parent_path() / "atacom" /
+          "airhockey_constraints.yaml")
+      .string();
+}
+}  // namespace
+
+HittingEnv::HittingEnv(const HittingTaskConfig& config)
+    : config_(config), reward_(config.reward), ws_(std::make_unique<Workspace>()) {
+  validate(config_);
+  sim_ = std::make_unique<physics::Simulation>(make_sim_config(config_));
+  const airhockey_constraints::AirHockeyConstraintConfig cc = airhockey_constraints::load(constraints_path(config_));
+  atacom_ = airhockey_constraints::make_controller(cc);
+  constraints_ = std::make_unique<atacom::ConstraintSet>(airhockey_constraints::make_constraint_set(cc));
+  if (atacom_->action_dim() != static_cast<int>(kActionSize))
+    throw std::invalid_argument("hitting_task: ATACOM action dimension is not 7");
+  kinematics::StrikerGeometry g;
+  g.flange_length = cc.striker.flange_length;
+  g.striker_length = cc.striker.striker_length;
+  g.mallet_tip_offset = cc.striker.mallet_tip_offset;
+  kinematics_ = std::make_unique<kinematics::IiwaKinematics>(g);
+
+  const std::vector<double>& limits = cc.atacom.velocity_limit;
+  const kinematics::JointLimits hard = kinematics::iiwa14_limits();
+  for (std::size_t i = 0; i < kActionSize; ++i) {
+    velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];
+    action_gain_[i] = config_.action_scale * velocity_limit_[i];
+    const robot_driver::DriverConfig& d = sim_->config().driver;
+    accel_step_[i] = d.reference_limit_scale * d.limits.acceleration[i] * d.control_period_s;
+  }
+  const int n = constraints_->size();
+  ws_->k = Eigen::VectorXd::Zero(n);
+  ws_->jq = Eigen::MatrixXd::Zero(n, 7);
+  ws_->jz = Eigen::MatrixXd::Zero(n, 0);
+  const double tick = sim_->physics().timestep();
+  ws_->ticks_per_period = static_cast<int>(std::lround(sim_->config().driver.control_period_s / tick));
+  reset(0.5 * (config_.start.x_min + config_.start.x_max), 0.0);
+}
+
+HittingEnv::~HittingEnv() = default;
+
+std::array<double, 2> HittingEnv::sample_start(std::mt19937_64& rng) const {
+  std::uniform_real_distribution<double> ux(config_.start.x_min, config_.start.x_max);
+  std::uniform_real_distribution<double> uy(-config_.start.y_max, config_.start.y_max);
+  const double x = ux(rng);
+  return {x, uy(rng)};
+}
+
+std::array<double, 2> HittingEnv::training_start(std::uint64_t episode) const {
+  std::seed_seq seq{static_cast<std::uint32_t>(config_.seed), static_cast<std::uint32_t>(config_.seed >> 32),
+                    static_cast<std::uint32_t>(episode), static_cast<std::uint32_t>(episode >> 32), 0x7e5u};
+  std::mt19937_64 rng(seq);
+  return sample_start(rng);
+}
+
+Observation HittingEnv::reset(double puck_x, double puck_y) {
+  const physics::TableGeometry& t = sim_->physics().table();
+  if (!std::isfinite(puck_x) || !std::isfinite(puck_y) || std::abs(puck_x) > t.half_length - t.puck_radius ||
+      std::abs(puck_y) > t.half_width - t.puck_radius)
+    throw std::invalid_argument("hitting_task: puck start outside the table");
+  sim_->reset(puck_x, puck_y);
+  atacom_->reset();
+  u_prev_.fill(0.0);
+  last_command_.fill(0.0);
+  stats_ = EpisodeStats{};
+  stats_.puck_start_x = puck_x;
+  stats_.puck_start_y = puck_y;
+  in_violation_ = false;
+  done_ = false;
+  measure_constraints();
+  build_observation();
+  reward_.reset(std::hypot(puck_x - mallet_[0], puck_y - mallet_[1]));
+  return observation_;
+}
+
+void HittingEnv::measure_constraints() {
+  const physics::RobotState r = sim_->physics().robot_state();
+  for (int i = 0; i < 7; ++i) ws_->q[i] = r.q[static_cast<std::size_t>(i)];
+  constraints_->evaluate(ws_->q, ws_->empty, ws_->k, ws_->jq, ws_->jz);
+  Eigen::Index row = 0;
+  const double k = ws_->k.maxCoeff(&row);
+  if (k > stats_.max_constraint) {
+    stats_.max_constraint = k;
+    stats_.max_constraint_row = static_cast<int>(row);
+  }
+  const bool violating = k > config_.violation_tolerance;
+  if (violating) {
+    ++stats_.violation_ticks;
+    if (!in_violation_) ++stats_.violation_events;
+  }
+  in_violation_ = violating;
+}
+
+std::array<double, 21> HittingEnv::constraint_values() const {
+  const physics::RobotState r = sim_->physics().robot_state();
+  Eigen::VectorXd q(7);
+  for (int i = 0; i < 7; ++i) q[i] = r.q[static_cast<std::size_t>(i)];
+  const Eigen::VectorXd k = constraints_->values(q);
+  std::array<double, 21> out{};
+  for (std::size_t i = 0; i < out.size() && static_cast<Eigen::Index>(i) < k.size(); ++i)
+    out[i] = k[static_cast<Eigen::Index>(i)];
+  return out;
+}
+
+void HittingEnv::build_observation() {
+  const physics::JointStateSample& js = sim_->joint_state();
+  const physics::PuckState p = sim_->physics().puck_state();
+  kinematics::JointVector q, qd;
+  for (int i = 0; i < 7; ++i) {
+    q[i] = js.q[static_cast<std::size_t>(i)];
+    qd[i] = js.qd[static_cast<std::size_t>(i)];
+  }
+  const Eigen::Vector3d m = kinematics::robot_to_table(kinematics_->mallet_position(q));
+  const Eigen::Vector3d mv = kinematics_->mallet_jacobian(q) * qd;
+  ObservationInputs in;
+  in.puck_pose = {p.x, p.y, p.yaw};
+  in.puck_velocity = {p.vx, p.vy, p.yaw_rate};
+  in.q = js.q;
+  in.qd = js.qd;
+  for (std::size_t i = 0; i < 3; ++i) {
+    in.mallet_position[i] = m[static_cast<Eigen::Index>(i)];
+    in.mallet_velocity[i] = mv[static_cast<Eigen::Index>(i)];
+    mallet_[i] = in.mallet_position[i];
+  }
+  in.previous_action = u_prev_;
+  observation_ = assemble_observation(in);
+}
+
+StepResult HittingEnv::step(const Action& action) {
+  if (done_) throw std::logic_error("hitting_task: step() after the episode ended; call reset()");
+  // Agent action -> tangent-space action, filtered.
+  bool invalid = false;
+  const double r = config_.action_filter_ratio;
+  for (std::size_t i = 0; i < kActionSize; ++i) {
+    double a = action[i];
+    if (!std::isfinite(a)) {
+      a = 0.0;
+      invalid = true;
+    } else if (std::abs(a) > 1.0) {
+      a = std::clamp(a, -1.0, 1.0);
+      invalid = true;
+    }
+    ws_->a[static_cast<Eigen::Index>(i)] = r * a * action_gain_[i] + (1.0 - r) * u_prev_[i];
+  }
+  if (invalid) ++stats_.invalid_actions;
+
+  // ATACOM at the measured joint state.
+  const physics::JointStateSample& js = sim_->joint_state();
+  for (int i = 0; i < 7; ++i) ws_->q[i] = js.q[static_cast<std::size_t>(i)];
+  atacom::StepResult st = atacom_->step(ws_->q, ws_->a, ws_->u_safe);
+  if (st.status == atacom::StepStatus::saturated) ++stats_.atacom_saturated;
+  if (st.status == atacom::StepStatus::rank_deficient || st.status == atacom::StepStatus::infeasible) {
+    // As the safety service does: contraction alone, and the filter starts over.
+    ++stats_.atacom_not_ok;
+    ws_->a.setZero();
+    st = atacom_->step(ws_->q, ws_->zero, ws_->u_safe);
+  }
+  physics::JointArray command{};
+  if (st.status == atacom::StepStatus::invalid_input || st.status == atacom::StepStatus::dimension_mismatch) {
+    ++stats_.atacom_not_ok;
+    ws_->a.setZero();
+  } else {
+    if (config_.acceleration_aware) {
+      // The driver changes its reference velocity by at most a_max T per period; ATACOM's model
+      // (q' = u) assumes the command is reached at once. Scale the tangential part so that the
+      // command stays reachable: u = u_drift + s (u_safe - u_drift), s in [0, 1], which stays in
+      // the tangent space. u_drift (the zero-action command) is always kept whole.
+      ws_->u_full = ws_->u_safe;
+      const atacom::StepResult st0 = atacom_->step(ws_->q, ws_->zero, ws_->u_drift);
+      if (st0.status == atacom::StepStatus::ok || st0.status == atacom::StepStatus::saturated) {
+        const physics::JointArray& v_ref = sim_->driver_status().qd_ref;
+        double scale = 1.0;
+        for (std::size_t i = 0; i < kActionSize; ++i) {
+          const auto e = static_cast<Eigen::Index>(i);
+          const double d0 = ws_->u_drift[e] - v_ref[i];
+          const double t = ws_->u_full[e] - ws_->u_drift[e];
+          const double lim = accel_step_[i];
+          if (std::abs(d0) >= lim) {
+            scale = 0.0;
+          } else if (std::abs(d0 + t) > lim) {
+            // Largest s with |d0 + s t| <= lim.
+            const double bound = t > 0 ? (lim - d0) / t : (-lim - d0) / t;
+            scale = std::min(scale, std::clamp(bound, 0.0, 1.0));
+          }
+        }
+        if (scale < 1.0) ++stats_.acceleration_scaled;
+        ws_->u_safe = ws_->u_drift + scale * (ws_->u_full - ws_->u_drift);
+      }
+    }
+    for (std::size_t i = 0; i < kActionSize; ++i) {
+      const double v = ws_->u_safe[static_cast<Eigen::Index>(i)];
+      command[i] = std::isfinite(v) ? std::clamp(v, -velocity_limit_[i], velocity_limit_[i]) : 0.0;
+    }
+  }
+  for (std::size_t i = 0; i < kActionSize; ++i) u_prev_[i] = ws_->a[static_cast<Eigen::Index>(i)];
+  last_command_ = command;
+  sim_->set_joint_velocity_command(command, sim_->time_ns());
+
+  // One control period; constraints and the midline crossing at every tick.
+  for (int k = 0; k < ws_->ticks_per_period; ++k) {
+    const double x_before = sim_->physics().puck_state().x;
+    sim_->step();
+    measure_constraints();
+    const physics::PuckState p = sim_->physics().puck_state();
+    if (stats_.puck_speed_at_midline < 0.0 && x_before <= 0.0 && p.x > 0.0)
+      stats_.puck_speed_at_midline = std::hypot(p.vx, p.vy);
+  }
+  ++stats_.steps;
+
+  StepResult out;
+  const physics::PuckState p = sim_->physics().puck_state();
+  const physics::RefereeEvents& ev = sim_->physics().events();
+  stats_.mallet_hits = ev.mallet_hits;
+  out.termination = classify(ev, p);
+  out.terminal = out.termination != Termination::kNone;
+  if (!out.terminal && stats_.steps >= config_.horizon) out.termination = Termination::kHorizon;
+  out.done = out.termination != Termination::kNone;
+
+  build_observation();
+  out.observation = observation_;
+  out.terms = reward_.step(p.x, p.y, p.vx, mallet_[0], mallet_[1], out.done);
+  out.reward = out.terms.total();
+  stats_.episode_return += out.reward;
+  stats_.reward_sums.approach += out.terms.approach;
+  stats_.reward_sums.velocity += out.terms.velocity;
+  stats_.reward_sums.goal += out.terms.goal;
+  if (out.done) {
+    done_ = true;
+    stats_.termination = out.termination;
+    stats_.success = out.termination == Termination::kSuccess;
+  }
+  return out;
+}
+
+}  // namespace airhockey::hitting_task

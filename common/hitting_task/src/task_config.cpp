@@ -1,0 +1,78 @@
+#include "hitting_task/task_config.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+
+namespace airhockey::hitting_task {
+
+namespace {
+namespace fs = std::filesystem;
+
+// Resolves a path of the YAML file `n` against the file's folder.
+std::string resolve(const config::Node& n, const std::string& p) {
+  fs::path path(p);
+  if (path.is_relative()) path = fs::path(n.file()).parent_path() / path;
+  return path.lexically_normal().string();
+}
+}  // namespace
+
+std::string default_config_dir() { return AIRHOCKEY_TASK_CONFIG_DIR; }
+
+void read_config(config::Node& n, StartRegion& c) {
+  n.optional("x_min", c.x_min, config::Range{-0.974, 0.974});
+  n.optional("x_max", c.x_max, config::Range{-0.974, 0.974});
+  n.optional("y_max", c.y_max, config::Range{0.0, 0.519});
+  if (c.x_max < c.x_min) n.fail("x_max", "must not be below x_min");
+}
+
+void read_config(config::Node& n, RewardConfig& c) {
+  n.optional("approach_gain", c.approach_gain, config::Range{0.0, 1e6});
+  n.optional("velocity_gain", c.velocity_gain, config::Range{0.0, 1e6});
+  n.optional("goal_offset", c.goal_offset, config::Range{-10.0, 10.0});
+  n.optional("goal_x", c.goal_x, config::Range{-2.0, 2.0});
+  n.optional("goal_y", c.goal_y, config::Range{-1.0, 1.0});
+  n.optional("gamma", c.gamma, config::Range{0.0, 0.9999});
+}
+
+void read_config(config::Node& n, HittingTaskConfig& c) {
+  n.optional("profile", c.profile);
+  if (c.profile.empty()) n.fail("profile", "must not be empty");
+  std::string dir;
+  n.optional("sim_config_dir", dir);
+  if (!dir.empty()) c.sim_config_dir = resolve(n, dir);
+  if (!fs::exists(fs::path(c.sim_config_dir) / (c.profile + ".yaml")))
+    n.fail("profile", "no profile file " + (fs::path(c.sim_config_dir) / (c.profile + ".yaml")).string());
+  std::string constraints;
+  n.optional("constraints_file", constraints);
+  if (!constraints.empty()) {
+    c.constraints_file = resolve(n, constraints);
+    if (!fs::exists(c.constraints_file)) n.fail("constraints_file", "no such file: " + c.constraints_file);
+  }
+  n.optional("horizon", c.horizon, config::Range{1, 1e7});
+  n.optional("action_filter_ratio", c.action_filter_ratio, config::Range{1e-6, 1.0});
+  n.optional("action_scale", c.action_scale, config::Range{1e-6, 10.0});
+  n.optional("acceleration_aware", c.acceleration_aware);
+  n.optional("start", c.start);
+  n.optional("reward", c.reward);
+  n.optional("violation_tolerance", c.violation_tolerance, config::Range{0.0, 1.0});
+  n.optional("seed", c.seed);
+}
+
+HittingTaskConfig load_task_config(const std::string& path) {
+  return config::load_config_file<HittingTaskConfig>(path);
+}
+
+void validate(const HittingTaskConfig& c) {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("hitting_task: " + what); };
+  if (c.horizon < 1) fail("horizon must be at least 1");
+  if (!(c.action_filter_ratio > 0.0 && c.action_filter_ratio <= 1.0)) fail("action_filter_ratio must be in (0, 1]");
+  if (!(c.action_scale > 0.0) || !std::isfinite(c.action_scale)) fail("action_scale must be positive");
+  if (!(c.start.x_min <= c.start.x_max) || !(c.start.y_max >= 0.0)) fail("empty start region");
+  if (std::abs(c.start.x_min) > 0.974 || std::abs(c.start.x_max) > 0.974 || c.start.y_max > 0.519)
+    fail("start region outside the table");
+  if (!(c.reward.gamma >= 0.0 && c.reward.gamma < 1.0)) fail("reward.gamma must be in [0, 1)");
+  if (!(c.violation_tolerance >= 0.0)) fail("violation_tolerance must be >= 0");
+}
+
+}  // namespace airhockey::hitting_task

@@ -1,0 +1,198 @@
+// airhockey-pretrain as a process: killed (SIGKILL, a crash) and interrupted (SIGINT, Ctrl-C)
+// mid-run, then restarted with the same command: it resumes from its checkpoint and replay file,
+// no completed episode is lost, metrics rows stay one per episode, and the run finishes.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hitting_task/task_config.hpp"
+#include "sac/replay_buffer.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string bin(const std::string& name) {
+  const char* dir = std::getenv("AIRHOCKEY_BIN_DIR");
+  return std::string(dir ? dir : ".") + "/" + name;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// A small, fast run: 40-step episodes, small networks, updates from 100 transitions on.
+std::string write_configs(const std::string& dir, int total_steps) {
+  const std::string cfg = airhockey::hitting_task::default_config_dir();
+  std::ofstream(dir + "/task.yaml") << "profile: nominal\nsim_config_dir: " << cfg << "/../sim\n"
+                                    << "constraints_file: " << cfg << "/../atacom/airhockey_constraints.yaml\n"
+                                    << "horizon: 40\nseed: 3\n";
+  std::ofstream(dir + "/sac.yaml") << "hidden: [32, 32]\nactivation: relu\ninitial_replay_size: 100\n"
+                                   << "warmup_transitions: 100\nreplay_capacity: 50000\nseed: 4\n";
+  std::ofstream(dir + "/pretrain.yaml") << "task_file: task.yaml\nsac_file: sac.yaml\ntotal_steps: " << total_steps
+                                        << "\neval_every_steps: 600\neval_episodes: 2\nplot: true\n";
+  return dir + "/pretrain.yaml";
+}
+
+pid_t start(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  int status = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  return -1;
+}
+
+// Complete data rows of a CSV file.
+std::vector<std::vector<std::string>> csv_rows(const std::string& path) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(read_text(path));
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (header) {
+      header = false;
+      continue;
+    }
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+bool wait_rows(const std::string& path, std::size_t n, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (csv_rows(path).size() >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+std::vector<std::vector<float>> replay_rewards(const std::string& path) {
+  std::vector<std::vector<float>> out;
+  airhockey::sac::ReplayBuffer::read_file(path, [&](const airhockey::sac::Episode& e) { out.push_back(e.rewards); });
+  return out;
+}
+
+// Final checks shared by both tests: one metrics row per replay episode, in order, steps adding up.
+void check_finished_run(const std::string& run, int total_steps) {
+  const auto rewards = replay_rewards(run + "/replay.bin");
+  const auto rows = csv_rows(run + "/metrics.csv");
+  ASSERT_EQ(rows.size(), rewards.size());
+  long long steps = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    ASSERT_EQ(std::stoull(rows[i][0]), i) << "metrics row " << i;
+    ASSERT_EQ(std::stoull(rows[i][2]), rewards[i].size()) << "episode " << i;
+    double ret = 0;
+    for (float r : rewards[i]) ret += r;
+    EXPECT_NEAR(std::stod(rows[i][3]), ret, 1e-3 * (1 + std::abs(ret))) << "episode " << i;
+    steps += static_cast<long long>(rewards[i].size());
+    EXPECT_EQ(std::stoll(rows[i][1]), steps);
+  }
+  EXPECT_GE(steps, total_steps);
+  EXPECT_GE(csv_rows(run + "/eval.csv").size(), 2u);
+  EXPECT_TRUE(fs::exists(run + "/policy.pt"));
+  EXPECT_TRUE(fs::exists(run + "/curve.png"));
+}
+
+}  // namespace
+
+TEST(Pretrain, KilledMidRunResumesFromTheCheckpointLosingNoCompletedEpisode) {
+  char tmpl[] = "/tmp/airhockey_pretrainXXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const int total = 1600;
+  const std::string config = write_configs(dir, total);
+  const std::string run = dir + "/run";
+  const std::vector<std::string> cmd{bin("airhockey-pretrain"), "--config", config, "--out", run, "--no-progress"};
+
+  const pid_t first = start(cmd, dir + "/first.log");
+  ASSERT_TRUE(wait_rows(run + "/metrics.csv", 8, std::chrono::seconds(120))) << read_text(dir + "/first.log");
+  kill(first, SIGKILL);
+  EXPECT_EQ(wait_exit(first, std::chrono::seconds(10)), 128 + SIGKILL);
+  const auto before = replay_rewards(run + "/replay.bin");
+  ASSERT_GE(before.size(), 7u);
+  std::printf("killed after %zu completed episodes (%zu metrics rows)\n", before.size(),
+              csv_rows(run + "/metrics.csv").size());
+
+  const pid_t second = start(cmd, dir + "/second.log");
+  ASSERT_EQ(wait_exit(second, std::chrono::seconds(240)), 0) << read_text(dir + "/second.log");
+  const std::string log = read_text(dir + "/second.log");
+  std::printf("%s", log.c_str());
+  EXPECT_NE(log.find("resumed from " + run + ": " + std::to_string(before.size()) + " episodes"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("done at"), std::string::npos);
+
+  // Every episode completed before the kill is still there, bit for bit.
+  const auto after = replay_rewards(run + "/replay.bin");
+  ASSERT_GT(after.size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]) << "episode " << i;
+  check_finished_run(run, total);
+  fs::remove_all(dir);
+}
+
+TEST(Pretrain, InterruptedWithCtrlCCheckpointsAndResumes) {
+  char tmpl[] = "/tmp/airhockey_pretrainXXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const int total = 1200;
+  const std::string config = write_configs(dir, total);
+  const std::string run = dir + "/run";
+  const std::vector<std::string> cmd{bin("airhockey-pretrain"), "--config", config, "--out", run, "--no-progress"};
+
+  const pid_t first = start(cmd, dir + "/first.log");
+  ASSERT_TRUE(wait_rows(run + "/metrics.csv", 5, std::chrono::seconds(120))) << read_text(dir + "/first.log");
+  kill(first, SIGINT);
+  ASSERT_EQ(wait_exit(first, std::chrono::seconds(60)), 0) << read_text(dir + "/first.log");
+  EXPECT_NE(read_text(dir + "/first.log").find("run the same command again to resume"), std::string::npos);
+  // A clean stop: the checkpoint includes every episode of the replay.
+  const auto before = replay_rewards(run + "/replay.bin");
+  const std::string progress = read_text(run + "/progress.yaml");
+  EXPECT_NE(progress.find("episodes: " + std::to_string(before.size()) + "\n"), std::string::npos) << progress;
+
+  const pid_t second = start(cmd, dir + "/second.log");
+  ASSERT_EQ(wait_exit(second, std::chrono::seconds(240)), 0) << read_text(dir + "/second.log");
+  const std::string log = read_text(dir + "/second.log");
+  EXPECT_NE(log.find("resumed from " + run + ": " + std::to_string(before.size()) + " episodes"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("checkpoint at episode " + std::to_string(before.size())), std::string::npos) << log;
+  EXPECT_EQ(log.find("gradient steps owed"), std::string::npos) << "nothing owed after a clean stop";
+  const auto after = replay_rewards(run + "/replay.bin");
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]) << "episode " << i;
+  check_finished_run(run, total);
+  fs::remove_all(dir);
+}

@@ -1,0 +1,22 @@
+# The air hockey hitting task (ATACOM paper, Sec. VII-D and Appendix A) over the in-process
+# simulation. Table frame, metres, seconds, radians. Loaded by hitting_task::load_task_config.
+profile: nominal                 # configs/sim/<profile>.yaml: nominal | real_world
+sim_config_dir: ../sim           # with driver.yaml, camera.yaml, pa10.yaml (camera disabled here)
+constraints_file: ../atacom/airhockey_constraints.yaml   # the safety service's 21 constraints + ATACOM
+horizon: 500                     # control steps at 50 Hz (10 s, as in the challenge)
+action_filter_ratio: 0.3         # r_u (Table V)
+action_scale: 1.0                # action in [-1, 1] x this x the velocity limits -> ATACOM's action [rad/s]
+acceleration_aware: true         # scale ATACOM's tangential part so the driver can reach the command (docs/sac.md)
+start:                           # puck starts uniformly here (the robot's half of the table)
+  x_min: -0.7
+  x_max: -0.2
+  y_max: 0.39105
+reward:                          # r = r_pe + r_pv + r_pg (Appendix A)
+  approach_gain: 10.0            # r_pe = 10 max(d_pe - |p_puck - p_ee|, 0)
+  velocity_gain: 1.5             # r_pv = 1.5 vx_puck while x_puck > 0
+  goal_offset: 1.5               # r_pg = (1.5 - |p_puck - p_goal|) / (1 - gamma) at the end
+  goal_x: 0.974                  # p_goal: centre of the opponent's goal mouth
+  goal_y: 0.0
+  gamma: 0.99                    # the pre-training command uses the SAC config's gamma instead
+violation_tolerance: 1.0e-4      # a constraint value above this counts as a violation (safety's)
+seed: 0                          # training starts: episode e draws from (seed, e)
