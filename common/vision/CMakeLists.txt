@@ -11,7 +11,7 @@ if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(vision_detection_test SOURCES test/detection_test.cpp
     LIBS airhockey::vision airhockey::camera_model airhockey::config LABELS unit TIMEOUT 120)
   airhockey_add_test(vision_calibration_test SOURCES test/calibration_test.cpp
-    LIBS airhockey::vision airhockey::camera_model airhockey::config opencv_imgproc opencv_calib3d
+    LIBS airhockey::vision airhockey::camera_model airhockey::config opencv_imgproc opencv_calib3d opencv_aruco
     LABELS unit TIMEOUT 120)
   airhockey_add_test(vision_diagnostics_test SOURCES test/diagnostics_test.cpp
     LIBS airhockey::vision LABELS unit TIMEOUT 60)

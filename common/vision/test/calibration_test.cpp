@@ -9,6 +9,10 @@
 #include <filesystem>
 #include <random>
 
+#include <functional>
+
+#include <opencv2/aruco.hpp>
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -134,8 +138,10 @@ TEST(Calibration, APoseThatDoesNotFitIsRefusedWithAClearMessage) {
 
 // A synthetic chessboard view through a distorted pinhole camera: every pixel's ray (undistorted
 // point by point) meets the board plane; 3x3 supersampling anti-aliases the edges.
-cv::Mat render_chessboard(const Intrinsics& in, const cv::Vec3d& rvec, const cv::Vec3d& tvec, int sq_x, int sq_y,
-                          double square) {
+// The board's grey level at board coordinates (bx, by) [m].
+using BoardTexture = std::function<double(double bx, double by)>;
+
+cv::Mat render_board(const Intrinsics& in, const cv::Vec3d& rvec, const cv::Vec3d& tvec, const BoardTexture& texture) {
   constexpr int kS = 3;
   // The rays of every sub-pixel, computed once (same intrinsics for every view).
   static std::vector<cv::Point2d> norm;
@@ -161,16 +167,81 @@ cv::Mat render_chessboard(const Intrinsics& in, const cv::Vec3d& rvec, const cv:
         const cv::Vec3d d(norm[i].x, norm[i].y, 1.0);
         const double s = n.dot(tvec) / n.dot(d);
         const cv::Vec3d b = R.t() * (s * d - tvec);
-        // The board: sq_x x sq_y squares starting black at the origin, a white margin of one square.
-        const int cx = static_cast<int>(std::floor(b[0] / square)), cy = static_cast<int>(std::floor(b[1] / square));
-        double colour = 200;
-        if (cx >= -1 && cy >= -1 && cx <= sq_x - 2 && cy <= sq_y - 2) colour = ((cx + cy) & 1) ? 200 : 30;
-        else if (cx < -2 || cy < -2 || cx > sq_x - 1 || cy > sq_y - 1) colour = 110;
-        sum += colour;
+        sum += texture(b[0], b[1]);
       }
       img.at<std::uint8_t>(v, u) = cv::saturate_cast<std::uint8_t>(sum / (kS * kS));
     }
   return img;
+}
+
+cv::Mat render_chessboard(const Intrinsics& in, const cv::Vec3d& rvec, const cv::Vec3d& tvec, int sq_x, int sq_y,
+                          double square) {
+  // sq_x x sq_y squares, the inner corner (0, 0) at the origin, a white margin of one square.
+  return render_board(in, rvec, tvec, [=](double bx, double by) {
+    const int cx = static_cast<int>(std::floor(bx / square)), cy = static_cast<int>(std::floor(by / square));
+    if (cx >= -1 && cy >= -1 && cx <= sq_x - 2 && cy <= sq_y - 2) return ((cx + cy) & 1) ? 200.0 : 30.0;
+    if (cx < -2 || cy < -2 || cx > sq_x - 1 || cy > sq_y - 1) return 110.0;
+    return 200.0;
+  });
+}
+
+// Views tilted around a board centre (cx, cy) [m] at 0.75 m: rx, ry, rz, offset x, y.
+const std::vector<std::array<double, 5>> kViews{
+    {0.0, 0.0, 0.0, 0.0, 0.0},     {0.45, 0.0, 0.1, -0.1, 0.05}, {-0.45, 0.1, -0.1, 0.1, -0.05},
+    {0.0, 0.5, 0.2, 0.12, 0.08},   {0.1, -0.5, -0.2, -0.12, -0.08}, {0.35, 0.35, 0.5, 0.0, 0.1},
+    {-0.35, -0.3, -0.4, 0.05, -0.1}, {0.2, -0.25, 1.2, -0.15, 0.1},
+    {0.3, 0.2, 0.0, 0.2, 0.15},    {-0.3, 0.2, 0.1, -0.2, 0.15}, {0.3, -0.2, -0.1, 0.2, -0.15},
+    {-0.3, -0.2, 0.0, -0.2, -0.15}};
+
+void view_pose(const std::array<double, 5>& p, double bx, double by, cv::Vec3d& rvec, cv::Vec3d& tvec) {
+  cv::Matx33d R;
+  rvec = cv::Vec3d(p[0], p[1], p[2]);
+  cv::Rodrigues(rvec, R);
+  tvec = cv::Vec3d(p[3], p[4], 0.75) - R * cv::Vec3d(bx, by, 0.0);
+}
+
+TEST(Calibration, IntrinsicsFromChArUcoViews) {
+  const auto cfg = sim_camera();
+  const Intrinsics truth = intrinsics_of(cfg);
+  BoardConfig board;
+  board.type = "charuco";
+  board.squares_x = 9;
+  board.squares_y = 7;
+  board.square_size = 0.04;
+  board.marker_size = 0.03;
+  // The board's own picture at 4000 px/m, looked up in board coordinates.
+  const auto dict = cv::aruco::getPredefinedDictionary(aruco_dictionary_id(board.dictionary));
+  const auto charuco = cv::aruco::CharucoBoard::create(board.squares_x, board.squares_y, 0.04f, 0.03f, dict);
+  // 9 x 7 squares of 4 cm: the same extent as the chessboard above.
+  constexpr double kPpm = 4000.0;
+  cv::Mat picture;
+  charuco->draw(cv::Size(static_cast<int>(9 * 0.04 * kPpm), static_cast<int>(7 * 0.04 * kPpm)), picture, 0, 1);
+  const BoardTexture texture = [&](double bx, double by) {
+    const int u = static_cast<int>(std::floor(bx * kPpm)), v = static_cast<int>(std::floor(by * kPpm));
+    if (u < 0 || v < 0 || u >= picture.cols || v >= picture.rows) return 230.0;
+    return 20.0 + 0.8 * picture.at<std::uint8_t>(v, u);
+  };
+  std::vector<cv::Mat> views;
+  for (const auto& p : kViews) {
+    cv::Vec3d rvec, tvec;
+    view_pose(p, 0.18, 0.14, rvec, tvec);
+    cv::Mat grey = render_board(truth, rvec, tvec, texture), bgr;
+    cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+    views.push_back(bgr);
+  }
+  const auto r = calibrate_intrinsics(views, board, 1.0);
+  const auto& in = r.intrinsics;
+  std::printf("ChArUco intrinsics from %d views (%d corners): RMS %.3f px; fx %.2f [%.2f] fy %.2f [%.2f] cx %.2f "
+              "[%.2f] cy %.2f [%.2f] k1 %.4f [%.4f]\n",
+              r.views_used, r.points_used, r.rms_px, in.fx, truth.fx, in.fy, truth.fy, in.cx, truth.cx, in.cy,
+              truth.cy, in.distortion[0], truth.distortion[0]);
+  EXPECT_GE(r.views_used, 10);
+  EXPECT_LT(r.rms_px, 0.3);
+  EXPECT_NEAR(in.fx, truth.fx, 0.01 * truth.fx);
+  EXPECT_NEAR(in.fy, truth.fy, 0.01 * truth.fy);
+  EXPECT_NEAR(in.cx, truth.cx, 3.0);
+  EXPECT_NEAR(in.cy, truth.cy, 3.0);
+  EXPECT_NEAR(in.distortion[0], truth.distortion[0], 0.02);
 }
 
 TEST(Calibration, IntrinsicsFromChessboardViews) {
