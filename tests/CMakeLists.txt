@@ -35,8 +35,19 @@ endif()
 # its puck against the ground truth.
 if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
   airhockey_add_test(vision_estimator_integration_test SOURCES integration/vision_estimator_test.cpp
-    LIBS airhockey_test_support airhockey::dds airhockey::runtime LABELS "integration" TIMEOUT 300)
+    LIBS airhockey_test_support airhockey::dds airhockey::runtime airhockey::camera_model opencv_videoio
+    LABELS "integration" TIMEOUT 300)
   add_dependencies(vision_estimator_integration_test airhockey-simulator airhockey-vision airhockey-estimator)
   # It checks /dev/shm before and after, and measures rates: nothing else may run beside it.
   set_tests_properties(vision_estimator_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()
+
+# The safety service (issue 6): a client that plays robot, learner and coordinator against a
+# real airhockey-safety process, and one test per guard.
+if(TARGET airhockey-safety)
+  add_executable(airhockey-safety-client support/safety_client_main.cpp)
+  target_link_libraries(airhockey-safety-client PRIVATE airhockey::dds airhockey::safety airhockey_warnings)
+  airhockey_add_test(safety_guard_test SOURCES integration/safety_guard_test.cpp
+    LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
+  add_dependencies(safety_guard_test airhockey-safety airhockey-safety-client)
 endif()

@@ -63,6 +63,7 @@ msgs::SafetyFallback to_msg(safety::Fallback f) {
 class SafetyNode {
  public:
   SafetyNode(dds::ServiceContext& ctx, const ServiceConfig& cfg) : ctx_(ctx), controller_(cfg.safety) {
+    cfg_timeout_ = cfg.safety.guards.joint_state_timeout_wall_s;
     latency_ns_.reserve(1 << 20);
     atacom_ns_.reserve(1 << 20);
     command_writer_ = ctx.participant.create_writer(dds::topics::kJointVelocityCommand);
@@ -123,7 +124,9 @@ class SafetyNode {
 
   void on_wall_clock() {
     std::lock_guard<std::mutex> lock(mutex_);
-    publish(controller_.on_wall_clock(runtime::monotonic_ns()));
+    const auto c = controller_.on_wall_clock(runtime::monotonic_ns());
+    if (c.publish) spdlog::debug("no joint state for {} s: hold", cfg_timeout_);
+    publish(c);
     const auto& st = controller_.status();
     if (st.mode == safety::Mode::fault && !fault_logged_) {
       spdlog::error("fault latched: {}", st.fault_reason);
@@ -209,6 +212,7 @@ class SafetyNode {
   msgs::SafetyStatus status_;
   std::vector<std::int64_t> latency_ns_, atacom_ns_;
   bool fault_logged_ = false;
+  double cfg_timeout_ = 0.0;
   std::unique_ptr<dds::Writer<msgs::JointVelocityCommand>> command_writer_;
   std::unique_ptr<dds::Writer<msgs::SafetyStatus>> status_writer_;
   std::unique_ptr<dds::Reader<msgs::EpisodeControl>> control_reader_;

@@ -1,0 +1,268 @@
+// airhockey-safety-client: a test process that plays the robot (joint states at 1 kHz of stamp
+// time, integrating the commands it receives as an ideal velocity-controlled arm), the learner
+// (one action per 20 ms of stamps) and the coordinator (episode control) against a real
+// airhockey-safety process, feeds it the bad or missing input of one scenario, and reads back
+// every command and status.
+//
+//   airhockey-safety-client --domain N --scenario NAME [--episodes-actions K]
+//   scenarios: normal late malformed unknown_episode out_of_order stale_joint_state
+//              malformed_joint_state constraint_violation bench
+//
+// Every command is checked: finite, and within the iiwa's velocity limits. Prints
+//   RESULT commands=<n> nonfinite=<n> over_limit=<n> max_ratio=<r> late=<n> malformed=<n>
+//     unknown=<n> order=<n> stale=<n> bad_js=<n> violation=<n> rank=<n> fb_none=<n> fb_zero=<n>
+//     fb_hold=<n> fb_stop=<n> fault_seen=<0|1> final_mode=<m> violations_total=<n>
+//     rtt_median_us=<r> rtt_p99_us=<r>
+// (guard counts from the last status; fb_* the fallbacks of every status received).
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "dds/participant.hpp"
+#include "runtime/service_options.hpp"
+#include "runtime/shutdown.hpp"
+#include "runtime/time.hpp"
+#include "safety/safety_controller.hpp"
+
+namespace airhockey {
+namespace {
+
+using JointArray = std::array<double, 7>;
+const JointArray kLimit{1.48353, 1.48353, 1.74533, 1.30900, 2.26893, 2.35619, 2.35619};
+const double kNan = std::numeric_limits<double>::quiet_NaN();
+
+struct Observed {
+  std::mutex mutex;
+  std::uint64_t commands = 0, nonfinite = 0, over_limit = 0;
+  double max_ratio = 0.0;
+  JointArray last_velocity{};
+  std::uint32_t last_step = 0;
+  std::array<std::uint64_t, 4> fallbacks{};
+  msgs::SafetyStatus last_status;
+  bool have_status = false, fault_seen = false;
+  std::vector<std::int64_t> rtt_ns;
+  std::int64_t pending_send_ns = 0;
+  std::uint32_t pending_step = 0;
+};
+
+JointArray pose_above_band(const JointArray& home, double dz) {
+  kinematics::IiwaKinematics kin;
+  kinematics::JointVector q0, q;
+  for (int i = 0; i < 7; ++i) q0[i] = home[static_cast<std::size_t>(i)];
+  Eigen::Vector3d p = kin.mallet_position(q0);
+  p.z() += dz;
+  kin.solve_mallet_ik(p, q0, q);
+  JointArray out{};
+  for (int i = 0; i < 7; ++i) out[static_cast<std::size_t>(i)] = q[i];
+  return out;
+}
+
+int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions) {
+  runtime::ShutdownSignal shutdown;
+  dds::ParticipantOptions po;
+  po.domain_id = domain;
+  po.profiles_file = profiles;
+  po.service_name = "safety_client";
+  dds::Participant participant(po);
+  Observed obs;
+
+  auto js_writer = participant.create_writer(dds::topics::kJointState);
+  auto action_writer = participant.create_writer(dds::topics::kAgentAction);
+  auto control_writer = participant.create_writer(dds::topics::kEpisodeControl);
+  auto command_reader = participant.create_reader(dds::topics::kJointVelocityCommand, [&](const msgs::JointVelocityCommand& m) {
+    std::lock_guard<std::mutex> lock(obs.mutex);
+    ++obs.commands;
+    bool finite = true;
+    for (std::size_t i = 0; i < 7; ++i) {
+      const double v = m.velocity_rad_s()[i];
+      if (!std::isfinite(v)) finite = false;
+      else {
+        obs.max_ratio = std::max(obs.max_ratio, std::abs(v) / kLimit[i]);
+        if (std::abs(v) > kLimit[i]) ++obs.over_limit;
+      }
+    }
+    if (!finite) ++obs.nonfinite;
+    obs.last_velocity = m.velocity_rad_s();
+    obs.last_step = m.step();
+    if (obs.pending_send_ns != 0 && m.step() == obs.pending_step) {
+      obs.rtt_ns.push_back(runtime::monotonic_ns() - obs.pending_send_ns);
+      obs.pending_send_ns = 0;
+    }
+  }, [](const msgs::JointVelocityCommand&, std::string&) { return true; });  // count non-finite ones too
+  auto status_reader = participant.create_reader(dds::topics::kSafetyStatus, [&](const msgs::SafetyStatus& m) {
+    std::lock_guard<std::mutex> lock(obs.mutex);
+    obs.last_status = m;
+    obs.have_status = true;
+    ++obs.fallbacks[static_cast<std::size_t>(std::min<int>(3, static_cast<int>(m.fallback())))];
+    if (m.mode() == msgs::SAFETY_FAULT) obs.fault_seen = true;
+  });
+
+  if (!js_writer->wait_for_readers(1, std::chrono::seconds(20)) || !action_writer->wait_for_readers(1, std::chrono::seconds(20)) ||
+      !control_writer->wait_for_readers(1, std::chrono::seconds(20))) {
+    std::cerr << "the safety service did not match within 20 s\n";
+    return 1;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+
+  const safety::SafetyController reference(safety::default_config());
+  JointArray q = reference.home_position();
+  std::int64_t stamp = 1000000;
+  const std::int64_t kMs = 1000000;
+  msgs::JointState js;
+  msgs::AgentAction action;
+  msgs::EpisodeControl control;
+  auto send_control = [&](msgs::EpisodeCommand c, std::uint64_t id) {
+    control.header().stamp_ns(stamp);
+    control.episode_id(id);
+    control.command(c);
+    control_writer->write(control);
+  };
+  auto send_js = [&](const JointArray& pos, const JointArray& vel) {
+    js.header().stamp_ns(stamp);
+    js.position_rad(pos);
+    js.velocity_rad_s(vel);
+    js_writer->write(js);
+  };
+  auto send_action = [&](std::uint64_t episode, std::uint32_t step, std::vector<double> a, std::int64_t s) {
+    action.header().stamp_ns(s);
+    action.episode_id(episode);
+    action.step(step);
+    action.action(a);
+    {
+      std::lock_guard<std::mutex> lock(obs.mutex);
+      obs.pending_send_ns = runtime::monotonic_ns();
+      obs.pending_step = step;
+    }
+    action_writer->write(action);
+  };
+  // One millisecond of the robot: integrate the newest command, publish the joint state.
+  auto tick = [&](bool publish = true) {
+    JointArray v;
+    {
+      std::lock_guard<std::mutex> lock(obs.mutex);
+      v = obs.last_velocity;
+    }
+    for (std::size_t i = 0; i < 7; ++i) q[i] += v[i] * 1e-3;
+    stamp += kMs;
+    if (publish) send_js(q, v);
+    std::this_thread::sleep_for(std::chrono::microseconds(900));
+  };
+  auto good = [](int k) {
+    std::vector<double> a(7);
+    for (int i = 0; i < 7; ++i) a[static_cast<std::size_t>(i)] = 0.4 * std::sin(0.3 * k + i);
+    return a;
+  };
+
+  for (int i = 0; i < 100; ++i) tick();  // idle: holds
+  const std::uint64_t episode = 1;
+  send_control(msgs::EPISODE_START, episode);
+  const int steps = scenario == "bench" ? bench_actions : 60;
+  for (int k = 1; k <= steps && !shutdown.requested(); ++k) {
+    const auto step = static_cast<std::uint32_t>(k);
+    if (scenario == "late" && k >= 20 && k < 35) {
+      for (int t = 0; t < 20; ++t) tick();  // no action: 300 ms late
+      continue;
+    }
+    if (scenario == "malformed" && k == 20) send_action(episode, step, {0.1, 0.2, 0.3}, stamp);
+    else if (scenario == "malformed" && k == 21) send_action(episode, step, {0.1, kNan, 0, 0, 0, 0, 0}, stamp);
+    else if (scenario == "malformed" && k == 22) send_action(episode, step, {0, 0, 0, 0, 0, 0, 100.0}, stamp);
+    else if (scenario == "malformed" && k == 23) send_action(episode, step, {}, stamp);
+    else send_action(episode, step, good(k), stamp);
+    if (scenario == "unknown_episode" && k >= 20 && k < 25) send_action(99, step, good(k), stamp);
+    if (scenario == "out_of_order" && k >= 20 && k < 25) {
+      send_action(episode, step, good(k), stamp);          // repeated
+      send_action(episode, step - 10, good(k), stamp);     // older
+    }
+    if (scenario == "stale_joint_state" && k == 20) {
+      // The joint states stop for 400 ms of wall time; the learner keeps acting on newer stamps.
+      for (int t = 0; t < 20; ++t) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        stamp += 20 * kMs;
+        send_action(episode, static_cast<std::uint32_t>(21 + t), good(t), stamp);
+      }
+      k = 40;
+    }
+    if (scenario == "constraint_violation" && k == 20) q = pose_above_band(reference.home_position(), 0.025);
+    if (scenario == "constraint_violation" && k == 40) q = pose_above_band(reference.home_position(), 0.06);
+    if (scenario == "constraint_violation" && k == 55) {
+      q = reference.home_position();
+      for (int t = 0; t < 300; ++t) tick();  // the controlled stop ramps down
+      send_control(msgs::EPISODE_CLEAR_FAULT, episode);
+      for (int t = 0; t < 5; ++t) tick();
+      send_control(msgs::EPISODE_START, episode + 1);
+      for (int t = 0; t < 5; ++t) tick();
+      send_control(msgs::EPISODE_STOP, episode + 1);
+      break;
+    }
+    for (int t = 0; t < 20; ++t) {
+      if (scenario == "malformed_joint_state" && k >= 20 && k < 22) {
+        JointArray bad = q, badv{};
+        bad[static_cast<std::size_t>(t % 7)] = kNan;
+        badv[static_cast<std::size_t>((t + 3) % 7)] = std::numeric_limits<double>::infinity();
+        stamp += kMs;
+        send_js(t % 2 ? bad : q, t % 2 ? JointArray{} : badv);
+        std::this_thread::sleep_for(std::chrono::microseconds(900));
+        continue;
+      }
+      tick();
+    }
+  }
+  send_control(msgs::EPISODE_STOP, episode);
+  for (int i = 0; i < 50; ++i) tick();  // idle again: holds
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+
+  std::lock_guard<std::mutex> lock(obs.mutex);
+  if (!obs.have_status) {
+    std::cerr << "no safety status received\n";
+    return 1;
+  }
+  const auto& g = obs.last_status.guards();
+  std::vector<std::int64_t> rtt = obs.rtt_ns;
+  std::sort(rtt.begin(), rtt.end());
+  auto pct = [&](double p) {
+    return rtt.empty() ? 0.0 : static_cast<double>(rtt[std::min(rtt.size() - 1, static_cast<std::size_t>(p * static_cast<double>(rtt.size())))]) * 1e-3;
+  };
+  std::printf("RESULT commands=%llu nonfinite=%llu over_limit=%llu max_ratio=%.4f late=%llu malformed=%llu unknown=%llu "
+              "order=%llu stale=%llu bad_js=%llu violation=%llu rank=%llu fb_none=%llu fb_zero=%llu fb_hold=%llu "
+              "fb_stop=%llu fault_seen=%d final_mode=%d violations_total=%llu rtt_median_us=%.1f rtt_p99_us=%.1f\n",
+              static_cast<unsigned long long>(obs.commands), static_cast<unsigned long long>(obs.nonfinite),
+              static_cast<unsigned long long>(obs.over_limit), obs.max_ratio,
+              static_cast<unsigned long long>(g.late_action()), static_cast<unsigned long long>(g.malformed_action()),
+              static_cast<unsigned long long>(g.unknown_episode()), static_cast<unsigned long long>(g.out_of_order()),
+              static_cast<unsigned long long>(g.stale_joint_state()), static_cast<unsigned long long>(g.malformed_joint_state()),
+              static_cast<unsigned long long>(g.constraint_violation()), static_cast<unsigned long long>(g.rank_deficient()),
+              static_cast<unsigned long long>(obs.fallbacks[0]), static_cast<unsigned long long>(obs.fallbacks[1]),
+              static_cast<unsigned long long>(obs.fallbacks[2]), static_cast<unsigned long long>(obs.fallbacks[3]),
+              obs.fault_seen ? 1 : 0, static_cast<int>(obs.last_status.mode()),
+              static_cast<unsigned long long>(obs.last_status.violations_total()), pct(0.5), pct(0.99));
+  std::fflush(stdout);
+  return 0;
+}
+
+}  // namespace
+}  // namespace airhockey
+
+int main(int argc, char** argv) {
+  CLI::App app{"test client of airhockey-safety"};
+  std::string scenario = "normal";
+  int domain = 0, bench_actions = 2000;
+  std::string profiles;
+  app.add_option("--scenario", scenario)->check(CLI::IsMember({"normal", "late", "malformed", "unknown_episode", "out_of_order",
+                                                               "stale_joint_state", "malformed_joint_state",
+                                                               "constraint_violation", "bench"}));
+  app.add_option("--domain", domain);
+  app.add_option("--dds-profiles", profiles);
+  app.add_option("--bench-actions", bench_actions);
+  CLI11_PARSE(app, argc, argv);
+  airhockey::runtime::ServiceOptions options;
+  options.dds_profiles_file = profiles;
+  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions);
+}
