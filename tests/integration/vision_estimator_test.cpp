@@ -17,6 +17,9 @@
 #include <mutex>
 #include <sstream>
 
+#include <opencv2/videoio.hpp>
+
+#include "camera_model/camera_model.hpp"
 #include "dds/participant.hpp"
 #include "runtime/time.hpp"
 #include "test_env.hpp"
@@ -217,6 +220,95 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   for (const auto& f : held)
     if (std::filesystem::exists("/dev/shm/" + f)) left += f + " ";
   EXPECT_TRUE(left.empty()) << "left in /dev/shm: " << left;
+  std::filesystem::remove_all(dir);
+}
+
+// The cv::VideoCapture source: a video file (MJPG in AVI) of the emulated camera's frames, the
+// puck moving at 1.5 m/s, read by airhockey-vision with a calibration file: one detection per
+// frame on DDS, in order, matching the rendered positions.
+TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
+  const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string src(source);
+  const std::string dir = testing::make_temp_dir();
+  const int domain_id = testing::unique_domain();
+  auto cam_cfg = camera_model::load_camera_config(src + "/configs/sim/camera.yaml");
+  camera_model::CameraModel camera(cam_cfg);
+  const std::string video = dir + "/table.avi";
+  std::vector<std::pair<double, double>> truth;
+  {
+    cv::VideoWriter writer(video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 120.0, cv::Size(640, 480));
+    ASSERT_TRUE(writer.isOpened()) << "no MJPG writer";
+    for (int k = 0; k < 120; ++k) {
+      camera_model::SceneState s;
+      s.puck_x = -0.7 + 1.2 * k / 120.0;
+      s.puck_y = 0.3 - 0.6 * k / 120.0;
+      s.puck_vx = 1.2;
+      s.puck_vy = -0.6;
+      cv::Mat img;
+      camera.render(s, k * 8'333'333LL, img);
+      writer.write(img);
+      truth.emplace_back(s.puck_x, s.puck_y);
+    }
+  }
+  std::ofstream(dir + "/vision.yaml") << "source: video\n"
+                                        "camera_id: file_camera\n"
+                                        "video: {path: " << video << ", realtime: true}\n"
+                                        "calibration_file: " << src << "/configs/vision/calibration_sim.yaml\n";
+
+  std::mutex mutex;
+  std::vector<msgs::PuckDetection> detections;
+  dds::ParticipantOptions opts;
+  opts.domain_id = domain_id;
+  opts.profiles_file = src + "/configs/dds/profiles.xml";
+  opts.service_name = "vision_video_test";
+  auto participant = std::make_unique<dds::Participant>(opts);
+  auto reader = participant->create_reader(dds::topics::kPuckDetection, [&](const msgs::PuckDetection& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    detections.push_back(m);
+  });
+  // Wait for the reader to be discovered before the 1 s video plays.
+  auto vision = testing::start_logged(
+      {testing::bin("airhockey-vision"), "--config", dir + "/vision.yaml", "--domain", std::to_string(domain_id)},
+      dir, "vision");
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (reader->matched_writers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE(vision.wait_for_output("video source ended", 30s)) << vision.output();
+  std::this_thread::sleep_for(300ms);
+  kill(vision.process.pid(), SIGTERM);
+  const auto exit = vision.process.wait_for(20s);
+  ASSERT_TRUE(exit.has_value()) << vision.output();
+  EXPECT_TRUE(exit->success()) << vision.output();
+  reader.reset();
+  participant.reset();
+
+  // Frames read before the reader matched may be missed; the rest arrive in order.
+  std::size_t found = 0;
+  double sum_sq = 0, worst = 0;
+  std::uint64_t last_seq = 0;
+  for (const auto& d : detections) {
+    EXPECT_EQ(d.camera_id().to_string(), "file_camera");
+    EXPECT_GT(d.frame_seq(), last_seq);
+    last_seq = d.frame_seq();
+    ASSERT_GE(d.frame_seq(), 1u);
+    ASSERT_LE(d.frame_seq(), truth.size());
+    // File stamps from the frame index at the file's rate.
+    EXPECT_EQ(d.header().stamp_ns(), static_cast<std::int64_t>((d.frame_seq() - 1) * 1e9 / 120.0));
+    if (!d.detected()) continue;
+    ++found;
+    const auto& t = truth[d.frame_seq() - 1];
+    const double e = std::hypot(d.x_m() - t.first, d.y_m() - t.second);
+    sum_sq += e * e;
+    worst = std::max(worst, e);
+  }
+  std::printf("video file: %zu detections of %zu frames, %zu with the puck; position RMS %.3f mm, max %.3f mm\n",
+              detections.size(), truth.size(), found, 1e3 * std::sqrt(sum_sq / std::max<std::size_t>(found, 1)),
+              1e3 * worst);
+  EXPECT_GE(detections.size(), truth.size() * 8 / 10);
+  EXPECT_GE(found, detections.size() * 99 / 100);
+  EXPECT_LE(std::sqrt(sum_sq / std::max<std::size_t>(found, 1)), 0.003);
+  EXPECT_LE(worst, 0.006);
   std::filesystem::remove_all(dir);
 }
 
