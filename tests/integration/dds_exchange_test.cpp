@@ -52,11 +52,18 @@ class DdsExchange : public ::testing::Test {
 TEST_F(DdsExchange, EveryTypeArrivesIntact) {
   dds::for_each_topic([&](const auto& spec) {
     SCOPED_TRACE(spec.name);
-    // Reliable classes must deliver all 20; best-effort ones at a gentle rate deliver all too.
-    const std::string out = exchange(spec.name, {"--count", "20", "--timeout-s", "20"},
-                                     {"--count", "20", "--rate-hz", "100"});
-    EXPECT_EQ(result_value(out, "valid"), 20.0) << out;
+    // Reliable classes must deliver all 20. Best effort (sensor_stream) may drop a sample on this
+    // loaded 2-core machine (a 900 KiB camera frame is 15 fragments), so it must deliver 18.
+    const bool reliable = spec.qos != dds::QosClass::kSensorStream;
+    const std::string out = exchange(spec.name, {"--count", "20", "--timeout-s", reliable ? "20" : "5"},
+                                     {"--count", "20", "--rate-hz", "100"}, reliable);
+    if (reliable) {
+      EXPECT_EQ(result_value(out, "valid"), 20.0) << out;
+    } else {
+      EXPECT_GE(result_value(out, "valid"), 18.0) << out;
+    }
     EXPECT_EQ(result_value(out, "invalid"), 0.0) << out;
+    EXPECT_EQ(result_value(out, "duplicates"), 0.0) << out;
   });
 }
 

@@ -28,7 +28,29 @@ std::mutex& profiles_mutex() {
 }
 }  // namespace
 
+namespace {
+// Fast DDS 2.9's TypeObjectFactory is not thread-safe. Two measures keep its discovery threads
+// away from it while this process mutates it:
+//  - every type's TypeObject is registered once, before any participant exists (constructing a
+//    generated PubSubType registers its file's types);
+//  - endpoints announce their XTypes TypeInformation but not the legacy TypeObject
+//    (auto_fill_type_object(false) in topic_for), so a discovery thread never builds a dynamic
+//    type from a remote TypeObject. That build raced with type registration and crashed a
+//    process now and then (seen: SIGSEGV in TypeObjectFactory::build_dynamic_type).
+void register_all_types() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for_each_topic([](const auto& spec) {
+      using Msg = typename std::decay_t<decltype(spec)>::Message;
+      typename MessageTraits<Msg>::PubSubType type;
+      (void)type;
+    });
+  });
+}
+}  // namespace
+
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  register_all_types();
   if (options_.domain_id < 0 || options_.domain_id > 232)
     throw DdsError("DDS domain id " + std::to_string(options_.domain_id) + " is outside [0, 232]");
   auto* factory = DomainParticipantFactory::get_instance();
@@ -77,6 +99,7 @@ fastdds::dds::Topic* Participant::topic_for(const std::string& topic, const std:
   // One Topic per name per participant, shared by all its endpoints.
   if (auto* description = participant_->lookup_topicdescription(topic))
     return static_cast<fastdds::dds::Topic*>(description);
+  type->auto_fill_type_object(false);
   fastdds::dds::TypeSupport support(type.release());
   if (participant_->find_type(support.get_type_name()) == nullptr &&
       support.register_type(participant_) != ReturnCode_t::RETCODE_OK)

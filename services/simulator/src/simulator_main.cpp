@@ -11,8 +11,6 @@
 // the PA10 command and the episode control (START clears the referee). Every received message is
 // validated by the DDS layer and checked again by the Runner; rejections are counted and shown in
 // the heartbeat (DEGRADED while any were rejected).
-#include <signal.h>
-#include <ucontext.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -176,34 +174,11 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
   return 0;
 }
 
-// runtime::ShutdownSignal blocks SIGINT/SIGTERM in every thread created after it and takes them
-// with sigwait. OpenBLAS (loaded with OpenCV) starts its thread pool in a library constructor,
-// before main, with the signals unblocked: the kernel delivers SIGTERM there and the default
-// action kills the process without a clean stop. This handler, which only ever runs in such a
-// foreign thread, blocks the signals in it for good (the mask restored on return) and raises the
-// signal again, so that it stays pending until the ShutdownSignal thread takes it.
-void forward_to_shutdown_thread(int sig, siginfo_t*, void* context) {
-  auto* uc = static_cast<ucontext_t*>(context);
-  sigaddset(&uc->uc_sigmask, SIGINT);
-  sigaddset(&uc->uc_sigmask, SIGTERM);
-  kill(getpid(), sig);
-}
-
-void install_signal_forwarding() {
-  struct sigaction action {};
-  action.sa_sigaction = forward_to_shutdown_thread;
-  action.sa_flags = SA_SIGINFO | SA_RESTART;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
-
 }  // namespace
 }  // namespace airhockey::simulator
 
 int main(int argc, char** argv) {
   using namespace airhockey::simulator;
-  install_signal_forwarding();
   return airhockey::dds::run_service<SimulatorServiceConfig>(
       "simulator", argc, argv, run,
       [](CLI::App& app) {

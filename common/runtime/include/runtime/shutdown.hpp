@@ -3,7 +3,8 @@
 //
 // Construct one ShutdownSignal at the top of main(), before any thread is started (DDS creates
 // threads): it blocks SIGINT/SIGTERM in every thread and waits for them on a thread of its own,
-// so no code runs inside a signal handler.
+// so no code runs inside a signal handler. Threads that existed before (started by libraries
+// before main) get a forwarding handler that re-raises the signal for the waiter.
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
