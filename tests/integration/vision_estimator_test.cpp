@@ -55,6 +55,7 @@ struct Received {
   std::map<std::int64_t, msgs::GroundTruth> truth;       // by stamp
   std::map<std::int64_t, std::int64_t> frame_wall;        // frame stamp -> arrival
   std::map<std::int64_t, std::int64_t> puck_state_wall;   // measurement stamp -> first arrival
+  std::vector<double> puck_state_age_ms;  // stamp (the joint clock's present) - exposure stamp
 };
 
 TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
@@ -99,7 +100,8 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   });
   auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
     std::lock_guard<std::mutex> lock(rx.mutex);
-    rx.puck_state_wall.emplace(m.last_measurement_ns(), runtime::monotonic_ns());
+    if (rx.puck_state_wall.emplace(m.last_measurement_ns(), runtime::monotonic_ns()).second)
+      rx.puck_state_age_ms.push_back(static_cast<double>(m.header().stamp_ns() - m.last_measurement_ns()) * 1e-6);
   });
 
   auto sim = testing::start_logged(
@@ -126,11 +128,12 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
 
   std::vector<msgs::WorldState> world;
   std::map<std::int64_t, msgs::GroundTruth> truth;
-  std::vector<double> latency_ms;
+  std::vector<double> latency_ms, age_ms;
   {
     std::lock_guard<std::mutex> lock(rx.mutex);
     world = rx.world;
     truth = rx.truth;
+    age_ms = rx.puck_state_age_ms;
     for (const auto& [stamp, arrival] : rx.frame_wall) {
       const auto it = rx.puck_state_wall.find(stamp);
       if (it != rx.puck_state_wall.end()) latency_ms.push_back(static_cast<double>(it->second - arrival) * 1e-6);
@@ -208,6 +211,12 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
                 "p99 %.3f ms over %zu frames\n",
                 latency_ms[latency_ms.size() / 2], latency_ms[latency_ms.size() * 99 / 100], latency_ms.size());
   }
+  if (!age_ms.empty()) {
+    std::sort(age_ms.begin(), age_ms.end());
+    std::printf("exposure (mid) -> puck state, on the simulator's clock (real time): median %.3f ms, p99 %.3f ms "
+                "over %zu puck states\n",
+                age_ms[age_ms.size() / 2], age_ms[age_ms.size() * 99 / 100], age_ms.size());
+  }
   // The services' own accounts (diagnostics, input counters).
   for (auto* p : {&vision, &estimator}) {
     const std::string out = p->output();
@@ -225,7 +234,7 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
 
 // The cv::VideoCapture source: a video file (MJPG in AVI) of the emulated camera's frames, the
 // puck moving at 1.5 m/s, read by airhockey-vision with a calibration file: one detection per
-// frame on DDS, in order, matching the rendered positions.
+// frame on DDS, in order, matching the rendered positions (the file loops).
 TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
   const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
   ASSERT_NE(source, nullptr);
@@ -253,7 +262,7 @@ TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
   }
   std::ofstream(dir + "/vision.yaml") << "source: video\n"
                                         "camera_id: file_camera\n"
-                                        "video: {path: " << video << ", realtime: true}\n"
+                                        "video: {path: " << video << ", realtime: true, loop: true}\n"
                                         "calibration_file: " << src << "/configs/vision/calibration_sim.yaml\n";
 
   std::mutex mutex;
@@ -274,8 +283,15 @@ TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
   const auto deadline = std::chrono::steady_clock::now() + 30s;
   while (reader->matched_writers() == 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(10ms);
-  ASSERT_TRUE(vision.wait_for_output("video source ended", 30s)) << vision.output();
-  std::this_thread::sleep_for(300ms);
+  // The file loops: collect 1.5 plays after discovery.
+  const std::size_t wanted = truth.size() * 3 / 2;
+  while (std::chrono::steady_clock::now() < deadline) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (detections.size() >= wanted) break;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
   kill(vision.process.pid(), SIGTERM);
   const auto exit = vision.process.wait_for(20s);
   ASSERT_TRUE(exit.has_value()) << vision.output();
@@ -283,7 +299,8 @@ TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
   reader.reset();
   participant.reset();
 
-  // Frames read before the reader matched may be missed; the rest arrive in order.
+  // Frames read before the reader matched may be missed; the rest arrive in order, the file
+  // played again and again (stamps go on from the frame count).
   std::size_t found = 0;
   double sum_sq = 0, worst = 0;
   std::uint64_t last_seq = 0;
@@ -292,20 +309,19 @@ TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
     EXPECT_GT(d.frame_seq(), last_seq);
     last_seq = d.frame_seq();
     ASSERT_GE(d.frame_seq(), 1u);
-    ASSERT_LE(d.frame_seq(), truth.size());
     // File stamps from the frame index at the file's rate.
     EXPECT_EQ(d.header().stamp_ns(), static_cast<std::int64_t>((d.frame_seq() - 1) * 1e9 / 120.0));
     if (!d.detected()) continue;
     ++found;
-    const auto& t = truth[d.frame_seq() - 1];
+    const auto& t = truth[(d.frame_seq() - 1) % truth.size()];
     const double e = std::hypot(d.x_m() - t.first, d.y_m() - t.second);
     sum_sq += e * e;
     worst = std::max(worst, e);
   }
-  std::printf("video file: %zu detections of %zu frames, %zu with the puck; position RMS %.3f mm, max %.3f mm\n",
+  std::printf("video file of %2$zu frames, looped: %1$zu detections, %3$zu with the puck; position RMS %.3f mm, max %.3f mm\n",
               detections.size(), truth.size(), found, 1e3 * std::sqrt(sum_sq / std::max<std::size_t>(found, 1)),
               1e3 * worst);
-  EXPECT_GE(detections.size(), truth.size() * 8 / 10);
+  EXPECT_GE(detections.size(), wanted);
   EXPECT_GE(found, detections.size() * 99 / 100);
   EXPECT_LE(std::sqrt(sum_sq / std::max<std::size_t>(found, 1)), 0.003);
   EXPECT_LE(worst, 0.006);
