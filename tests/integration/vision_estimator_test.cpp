@@ -318,8 +318,8 @@ TEST(VisionEstimator, VideoFileSourceGivesADetectionPerFrame) {
     sum_sq += e * e;
     worst = std::max(worst, e);
   }
-  std::printf("video file of %2$zu frames, looped: %1$zu detections, %3$zu with the puck; position RMS %.3f mm, max %.3f mm\n",
-              detections.size(), truth.size(), found, 1e3 * std::sqrt(sum_sq / std::max<std::size_t>(found, 1)),
+  std::printf("video file of %zu frames, looped: %zu detections, %zu with the puck; position RMS %.3f mm, max %.3f mm\n",
+              truth.size(), detections.size(), found, 1e3 * std::sqrt(sum_sq / std::max<std::size_t>(found, 1)),
               1e3 * worst);
   EXPECT_GE(detections.size(), wanted);
   EXPECT_GE(found, detections.size() * 99 / 100);
