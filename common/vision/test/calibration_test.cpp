@@ -253,21 +253,10 @@ TEST(Calibration, IntrinsicsFromChessboardViews) {
   board.square_size = 0.04;
   // Inner corners run from (0, 0) to (7, 5) squares; views tilted around the board's centre.
   std::vector<cv::Mat> views;
-  const double bx = 0.5 * 7 * 0.04, by = 0.5 * 5 * 0.04;
-  const std::vector<std::array<double, 5>> poses{  // rx, ry, rz, centre offset x, y [m]
-      {0.0, 0.0, 0.0, 0.0, 0.0},     {0.45, 0.0, 0.1, -0.1, 0.05}, {-0.45, 0.1, -0.1, 0.1, -0.05},
-      {0.0, 0.5, 0.2, 0.12, 0.08},   {0.1, -0.5, -0.2, -0.12, -0.08}, {0.35, 0.35, 0.5, 0.0, 0.1},
-      {-0.35, -0.3, -0.4, 0.05, -0.1}, {0.2, -0.25, 1.2, -0.15, 0.1},
-      // Towards the image corners, where the distortion is strongest.
-      {0.3, 0.2, 0.0, 0.2, 0.15},    {-0.3, 0.2, 0.1, -0.2, 0.15}, {0.3, -0.2, -0.1, 0.2, -0.15},
-      {-0.3, -0.2, 0.0, -0.2, -0.15}};
-  for (const auto& p : poses) {
-    cv::Matx33d R;
-    cv::Rodrigues(cv::Vec3d(p[0], p[1], p[2]), R);
-    const cv::Vec3d centre(p[3], p[4], 0.75);
-    const cv::Vec3d t = centre - R * cv::Vec3d(bx, by, 0.0);
-    views.push_back(render_chessboard(truth, cv::Vec3d(p[0], p[1], p[2]), t, board.squares_x, board.squares_y,
-                                      board.square_size));
+  for (const auto& p : kViews) {
+    cv::Vec3d rvec, tvec;
+    view_pose(p, 0.5 * 7 * 0.04, 0.5 * 5 * 0.04, rvec, tvec);
+    views.push_back(render_chessboard(truth, rvec, tvec, board.squares_x, board.squares_y, board.square_size));
   }
   const auto r = calibrate_intrinsics(views, board, 0.5);
   const auto& in = r.intrinsics;
@@ -275,7 +264,7 @@ TEST(Calibration, IntrinsicsFromChessboardViews) {
               "cy %.2f [%.2f] k1 %.4f [%.4f] k2 %.4f [%.4f]\n",
               r.views_used, r.points_used, r.rms_px, in.fx, truth.fx, in.fy, truth.fy, in.cx, truth.cx, in.cy,
               truth.cy, in.distortion[0], truth.distortion[0], in.distortion[1], truth.distortion[1]);
-  EXPECT_EQ(r.views_used, static_cast<int>(poses.size()));
+  EXPECT_EQ(r.views_used, static_cast<int>(kViews.size()));
   EXPECT_LT(r.rms_px, 0.2);
   EXPECT_NEAR(in.fx, truth.fx, 0.01 * truth.fx);
   EXPECT_NEAR(in.fy, truth.fy, 0.01 * truth.fy);
