@@ -17,6 +17,7 @@
 int main(int argc, char** argv) {
   // Before any thread: SIGINT/SIGTERM are waited for on a thread of their own.
   airhockey::runtime::ShutdownSignal shutdown;
+  std::cout << std::unitbuf;  // messages reach a redirected log at once
   airhockey::hitting_task::PretrainOptions opt;
   opt.config_path = airhockey::hitting_task::default_config_dir() + "/pretrain.yaml";
   opt.out_dir = "runs/pretrain";
