@@ -25,6 +25,6 @@ if(AIRHOCKEY_BUILD_TESTS)
     LABELS unit TIMEOUT 300)
   airhockey_add_test(pretrain_test SOURCES test/pretrain_test.cpp
     LIBS airhockey::hitting_pretrain
-    LABELS integration TIMEOUT 600)
+    LABELS integration slow TIMEOUT 600)
   add_dependencies(pretrain_test airhockey-pretrain)
 endif()
