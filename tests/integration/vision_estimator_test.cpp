@@ -2,9 +2,13 @@
 // time with the nominal profile, airhockey-vision finding the table pose from the markers at
 // start, airhockey-estimator), observed by this test's own participant: the world state arrives
 // at the control rate (stamps 20 ms apart on the simulator's clock, about 50 per wall second),
-// its puck position matches the simulator's ground truth at the same stamp within 3 mm, its
-// mallet position matches within 1 mm, its flags say fresh, and the observation carries the same
-// numbers. The time from a camera frame's arrival to the arrival of the puck state that contains
+// its puck position matches the simulator's ground truth at the same stamp within 3 mm with the
+// puck at rest, its mallet position matches within 1 mm, its flags say fresh, and the
+// observation carries the same numbers. Then the test turns joint 1 so that the mallet pushes the
+// puck across the table into the rim: while the puck slides free (and bounces off the rim) the
+// world-state puck follows the moving ground truth within 3 mm RMS and 10 mm at most; while the
+// mallet pushes it and for 60 ms after (a contact the filter does not model: it restarts the
+// track from the measurements) the errors are printed. The time from a camera frame's arrival to the arrival of the puck state that contains
 // its detection is printed (median and 99th percentile). Every process is stopped and /dev/shm is
 // left clean.
 #include <gtest/gtest.h>
@@ -12,6 +16,7 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <atomic>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -31,6 +36,8 @@ using namespace std::chrono_literals;
 
 constexpr double kPuckBoundM = 0.003;    // world-state puck vs ground truth
 constexpr double kMalletBoundM = 0.001;  // forward kinematics vs the simulator's mallet
+constexpr double kMovingRmsM = 0.003;    // moving puck, sliding free: RMS
+constexpr double kMovingMaxM = 0.010;    // and the largest error (rim bounces included)
 
 // The /dev/shm files a process has mapped or open. Other engineers' processes may run beside
 // this test, so "left behind" means: held by one of this test's processes while they ran, and
@@ -56,6 +63,7 @@ struct Received {
   std::map<std::int64_t, std::int64_t> frame_wall;        // frame stamp -> arrival
   std::map<std::int64_t, std::int64_t> puck_state_wall;   // measurement stamp -> first arrival
   std::vector<double> puck_state_age_ms;  // stamp (the joint clock's present) - exposure stamp
+  std::atomic<std::int64_t> joint_stamp{-1};
 };
 
 TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
@@ -67,7 +75,8 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   const std::string domain = std::to_string(domain_id);
 
   // The simulator's shipped service.yaml with absolute config_dir and the puck off-centre.
-  const double puck_x = 0.31, puck_y = -0.27;
+  // Beside the mallet (home: (-0.86, 0)), where turning joint 1 pushes it towards +y.
+  const double puck_x = -0.86, puck_y = 0.14;
   {
     std::istringstream in(testing::read_file(src + "/configs/sim/service.yaml"));
     std::string line, yaml;
@@ -98,6 +107,10 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
     std::lock_guard<std::mutex> lock(rx.mutex);
     rx.frame_wall[m.header().stamp_ns()] = runtime::monotonic_ns();
   });
+  auto joint_reader = participant->create_reader(dds::topics::kJointState, [&](const msgs::JointState& m) {
+    rx.joint_stamp = m.header().stamp_ns();
+  });
+  auto command_writer = participant->create_writer(dds::topics::kJointVelocityCommand);
   auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
     std::lock_guard<std::mutex> lock(rx.mutex);
     if (rx.puck_state_wall.emplace(m.last_measurement_ns(), runtime::monotonic_ns()).second)
@@ -126,12 +139,29 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   std::this_thread::sleep_for(5s);
   const double wall_s = static_cast<double>(runtime::monotonic_ns() - wall0) * 1e-9;
 
-  std::vector<msgs::WorldState> world;
+  std::vector<msgs::WorldState> world, moving;
   std::map<std::int64_t, msgs::GroundTruth> truth;
   std::vector<double> latency_ms, age_ms;
   {
     std::lock_guard<std::mutex> lock(rx.mutex);
     world = rx.world;
+    rx.world.clear();
+  }
+  // The push: joint 1 at 0.6 rad/s for 0.5 s (the mallet sweeps ~0.2 m towards +y), then held.
+  {
+    msgs::JointVelocityCommand cmd;
+    cmd.period_s(0.02);
+    for (int k = 0; k < 100; ++k) {
+      cmd.header().stamp_ns(rx.joint_stamp.load());
+      cmd.step(static_cast<std::uint32_t>(k));
+      cmd.velocity_rad_s()[0] = k < 25 ? 0.6 : 0.0;
+      command_writer->write(cmd);
+      std::this_thread::sleep_for(20ms);
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    moving = rx.world;
     truth = rx.truth;
     age_ms = rx.puck_state_age_ms;
     for (const auto& [stamp, arrival] : rx.frame_wall) {
@@ -154,6 +184,8 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
     EXPECT_TRUE(exit->success()) << p->output();
   }
   world_reader.reset();
+  joint_reader.reset();
+  command_writer.reset();
   truth_reader.reset();
   frame_reader.reset();
   puck_reader.reset();
@@ -202,8 +234,47 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   EXPECT_LE(max_mallet, kMalletBoundM);
   // A loaded machine drops camera frames now and then (puck_stale for a tick): most ticks are fresh.
   EXPECT_GE(fresh, matched * 80 / 100);
-  EXPECT_NEAR(world.back().puck().x_m(), puck_x, kPuckBoundM);
+  EXPECT_NEAR(world.back().puck().x_m(), puck_x, kPuckBoundM) << "at rest where it was put";
   EXPECT_NEAR(world.back().puck().y_m(), puck_y, kPuckBoundM);
+
+  // The moving phase: the world-state puck against the ground truth while it moves, apart from
+  // the mallet's push (contact and the 60 ms after it).
+  double mov_sq = 0, mov_max = 0, top_speed = 0, push_max = 0;
+  std::size_t mov_n = 0, push_n = 0, starved = 0;
+  std::int64_t last_contact = -1'000'000'000;
+  for (const auto& w : moving) {
+    const auto it = truth.find(w.header().stamp_ns());
+    if (it == truth.end()) continue;
+    const auto& gt = it->second;
+    const double gap = std::hypot(gt.puck().x_m() - gt.mallet_position_m().x(), gt.puck().y_m() - gt.mallet_position_m().y());
+    if (gap < 0.03165 + 0.04815 + 0.005) last_contact = w.header().stamp_ns();
+    const double speed = std::hypot(gt.puck().vx_m_s(), gt.puck().vy_m_s());
+    top_speed = std::max(top_speed, speed);
+    if (speed < 0.05) continue;
+    // A loaded host starves the simulator's camera now and then: judged are the fresh ticks.
+    if (w.puck_stale()) {
+      ++starved;
+      continue;
+    }
+    const double e = std::hypot(w.puck().x_m() - gt.puck().x_m(), w.puck().y_m() - gt.puck().y_m());
+    if (w.header().stamp_ns() - last_contact < 60'000'000) {
+      push_max = std::max(push_max, e);
+      ++push_n;
+      continue;
+    }
+    mov_sq += e * e;
+    mov_max = std::max(mov_max, e);
+    ++mov_n;
+  }
+  const double mov_rms = std::sqrt(mov_sq / std::max<std::size_t>(mov_n, 1));
+  std::printf("moving puck (top speed %.2f m/s): sliding free %zu world states, RMS %.3f mm, max %.2f mm (bounds "
+              "%.1f / %.1f mm); pushed by the mallet %zu, max %.1f mm; %zu stale ticks left out\n",
+              top_speed, mov_n, 1e3 * mov_rms, 1e3 * mov_max, 1e3 * kMovingRmsM, 1e3 * kMovingMaxM, push_n,
+              1e3 * push_max, starved);
+  EXPECT_GT(top_speed, 0.3) << "the mallet pushed the puck";
+  EXPECT_GE(mov_n, 25u);
+  EXPECT_LE(mov_rms, kMovingRmsM);
+  EXPECT_LE(mov_max, kMovingMaxM);
 
   if (!latency_ms.empty()) {
     std::sort(latency_ms.begin(), latency_ms.end());
