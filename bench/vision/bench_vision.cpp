@@ -24,6 +24,7 @@
 
 #include "camera_model/camera_model.hpp"
 #include "estimator/puck_filter.hpp"
+#include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "physics/simulation.hpp"
 #include "vision/detector.hpp"
 
@@ -151,6 +152,7 @@ void bench_play(const std::string& profile, double seconds) {
   sim.reset(-0.5, 0.0);
   vision::PuckDetector det(calibration_of(sim.config().camera));
   estimator::PuckFilter filter;
+  const kinematics::IiwaKinematics kin;
   std::mt19937 rng(2024);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   // Ground truth per tick (1 ms), kept for 100 ms, and the contact / launch instants.
@@ -185,6 +187,15 @@ void bench_play(const std::string& profile, double seconds) {
       prev = p;
     }
     sim.step();
+    // The mallet from the published joint state through forward kinematics, as the estimator does.
+    {
+      const auto& js = sim.joint_state();
+      const kinematics::JointVector q = Eigen::Map<const kinematics::JointVector>(js.q.data());
+      const kinematics::JointVector qd = Eigen::Map<const kinematics::JointVector>(js.qd.data());
+      const Eigen::Vector3d m = kinematics::robot_to_table(kin.mallet_position(q));
+      const Eigen::Vector3d mv = kin.mallet_jacobian(q) * qd;
+      filter.set_mallet(js.stamp_ns, m[0], m[1], mv[0], mv[1]);
+    }
     auto gt = sim.ground_truth();
     if (std::hypot(gt.puck.vx - prev.vx, gt.puck.vy - prev.vy) > 0.01) disturb.push_back(gt.stamp_ns);
     prev = gt.puck;
@@ -254,11 +265,13 @@ void bench_play(const std::string& profile, double seconds) {
               1e3 * std::sqrt(pos_sq / static_cast<double>(n_pos)), 1e3 * max_pos, n_pos);
   std::printf("  velocity RMSE %.4f m/s away from impacts (goal <= 0.1 m/s) over %zu frames; %.4f m/s over all\n",
               std::sqrt(vel_sq / static_cast<double>(n_vel)), n_vel, std::sqrt(vel_sq_all / static_cast<double>(n_pos)));
-  std::printf("  filter: %llu accepted, %llu outliers rejected, %llu track starts, %llu restarts, %zu contacts seen\n",
+  std::printf("  filter: %llu accepted, %llu outliers rejected, %llu track starts, %llu restarts, %llu mallet hits, "
+              "%zu contacts seen\n",
               static_cast<unsigned long long>(filter.counters().accepted),
               static_cast<unsigned long long>(filter.counters().rejected_outliers),
               static_cast<unsigned long long>(filter.counters().track_starts),
-              static_cast<unsigned long long>(filter.counters().reinitializations), disturb.size());
+              static_cast<unsigned long long>(filter.counters().reinitializations),
+              static_cast<unsigned long long>(filter.counters().mallet_hits), disturb.size());
 }
 
 }  // namespace

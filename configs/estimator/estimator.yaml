@@ -31,6 +31,10 @@ world_state:
     yaw_std: 0.08            # [rad]
     initial_velocity_std: 3.0
     initial_spin_std: 30.0
+    mallet_radius: 0.04815   # [m]
+    mallet_restitution: 0.8  # mallet impact model (the mallet from forward kinematics)
+    mallet_contact_margin: 0.01   # [m]
+    mallet_velocity_std: 0.4 # [m/s] of a track restarted at a mallet hit
     gate_chi2: 13.82         # 2 dof, p = 0.999
     gate_chi2_yaw: 10.83     # 1 dof, p = 0.999
     reinit_after: 3          # consecutive agreeing rejections restart the track

@@ -7,8 +7,8 @@
 // observation carries the same numbers. Then the test turns joint 1 so that the mallet pushes the
 // puck across the table into the rim: while the puck slides free (and bounces off the rim) the
 // world-state puck follows the moving ground truth within 3 mm RMS and 10 mm at most; while the
-// mallet pushes it and for 60 ms after (a contact the filter does not model: it restarts the
-// track from the measurements) the errors are printed. The time from a camera frame's arrival to the arrival of the puck state that contains
+// mallet pushes it and for 60 ms after (the filter restarts the track at each hit with the
+// mallet impact model, the mallet from forward kinematics) within 25 mm. The time from a camera frame's arrival to the arrival of the puck state that contains
 // its detection is printed (median and 99th percentile). Every process is stopped and /dev/shm is
 // left clean.
 #include <gtest/gtest.h>
@@ -38,6 +38,7 @@ constexpr double kPuckBoundM = 0.003;    // world-state puck vs ground truth
 constexpr double kMalletBoundM = 0.001;  // forward kinematics vs the simulator's mallet
 constexpr double kMovingRmsM = 0.003;    // moving puck, sliding free: RMS
 constexpr double kMovingMaxM = 0.010;    // and the largest error (rim bounces included)
+constexpr double kPushMaxM = 0.025;      // while the mallet pushes and 60 ms after
 
 // The /dev/shm files a process has mapped or open. Other engineers' processes may run beside
 // this test, so "left behind" means: held by one of this test's processes while they ran, and
@@ -275,6 +276,7 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   EXPECT_GE(mov_n, 25u);
   EXPECT_LE(mov_rms, kMovingRmsM);
   EXPECT_LE(mov_max, kMovingMaxM);
+  EXPECT_LE(push_max, kPushMaxM);
 
   if (!latency_ms.empty()) {
     std::sort(latency_ms.begin(), latency_ms.end());

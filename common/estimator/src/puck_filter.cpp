@@ -33,6 +33,10 @@ void read_config(config::Node& n, PuckFilterConfig& c) {
   n.optional("yaw_std", c.yaw_std, Range{1e-6, 10.0});
   n.optional("initial_velocity_std", c.initial_velocity_std, Range{1e-3, 100.0});
   n.optional("initial_spin_std", c.initial_spin_std, Range{1e-3, 1e4});
+  n.optional("mallet_radius", c.mallet_radius, Range{0.0, 0.5});
+  n.optional("mallet_restitution", c.mallet_restitution, Range{0.0, 1.0});
+  n.optional("mallet_contact_margin", c.mallet_contact_margin, Range{0.0, 0.2});
+  n.optional("mallet_velocity_std", c.mallet_velocity_std, Range{0.01, 10.0});
   n.optional("gate_chi2", c.gate_chi2, Range{0.1, 1e6});
   n.optional("gate_chi2_yaw", c.gate_chi2_yaw, Range{0.1, 1e6});
   n.optional("reinit_after", c.reinit_after, Range{1, 8});
@@ -59,6 +63,7 @@ const char* to_string(UpdateResult r) {
     case UpdateResult::kYawRejected: return "yaw_rejected";
     case UpdateResult::kRejectedOutlier: return "rejected_outlier";
     case UpdateResult::kReinitialized: return "reinitialized";
+    case UpdateResult::kMalletHit: return "mallet_hit";
     case UpdateResult::kOutOfOrder: return "out_of_order";
     case UpdateResult::kInvalid: return "invalid";
   }
@@ -66,6 +71,11 @@ const char* to_string(UpdateResult r) {
 }
 
 PuckFilter::PuckFilter(const PuckFilterConfig& config) : config_(config) { reset(); }
+
+void PuckFilter::set_mallet(std::int64_t stamp_ns, double x, double y, double vx, double vy) {
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(vx) || !std::isfinite(vy)) return;
+  mallet_ = {stamp_ns, x, y, vx, vy};
+}
 
 void PuckFilter::reset() {
   estimate_ = PuckEstimate{};
@@ -252,7 +262,8 @@ void PuckFilter::start_track(const PuckMeasurement& m, const StateVector* veloci
   P.setZero();
   P(0, 0) = P(1, 1) = config_.position_std * config_.position_std;
   P(2, 2) = m.yaw_valid ? config_.yaw_std * config_.yaw_std : M_PI * M_PI;
-  const double sv = velocity ? std::min(0.5, config_.initial_velocity_std) : config_.initial_velocity_std;
+  const double sv = velocity ? std::min(config_.mallet_velocity_std, config_.initial_velocity_std)
+                             : config_.initial_velocity_std;
   if (velocity) {
     estimate_.state[3] = (*velocity)[3];
     estimate_.state[4] = (*velocity)[4];
@@ -292,6 +303,31 @@ UpdateResult PuckFilter::update(const PuckMeasurement& m) {
   Spp(1, 1) += rp;
   const double d2 = nu.dot(Spp.inverse() * nu);
   if (!(d2 <= config_.gate_chi2)) {
+    // At the mallet: a hit. Restart here with the mallet impact model's velocity.
+    if (mallet_.stamp_ns >= 0) {
+      const double dtm = static_cast<double>(m.stamp_ns - mallet_.stamp_ns) * kNsToS;
+      const double mx = mallet_.x + mallet_.vx * std::clamp(dtm, -0.05, 0.05);
+      const double my = mallet_.y + mallet_.vy * std::clamp(dtm, -0.05, 0.05);
+      const double dist = std::hypot(m.x - mx, m.y - my);
+      if (dist > 1e-6 &&
+          dist < config_.table.puck_radius + config_.mallet_radius + config_.mallet_contact_margin) {
+        const Eigen::Vector2d n((m.x - mx) / dist, (m.y - my) / dist);  // mallet -> puck
+        const Eigen::Vector2d t(-n[1], n[0]);
+        const Eigen::Vector2d vp(s[3], s[4]), vm(mallet_.vx, mallet_.vy);
+        const double e = config_.mallet_restitution;
+        // Only when the puck was closing in on the mallet (or the mallet on the puck).
+        if ((vp - vm).dot(n) < 0.0) {
+          const double vn = -e * vp.dot(n) + (1.0 + e) * vm.dot(n);
+          const double vt = 2.0 / 3.0 * vp.dot(t) + 1.0 / 3.0 * vm.dot(t);
+          StateVector vel = StateVector::Zero();
+          vel[3] = vn * n[0] + vt * t[0];
+          vel[4] = vn * n[1] + vt * t[1];
+          start_track(m, &vel);
+          ++counters_.mallet_hits;
+          return UpdateResult::kMalletHit;
+        }
+      }
+    }
     ++counters_.rejected_outliers;
     // Keep the latest consecutive rejections; if they agree with each other, the puck really
     // moved in a way the model missed: restart from them.

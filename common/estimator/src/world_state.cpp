@@ -127,6 +127,12 @@ InputStatus WorldStateAssembler::on_joint_state(const JointInput& in) {
   }
   now_ns_ = in.stamp_ns;
   joints_ = in;
+  // The mallet for the filter's hit model.
+  const kinematics::JointVector q = Eigen::Map<const kinematics::JointVector>(in.q.data());
+  const kinematics::JointVector qd = Eigen::Map<const kinematics::JointVector>(in.qd.data());
+  const Eigen::Vector3d mallet = kinematics::robot_to_table(kinematics_.mallet_position(q));
+  const Eigen::Vector3d mallet_v = kinematics_.mallet_jacobian(q) * qd;
+  filter_.set_mallet(in.stamp_ns, mallet[0], mallet[1], mallet_v[0], mallet_v[1]);
   return status;
 }
 

@@ -258,6 +258,55 @@ TEST(PuckFilter, ImpactSaltationMatchesFiniteDifferences) {
   }
 }
 
+// A puck at 1 m/s meets a mallet coming at 1 m/s: with the mallet's state the first detection
+// after the hit restarts the track with the impact model's velocity; without it the filter needs
+// reinit_after detections and starts from a difference of positions.
+TEST(PuckFilter, MalletHitRestartsWithTheImpactModel) {
+  const std::int64_t T = 8'333'333;
+  for (const bool with_mallet : {true, false}) {
+    PuckFilter f;
+    double x = -0.4, vx = 1.0;  // the puck
+    double mx = 0.0;             // the mallet centre, moving at -1 m/s along x
+    const double contact = 0.03165 + 0.04815, e = 0.8;
+    std::int64_t t = 0;
+    int hit_frame = -1, first_after = -1;
+    UpdateResult first_result = UpdateResult::kAccepted;
+    double v_after_first = 0.0;
+    for (int k = 0; k < 60; ++k) {
+      t += T;
+      const double dt = T * 1e-9;
+      x += vx * dt;
+      mx -= 1.0 * dt;
+      if (hit_frame < 0 && mx - x < contact) {
+        hit_frame = k;
+        vx = -e * vx + (1 + e) * -1.0;  // vn' = -e vn,puck + (1 + e) vn,mallet
+        x = mx - contact - 0.001;
+      }
+      if (with_mallet) f.set_mallet(t, mx, 0.1, -1.0, 0.0);
+      const auto r = f.update({t, x, 0.1, 0.0, false});
+      if (hit_frame >= 0 && first_after < 0) {
+        first_after = k;
+        first_result = r;
+        v_after_first = f.current().state[3];
+      }
+      if (hit_frame >= 0 && k == hit_frame + 8)
+        std::printf("%s the mallet's state: first result after the hit %s (v %.2f m/s); 8 frames later v %.3f "
+                    "m/s (truth %.3f)\n",
+                    with_mallet ? "with" : "without", to_string(first_result), v_after_first, f.current().state[3], vx);
+    }
+    ASSERT_GE(hit_frame, 0);
+    if (with_mallet) {
+      EXPECT_EQ(first_result, UpdateResult::kMalletHit);
+      EXPECT_NEAR(v_after_first, vx, 0.05) << "the impact model's velocity";
+      EXPECT_EQ(f.counters().mallet_hits, 1u);
+    } else {
+      EXPECT_EQ(first_result, UpdateResult::kRejectedOutlier);
+      EXPECT_EQ(f.counters().reinitializations, 1u);
+    }
+    EXPECT_NEAR(f.current().state[3], vx * std::exp(-0.5 * 0.0), 0.1);
+  }
+}
+
 TEST(PuckFilter, NoRimInTheGoalMouth) {
   PuckFilter f;
   StateVector s;

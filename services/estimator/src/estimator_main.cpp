@@ -211,10 +211,11 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
   }
   std::lock_guard<std::mutex> lock(mutex);
   const auto& f = assembler.filter().counters();
-  spdlog::info("final: {}; {}; {}; filter: accepted {}, outliers {}, track starts {}, restarts {}; world states {}",
+  spdlog::info("final: {}; {}; {}; filter: accepted {}, outliers {}, track starts {}, restarts {}, mallet hits {}; "
+               "world states {}",
                breakdown("joints", assembler.joint_counters()), breakdown("detections", assembler.detection_counters()),
                breakdown("actions", assembler.action_counters()), f.accepted, f.rejected_outliers, f.track_starts,
-               f.reinitializations, world_states);
+               f.reinitializations, f.mallet_hits, world_states);
   return 0;
 }
 

@@ -22,9 +22,14 @@
 //    for the uncertain restitution and friction.
 // Outliers: a position innovation whose squared Mahalanobis distance exceeds gate_chi2 (2 degrees
 // of freedom) is rejected; a yaw innovation beyond gate_chi2_yaw (1 dof) drops the yaw only.
+// Mallet hits: when the mallet's state is given (set_mallet(), from forward kinematics), a
+// measurement that is gated out while the puck touches the mallet (centre distance below
+// puck + mallet radius + mallet_contact_margin) restarts the track at once, its velocity from the
+// facts sheet's mallet impact model applied to the predicted puck:
+//   vt' = 2/3 vt,puck + 1/3 vt,mallet,  vn' = -e_m vn,puck + (1 + e_m) vn,mallet.
 // Re-initialisation: after reinit_after consecutive rejected measurements that agree with each
-// other (a real change of motion the model missed, e.g. a mallet hit), or when the track is lost
-// (no accepted measurement for lost_after_s), the next measurements start a new track.
+// other (a real change of motion the model missed), or when the track is lost (no accepted
+// measurement for lost_after_s), the next measurements start a new track.
 // The filter is a real-time object: update() and predict() never throw and never allocate.
 
 #include <array>
@@ -66,6 +71,10 @@ struct PuckFilterConfig {
   double yaw_std = 0.08;          ///< [rad]
   double initial_velocity_std = 3.0;  ///< new tracks [m/s]
   double initial_spin_std = 30.0;     ///< [rad/s]
+  double mallet_radius = 0.04815;      ///< [m]
+  double mallet_restitution = 0.8;     ///< e_m of the mallet impact model
+  double mallet_contact_margin = 0.01; ///< [m]
+  double mallet_velocity_std = 0.4;    ///< velocity std of a track restarted at a mallet hit [m/s]
   double gate_chi2 = 13.82;       ///< 2 dof, p = 0.999 (the facts sheet's 4.605 is p = 0.9)
   double gate_chi2_yaw = 10.83;   ///< 1 dof, p = 0.999
   int reinit_after = 3;           ///< consecutive rejections that restart the track
@@ -92,6 +101,7 @@ enum class UpdateResult {
   kYawRejected,    ///< position accepted, yaw gated out
   kRejectedOutlier,
   kReinitialized,  ///< restarted after consistent rejections
+  kMalletHit,      ///< gated out at the mallet: restarted with the mallet impact model
   kOutOfOrder,     ///< older than the filter's time: ignored
   kInvalid,        ///< non-finite: ignored
 };
@@ -108,7 +118,7 @@ struct PuckEstimate {
 
 struct FilterCounters {
   std::uint64_t accepted = 0, rejected_outliers = 0, yaw_rejected = 0, reinitializations = 0,
-                track_starts = 0, out_of_order = 0, invalid = 0, impacts = 0;
+                track_starts = 0, out_of_order = 0, invalid = 0, impacts = 0, mallet_hits = 0;
 };
 
 class PuckFilter {
@@ -126,6 +136,11 @@ class PuckFilter {
   const FilterCounters& counters() const { return counters_; }
   void reset();
 
+  /// The mallet's centre and velocity in the table frame at stamp_ns [m, m/s] (the newest known;
+  /// extrapolated to each measurement's stamp). Without it mallet hits are handled as any
+  /// unmodelled change of motion.
+  void set_mallet(std::int64_t stamp_ns, double x, double y, double vx, double vy);
+
   /// One prediction step of mean and covariance over dt seconds (rim impacts included);
   /// returns the number of impacts. Public for tests and the benchmark.
   int propagate(StateVector& s, StateMatrix& P, double dt) const;
@@ -141,6 +156,10 @@ class PuckFilter {
   // Consecutive rejected measurements (for re-initialisation).
   std::array<PuckMeasurement, 8> rejected_{};
   int n_rejected_ = 0;
+  struct Mallet {
+    std::int64_t stamp_ns = -1;
+    double x = 0, y = 0, vx = 0, vy = 0;
+  } mallet_;
 };
 
 }  // namespace airhockey::estimator

@@ -18,7 +18,8 @@
 //   [23..25] puck - mallet velocity     [26..32] previous action (the learner's last, zeros at the
 //                                                start of an episode)
 // The mallet is the universal joint's centre from forward kinematics (iiwa_kinematics), moved from
-// the robot base frame to the table frame; its velocity is J(q) qd.
+// the robot base frame to the table frame; its velocity is J(q) qd. Every joint state also hands
+// the mallet to the puck filter (its mallet-hit model).
 
 #include <array>
 #include <cstdint>
