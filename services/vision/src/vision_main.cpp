@@ -13,10 +13,6 @@
 // Frames are handed from the DDS thread to one processing thread through a one-frame mailbox:
 // when processing falls behind, the older frame is replaced (and counted as dropped), so the
 // detection is always of the newest frame.
-#include <signal.h>
-#include <ucontext.h>
-#include <unistd.h>
-
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
@@ -295,32 +291,9 @@ int run(dds::ServiceContext& ctx, const VisionServiceConfig& cfg) {
   return 0;
 }
 
-// OpenCV pulls in OpenBLAS, whose worker threads start in a library constructor before main()
-// with SIGINT/SIGTERM unblocked, so the kernel may pick one of them for a SIGTERM and kill the
-// process without a clean stop. runtime::ShutdownSignal takes the signals with sigwait in a
-// thread of its own; this handler, which can only run in such a foreign thread, leaves the
-// signals blocked in that thread when it returns and sends the signal again, to the process,
-// where it waits for the ShutdownSignal thread.
-void reroute_stop_signal(int sig, siginfo_t*, void* context) {
-  auto* uc = static_cast<ucontext_t*>(context);
-  sigaddset(&uc->uc_sigmask, SIGINT);
-  sigaddset(&uc->uc_sigmask, SIGTERM);
-  kill(getpid(), sig);
-}
-
-void install_stop_signal_rerouting() {
-  struct sigaction sa {};
-  sa.sa_sigaction = reroute_stop_signal;
-  sa.sa_flags = SA_SIGINFO | SA_RESTART;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
-
 }  // namespace airhockey::vision_service
 
 int main(int argc, char** argv) {
-  airhockey::vision_service::install_stop_signal_rerouting();
   return airhockey::dds::run_service<airhockey::vision_service::VisionServiceConfig>(
       "vision", argc, argv, airhockey::vision_service::run);
 }
