@@ -78,6 +78,27 @@ TEST(Config, LoadsValuesAndKeepsDefaults) {
   EXPECT_DOUBLE_EQ(*c.timeout_s, 0.04);
 }
 
+TEST(Config, IntegersOfEveryWidthAndSign) {
+  struct Ints {
+    int device = 0;
+    std::uint32_t count = 0;
+    std::uint64_t seed = 0;
+  };
+  const auto parse = [](const std::string& text) {
+    airhockey::config::Node node(airhockey::config::parse_yaml_string(text, "ints.yaml"), "ints.yaml", "");
+    Ints v;
+    node.required("device", v.device).required("count", v.count).required("seed", v.seed);
+    node.reject_unknown_keys();
+    return v;
+  };
+  const Ints v = parse("device: -1\ncount: 4000000000\nseed: 9007199254740993\n");
+  EXPECT_EQ(v.device, -1);
+  EXPECT_EQ(v.count, 4000000000u);
+  EXPECT_EQ(v.seed, 9007199254740993ull);
+  EXPECT_THROW(parse("device: 1\ncount: -1\nseed: 0\n"), ConfigError);
+  EXPECT_THROW(parse("device: 3000000000\ncount: 1\nseed: 0\n"), ConfigError);
+}
+
 TEST(Config, MissingFileNamesTheFile) {
   try {
     load_config_file<demo::ServiceConfig>("/nonexistent/dir/service.yaml");

@@ -172,9 +172,14 @@ void Node::get(T& value) {
   } else if constexpr (std::is_integral_v<T>) {
     std::int64_t wide = 0;
     get_scalar(wide);
-    if (wide < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
-        static_cast<std::uint64_t>(wide) > static_cast<std::uint64_t>(std::numeric_limits<T>::max()) ||
-        (std::is_unsigned_v<T> && wide < 0))
+    bool out_of_range = false;
+    if constexpr (std::is_signed_v<T>) {
+      out_of_range = wide < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+                     wide > static_cast<std::int64_t>(std::numeric_limits<T>::max());
+    } else {
+      out_of_range = wide < 0 || static_cast<std::uint64_t>(wide) > std::numeric_limits<T>::max();
+    }
+    if (out_of_range)
       fail_here("expected an integer in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
                 std::to_string(std::numeric_limits<T>::max()) + "], got " + scalar_text());
     value = static_cast<T>(wide);
