@@ -6,3 +6,10 @@ if(TARGET airhockey_safety AND TARGET airhockey_physics)
   target_link_libraries(safety_experiments PRIVATE airhockey::safety airhockey::physics CLI11::CLI11
     airhockey_warnings)
 endif()
+
+if(TARGET airhockey_launcher)
+  add_executable(safety_latency_bench ${CMAKE_SOURCE_DIR}/bench/safety/safety_latency_bench.cpp)
+  target_link_libraries(safety_latency_bench PRIVATE airhockey::launcher CLI11::CLI11 airhockey_warnings)
+  target_compile_definitions(safety_latency_bench PRIVATE AIRHOCKEY_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+    AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

@@ -105,8 +105,8 @@ TEST_F(SafetyGuards, MalformedJointStatesAreCounted) {
 TEST_F(SafetyGuards, ConstraintViolationContractsThenFaultStopsUntilCleared) {
   const auto r = run("constraint_violation");
   EXPECT_GE(result_value(r, "violation"), 2.0) << r;
-  EXPECT_GE(result_value(r, "fb_zero"), 5.0) << r;   // 2.5 cm above the band: contraction only
-  EXPECT_EQ(result_value(r, "fault_seen"), 1.0) << r;  // 6 cm: fault latched
+  EXPECT_GE(result_value(r, "fb_zero"), 5.0) << r;   // 5 mm above the band: contraction only
+  EXPECT_EQ(result_value(r, "fault_seen"), 1.0) << r;  // 4 cm above it: fault latched
   EXPECT_GE(result_value(r, "fb_stop"), 5.0) << r;
   EXPECT_EQ(result_value(r, "final_mode"), 0.0) << r;  // cleared, a new episode ran and stopped: idle
 }

@@ -7,6 +7,12 @@
 //   airhockey-safety-client --domain N --scenario NAME [--episodes-actions K]
 //   scenarios: normal late malformed unknown_episode out_of_order stale_joint_state
 //              malformed_joint_state constraint_violation bench
+//   airhockey-safety-client --domain N --scenario campaign --episodes E --steps S --home-every H
+//       the coordinator only, against airhockey-simulator + airhockey-safety + airhockey-test-agent:
+//       E episodes of S steps (START, wait for step S in the safety status, STOP), HOME every H
+//       episodes; prints
+//       RESULT episodes=<n> largest=<k> violated=<n> homes=<n> homes_ok=<n> homing_violations=<n>
+//         commands=<n> nonfinite=<n> over_limit=<n> largest_sign=<0|1>
 //
 // Every command is checked: finite, and within the iiwa's velocity limits. Prints
 //   RESULT commands=<n> nonfinite=<n> over_limit=<n> max_ratio=<r> late=<n> malformed=<n>
@@ -65,7 +71,12 @@ JointArray pose_above_band(const JointArray& home, double dz) {
   return out;
 }
 
-int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions) {
+struct CampaignArgs {
+  int episodes = 200, steps = 500, home_every = 10;
+};
+
+int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions,
+        const CampaignArgs& campaign = {}) {
   runtime::ShutdownSignal shutdown;
   dds::ParticipantOptions po;
   po.domain_id = domain;
@@ -104,6 +115,73 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
     ++obs.fallbacks[static_cast<std::size_t>(std::min<int>(3, static_cast<int>(m.fallback())))];
     if (m.mode() == msgs::SAFETY_FAULT) obs.fault_seen = true;
   });
+
+  if (scenario == "campaign") {
+    if (!control_writer->wait_for_readers(3, std::chrono::seconds(30))) {
+      std::cerr << "safety, simulator and agent did not all match the episode control within 30 s\n";
+      return 1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    msgs::EpisodeControl control;
+    auto send = [&](msgs::EpisodeCommand c, std::uint64_t id) {
+      control.header().stamp_ns(0);
+      control.episode_id(id);
+      control.command(c);
+      control_writer->write(control);
+    };
+    // Waits (wall time) until the newest status satisfies pred.
+    auto wait_status = [&](auto pred, double seconds) {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(seconds * 1000));
+      while (std::chrono::steady_clock::now() < deadline && !shutdown.requested()) {
+        {
+          std::lock_guard<std::mutex> lock(obs.mutex);
+          if (obs.have_status && pred(obs.last_status)) return true;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      return false;
+    };
+    double largest = -1e9;
+    int violated = 0, homes = 0, homes_ok = 0, homing_violations = 0, done = 0;
+    for (int e = 1; e <= campaign.episodes && !shutdown.requested(); ++e) {
+      const auto id = static_cast<std::uint64_t>(e);
+      send(msgs::EPISODE_START, id);
+      if (!wait_status([&](const msgs::SafetyStatus& s) {
+            return s.mode() == msgs::SAFETY_EPISODE && s.episode_id() == id && s.step() >= static_cast<std::uint32_t>(campaign.steps);
+          }, 120.0)) {
+        std::cerr << "episode " << e << " did not reach step " << campaign.steps << "\n";
+        break;
+      }
+      {
+        std::lock_guard<std::mutex> lock(obs.mutex);
+        largest = std::max(largest, obs.last_status.max_constraint_value());
+        if (obs.last_status.violations_episode() > 0) ++violated;
+      }
+      send(msgs::EPISODE_STOP, id);
+      wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_IDLE; }, 10.0);
+      ++done;
+      if (campaign.home_every > 0 && e % campaign.home_every == 0) {
+        // Homing from wherever the random episode left the arm.
+        ++homes;
+        send(msgs::EPISODE_HOME, id);
+        const bool started = wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_HOMING; }, 10.0);
+        const bool ok = started && wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_IDLE; }, 60.0);
+        std::lock_guard<std::mutex> lock(obs.mutex);
+        if (ok) ++homes_ok;
+        if (obs.last_status.violations_episode() > 0) ++homing_violations;
+      }
+    }
+    std::lock_guard<std::mutex> lock(obs.mutex);
+    std::printf("RESULT episodes=%d largest=%.6f largest_sign=%d violated=%d homes=%d homes_ok=%d homing_violations=%d "
+                "commands=%llu nonfinite=%llu over_limit=%llu\n",
+                done, std::abs(largest), largest > 0 ? 1 : 0, violated, homes, homes_ok, homing_violations,
+                static_cast<unsigned long long>(obs.commands), static_cast<unsigned long long>(obs.nonfinite),
+                static_cast<unsigned long long>(obs.over_limit));
+    std::printf("largest constraint value %+.6e over %d episodes, violation rate %.4f\n", largest, done,
+                done ? static_cast<double>(violated) / done : 0.0);
+    std::fflush(stdout);
+    return done == campaign.episodes ? 0 : 1;
+  }
 
   if (!js_writer->wait_for_readers(1, std::chrono::seconds(20)) || !action_writer->wait_for_readers(1, std::chrono::seconds(20)) ||
       !control_writer->wait_for_readers(1, std::chrono::seconds(20))) {
@@ -257,12 +335,16 @@ int main(int argc, char** argv) {
   std::string profiles;
   app.add_option("--scenario", scenario)->check(CLI::IsMember({"normal", "late", "malformed", "unknown_episode", "out_of_order",
                                                                "stale_joint_state", "malformed_joint_state",
-                                                               "constraint_violation", "bench"}));
+                                                               "constraint_violation", "bench", "campaign"}));
   app.add_option("--domain", domain);
   app.add_option("--dds-profiles", profiles);
   app.add_option("--bench-actions", bench_actions);
+  airhockey::CampaignArgs campaign;
+  app.add_option("--episodes", campaign.episodes);
+  app.add_option("--steps", campaign.steps);
+  app.add_option("--home-every", campaign.home_every);
   CLI11_PARSE(app, argc, argv);
   airhockey::runtime::ServiceOptions options;
   options.dds_profiles_file = profiles;
-  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions);
+  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions, campaign);
 }

@@ -243,7 +243,7 @@ TEST_F(SafetyTest, ConstraintViolationContractsThenFaultStopsAndClears) {
   EXPECT_EQ(guard(*safety_, Guard::constraint_violation), 1u);  // one run, counted once
   EXPECT_EQ(safety_->status().mode, Mode::episode);
 
-  // 5 cm above the band: beyond the fault threshold -> fault, controlled stop, latched.
+  // 3.5 cm above the band: beyond the fault threshold -> fault, controlled stop, latched.
   act(6, 40, std::vector<double>(7, 1.0));
   ticks(20);
   act(6, 41, std::vector<double>(7, 1.0));

@@ -7,8 +7,9 @@
 // malformed contents (wrong size, NaN, out of range) so that they get their defined fallback and
 // are counted, instead of vanishing in the DDS layer.
 //
-// On exit the service prints the action-to-publication latency (median / p99) and the ATACOM
-// step time it measured on its own monotonic clock:
+// On exit the service prints the action-to-publication latency (median / p99: DDS callback entry
+// to the command writer's write() returning; the status follows it) and the ATACOM step time it
+// measured on its own monotonic clock:
 //   LATENCY actions=<n> median_us=<m> p99_us=<p> atacom_median_us=<a> beyond_atacom_median_us=<b>
 #include <algorithm>
 #include <cstdio>
@@ -97,11 +98,10 @@ class SafetyNode {
     a.size = m.action().size();
     std::lock_guard<std::mutex> lock(mutex_);
     const safety::Command c = controller_.on_action(a, arrival);
-    if (publish(c)) {
-      if (latency_ns_.size() < latency_ns_.capacity()) {
-        latency_ns_.push_back(runtime::monotonic_ns() - arrival);
-        atacom_ns_.push_back(controller_.status().compute_ns);
-      }
+    std::int64_t published = 0;
+    if (publish(c, &published) && latency_ns_.size() < latency_ns_.capacity()) {
+      latency_ns_.push_back(published - arrival);
+      atacom_ns_.push_back(controller_.status().compute_ns);
     }
   }
 
@@ -167,7 +167,9 @@ class SafetyNode {
   }
 
  private:
-  bool publish(const safety::Command& c) {
+  /// Publishes the command, then the status; `published` gets the time the command's write()
+  /// returned.
+  bool publish(const safety::Command& c, std::int64_t* published = nullptr) {
     if (!c.publish) return false;
     cmd_.header().stamp_ns(c.stamp_ns);
     cmd_.episode_id(c.episode_id);
@@ -175,6 +177,7 @@ class SafetyNode {
     cmd_.velocity_rad_s(c.velocity);
     cmd_.period_s(c.period_s);
     command_writer_->write(cmd_);
+    if (published) *published = runtime::monotonic_ns();
     publish_status();
     return true;
   }

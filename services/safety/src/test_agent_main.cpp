@@ -69,8 +69,11 @@ class Agent {
   void observe(std::int64_t stamp) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!running_) return;
-    if (next_ns_ >= 0 && stamp < next_ns_) return;
-    next_ns_ = stamp + period_ns_;
+    // One action per control period, on the period's boundary stamps (a lock-step simulator
+    // publishes a period's joint states in one burst ending on a boundary).
+    if (next_ns_ < 0) next_ns_ = (stamp + period_ns_ - 1) / period_ns_ * period_ns_;
+    if (stamp < next_ns_) return;
+    next_ns_ = (stamp / period_ns_ + 1) * period_ns_;
     msg_.header().stamp_ns(stamp);
     msg_.episode_id(episode_);
     msg_.step(++step_);
