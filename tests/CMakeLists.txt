@@ -51,3 +51,11 @@ if(TARGET airhockey-safety)
     LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
   add_dependencies(safety_guard_test airhockey-safety airhockey-safety-client)
 endif()
+
+# The closed loop through DDS against the simulator (issue 6): 200 random-action episodes.
+if(TARGET airhockey-safety AND TARGET airhockey-simulator)
+  airhockey_add_test(safety_closed_loop_test SOURCES integration/safety_closed_loop_test.cpp
+    LIBS airhockey_test_support LABELS "integration;slow" TIMEOUT 1800)
+  add_dependencies(safety_closed_loop_test airhockey-safety airhockey-safety-client airhockey-test-agent
+    airhockey-simulator)
+endif()
