@@ -13,7 +13,6 @@ endif()
 option(AIRHOCKEY_WERROR "Treat compiler warnings as errors" OFF)
 option(AIRHOCKEY_BUILD_TESTS "Build the tests" ON)
 option(AIRHOCKEY_BUILD_BENCH "Build the benchmarks" ON)
-set(AIRHOCKEY_EXCLUDE "" CACHE STRING "Components or services not to build (a ;-list of folder names)")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AirhockeyHelpers)
@@ -27,9 +26,7 @@ if(AIRHOCKEY_BUILD_TESTS)
 endif()
 
 # The IDL contract: one generated library, airhockey::msgs.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/idl/CMakeLists.txt)
-  add_subdirectory(idl)
-endif()
+add_subdirectory(idl)
 
 # common/: libraries that know nothing of DDS (except common/dds, the DDS layer itself).
 set(AIRHOCKEY_COMPONENTS
@@ -52,11 +49,7 @@ set(AIRHOCKEY_COMPONENTS
   hitting_task           # the air hockey hitting task environment and in-process pre-training
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
-  # Components are added as their folders appear (work in progress lands folder by folder).
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/common/${component}/CMakeLists.txt
-     AND NOT component IN_LIST AIRHOCKEY_EXCLUDE)
-    add_subdirectory(common/${component})
-  endif()
+  add_subdirectory(common/${component})
 endforeach()
 
 # services/: thin DDS shells, one process each.
@@ -69,23 +62,16 @@ set(AIRHOCKEY_SERVICES
   safety      # actions -> safe joint velocity commands (ATACOM), and the test agent
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/services/${service}/CMakeLists.txt
-     AND NOT service IN_LIST AIRHOCKEY_EXCLUDE)
-    add_subdirectory(services/${service})
-  endif()
+  add_subdirectory(services/${service})
 endforeach()
 
-if(AIRHOCKEY_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+if(AIRHOCKEY_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(AIRHOCKEY_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  # One file per component: bench/<component>.cmake, added as it appears.
-  file(GLOB AIRHOCKEY_BENCH_FILES ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cmake)
-  foreach(bench_file IN LISTS AIRHOCKEY_BENCH_FILES)
-    get_filename_component(bench_name ${bench_file} NAME_WE)
-    if(NOT bench_name IN_LIST AIRHOCKEY_EXCLUDE)
-      include(${bench_file})
-    endif()
+  # Benchmarks and experiment programs, one file per component: bench/<name>.cmake.
+  foreach(bench IN ITEMS atacom sac safety sim vision)
+    include(bench/${bench}.cmake)
   endforeach()
 endif()
