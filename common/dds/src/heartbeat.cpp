@@ -28,13 +28,16 @@ HeartbeatPublisher::~HeartbeatPublisher() {
 }
 
 void HeartbeatPublisher::set_state(msgs::ServiceState state, const std::string& detail) {
+  bool state_changed = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (state_ == state && detail_ == detail) return;
+    state_changed = state_ != state;
     state_ = state;
     detail_ = detail.substr(0, 255);
   }
-  publish_now();
+  // A new state goes out at once; a new detail (counters that change all the time) waits for the
+  // next periodic heartbeat, so that services may call this as often as they like.
+  if (state_changed) publish_now();
 }
 
 void HeartbeatPublisher::publish_now() {

@@ -84,13 +84,17 @@ void Supervisor::stop_all() {
   if (stopping_) return;
   stopping_ = true;
   // SIGTERM to all first, so they shut down in parallel; then wait and escalate.
-  for (auto& child : children_) child.process.signal(SIGTERM);
-  const auto grace = std::chrono::milliseconds(static_cast<int>(manifest_.stop_timeout_s * 1000));
+  std::vector<bool> was_running;
   for (auto& child : children_) {
+    was_running.push_back(child.process.pid() > 0 && child.process.running());
+    child.process.signal(SIGTERM);
+  }
+  const auto grace = std::chrono::milliseconds(static_cast<int>(manifest_.stop_timeout_s * 1000));
+  for (std::size_t i = 0; i < children_.size(); ++i) {
+    Child& child = children_[i];
     if (child.process.pid() <= 0) continue;
-    const bool was_running = child.process.running();
     const ExitStatus e = child.process.stop(grace);
-    if (was_running) log_("stopped " + child.entry.name + ": " + e.describe());
+    if (was_running[i]) log_("stopped " + child.entry.name + ": " + e.describe());
   }
 }
 

@@ -21,7 +21,8 @@ class HeartbeatPublisher {
   HeartbeatPublisher(const HeartbeatPublisher&) = delete;
   HeartbeatPublisher& operator=(const HeartbeatPublisher&) = delete;
 
-  /// The state and a short detail text shown by `airhockey status`.
+  /// The state and a short detail text shown by `airhockey status`. A change of state is
+  /// published at once; the detail goes out with the next periodic heartbeat.
   void set_state(msgs::ServiceState state, const std::string& detail = "");
   /// Publishes one now (also done every period by the internal thread).
   void publish_now();
