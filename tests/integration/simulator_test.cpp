@@ -12,6 +12,7 @@
 #include <sstream>
 #include <iostream>
 
+#include "launcher/shm_cleanup.hpp"
 #include "test_env.hpp"
 
 namespace airhockey {
@@ -69,6 +70,9 @@ struct SimulatorRun {
     ASSERT_TRUE(exit.has_value()) << sim.output();
     EXPECT_TRUE(exit->success()) << sim.output();
     EXPECT_NE(sim.output().find("simulator stopped"), std::string::npos) << sim.output();
+    // Port files re-created without a listener by a late send are removed as the launcher does
+    // after a stop (launcher/shm_cleanup.hpp); segments and locked ports must be gone already.
+    launcher::remove_lockless_ports(std::stoi(domain));
     std::string left;
     for (const auto& f : testing::shm_files())
       if (!shm_before.count(f)) left += f + " ";

@@ -25,6 +25,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "camera_model/camera_model.hpp"
+#include "launcher/shm_cleanup.hpp"
 #include "dds/participant.hpp"
 #include "runtime/time.hpp"
 #include "test_env.hpp"
@@ -298,6 +299,10 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
     if (pos != std::string::npos) std::printf("%s", out.substr(pos, out.find('\n', pos) - pos + 1).c_str());
   }
 
+  // A participant that sends to a peer's port just after the peer stopped re-creates that port
+  // file with no listener (Fast DDS 2.9); the launcher removes such files after a stop, and so
+  // does this test, with the same function. Segments and locked ports must be gone by themselves.
+  launcher::remove_lockless_ports(domain_id);
   std::string left;
   for (const auto& f : held)
     if (std::filesystem::exists("/dev/shm/" + f)) left += f + " ";

@@ -14,13 +14,7 @@ PortRange domain_ports(int domain_id) {
   return PortRange{base, base + 249};
 }
 
-std::vector<std::string> clean_shared_memory(int domain_id, const std::string& shm_dir) {
-  try {
-    Process clean = Process::start({find_executable("fastdds"), "shm", "clean"}, "/dev/null");
-    if (!clean.wait_for(std::chrono::seconds(20))) clean.stop(std::chrono::seconds(1));
-  } catch (const std::exception&) {
-    // fastdds-tools not installed: the lock-less ports below are still removed.
-  }
+std::vector<std::string> remove_lockless_ports(int domain_id, const std::string& shm_dir) {
   const PortRange range = domain_ports(domain_id);
   const std::regex port_file("fastrtps_port([0-9]+)");
   std::vector<std::string> removed;
@@ -37,6 +31,16 @@ std::vector<std::string> clean_shared_memory(int domain_id, const std::string& s
     removed.push_back(name);
   }
   return removed;
+}
+
+std::vector<std::string> clean_shared_memory(int domain_id, const std::string& shm_dir) {
+  try {
+    Process clean = Process::start({find_executable("fastdds"), "shm", "clean"}, "/dev/null");
+    if (!clean.wait_for(std::chrono::seconds(20))) clean.stop(std::chrono::seconds(1));
+  } catch (const std::exception&) {
+    // fastdds-tools not installed: the lock-less ports below are still removed.
+  }
+  return remove_lockless_ports(domain_id, shm_dir);
 }
 
 }  // namespace airhockey::launcher

@@ -21,8 +21,14 @@ struct PortRange {
 };
 PortRange domain_ports(int domain_id);
 
-/// Runs `fastdds shm clean` (if installed), then removes lock-less port files of the domain from
-/// `shm_dir`. Returns the names it removed itself.
+/// Removes the domain's port files that have no lock file (no listener holds them), with their
+/// mutexes. Safe beside live participants: a live listener always holds its port's lock file.
+/// Fast DDS 2.9 leaves such files when a participant sends to a peer's port just after the peer
+/// stopped (the send re-creates the port). Returns the names removed.
+std::vector<std::string> remove_lockless_ports(int domain_id, const std::string& shm_dir = "/dev/shm");
+
+/// Runs `fastdds shm clean` (if installed), then remove_lockless_ports. Only once every
+/// participant of this host has stopped (see above). Returns the names it removed itself.
 std::vector<std::string> clean_shared_memory(int domain_id, const std::string& shm_dir = "/dev/shm");
 
 }  // namespace airhockey::launcher
