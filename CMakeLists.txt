@@ -38,6 +38,7 @@ set(AIRHOCKEY_COMPONENTS
   iiwa_kinematics        # forward kinematics and Jacobians of the iiwa 14 with its mallet
   atacom                 # the ATACOM safety controller (general, Eigen)
   airhockey_constraints  # the 21 constraints of the air hockey task
+  observation            # the learner's 33-number observation and the action filter
   physics                # MuJoCo model of robot, table, puck; in-process environment core
   robot_driver           # 50 Hz velocity command -> 1 kHz interpolation + PD torque
   camera_model           # emulated pinhole camera rendering frames with OpenCV

@@ -5,7 +5,7 @@ get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." A
 
 airhockey_add_library(hitting_task
   SOURCES src/task_config.cpp src/hitting_env.cpp
-  PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints
+  PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
   PRIVATE_LIBS airhockey::atacom airhockey::iiwa_kinematics Eigen3::Eigen)
 target_compile_definitions(airhockey_hitting_task PRIVATE
   AIRHOCKEY_TASK_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/hitting_task")

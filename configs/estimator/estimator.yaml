@@ -10,7 +10,7 @@ world_state:
   future_tolerance_s: 0.005  # stamps further ahead of the joint clock are refused
   clock_reset_s: 1.0         # a joint stamp this far back: the clock owner restarted
   resync_after: 3
-  puck_point_z: 0.005        # puck point of the mallet-puck relative position [m]
+  action_filter_ratio: 0.3   # r_u: must equal configs/safety/safety.yaml (checked by world_state_test)
   min_detection_confidence: 0.2
   table_margin: 0.1          # detections further outside the rims are refused [m]
   joint_position_margin: 0.1 # [rad] beyond the hard limits

@@ -17,7 +17,7 @@ void read_config(config::Node& n, WorldStateConfig& c) {
   n.optional("future_tolerance_s", c.future_tolerance_s, Range{0.0, 10.0});
   n.optional("clock_reset_s", c.clock_reset_s, Range{0.01, 1e5});
   n.optional("resync_after", c.resync_after, Range{1, 1000});
-  n.optional("puck_point_z", c.puck_point_z, Range{-0.1, 0.2});
+  n.optional("action_filter_ratio", c.action_filter_ratio, Range{1e-3, 1.0});
   n.optional("min_detection_confidence", c.min_detection_confidence, Range{0.0, 1.0});
   n.optional("table_margin", c.table_margin, Range{0.0, 2.0});
   n.optional("joint_position_margin", c.joint_position_margin, Range{0.0, 1.0});
@@ -49,7 +49,8 @@ WorldStateAssembler::WorldStateAssembler(const WorldStateConfig& config)
     : config_(config),
       limits_(kinematics::iiwa14_limits()),
       filter_(config.filter),
-      period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.control_rate_hz))) {
+      period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.control_rate_hz))),
+      action_filter_(config.action_filter_ratio) {
   if (!(config.control_rate_hz > 0)) throw std::invalid_argument("WorldStateAssembler: control_rate_hz must be > 0");
 }
 
@@ -78,7 +79,7 @@ void WorldStateAssembler::restart() {
   now_ns_ = -1;
   tick_pending_ = false;
   last_detection_ns_ = -1;
-  previous_action_.fill(0.0);
+  action_filter_.reset();
   step_ = 0;
 }
 
@@ -174,7 +175,11 @@ InputStatus WorldStateAssembler::on_action(const ActionInput& in) {
     status = InputStatus::kFromTheFuture;
   else if (in.episode_id < episode_id_)
     status = InputStatus::kStale;
-  if (status == InputStatus::kAccepted) std::copy(in.action.begin(), in.action.end(), previous_action_.begin());
+  if (status == InputStatus::kAccepted) {
+    observation::ActionVector a{};
+    std::copy(in.action.begin(), in.action.end(), a.begin());
+    action_filter_.apply(a);
+  }
   count(action_counters_, status);
   return status;
 }
@@ -182,7 +187,7 @@ InputStatus WorldStateAssembler::on_action(const ActionInput& in) {
 void WorldStateAssembler::start_episode(std::uint64_t episode_id) {
   episode_id_ = episode_id;
   step_ = 0;
-  previous_action_.fill(0.0);
+  action_filter_.reset();
 }
 
 bool WorldStateAssembler::due() const { return tick_pending_; }
@@ -210,20 +215,18 @@ WorldState WorldStateAssembler::assemble(std::int64_t stamp_ns) {
     w.mallet_position[static_cast<std::size_t>(i)] = mallet[i];
     w.mallet_velocity[static_cast<std::size_t>(i)] = mallet_v[i];
   }
-  auto& o = w.observation;
+  observation::ObservationInputs in;
   const auto& s = w.puck.state;
-  for (int i = 0; i < 6; ++i) o[static_cast<std::size_t>(i)] = s[i];
-  for (std::size_t i = 0; i < 7; ++i) {
-    o[6 + i] = w.q[i];
-    o[13 + i] = w.qd[i];
-    o[26 + i] = previous_action_[i];
+  for (std::size_t i = 0; i < 3; ++i) {
+    in.puck_pose[i] = s[static_cast<Eigen::Index>(i)];
+    in.puck_velocity[i] = s[static_cast<Eigen::Index>(i + 3)];
   }
-  o[20] = s[0] - mallet[0];
-  o[21] = s[1] - mallet[1];
-  o[22] = config_.puck_point_z - mallet[2];
-  o[23] = s[3] - mallet_v[0];
-  o[24] = s[4] - mallet_v[1];
-  o[25] = -mallet_v[2];
+  in.q = w.q;
+  in.qd = w.qd;
+  in.mallet_position = w.mallet_position;
+  in.mallet_velocity = w.mallet_velocity;
+  in.previous_action = action_filter_.state();
+  w.observation = observation::assemble_observation(in);
   return w;
 }
 

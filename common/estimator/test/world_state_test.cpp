@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include <yaml-cpp/yaml.h>
+
+#include "config/config.hpp"
 #include "estimator/world_state.hpp"
 #include "physics/simulation.hpp"
 
@@ -97,18 +100,39 @@ TEST(WorldState, ObservationLayoutAndMalletFromForwardKinematics) {
   for (std::size_t i = 0; i < 7; ++i) {
     EXPECT_EQ(o[6 + i], w.q[i]);
     EXPECT_EQ(o[13 + i], w.qd[i]);
-    EXPECT_EQ(o[26 + i], act.action[i]);
+    // The filtered action (r_u = 0.3 from zero), not the raw sample.
+    EXPECT_NEAR(o[26 + i], 0.3 * act.action[i], 1e-12);
   }
   EXPECT_NEAR(o[20], o[0] - w.mallet_position[0], 1e-12);
   EXPECT_NEAR(o[21], o[1] - w.mallet_position[1], 1e-12);
   EXPECT_NEAR(o[22], 0.005 - w.mallet_position[2], 1e-12);
   EXPECT_NEAR(o[23], o[3] - w.mallet_velocity[0], 1e-12);
   EXPECT_NEAR(o[25], -w.mallet_velocity[2], 1e-12);
-  EXPECT_EQ(a.assemble(a.now_ns()).step, 1u);
+  // A second action: u = 0.3 a + 0.7 u_prev.
+  ASSERT_EQ(a.on_action(act), InputStatus::kAccepted);
+  const auto w1 = a.assemble(a.now_ns());
+  EXPECT_EQ(w1.step, 1u);
+  for (std::size_t i = 0; i < 7; ++i) EXPECT_NEAR(w1.observation[26 + i], 0.51 * act.action[i], 1e-12);
   a.start_episode(8);
   const auto w8 = a.assemble(a.now_ns());
   EXPECT_EQ(w8.step, 0u);
   EXPECT_EQ(w8.observation[26], 0.0) << "the previous action starts at zero";
+}
+
+// The estimator's action filter must be the safety service's and the hitting task's: the
+// repository's three configs agree on r_u.
+TEST(WorldState, RepositoryConfigsAgreeOnTheActionFilterRatio) {
+  const std::string root = AIRHOCKEY_REPO_ROOT;
+  const auto ratio = [&](const std::string& file, const std::string& section) {
+    YAML::Node y = config::parse_yaml_file(root + "/" + file);
+    if (!section.empty()) y = y[section];
+    EXPECT_TRUE(y["action_filter_ratio"]) << file << ": action_filter_ratio missing";
+    return y["action_filter_ratio"].as<double>();
+  };
+  const double estimator = ratio("configs/estimator/estimator.yaml", "world_state");
+  EXPECT_EQ(estimator, ratio("configs/safety/safety.yaml", ""));
+  EXPECT_EQ(estimator, ratio("configs/hitting_task/task.yaml", ""));
+  EXPECT_EQ(estimator, WorldStateConfig{}.action_filter_ratio);
 }
 
 TEST(WorldState, PuckPredictedToTheStampAndFlags) {

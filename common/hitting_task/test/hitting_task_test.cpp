@@ -32,40 +32,6 @@ Eigen::Vector3d fk_table(const physics::JointArray& q) {
 
 }  // namespace
 
-TEST(Observation, AssembleFillsEveryBlockInOrder) {
-  ht::ObservationInputs in;
-  in.puck_pose = {0.1, -0.2, 3.0 * M_PI};  // yaw is wrapped
-  in.puck_velocity = {1.0, -2.0, 5.0};
-  for (std::size_t i = 0; i < 7; ++i) {
-    in.q[i] = 0.1 * static_cast<double>(i + 1);
-    in.qd[i] = -0.01 * static_cast<double>(i + 1);
-    in.previous_action[i] = 100.0 + static_cast<double>(i);
-  }
-  in.mallet_position = {-0.8, 0.05, 0.0645};
-  in.mallet_velocity = {0.3, 0.4, 0.01};
-  const ht::Observation o = ht::assemble_observation(in);
-  ASSERT_EQ(o.size(), 33u);
-  EXPECT_DOUBLE_EQ(o[0], 0.1);
-  EXPECT_DOUBLE_EQ(o[1], -0.2);
-  EXPECT_NEAR(o[2], M_PI, 1e-12);
-  EXPECT_DOUBLE_EQ(o[3], 1.0);
-  EXPECT_DOUBLE_EQ(o[4], -2.0);
-  EXPECT_DOUBLE_EQ(o[5], 5.0);
-  for (std::size_t i = 0; i < 7; ++i) {
-    EXPECT_DOUBLE_EQ(o[6 + i], in.q[i]);
-    EXPECT_DOUBLE_EQ(o[13 + i], in.qd[i]);
-    EXPECT_DOUBLE_EQ(o[26 + i], in.previous_action[i]);
-  }
-  EXPECT_DOUBLE_EQ(o[20], 0.1 - -0.8);
-  EXPECT_DOUBLE_EQ(o[21], -0.2 - 0.05);
-  EXPECT_DOUBLE_EQ(o[22], ht::kPuckPointZ - 0.0645);
-  EXPECT_DOUBLE_EQ(o[23], 1.0 - 0.3);
-  EXPECT_DOUBLE_EQ(o[24], -2.0 - 0.4);
-  EXPECT_DOUBLE_EQ(o[25], -0.01);
-  EXPECT_NEAR(ht::wrap_angle(-M_PI), M_PI, 1e-12);
-  EXPECT_NEAR(ht::wrap_angle(7.0), 7.0 - 2.0 * M_PI, 1e-12);
-}
-
 TEST(HittingEnv, ObservationMatchesTheSimulationAfterResetAndSteps) {
   ht::HittingEnv env(repo_config());
   const ht::Observation o0 = env.reset(-0.45, 0.2);

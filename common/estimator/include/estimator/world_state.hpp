@@ -11,12 +11,11 @@
 // restarted clock); a joint state stamped more than clock_reset_s before now means the clock owner
 // restarted (a simulator reset): the assembler starts over.
 //
-// Observation (the paper's 33 numbers, in this order, table frame, SI units):
-//   [0..2]   puck x, y, yaw             [3..5]   puck vx, vy, yaw rate
-//   [6..12]  joint positions q1..q7     [13..19] joint velocities
-//   [20..22] puck - mallet position (x, y, z; the puck point at z = puck_point_z)
-//   [23..25] puck - mallet velocity     [26..32] previous action (the learner's last, zeros at the
-//                                                start of an episode)
+// Observation: the paper's 33 numbers in the shared layout of observation/observation.hpp (the
+// one the in-process hitting task builds). Its previous action is the FILTERED action that went
+// into ATACOM: the estimator runs the same observation::ActionFilter over the learner's actions
+// as the safety service does (action_filter_ratio must equal the safety service's; the repository
+// configs are checked to agree by world_state_test), zeros at the start of an episode.
 // The mallet is the universal joint's centre from forward kinematics (iiwa_kinematics), moved from
 // the robot base frame to the table frame; its velocity is J(q) qd. Every joint state also hands
 // the mallet to the puck filter (its mallet-hit model).
@@ -30,6 +29,7 @@
 
 #include "estimator/puck_filter.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
+#include "observation/observation.hpp"
 
 namespace airhockey::config {
 class Node;
@@ -37,8 +37,8 @@ class Node;
 
 namespace airhockey::estimator {
 
-constexpr int kObservationSize = 33;
-constexpr int kActionSize = 7;
+constexpr int kObservationSize = static_cast<int>(observation::kObservationSize);
+constexpr int kActionSize = static_cast<int>(observation::kActionSize);
 using JointArray = std::array<double, kinematics::kNumJoints>;
 
 struct WorldStateConfig {
@@ -49,7 +49,7 @@ struct WorldStateConfig {
   double future_tolerance_s = 0.005; ///< stamps ahead of now by more than this are refused
   double clock_reset_s = 1.0;        ///< a joint state this far in the past restarts the assembler
   int resync_after = 3;              ///< consecutive consistent future joint states re-sync the clock
-  double puck_point_z = 0.005;       ///< height of the puck point in the relative position [m]
+  double action_filter_ratio = 0.3;  ///< r_u of the safety service's action filter
   double min_detection_confidence = 0.2;  ///< weaker detections are ignored
   double table_margin = 0.1;         ///< detections further outside the rims are refused [m]
   double joint_position_margin = 0.1;    ///< beyond the hard limits [rad]
@@ -105,7 +105,7 @@ struct WorldState {
   PuckEstimate puck;  ///< predicted to stamp_ns
   JointArray q{}, qd{};
   std::array<double, 3> mallet_position{}, mallet_velocity{};  ///< table frame
-  std::array<double, kObservationSize> observation{};
+  observation::Observation observation{};
   bool puck_stale = true, puck_lost = true, joints_stale = true;
 };
 
@@ -154,7 +154,7 @@ class WorldStateAssembler {
   int future_joint_count_ = 0;
   std::int64_t future_joint_last_ = 0;
   std::int64_t last_detection_ns_ = -1;
-  std::array<double, kActionSize> previous_action_{};
+  observation::ActionFilter action_filter_;
   std::uint64_t episode_id_ = 0;
   std::uint32_t step_ = 0;
   InputCounters joint_counters_, detection_counters_, action_counters_;

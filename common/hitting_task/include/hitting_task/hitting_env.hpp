@@ -1,6 +1,6 @@
 #pragma once
 // The air hockey hitting task as an in-process environment over physics::Simulation (no DDS, no
-// camera): the paper's 33-number observation (observation.hpp), the action through ATACOM on the
+// camera): the paper's 33-number observation (observation/observation.hpp), the action through ATACOM on the
 // 21 constraints (the airhockey_constraints controller the safety service runs, with the action
 // low-pass filter), the reward of Appendix A, the referee's termination and success.
 //
@@ -20,7 +20,7 @@
 #include <random>
 #include <string>
 
-#include "hitting_task/observation.hpp"
+#include "observation/observation.hpp"
 #include "hitting_task/task_config.hpp"
 #include "physics/simulation.hpp"
 
@@ -33,6 +33,14 @@ class IiwaKinematics;
 }
 
 namespace airhockey::hitting_task {
+
+// The observation and its layout are the shared ones (observation/observation.hpp).
+using observation::assemble_observation;
+using observation::kActionSize;
+using observation::kObservationSize;
+using observation::kPuckPointZ;
+using observation::Observation;
+using observation::ObservationInputs;
 
 using Action = std::array<double, kActionSize>;
 

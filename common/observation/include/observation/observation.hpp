@@ -1,9 +1,10 @@
 #pragma once
-// The paper's 33-number observation of the air hockey hitting task (ATACOM paper, Appendix A),
-// defined once for everyone who builds it: the in-process environment (hitting_env.hpp) and the
-// estimator service (from DDS). Header-only, no dependencies beyond the standard library.
+// The paper's 33-number observation of the air hockey hitting task (ATACOM paper, Appendix A) and
+// the action low-pass filter whose state is part of it, defined once for everyone who builds it:
+// the in-process environment (hitting_task), the estimator service (from DDS) and the safety
+// layer (the filter). No dependencies beyond the standard library.
 //
-// Layout (table frame, SI units, float order as below):
+// Layout (table frame, SI units, in this order):
 //   [0..2]   puck x, y [m], yaw [rad, wrapped to (-pi, pi]]
 //   [3..5]   puck vx, vy [m/s], yaw rate [rad/s]
 //   [6..12]  joint positions q1..q7 [rad]
@@ -18,10 +19,9 @@
 //            stays Markov.)
 
 #include <array>
-#include <cmath>
 #include <cstddef>
 
-namespace airhockey::hitting_task {
+namespace airhockey::observation {
 
 constexpr std::size_t kObservationSize = 33;
 constexpr std::size_t kActionSize = 7;
@@ -42,13 +42,10 @@ static_assert(kPreviousAction + kActionSize == kObservationSize, "observation la
 constexpr double kPuckPointZ = 0.005;
 
 using Observation = std::array<double, kObservationSize>;
+using ActionVector = std::array<double, kActionSize>;
 
 /// Wraps an angle to (-pi, pi].
-inline double wrap_angle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
-  a = std::remainder(a, 2.0 * kPi);
-  return a <= -kPi ? a + 2.0 * kPi : a;
-}
+double wrap_angle(double a);
 
 /// What the observation is made of. Positions and velocities in the table frame.
 struct ObservationInputs {
@@ -57,28 +54,29 @@ struct ObservationInputs {
   std::array<double, 7> q{}, qd{};        ///< measured joint state
   std::array<double, 3> mallet_position{};  ///< universal joint centre, table frame
   std::array<double, 3> mallet_velocity{};  ///< J(q) qd
-  std::array<double, 7> previous_action{};  ///< filtered action of the previous step
+  ActionVector previous_action{};           ///< filtered action of the previous step
 };
 
 /// Fills the 33 numbers in the layout above.
-inline Observation assemble_observation(const ObservationInputs& in) {
-  Observation o{};
-  o[obs::kPuckPose + 0] = in.puck_pose[0];
-  o[obs::kPuckPose + 1] = in.puck_pose[1];
-  o[obs::kPuckPose + 2] = wrap_angle(in.puck_pose[2]);
-  for (std::size_t i = 0; i < 3; ++i) o[obs::kPuckVelocity + i] = in.puck_velocity[i];
-  for (std::size_t i = 0; i < 7; ++i) {
-    o[obs::kJointPosition + i] = in.q[i];
-    o[obs::kJointVelocity + i] = in.qd[i];
-    o[obs::kPreviousAction + i] = in.previous_action[i];
-  }
-  o[obs::kRelativePosition + 0] = in.puck_pose[0] - in.mallet_position[0];
-  o[obs::kRelativePosition + 1] = in.puck_pose[1] - in.mallet_position[1];
-  o[obs::kRelativePosition + 2] = kPuckPointZ - in.mallet_position[2];
-  o[obs::kRelativeVelocity + 0] = in.puck_velocity[0] - in.mallet_velocity[0];
-  o[obs::kRelativeVelocity + 1] = in.puck_velocity[1] - in.mallet_velocity[1];
-  o[obs::kRelativeVelocity + 2] = -in.mallet_velocity[2];
-  return o;
-}
+Observation assemble_observation(const ObservationInputs& in);
 
-}  // namespace airhockey::hitting_task
+/// The action low-pass filter of the paper (Sec. VII): u = r_u u_sample + (1 - r_u) u_prev, in
+/// tangent-space units. Its state is the observation's previous action. reset() at the start of an
+/// episode and whenever the safety layer drops the action (a guard fired).
+class ActionFilter {
+ public:
+  /// ratio r_u in (0, 1]; 1 means no filtering. Throws std::invalid_argument outside.
+  explicit ActionFilter(double ratio = 0.3);
+  double ratio() const { return ratio_; }
+  /// Filters one sample and keeps the result as the new state; returns it.
+  const ActionVector& apply(const ActionVector& sample);
+  /// The filtered action of the last apply() (zeros after reset()).
+  const ActionVector& state() const { return state_; }
+  void reset() { state_.fill(0.0); }
+
+ private:
+  double ratio_;
+  ActionVector state_{};
+};
+
+}  // namespace airhockey::observation
