@@ -35,7 +35,7 @@ endif()
 # its puck against the ground truth.
 if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
   airhockey_add_test(vision_estimator_integration_test SOURCES integration/vision_estimator_test.cpp
-    LIBS airhockey_test_support airhockey::dds airhockey::runtime airhockey::camera_model opencv_videoio
+    LIBS airhockey_test_support airhockey::dds airhockey::runtime airhockey::health airhockey::camera_model opencv_videoio
     LABELS "integration" TIMEOUT 300)
   add_dependencies(vision_estimator_integration_test airhockey-simulator airhockey-vision airhockey-estimator)
   # It checks /dev/shm before and after, and measures rates: nothing else may run beside it.

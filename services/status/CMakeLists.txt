@@ -4,3 +4,7 @@ target_link_libraries(airhockey-health PRIVATE airhockey::dds airhockey::health 
 
 add_executable(airhockey-status src/status_main.cpp)
 target_link_libraries(airhockey-status PRIVATE airhockey::dds airhockey::health airhockey_warnings)
+
+# The camera pipeline's latency probe (health/pipeline_latency.hpp).
+add_executable(airhockey-latency src/latency_main.cpp)
+target_link_libraries(airhockey-latency PRIVATE airhockey::dds airhockey::health airhockey_warnings)

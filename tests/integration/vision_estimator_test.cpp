@@ -8,9 +8,10 @@
 // puck across the table into the rim: while the puck slides free (and bounces off the rim) the
 // world-state puck follows the moving ground truth within 3 mm RMS and 10 mm at most; while the
 // mallet pushes it and for 60 ms after (the filter restarts the track at each hit with the
-// mallet impact model, the mallet from forward kinematics) within 25 mm. The time from a camera frame's arrival to the arrival of the puck state that contains
-// its detection is printed (median and 99th percentile). Every process is stopped and /dev/shm is
-// left clean.
+// mallet impact model, the mallet from forward kinematics) within 25 mm. Every world state names
+// the newest detection in its puck (puck_measurement_ns, at most puck_stale_s old when fresh). The
+// pipeline's latency, stage by stage (health::PipelineLatency, as `airhockey latency` measures it),
+// is printed. Every process is stopped and /dev/shm is left clean.
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -25,6 +26,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "camera_model/camera_model.hpp"
+#include "health/pipeline_latency.hpp"
 #include "launcher/shm_cleanup.hpp"
 #include "dds/participant.hpp"
 #include "runtime/time.hpp"
@@ -62,9 +64,7 @@ struct Received {
   std::vector<msgs::WorldState> world;
   std::vector<std::int64_t> world_wall;
   std::map<std::int64_t, msgs::GroundTruth> truth;       // by stamp
-  std::map<std::int64_t, std::int64_t> frame_wall;        // frame stamp -> arrival
-  std::map<std::int64_t, std::int64_t> puck_state_wall;   // measurement stamp -> first arrival
-  std::vector<double> puck_state_age_ms;  // stamp (the joint clock's present) - exposure stamp
+  health::PipelineLatency latency;
   std::atomic<std::int64_t> joint_stamp{-1};
 };
 
@@ -98,25 +98,37 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   auto participant = std::make_unique<dds::Participant>(opts);
   auto world_reader = participant->create_reader(dds::topics::kWorldState, [&](const msgs::WorldState& m) {
     std::lock_guard<std::mutex> lock(rx.mutex);
+    const std::int64_t now = runtime::monotonic_ns();
     rx.world.push_back(m);
-    rx.world_wall.push_back(runtime::monotonic_ns());
+    rx.world_wall.push_back(now);
+    rx.latency.on_world_state(m.header().stamp_ns(), m.puck_measurement_ns(), now);
   });
   auto truth_reader = participant->create_reader(dds::topics::kGroundTruth, [&](const msgs::GroundTruth& m) {
     std::lock_guard<std::mutex> lock(rx.mutex);
     rx.truth[m.header().stamp_ns()] = m;
   });
   auto frame_reader = participant->create_reader(dds::topics::kCameraFrame, [&](const msgs::CameraFrame& m) {
+    const std::int64_t now = runtime::monotonic_ns();
     std::lock_guard<std::mutex> lock(rx.mutex);
-    rx.frame_wall[m.header().stamp_ns()] = runtime::monotonic_ns();
+    rx.latency.on_frame(m.header().stamp_ns(), m.exposure_start_ns() + m.exposure_duration_ns(), now);
   });
   auto joint_reader = participant->create_reader(dds::topics::kJointState, [&](const msgs::JointState& m) {
+    const std::int64_t now = runtime::monotonic_ns();
     rx.joint_stamp = m.header().stamp_ns();
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.latency.on_joint_state(m.header().stamp_ns(), now);
+  });
+  auto detection_reader = participant->create_reader(dds::topics::kPuckDetection, [&](const msgs::PuckDetection& m) {
+    const std::int64_t now = runtime::monotonic_ns();
+    if (!m.detected()) return;
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    rx.latency.on_detection(m.header().stamp_ns(), m.processing_ns(), now);
   });
   auto command_writer = participant->create_writer(dds::topics::kJointVelocityCommand);
   auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
+    const std::int64_t now = runtime::monotonic_ns();
     std::lock_guard<std::mutex> lock(rx.mutex);
-    if (rx.puck_state_wall.emplace(m.last_measurement_ns(), runtime::monotonic_ns()).second)
-      rx.puck_state_age_ms.push_back(static_cast<double>(m.header().stamp_ns() - m.last_measurement_ns()) * 1e-6);
+    rx.latency.on_puck_state(m.last_measurement_ns(), now);
   });
 
   auto sim = testing::start_logged(
@@ -142,8 +154,9 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   const double wall_s = static_cast<double>(runtime::monotonic_ns() - wall0) * 1e-9;
 
   std::vector<msgs::WorldState> world, moving;
+  std::string latency_table;
+  std::size_t world_timed = 0;
   std::map<std::int64_t, msgs::GroundTruth> truth;
-  std::vector<double> latency_ms, age_ms;
   {
     std::lock_guard<std::mutex> lock(rx.mutex);
     world = rx.world;
@@ -165,11 +178,8 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
     std::lock_guard<std::mutex> lock(rx.mutex);
     moving = rx.world;
     truth = rx.truth;
-    age_ms = rx.puck_state_age_ms;
-    for (const auto& [stamp, arrival] : rx.frame_wall) {
-      const auto it = rx.puck_state_wall.find(stamp);
-      if (it != rx.puck_state_wall.end()) latency_ms.push_back(static_cast<double>(it->second - arrival) * 1e-6);
-    }
+    latency_table = rx.latency.format();
+    world_timed = rx.latency.summary(health::PipelineLatency::kExposureToWorldState).count;
   }
 
   // What this test's processes hold in /dev/shm.
@@ -190,6 +200,7 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   command_writer.reset();
   truth_reader.reset();
   frame_reader.reset();
+  detection_reader.reset();
   puck_reader.reset();
   participant.reset();
 
@@ -219,7 +230,12 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
     max_mallet = std::max({max_mallet, std::abs(w.mallet_position_m().x() - gt.mallet_position_m().x()),
                            std::abs(w.mallet_position_m().y() - gt.mallet_position_m().y()),
                            std::abs(w.mallet_position_m().z() - gt.mallet_position_m().z())});
-    if (!w.puck_stale() && !w.puck_lost() && !w.joints_stale()) ++fresh;
+    if (!w.puck_stale() && !w.puck_lost() && !w.joints_stale()) {
+      ++fresh;
+      // A fresh puck holds a detection at most puck_stale_s (0.05 s) old, not from the future.
+      EXPECT_LE(w.puck_measurement_ns(), w.header().stamp_ns());
+      EXPECT_GE(w.puck_measurement_ns(), w.header().stamp_ns() - 50'000'000);
+    }
     puck_stale += w.puck_stale();
     puck_lost += w.puck_lost();
     joints_stale += w.joints_stale();
@@ -279,18 +295,9 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   EXPECT_LE(mov_max, kMovingMaxM);
   EXPECT_LE(push_max, kPushMaxM);
 
-  if (!latency_ms.empty()) {
-    std::sort(latency_ms.begin(), latency_ms.end());
-    std::printf("camera frame arrival -> puck state arrival (vision + estimator + 2 DDS hops): median %.3f ms, "
-                "p99 %.3f ms over %zu frames\n",
-                latency_ms[latency_ms.size() / 2], latency_ms[latency_ms.size() * 99 / 100], latency_ms.size());
-  }
-  if (!age_ms.empty()) {
-    std::sort(age_ms.begin(), age_ms.end());
-    std::printf("exposure (mid) -> puck state, on the simulator's clock (real time): median %.3f ms, p99 %.3f ms "
-                "over %zu puck states\n",
-                age_ms[age_ms.size() / 2], age_ms[age_ms.size() * 99 / 100], age_ms.size());
-  }
+  std::printf("pipeline latency (this test's participant; the simulator in real time):\n%s", latency_table.c_str());
+  EXPECT_GT(world_timed, 100u) << "world states name the detections they hold";
+
   // The services' own accounts (diagnostics, input counters).
   for (auto* p : {&vision, &estimator}) {
     const std::string out = p->output();

@@ -123,6 +123,7 @@ inline msgs::WorldState make_sample(std::uint64_t k) {
   m.episode_id(4);
   m.step(17);
   m.puck(puck(0.1));
+  m.puck_measurement_ns(static_cast<std::int64_t>(k) * 1000 - 500);
   fill(m.position_rad(), 0.2);
   fill(m.velocity_rad_s(), 0.0);
   m.mallet_position_m(vec(-1.0));

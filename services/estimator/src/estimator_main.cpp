@@ -91,6 +91,7 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
     world_msg.episode_id(w.episode_id);
     world_msg.step(w.step);
     fill_puck(w.puck, world_msg.puck());
+    world_msg.puck_measurement_ns(assembler.last_detection_ns());
     for (std::size_t i = 0; i < 7; ++i) {
       world_msg.position_rad()[i] = w.q[i];
       world_msg.velocity_rad_s()[i] = w.qd[i];
