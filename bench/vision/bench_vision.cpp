@@ -27,6 +27,7 @@
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "physics/simulation.hpp"
 #include "vision/detector.hpp"
+#include "vision/simulated_camera.hpp"
 
 using namespace airhockey;
 
@@ -41,19 +42,6 @@ Percentiles percentiles(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))]; };
   return {at(0.5), at(0.9), at(0.99), v.back()};
-}
-
-vision::Calibration calibration_of(const camera_model::CameraConfig& c) {
-  vision::Calibration cal;
-  cal.intrinsics.width = c.width;
-  cal.intrinsics.height = c.height;
-  cal.intrinsics.fx = c.fx;
-  cal.intrinsics.fy = c.fy;
-  cal.intrinsics.cx = c.cx;
-  cal.intrinsics.cy = c.cy;
-  cal.intrinsics.distortion = c.distortion;
-  cal.table_pose = vision::TablePose::from_camera_position_rpy(c.position, c.rpy);
-  return cal;
 }
 
 void bench_detection(const camera_model::CameraConfig& cam_cfg, int frames) {
@@ -79,7 +67,7 @@ void bench_detection(const camera_model::CameraConfig& cam_cfg, int frames) {
     if (std::abs(x) > hx) { x = std::copysign(2 * hx, x) - x; vx = -vx; }
     if (std::abs(y) > hy) { y = std::copysign(2 * hy, y) - y; vy = -vy; }
   }
-  vision::PuckDetector det(calibration_of(cam_cfg));
+  vision::PuckDetector det(vision::calibration_of(cam_cfg));
   for (const bool full : {false, true}) {
     std::vector<double> ms;
     int found = 0, windowed = 0;
@@ -150,7 +138,7 @@ void bench_play(const std::string& profile, double seconds) {
   auto cfg = physics::load_default_simulation_config(profile);
   physics::Simulation sim(cfg);
   sim.reset(-0.5, 0.0);
-  vision::PuckDetector det(calibration_of(sim.config().camera));
+  vision::PuckDetector det(vision::calibration_of(sim.config().camera));
   estimator::PuckFilter filter;
   const kinematics::IiwaKinematics kin;
   std::mt19937 rng(2024);

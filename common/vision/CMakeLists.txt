@@ -2,8 +2,8 @@
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc calib3d aruco)
 
 airhockey_add_library(vision
-  SOURCES src/calibration.cpp src/detector.cpp src/diagnostics.cpp
-  PUBLIC_LIBS opencv_core
+  SOURCES src/calibration.cpp src/detector.cpp src/diagnostics.cpp src/simulated_camera.cpp
+  PUBLIC_LIBS opencv_core airhockey::camera_model
   PRIVATE_LIBS opencv_imgproc opencv_calib3d opencv_aruco airhockey::config)
 target_include_directories(airhockey_vision SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 

@@ -19,6 +19,7 @@
 #include "camera_model/camera_model.hpp"
 #include "config/config.hpp"
 #include "vision/calibration.hpp"
+#include "vision/simulated_camera.hpp"
 
 namespace airhockey::vision {
 namespace {
@@ -31,18 +32,6 @@ constexpr double kAngleTolRad = 0.002;    // roll, pitch, yaw within 2 mrad
 
 cm::CameraConfig sim_camera() {
   return cm::load_camera_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/sim/camera.yaml");
-}
-
-Intrinsics intrinsics_of(const cm::CameraConfig& c) {
-  Intrinsics in;
-  in.width = c.width;
-  in.height = c.height;
-  in.fx = c.fx;
-  in.fy = c.fy;
-  in.cx = c.cx;
-  in.cy = c.cy;
-  in.distortion = c.distortion;
-  return in;
 }
 
 MarkerLayout layout_of(const cm::CameraConfig& c) {
@@ -80,12 +69,12 @@ TEST(Calibration, TablePoseFromTheMarkersRecoversTheCameraPose) {
     frames.push_back(img);
   }
   // One frame alone, and three frames together (noise averages out).
-  const auto one = calibrate_table_pose_markers({frames[0]}, layout_of(cfg), intrinsics_of(cfg), 1.0);
+  const auto one = calibrate_table_pose_markers({frames[0]}, layout_of(cfg), calibration_of(cfg).intrinsics, 1.0);
   std::printf("markers (1 frame): %zu markers, %d points, RMS %.3f px, max %.3f px\n", one.marker_ids.size(),
               one.points, one.rms_px, one.max_px);
   EXPECT_EQ(one.marker_ids.size(), 4u);
   expect_pose_near(one.pose, cfg, "markers, 1 frame:");
-  const auto three = calibrate_table_pose_markers(frames, layout_of(cfg), intrinsics_of(cfg), 1.0);
+  const auto three = calibrate_table_pose_markers(frames, layout_of(cfg), calibration_of(cfg).intrinsics, 1.0);
   EXPECT_EQ(three.points, 48);
   expect_pose_near(three.pose, cfg, "markers, 3 frames:");
 }
@@ -100,7 +89,7 @@ TEST(Calibration, TablePoseFromMeasuredCorners) {
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0.0, 0.3);
   for (auto& p : px) p += cv::Point2d(n(rng), n(rng));
-  const auto r = calibrate_table_pose_points(pts, px, intrinsics_of(cfg), 1.0);
+  const auto r = calibrate_table_pose_points(pts, px, calibration_of(cfg).intrinsics, 1.0);
   std::printf("measured corners: %d points, RMS %.3f px\n", r.points, r.rms_px);
   expect_pose_near(r.pose, cfg, "measured corners:");
 }
@@ -114,7 +103,7 @@ TEST(Calibration, APoseThatDoesNotFitIsRefusedWithAClearMessage) {
   MarkerLayout wrong = layout_of(cfg);
   wrong.markers[1].center[0] -= 0.06;
   try {
-    calibrate_table_pose_markers({img}, wrong, intrinsics_of(cfg), 1.0);
+    calibrate_table_pose_markers({img}, wrong, calibration_of(cfg).intrinsics, 1.0);
     FAIL() << "a wrong marker layout was accepted";
   } catch (const CalibrationError& e) {
     const std::string what = e.what();
@@ -125,14 +114,14 @@ TEST(Calibration, APoseThatDoesNotFitIsRefusedWithAClearMessage) {
   // Too few markers in view.
   cv::Mat half = img.clone();
   half(cv::Rect(0, 0, 640, 480)).setTo(cv::Scalar(128, 128, 128));
-  EXPECT_THROW(calibrate_table_pose_markers({half}, layout_of(cfg), intrinsics_of(cfg)), CalibrationError);
+  EXPECT_THROW(calibrate_table_pose_markers({half}, layout_of(cfg), calibration_of(cfg).intrinsics), CalibrationError);
   // Correspondences that cannot fit one pose.
   std::vector<cv::Point3d> pts{{-0.9, -0.5, 0}, {0.9, -0.5, 0}, {0.9, 0.5, 0}, {-0.9, 0.5, 0}, {0, 0, 0}};
   auto px = camera.project(pts);
   px[4] += cv::Point2d(25, -20);
-  EXPECT_THROW(calibrate_table_pose_points(pts, px, intrinsics_of(cfg), 1.0), CalibrationError);
+  EXPECT_THROW(calibrate_table_pose_points(pts, px, calibration_of(cfg).intrinsics, 1.0), CalibrationError);
   EXPECT_THROW(calibrate_table_pose_points({pts.begin(), pts.begin() + 3}, {px.begin(), px.begin() + 3},
-                                           intrinsics_of(cfg)),
+                                           calibration_of(cfg).intrinsics),
                CalibrationError);
 }
 
@@ -202,7 +191,7 @@ void view_pose(const std::array<double, 5>& p, double bx, double by, cv::Vec3d& 
 
 TEST(Calibration, IntrinsicsFromChArUcoViews) {
   const auto cfg = sim_camera();
-  const Intrinsics truth = intrinsics_of(cfg);
+  const Intrinsics truth = calibration_of(cfg).intrinsics;
   BoardConfig board;
   board.type = "charuco";
   board.squares_x = 9;
@@ -246,7 +235,7 @@ TEST(Calibration, IntrinsicsFromChArUcoViews) {
 
 TEST(Calibration, IntrinsicsFromChessboardViews) {
   const auto cfg = sim_camera();
-  const Intrinsics truth = intrinsics_of(cfg);
+  const Intrinsics truth = calibration_of(cfg).intrinsics;
   BoardConfig board;
   board.squares_x = 9;
   board.squares_y = 7;
@@ -297,8 +286,7 @@ TEST(Calibration, IntrinsicsFromChessboardViews) {
 TEST(Calibration, FileRoundTripAndErrors) {
   const auto cfg = sim_camera();
   Calibration c;
-  c.intrinsics = intrinsics_of(cfg);
-  c.table_pose = TablePose::from_camera_position_rpy(cfg.position, cfg.rpy);
+  c = calibration_of(cfg);
   c.pose_rms_px = 0.123;
   c.pose_points = 16;
   c.method = "markers";

@@ -12,6 +12,7 @@
 #include "camera_model/camera_model.hpp"
 #include "vision/calibration.hpp"
 #include "vision/detector.hpp"
+#include "vision/simulated_camera.hpp"
 
 namespace airhockey::vision {
 namespace {
@@ -31,20 +32,6 @@ cm::CameraConfig sim_camera(double noise = 2.0, double flicker = 0.05) {
   c.noise_std = noise;
   c.lighting_variation = flicker;
   return c;
-}
-
-// The calibration the camera really has (intrinsics and pose from its configuration).
-Calibration true_calibration(const cm::CameraConfig& c) {
-  Calibration cal;
-  cal.intrinsics.width = c.width;
-  cal.intrinsics.height = c.height;
-  cal.intrinsics.fx = c.fx;
-  cal.intrinsics.fy = c.fy;
-  cal.intrinsics.cx = c.cx;
-  cal.intrinsics.cy = c.cy;
-  cal.intrinsics.distortion = c.distortion;
-  cal.table_pose = TablePose::from_camera_position_rpy(c.position, c.rpy);
-  return cal;
 }
 
 double wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
@@ -79,7 +66,7 @@ TEST_P(DetectionAcrossTable, AtRestOnAGrid) {
   const double noise = GetParam();
   const auto cam_cfg = sim_camera(noise, noise > 2.5 ? 0.06 : 0.05);
   cm::CameraModel camera(cam_cfg);
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> yaw_dist(-M_PI, M_PI);
   Stats stats;
@@ -119,7 +106,7 @@ TEST_P(DetectionAcrossTable, MovingUpTo3MetresPerSecond) {
   const double noise = GetParam();
   const auto cam_cfg = sim_camera(noise, noise > 2.5 ? 0.06 : 0.05);
   cm::CameraModel camera(cam_cfg);
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   Stats stats;
@@ -172,7 +159,7 @@ INSTANTIATE_TEST_SUITE_P(Noise, DetectionAcrossTable, ::testing::Values(2.0, 4.0
 TEST(Detection, NothingWithoutAPuck) {
   const auto cam_cfg = sim_camera();
   cm::CameraModel camera(cam_cfg);
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   cv::Mat img;
   // The red centre line, the mallet, the markers and the goals are all in view; no puck.
   for (int k = 0; k < 40; ++k) {
@@ -190,7 +177,7 @@ TEST(Detection, NothingWithoutAPuck) {
 TEST(Detection, PuckOnTheCentreLineAndBesideTheMallet) {
   const auto cam_cfg = sim_camera();
   cm::CameraModel camera(cam_cfg);
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   cv::Mat img;
   Stats stats;
   for (int k = 0; k < 20; ++k) {
@@ -220,7 +207,7 @@ TEST(Detection, PuckOnTheCentreLineAndBesideTheMallet) {
 TEST(Detection, ProjectionRoundTripAndExpectedSize) {
   const auto cam_cfg = sim_camera();
   cm::CameraModel camera(cam_cfg);
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   // project() agrees with the camera model's OpenCV projection; unproject() inverts it.
   double worst_px = 0, worst_m = 0;
   for (double x = -0.95; x <= 0.95; x += 0.19)
@@ -241,10 +228,10 @@ TEST(Detection, ProjectionRoundTripAndExpectedSize) {
 
 TEST(Detection, WrongImageSizeIsNotADetectionAndPoselessCalibrationIsRefused) {
   const auto cam_cfg = sim_camera();
-  PuckDetector detector(true_calibration(cam_cfg));
+  PuckDetector detector(calibration_of(cam_cfg));
   cv::Mat small(240, 320, CV_8UC3, cv::Scalar(40, 40, 220));
   EXPECT_FALSE(detector.detect(small, 0).detected);
-  Calibration no_pose = true_calibration(cam_cfg);
+  Calibration no_pose = calibration_of(cam_cfg);
   no_pose.table_pose.reset();
   EXPECT_THROW(PuckDetector{no_pose}, std::invalid_argument);
 }
