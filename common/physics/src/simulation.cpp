@@ -47,7 +47,9 @@ Simulation::Simulation(const SimulationConfig& config)
   const auto latency_ticks = static_cast<std::size_t>(
       std::llround(config.profile.sensors.joint_state_latency_s * 1e9 / static_cast<double>(tick)));
   joint_ring_.assign(latency_ticks + 1, JointStateSample{});
-  camera_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / config_.camera.rate_hz));
+  camera_timing_.period_ns = static_cast<std::int64_t>(std::llround(1e9 / config_.camera.rate_hz));
+  camera_timing_.exposure_ns = static_cast<std::int64_t>(std::llround(config_.camera.exposure_s * 1e9));
+  camera_timing_.latency_ns = static_cast<std::int64_t>(std::llround(config.profile.sensors.camera_latency_s * 1e9));
   reset();
 }
 
@@ -153,34 +155,37 @@ void Simulation::record_joint_state() {
   published_ = joint_ring_[joint_head_];
 }
 
+camera_model::SceneState Simulation::camera_scene() const {
+  const PuckState p = physics_->puck_state();
+  const MalletPose m = physics_->mallet_pose();
+  camera_model::SceneState scene;
+  scene.puck_x = p.x; scene.puck_y = p.y; scene.puck_yaw = p.yaw;
+  scene.puck_vx = p.vx; scene.puck_vy = p.vy; scene.puck_yaw_rate = p.yaw_rate;
+  scene.puck_visible = !physics_->puck_parked();
+  scene.mallet_x = m.tip[0]; scene.mallet_y = m.tip[1];
+  scene.mallet_vx = m.tip_velocity[0]; scene.mallet_vy = m.tip_velocity[1];
+  return scene;
+}
+
 void Simulation::run_camera() {
   const std::int64_t now = time_ns();
-  const auto exposure_ns = static_cast<std::int64_t>(std::llround(config_.camera.exposure_s * 1e9));
+  const CameraTiming& t = camera_timing_;
   // Render at the tick that reaches mid-exposure, from the state at that instant.
-  if (now >= next_exposure_ns_ + exposure_ns / 2) {
-    const PuckState p = physics_->puck_state();
-    const MalletPose m = physics_->mallet_pose();
-    camera_model::SceneState scene;
-    scene.puck_x = p.x; scene.puck_y = p.y; scene.puck_yaw = p.yaw;
-    scene.puck_vx = p.vx; scene.puck_vy = p.vy; scene.puck_yaw_rate = p.yaw_rate;
-    scene.puck_visible = !physics_->puck_parked();
-    scene.mallet_x = m.tip[0]; scene.mallet_y = m.tip[1];
-    scene.mallet_vx = m.tip_velocity[0]; scene.mallet_vy = m.tip_velocity[1];
+  if (now >= next_exposure_ns_ + t.exposure_ns / 2) {
     PendingFrame f;
     if (!spare_frames_.empty()) {
       f.frame = std::move(spare_frames_.back());
       spare_frames_.pop_back();
     }
-    camera_->render(scene, next_exposure_ns_, f.frame);
-    f.due_ns = next_exposure_ns_ + exposure_ns +
-               static_cast<std::int64_t>(std::llround(config_.profile.sensors.camera_latency_s * 1e9));
+    camera_->render(camera_scene(), next_exposure_ns_, f.frame);
+    f.due_ns = next_exposure_ns_ + t.exposure_ns + t.latency_ns;
     frames_.push_back(std::move(f));
     // Nobody reads frames: keep the newest few only.
     while (frames_.size() > 8) {
       spare_frames_.push_back(std::move(frames_.front().frame));
       frames_.pop_front();
     }
-    next_exposure_ns_ += camera_period_ns_;
+    next_exposure_ns_ += t.period_ns;
   }
 }
 

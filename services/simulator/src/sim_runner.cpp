@@ -37,21 +37,6 @@ bool same_pa10(const pa10::State& a, const pa10::State& b) {
 
 // ---- Camera ----
 
-CameraTiming camera_timing(const physics::SimulationConfig& c) {
-  CameraTiming t;
-  t.period_ns = static_cast<std::int64_t>(std::llround(1e9 / c.camera.rate_hz));
-  t.exposure_ns = static_cast<std::int64_t>(std::llround(c.camera.exposure_s * 1e9));
-  t.latency_ns = static_cast<std::int64_t>(std::llround(c.profile.sensors.camera_latency_s * 1e9));
-  return t;
-}
-
-camera_model::CameraConfig profile_camera_config(const physics::SimulationConfig& c) {
-  camera_model::CameraConfig cam = c.camera;
-  cam.noise_std = c.profile.sensors.camera_noise_std;
-  cam.lighting_variation = c.profile.sensors.camera_lighting_variation;
-  return cam;
-}
-
 CameraPublisher::CameraPublisher(const camera_model::CameraConfig& config, CameraJobQueue& jobs, Sink sink)
     : camera_(config), jobs_(jobs), sink_(std::move(sink)) {}
 
@@ -97,6 +82,8 @@ Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& ou
     : sim_(sim), config_(config), outputs_(outputs), camera_jobs_(camera_jobs), camera_(camera),
       gripper_(config.pa10) {
   if (!(config.time_scale > 0.0)) throw std::invalid_argument("Runner: time_scale must be positive");
+  if (camera_jobs && (camera.period_ns <= 0 || camera.exposure_ns < 0 || camera.latency_ns < 0))
+    throw std::invalid_argument("Runner: the camera timing needs a positive period");
   tick_ns_ = sim.physics().tick_ns();
   control_period_ns_ = static_cast<std::int64_t>(std::llround(sim.config().driver.control_period_s * 1e9));
   if (tick_ns_ <= 0 || control_period_ns_ % tick_ns_ != 0)
@@ -245,19 +232,7 @@ void Runner::take_exposure(bool wait) {
     return;
   }
   CameraJob job;
-  const physics::PuckState p = sim_.physics().puck_state();
-  const physics::MalletPose m = sim_.physics().mallet_pose();
-  job.scene.puck_x = p.x;
-  job.scene.puck_y = p.y;
-  job.scene.puck_yaw = p.yaw;
-  job.scene.puck_vx = p.vx;
-  job.scene.puck_vy = p.vy;
-  job.scene.puck_yaw_rate = p.yaw_rate;
-  job.scene.puck_visible = !sim_.physics().puck_parked();
-  job.scene.mallet_x = m.tip[0];
-  job.scene.mallet_y = m.tip[1];
-  job.scene.mallet_vx = m.tip_velocity[0];
-  job.scene.mallet_vy = m.tip_velocity[1];
+  job.scene = sim_.camera_scene();
   job.exposure_start_ns = next_exposure_ns_;
   job.due_ns = next_exposure_ns_ + camera_.exposure_ns + camera_.latency_ns;
   next_exposure_ns_ += camera_.period_ns;

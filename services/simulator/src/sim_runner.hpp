@@ -133,15 +133,7 @@ struct CameraJob {
 };
 using CameraJobQueue = BoundedQueue<CameraJob>;
 
-/// Exposure timing of the camera, from the simulation config (rate, exposure, profile latency).
-struct CameraTiming {
-  std::int64_t period_ns = 8'333'333;
-  std::int64_t exposure_ns = 4'000'000;
-  std::int64_t latency_ns = 0;
-};
-CameraTiming camera_timing(const physics::SimulationConfig& c);
-/// The camera config with the profile's sensor noise and flicker applied (as the Simulation does).
-camera_model::CameraConfig profile_camera_config(const physics::SimulationConfig& c);
+using CameraTiming = physics::Simulation::CameraTiming;
 
 /// The camera thread: renders every job in order (one camera, one random sequence: lock-step
 /// frames are reproducible) and hands each frame to `sink` once the simulated time has reached

@@ -77,14 +77,14 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
 
   DdsOutputs outputs(ctx.participant);
   CameraJobQueue camera_jobs(static_cast<std::size_t>(cfg.camera.queue_depth));
-  Runner runner(sim, runner_config, outputs, cfg.camera.enabled ? &camera_jobs : nullptr, camera_timing(sim_config));
+  Runner runner(sim, runner_config, outputs, cfg.camera.enabled ? &camera_jobs : nullptr, sim.camera_timing());
   // Frames are rendered and written on their own thread: a tick never waits for them in real time.
   std::unique_ptr<dds::Writer<msgs::CameraFrame>> frame_writer;
   std::unique_ptr<CameraPublisher> camera;
   msgs::CameraFrame frame_msg;
   if (cfg.camera.enabled) {
     frame_writer = ctx.participant.create_writer(dds::topics::kCameraFrame);
-    camera = std::make_unique<CameraPublisher>(profile_camera_config(sim_config), camera_jobs,
+    camera = std::make_unique<CameraPublisher>(sim.camera_config(), camera_jobs,
                                                [&](camera_model::CameraFrame& frame) {
                                                  frame_to_msg(frame, cfg.camera.camera_id, frame_msg);
                                                  frame_writer->write(frame_msg);

@@ -165,11 +165,14 @@ TEST(Runner, LockStepPublishesEveryCameraFrameInOrderAtItsDueTime) {
   physics::Simulation sim(cfg);
   Recording out;
   CameraJobQueue jobs(1);
-  const CameraTiming timing = camera_timing(cfg);
+  const CameraTiming timing = sim.camera_timing();
+  ASSERT_EQ(timing.period_ns, 8'333'333);  // configs/sim/camera.yaml: 120 Hz, 4 ms, nominal: no latency
+  ASSERT_EQ(timing.exposure_ns, 4'000'000);
+  ASSERT_EQ(timing.latency_ns, 0);
   Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, &jobs, timing);
   struct Seen { std::uint64_t sequence; std::int64_t stamp, exposure_start, sim_time; std::size_t bytes; };
   std::vector<Seen> seen;
-  CameraPublisher camera(profile_camera_config(cfg), jobs, [&](camera_model::CameraFrame& f) {
+  CameraPublisher camera(sim.camera_config(), jobs, [&](camera_model::CameraFrame& f) {
     seen.push_back({f.sequence, f.stamp_ns, f.exposure_start_ns, runner.stats().sim_time_ns.load(), f.bgr.size()});
     std::this_thread::sleep_for(std::chrono::milliseconds(3));  // a slow publisher
   });

@@ -117,6 +117,21 @@ class Simulation {
   const PhysicsCore& physics() const { return *physics_; }
   camera_model::CameraModel* camera() { return camera_.get(); }
 
+  /// Exposure timing of the camera (simulated time, ns): one exposure every period_ns, each
+  /// exposure_ns long, delivered latency_ns (the profile's camera latency) after it ended.
+  struct CameraTiming {
+    std::int64_t period_ns = 0;
+    std::int64_t exposure_ns = 0;
+    std::int64_t latency_ns = 0;
+  };
+  CameraTiming camera_timing() const { return camera_timing_; }
+  /// What the camera sees now (puck, mallet, their velocities for the motion blur, table frame).
+  /// An exposure is rendered from the scene at its middle; a service that renders frames on a
+  /// thread of its own (the simulator service) takes the scene here at that tick.
+  camera_model::SceneState camera_scene() const;
+  /// The camera's config with the profile's noise and flicker applied (what the frames use).
+  const camera_model::CameraConfig& camera_config() const { return config_.camera; }
+
  private:
   struct PendingCommand {
     std::int64_t due_ns;
@@ -148,7 +163,8 @@ class Simulation {
   JointArray filtered_qd_{};
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
-  std::int64_t camera_period_ns_ = 0, next_exposure_ns_ = 0;
+  CameraTiming camera_timing_;
+  std::int64_t next_exposure_ns_ = 0;
   std::deque<PendingFrame> frames_;
   std::vector<camera_model::CameraFrame> spare_frames_;
 };
