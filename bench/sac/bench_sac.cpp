@@ -1,7 +1,9 @@
 // SAC learner benchmarks (Google Benchmark).
 //  BM_SacUpdate/<threads>:     one full gradient step (critics, actor, temperature, targets),
 //                              batch 64, obs 33, act 7, hidden 128-128-128 SELU; the counter
-//                              steps_per_s is the figure quoted in docs/sac.md.
+//                              steps_per_s is the figure quoted in docs/sac.md. <threads> is
+//                              SacConfig::num_threads (LibTorch's intra-op threads): the fused
+//                              step itself uses none of them, only OpenBLAS's pool.
 //  BM_SacValueOnly/<threads>:  critic-only step (value pre-training).
 //  BM_SacAct/<threads>:        one stochastic action for one observation (50 Hz path).
 //  BM_PolicyAct:               the exported inference policy, deterministic action.

@@ -7,10 +7,13 @@ airhockey_add_library(sac
     src/crc32.cpp
     src/replay_buffer.cpp
     src/nets.cpp
+    src/fused_step.cpp
     src/agent.cpp
     src/policy.cpp
   PUBLIC_LIBS airhockey::config
   PRIVATE_LIBS ${TORCH_LIBRARIES})
+# The fused step's loops (sqrt in Adam) vectorise only without errno semantics.
+set_source_files_properties(src/fused_step.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 # Torch headers are only used in .cpp files; SYSTEM keeps their warnings out of ours.
 target_include_directories(airhockey_sac SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 target_include_directories(airhockey_sac PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

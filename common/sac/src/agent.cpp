@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "fused_step.hpp"
 #include "nets.hpp"
 
 namespace airhockey::sac {
@@ -27,6 +28,11 @@ torch::Tensor gaussian(std::mt19937_64& rng, std::int64_t rows, std::int64_t col
   float* p = t.data_ptr<float>();
   for (std::int64_t i = 0; i < rows * cols; ++i) p[i] = normal(rng);
   return t;
+}
+
+void fill_gaussian(std::mt19937_64& rng, std::vector<float>& out) {
+  std::normal_distribution<float> normal(0.0f, 1.0f);  // fresh per call, as in gaussian()
+  for (auto& x : out) x = normal(rng);
 }
 
 std::string rng_state(const std::mt19937_64& rng) {
@@ -132,17 +138,18 @@ struct Agent::Impl {
         replay(static_cast<std::size_t>(c.obs_dim), static_cast<std::size_t>(c.act_dim),
                static_cast<std::size_t>(c.replay_capacity)),
         update_rng(mix_seed(c.seed, 0)),
-        act_rng(mix_seed(c.seed, 1)) {
+        act_rng(mix_seed(c.seed, 1)),
+        fused(c.obs_dim, c.act_dim, c.hidden, c.activation, c.batch_size, c.log_std_min,
+              c.log_std_max) {
     torch::set_num_threads(static_cast<int>(c.num_threads));
     set_blas_threads(c.blas_threads);
     torch::manual_seed(c.seed);
     actor = Actor(c.obs_dim, c.act_dim, c.hidden, c.activation, c.log_std_min, c.log_std_max);
     critics = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
     targets = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    // Flat parameter groups (actor, critics, targets with the critics' layout), so that Adam and
-    // the soft update are a handful of tensor ops per group.
+    // Flat parameter groups (actor, critics, targets with the critics' layout): the fused step
+    // reads them as raw buffers, Adam and the soft update are one pass per group.
     std::vector<torch::Tensor> cp = critics->parameters(), tp = targets->parameters();
-    critic_params = cp;
     actor_g = detail::flatten(actor->parameters(), true);
     critic_g = detail::flatten(cp, true);
     for (auto& p : tp) p.set_requires_grad(false);
@@ -151,8 +158,19 @@ struct Agent::Impl {
       torch::NoGradGuard no_grad;
       target_g.data.copy_(critic_g.data);
     }
-    log_alpha = torch::full({1}, std::log(c.initial_alpha), torch::kFloat32).set_requires_grad(true);
-    log_alpha.mutable_grad() = torch::zeros({1}, torch::kFloat32);
+    log_alpha = torch::full({1}, std::log(c.initial_alpha), torch::kFloat32);
+    alpha_grad = torch::zeros({1}, torch::kFloat32);
+    if (fused.actor_size() != actor_g.data.numel() || fused.critic_size() != critic_g.data.numel())
+      throw std::logic_error("Agent: fused step and networks disagree on parameter layout");
+    const auto B = static_cast<std::size_t>(c.batch_size);
+    const auto O = static_cast<std::size_t>(c.obs_dim), A = static_cast<std::size_t>(c.act_dim);
+    obs.resize(B * O);
+    act.resize(B * A);
+    rew.resize(B);
+    next.resize(B * O);
+    term.resize(B);
+    eps_next.resize(B * A);
+    eps.resize(B * A);
     actor_adam.init(actor_g.data, c.actor_lr);
     critic_adam.init(critic_g.data, c.critic_lr);
     alpha_adam.init(log_alpha.detach(), c.alpha_lr);
@@ -164,73 +182,46 @@ struct Agent::Impl {
     return cfg.target_entropy.at(count);
   }
 
-  torch::Tensor critic_loss(const torch::Tensor& q, const torch::Tensor& y) const {
-    return cfg.critic_loss == "huber" ? detail::huber_loss(q, y, cfg.huber_delta)
-                                      : detail::mse_loss(q, y);
-  }
-
   void step(bool train_actor, UpdateStats& s) {
-    const std::int64_t B = cfg.batch_size, O = cfg.obs_dim, A = cfg.act_dim;
-    auto obs = torch::empty({B, O});
-    auto act = torch::empty({B, A});
-    auto rew = torch::empty({B});
-    auto next = torch::empty({B, O});
-    auto term = torch::empty({B});
-    replay.sample(update_rng, static_cast<std::size_t>(B), obs.data_ptr<float>(),
-                  act.data_ptr<float>(), rew.data_ptr<float>(), next.data_ptr<float>(),
-                  term.data_ptr<float>());
-    const auto eps_next = gaussian(update_rng, B, A);
-    const auto alpha = log_alpha.detach().exp();
+    // The maths of the LibTorch autograd version (docs/sac.md) written out by hand: see
+    // fused_step.hpp. Same order of RNG draws: batch, noise for a', then noise for the actor.
+    const std::size_t B = static_cast<std::size_t>(cfg.batch_size);
+    replay.sample(update_rng, B, obs.data(), act.data(), rew.data(), next.data(), term.data());
+    fill_gaussian(update_rng, eps_next);
+    const float alpha = std::exp(log_alpha.item<float>());
 
-    torch::Tensor y;
-    {
-      torch::NoGradGuard no_grad;
-      auto [mu2, ls2] = actor->forward(next);
-      auto [a2, lp2] = detail::sample_action(mu2, ls2, eps_next);
-      auto q_next = std::get<0>(targets->forward(next, a2).min(0)) - alpha * lp2;
-      y = rew + cfg.gamma * (1.0 - term) * q_next;
-    }
-    // Both critics at once; the mean over [2, B] is half the sum of the two critics' means.
-    auto q = critics->forward(obs, act);
-    auto loss = 2.0 * critic_loss(q, y.unsqueeze(0).expand({2, B}));
-    auto q1 = q[0];
-    critic_g.grad.zero_();
-    loss.backward();
+    const auto c = fused.critic_gradient(
+        actor_g.data.data_ptr<float>(), critic_g.data.data_ptr<float>(),
+        target_g.data.data_ptr<float>(),
+        {obs.data(), act.data(), rew.data(), next.data(), term.data()}, eps_next.data(), alpha,
+        static_cast<float>(cfg.gamma), cfg.critic_loss == "huber",
+        static_cast<float>(cfg.huber_delta), critic_g.grad.data_ptr<float>());
     critic_adam.step(critic_g.data, critic_g.grad);
-    s.critic_loss += loss.item<double>();
-    s.mean_q += q1.detach().mean().item<double>();
+    s.critic_loss += c.loss;
+    s.mean_q += c.mean_q1;
     ++s.critic_steps;
     ++counters.critic_steps;
 
     if (train_actor) {
-      const auto eps = gaussian(update_rng, B, A);
-      for (auto& p : critic_params) p.set_requires_grad(false);
-      auto [mu, ls] = actor->forward(obs);
-      auto [a, lp] = detail::sample_action(mu, ls, eps);
-      auto q_pi = std::get<0>(critics->forward(obs, a).min(0));
-      auto actor_loss = (alpha * lp - q_pi).mean();
-      actor_g.grad.zero_();
-      actor_loss.backward();
+      fill_gaussian(update_rng, eps);
+      const auto a = fused.actor_gradient(actor_g.data.data_ptr<float>(),
+                                          critic_g.data.data_ptr<float>(), obs.data(), eps.data(),
+                                          alpha, actor_g.grad.data_ptr<float>());
       actor_adam.step(actor_g.data, actor_g.grad);
-      for (auto& p : critic_params) p.set_requires_grad(true);
-
+      // Temperature: loss -mean(log_alpha (log pi + H*)), gradient -(mean log pi + H*).
       const double h_target = target_entropy();
-      auto lp_d = lp.detach();
-      auto alpha_loss = -(log_alpha * (lp_d + h_target)).mean();
-      log_alpha.mutable_grad().zero_();
-      alpha_loss.backward();
-      auto la = log_alpha.detach();
-      alpha_adam.step(la, log_alpha.grad());
-      s.actor_loss += actor_loss.item<double>();
-      s.alpha_loss += alpha_loss.item<double>();
-      s.entropy += -lp_d.mean().item<double>();
+      const double la = log_alpha.item<double>();
+      alpha_grad.fill_(-(a.mean_log_prob + h_target));
+      alpha_adam.step(log_alpha, alpha_grad);
+      s.actor_loss += a.loss;
+      s.alpha_loss += -la * (a.mean_log_prob + h_target);
+      s.entropy += -a.mean_log_prob;
       ++s.actor_steps;
       ++counters.actor_steps;
     }
-    {
-      torch::NoGradGuard no_grad;
-      target_g.data.mul_(1.0 - cfg.tau).add_(critic_g.data, cfg.tau);
-    }
+    detail::blend(target_g.data.data_ptr<float>(), critic_g.data.data_ptr<float>(),
+                  target_g.data.numel(), static_cast<float>(cfg.tau),
+                  static_cast<float>(1.0 - cfg.tau));
   }
 
   std::vector<float> parameters(Net n) const {
@@ -248,12 +239,14 @@ struct Agent::Impl {
   Actor actor{nullptr};
   detail::TwinCritic critics{nullptr}, targets{nullptr};
   torch::Tensor log_alpha;
-  std::vector<torch::Tensor> critic_params;
   detail::FlatGroup actor_g, critic_g, target_g;
   detail::FlatAdam actor_adam, critic_adam, alpha_adam;
   ReplayBuffer replay;
   std::mt19937_64 update_rng, act_rng;
   AgentCounters counters;
+  detail::FusedSac fused;
+  std::vector<float> obs, act, rew, next, term, eps_next, eps;  // one batch
+  torch::Tensor alpha_grad;
 };
 
 Agent::Agent(const SacConfig& cfg) {

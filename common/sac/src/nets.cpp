@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "fused_step.hpp"
+
 namespace airhockey::sac::detail {
 
 torch::nn::Sequential make_mlp(std::int64_t in, const std::vector<std::int64_t>& hidden,
@@ -153,10 +155,22 @@ void FlatAdam::init(const torch::Tensor& like, double learning_rate) {
 void FlatAdam::step(torch::Tensor& param, const torch::Tensor& grad) {
   torch::NoGradGuard no_grad;
   ++t;
-  m.mul_(beta1).add_(grad, 1.0 - beta1);
-  v.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
   const double bc1 = 1.0 - std::pow(beta1, static_cast<double>(t));
   const double bc2 = 1.0 - std::pow(beta2, static_cast<double>(t));
+  const bool flat = param.scalar_type() == torch::kFloat32 && grad.scalar_type() == torch::kFloat32 &&
+                    param.is_contiguous() && grad.is_contiguous() && m.is_contiguous() &&
+                    v.is_contiguous() && param.numel() == grad.numel() &&
+                    param.numel() == m.numel();
+  if (flat) {  // one fused pass instead of eight tensor ops
+    adam_update(param.data_ptr<float>(), grad.data_ptr<float>(), m.data_ptr<float>(),
+                v.data_ptr<float>(), param.numel(), static_cast<float>(beta1),
+                static_cast<float>(1.0 - beta1), static_cast<float>(beta2),
+                static_cast<float>(1.0 - beta2), static_cast<float>(lr / bc1),
+                static_cast<float>(std::sqrt(bc2)), static_cast<float>(eps));
+    return;
+  }
+  m.mul_(beta1).add_(grad, 1.0 - beta1);
+  v.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
   auto denom = (v.sqrt() / std::sqrt(bc2)).add_(eps);
   param.addcdiv_(m, denom, -lr / bc1);
 }

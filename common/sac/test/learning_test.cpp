@@ -8,6 +8,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 
 #include "pendulum.hpp"
 #include "sac/agent.hpp"
@@ -53,6 +55,8 @@ TEST(SacLearning, SolvesPendulumSwingUp) {
   c.replay_capacity = 50000;
   c.target_entropy.start = -1.0;
   c.seed = 1;
+  // SAC_LEARNING_SEED=N reruns the claim with another seed (docs/sac.md quotes seeds 2-7).
+  if (const char* seed = std::getenv("SAC_LEARNING_SEED")) c.seed = std::stoull(seed);
   c.num_threads = 1;
   sac::Agent agent(c);
 

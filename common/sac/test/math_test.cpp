@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "fused_step.hpp"
 #include "nets.hpp"
 #include "sac/config.hpp"
 
@@ -169,4 +170,115 @@ TEST(TwinCritic, EachRowIsItsOwnMlp) {
     EXPECT_TRUE(torch::allclose(q[k], x.squeeze(1), 1e-5, 1e-6)) << "critic " << k;
   }
   EXPECT_FALSE(torch::allclose(q[0], q[1]));  // independently initialised
+}
+
+// The hand-written gradient step (fused_step.cpp, what Agent::update runs) against LibTorch
+// autograd on the same parameters, batch and noise: the critic and the actor gradients, both
+// activations, both critic losses, with the log-std clamp active on part of the batch.
+namespace {
+struct FusedCase {
+  std::int64_t O = 5, A = 3, B = 9;
+  std::vector<std::int64_t> hidden = {16, 12};
+  std::string activation;
+  double ls_min, ls_max;
+  sd::Actor actor{nullptr};
+  sd::TwinCritic critics{nullptr}, targets{nullptr};
+  sd::FlatGroup ag, cg, tg;
+  torch::Tensor obs, act, rew, next, term, eps_next, eps;
+
+  FusedCase(const std::string& act_name, double lo, double hi)
+      : activation(act_name), ls_min(lo), ls_max(hi) {
+    torch::manual_seed(21);
+    actor = sd::Actor(O, A, hidden, activation, ls_min, ls_max);
+    critics = sd::TwinCritic(O, A, hidden, activation);
+    targets = sd::TwinCritic(O, A, hidden, activation);  // not equal to the critics: harder
+    ag = sd::flatten(actor->parameters(), true);
+    cg = sd::flatten(critics->parameters(), true);
+    auto tp = targets->parameters();
+    for (auto& p : tp) p.set_requires_grad(false);
+    tg = sd::flatten(tp, false);
+    obs = torch::randn({B, O});
+    act = torch::tanh(torch::randn({B, A}));
+    rew = torch::randn({B}) * 2.0;
+    next = torch::randn({B, O});
+    term = (torch::rand({B}) < 0.3).to(torch::kFloat32);
+    eps_next = torch::randn({B, A});
+    eps = torch::randn({B, A});
+  }
+  sd::FusedSac fused() const {
+    return sd::FusedSac(O, A, hidden, activation, B, ls_min, ls_max);
+  }
+};
+
+void expect_close(const torch::Tensor& got, const torch::Tensor& ref, const char* what) {
+  const double scale = std::max(1e-3, ref.abs().max().item<double>());
+  const double err = (got - ref).abs().max().item<double>();
+  EXPECT_LT(err, 2e-5 * scale) << what << ": max |diff| " << err << ", max |ref| " << scale;
+}
+}  // namespace
+
+TEST(FusedSac, CriticGradientMatchesAutograd) {
+  for (const std::string act : {"selu", "relu"})
+    for (const bool huber : {false, true}) {
+      SCOPED_TRACE(act + (huber ? " huber" : " mse"));
+      FusedCase c(act, -20.0, 2.0);
+      const float alpha = 0.7f, gamma = 0.99f, delta = 0.5f;
+      torch::Tensor y;
+      {
+        torch::NoGradGuard no_grad;
+        auto [mu2, ls2] = c.actor->forward(c.next);
+        auto [a2, lp2] = sd::sample_action(mu2, ls2, c.eps_next);
+        auto qn = std::get<0>(c.targets->forward(c.next, a2).min(0)) - alpha * lp2;
+        y = c.rew + gamma * (1.0 - c.term) * qn;
+      }
+      auto q = c.critics->forward(c.obs, c.act);
+      auto ye = y.unsqueeze(0).expand({2, c.B});
+      auto loss = 2.0 * (huber ? sd::huber_loss(q, ye, delta) : sd::mse_loss(q, ye));
+      c.cg.grad.zero_();
+      loss.backward();
+
+      auto fused = c.fused();
+      ASSERT_EQ(fused.critic_size(), c.cg.data.numel());
+      ASSERT_EQ(fused.actor_size(), c.ag.data.numel());
+      auto grad = torch::full_like(c.cg.grad, 123.0f);  // written, not accumulated
+      const auto r = fused.critic_gradient(
+          c.ag.data.data_ptr<float>(), c.cg.data.data_ptr<float>(), c.tg.data.data_ptr<float>(),
+          {c.obs.data_ptr<float>(), c.act.data_ptr<float>(), c.rew.data_ptr<float>(),
+           c.next.data_ptr<float>(), c.term.data_ptr<float>()},
+          c.eps_next.data_ptr<float>(), alpha, gamma, huber, delta, grad.data_ptr<float>());
+      EXPECT_NEAR(r.loss, loss.item<double>(), 1e-5 * std::max(1.0, std::abs(loss.item<double>())));
+      EXPECT_NEAR(r.mean_q1, q[0].mean().item<double>(), 1e-5);
+      expect_close(grad, c.cg.grad, "critic gradient");
+    }
+}
+
+TEST(FusedSac, ActorGradientMatchesAutograd) {
+  // Clamp bounds inside the initial log-std spread: rows on both sides of both bounds.
+  for (const std::string act : {"selu", "relu"})
+    for (const auto& [lo, hi] : {std::pair{-20.0, 2.0}, std::pair{-0.05, 0.05}}) {
+      SCOPED_TRACE(act + " clamp " + std::to_string(lo) + " " + std::to_string(hi));
+      FusedCase c(act, lo, hi);
+      const float alpha = 0.3f;
+      for (auto& p : c.critics->parameters()) p.set_requires_grad(false);
+      auto [mu, ls] = c.actor->forward(c.obs);
+      auto [a, lp] = sd::sample_action(mu, ls, c.eps);
+      auto q_pi = std::get<0>(c.critics->forward(c.obs, a).min(0));
+      auto loss = (alpha * lp - q_pi).mean();
+      c.ag.grad.zero_();
+      loss.backward();
+      if (lo > -1.0) {  // the narrow clamp must really cut some gradients
+        auto raw = c.actor->net->forward(c.obs).narrow(1, c.A, c.A);
+        EXPECT_GT((raw > hi).sum().item<int>(), 0);
+        EXPECT_GT((raw < lo).sum().item<int>(), 0);
+      }
+
+      auto fused = c.fused();
+      auto grad = torch::full_like(c.ag.grad, -7.0f);
+      const auto r = fused.actor_gradient(c.ag.data.data_ptr<float>(),
+                                          c.cg.data.data_ptr<float>(), c.obs.data_ptr<float>(),
+                                          c.eps.data_ptr<float>(), alpha, grad.data_ptr<float>());
+      EXPECT_NEAR(r.loss, loss.item<double>(), 1e-5 * std::max(1.0, std::abs(loss.item<double>())));
+      EXPECT_NEAR(r.mean_log_prob, lp.mean().item<double>(), 1e-5);
+      expect_close(grad, c.ag.grad, "actor gradient");
+    }
 }
