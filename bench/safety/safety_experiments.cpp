@@ -7,6 +7,8 @@
 //   safety_experiments --study clipping   drift clipping on / off
 //   safety_experiments --study slack      exponential vs linear slack
 //   safety_experiments --study exact      the exact model on the nominal profile (the closed loop)
+//   safety_experiments --study acceleration   the acceleration-aware action path on / off
+//   safety_experiments --study beta | prediction   Cartesian slack rate; ATACOM at q + qd t
 //
 // A violation: the TRUE joint state (the plant's, not the published one) puts a constraint above
 // --tolerance. Prints one markdown table.
@@ -94,7 +96,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool verbose = false;
   app.add_flag("--verbose", verbose, "one line per episode");
-  app.add_option("--study", study, "mismatch | clipping | slack | exact")->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration"}));
+  app.add_option("--study", study, "mismatch | clipping | slack | exact | acceleration | beta | prediction")->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration"}));
   app.add_option("--episodes", episodes, "episodes per setting");
   app.add_option("--steps", steps, "control steps per episode (500 = 10 s)");
   app.add_option("--profile", profile, "simulation profile (default: real_world; exact: nominal)");
@@ -136,9 +138,9 @@ int main(int argc, char** argv) {
       settings.push_back(s);
     }
   } else if (study == "acceleration") {
-    for (double a : {0.0, 1.0, 0.5}) {
-      Setting s{"acceleration scale " + std::to_string(a), base};
-      s.config.nominal.acceleration_limit_scale = a;
+    for (bool on : {true, false}) {
+      Setting s{on ? "acceleration aware" : "not acceleration aware", base};
+      s.config.nominal.acceleration_aware = on;
       settings.push_back(s);
     }
   } else if (study == "prediction") {

@@ -1,4 +1,5 @@
-# The air hockey hitting task over the in-process simulation (no DDS), and the pre-training
+# The air hockey hitting task over the in-process simulation (no DDS; actions through the safety
+# library's action path, the code the safety service runs), and the pre-training
 # command airhockey-pretrain (LibTorch through airhockey::sac; torch stays out of the headers).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
@@ -6,7 +7,7 @@ get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." A
 airhockey_add_library(hitting_task
   SOURCES src/task_config.cpp src/hitting_env.cpp
   PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
-  PRIVATE_LIBS airhockey::atacom airhockey::iiwa_kinematics Eigen3::Eigen)
+  PRIVATE_LIBS airhockey::safety airhockey::atacom airhockey::iiwa_kinematics Eigen3::Eigen)
 target_compile_definitions(airhockey_hitting_task PRIVATE
   AIRHOCKEY_TASK_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/hitting_task")
 

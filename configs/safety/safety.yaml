@@ -12,11 +12,12 @@ nominal_model:
   slack_tolerance: 1.0e-6
   drift_clipping: true
   rank_threshold: 1.0e-10     # relative pivot below which J_u counts as rank-deficient
-  # Optional: scale each command's change into the driver's acceleration limit as a whole (keeps
-  # its direction; the driver truncates per joint). Off: it delays braking near a bound, which
-  # costs more than it saves in homing; the figures are in docs/safety.md.
-  acceleration_limit_scale: 0.0
-  acceleration_per_velocity: 9.5   # the driver's reference: 0.95 x 10 x the velocity limit [1/s]
+  # Scale ATACOM's tangential part so that the driver can reach the command within its
+  # acceleration limit (the drift/contraction part kept whole): common/safety action_path.hpp.
+  # Off: uniformly random actions overshoot the mallet band by up to 1.4 cm (docs/safety.md).
+  acceleration_aware: true
+  acceleration_per_velocity: 9.5   # the driver's reference acceleration: 0.95 x 10 x the velocity limit [1/s]
+  reference_velocity_scale: 0.95   # the driver's reference velocity: 0.95 x the velocity limit
 
 guards:
   action_timeout_s: 0.03           # no action for 1.5 periods of joint-state time: late
@@ -30,7 +31,8 @@ guards:
 homing:
   mallet_position: [0.65, 0.0, 0.1645]   # robot base frame, the simulator's home
   seed: [0.0, 0.7, 0.0, -1.3, 0.0, 1.0, 0.0]
-  gain: 2.0
+  gain: 2.0                    # mallet: 2 (p_home - p); joints: 2 (q_home - q) in the mallet Jacobian's null space [1/s]
+  damping: 0.05                # of the mallet Jacobian's damped pseudo-inverse [m]
   speed_scale: 0.3
   position_tolerance: 0.01
   velocity_tolerance: 0.05

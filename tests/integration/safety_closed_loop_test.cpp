@@ -1,9 +1,13 @@
 // The closed loop through DDS: airhockey-simulator (lock-step, nominal profile, no camera),
 // airhockey-safety (exact velocity model) and airhockey-test-agent (uniformly random actions),
-// coordinated by airhockey-safety-client: 200 episodes of 10 s. Asserts that no constraint value
-// measured by the safety service on any joint state passed the stated tolerance, that no fault
-// latched, and that every command was finite and within the velocity limits; prints the largest
-// constraint value and the episode violation rate (violation: a value above 1e-4).
+// coordinated by airhockey-safety-client.
+//  - RandomActions: 200 episodes of 10 s. Asserts that no constraint value measured by the safety
+//    service on any joint state passed the stated tolerance, that no fault latched, and that every
+//    command was finite and within the velocity limits; prints the largest constraint value and
+//    the episode violation rate (violation: a value above 1e-4).
+//  - Homing (simulator in real time): 8 random episodes of 3 s, each followed by HOME from wherever
+//    it left the arm: every homing reaches home, none with a violation; prints how many and the
+//    largest value.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -17,48 +21,104 @@ using namespace std::chrono_literals;
 using testing::bin;
 using testing::result_value;
 
-// Uniformly random actions ask for ~3 x the driver's acceleration limit; the mallet can overshoot
-// its 4 cm height band by millimetres (docs/safety.md). The tolerance is the fault threshold.
-constexpr double kTolerance = 0.02;
+// Uniformly random actions ask for ~3 x the driver's acceleration limit. Before the
+// acceleration-aware action path (safety/action_path.hpp) the mallet overshot its 4 cm height band
+// by up to 1.37 cm here (episode violation rate 0.86) and the tolerance was the 2 cm fault
+// threshold; with it, the tolerance is 5 mm (docs/safety.md has the measured figures).
+constexpr double kTolerance = 0.005;  // [rad or m]
+constexpr double kViolation = 1e-4;   // the service's guards.violation_tolerance
 
-TEST(SafetyClosedLoop, RandomActionsThroughDdsStayWithinTolerance) {
-  const std::string dir = testing::make_temp_dir();
-  const std::string domain = std::to_string(testing::unique_domain());
+struct Loop {
+  std::string dir, domain, src;
+  std::vector<testing::ProcessLog> procs;  // simulator, safety, agent
+};
+
+// clock: "lock_step" (the simulator advances one control period per command) or "real_time".
+Loop start_loop(const std::string& clock = "lock_step") {
+  Loop l;
+  l.dir = testing::make_temp_dir();
+  l.domain = std::to_string(testing::unique_domain());
   const char* src_env = std::getenv("AIRHOCKEY_SOURCE_DIR");
-  const std::string src = src_env ? src_env : ".";
-  const std::string sim_config = dir + "/simulator.yaml";
+  l.src = src_env ? src_env : ".";
+  const std::string sim_config = l.dir + "/simulator.yaml";
   {
     std::ofstream f(sim_config);
-    f << "profile: nominal\nconfig_dir: " << src << "/configs/sim\nclock:\n  mode: lock_step\n"
+    f << "profile: nominal\nconfig_dir: " << l.src << "/configs/sim\nclock:\n  mode: " << clock << "\n"
       << "  lock_step_timeout_s: 0.2\n  lock_step_on_timeout: advance\ncamera:\n  enabled: false\n";
   }
-  auto sim = testing::start_logged({bin("airhockey-simulator"), "--config", sim_config, "--domain", domain}, dir, "sim");
-  auto safety = testing::start_logged(
-      {bin("airhockey-safety"), "--config", src + "/configs/safety/safety.yaml", "--domain", domain}, dir, "safety");
-  auto agent = testing::start_logged(
-      {bin("airhockey-test-agent"), "--config", src + "/configs/safety/test_agent.yaml", "--domain", domain}, dir, "agent");
-  ASSERT_TRUE(safety.wait_for_output("READY", 30s)) << safety.output();
-  auto client = testing::start_logged({bin("airhockey-safety-client"), "--scenario", "campaign", "--episodes", "200",
-                                       "--steps", "500", "--home-every", "0", "--domain", domain},
-                                      dir, "client");
-  const auto exit = client.process.wait_for(1500s);
+  l.procs.push_back(testing::start_logged({bin("airhockey-simulator"), "--config", sim_config, "--domain", l.domain}, l.dir, "sim"));
+  l.procs.push_back(testing::start_logged(
+      {bin("airhockey-safety"), "--config", l.src + "/configs/safety/safety.yaml", "--domain", l.domain}, l.dir, "safety"));
+  l.procs.push_back(testing::start_logged(
+      {bin("airhockey-test-agent"), "--config", l.src + "/configs/safety/test_agent.yaml", "--domain", l.domain}, l.dir, "agent"));
+  return l;
+}
+
+// Runs the coordinator; stops the services; returns the client's output.
+std::string run_campaign(Loop& l, const std::vector<std::string>& args, std::chrono::seconds timeout,
+                         std::string& safety_out) {
+  auto& safety = l.procs[1];
+  EXPECT_TRUE(safety.wait_for_output("READY", 30s)) << safety.output();
+  std::vector<std::string> argv{bin("airhockey-safety-client"), "--scenario", "campaign", "--domain", l.domain};
+  argv.insert(argv.end(), args.begin(), args.end());
+  auto client = testing::start_logged(argv, l.dir, "client");
+  const auto exit = client.process.wait_for(timeout);
   const std::string out = client.output();
-  EXPECT_TRUE(exit && exit->success()) << out << "\nsafety:\n" << safety.output() << "\nsim:\n" << sim.output();
-  for (auto* p : {&agent, &safety, &sim}) {
-    const auto st = p->process.stop(10s);
-    EXPECT_TRUE(st.success()) << st.describe() << "\n" << p->output();
+  EXPECT_TRUE(exit && exit->success()) << out << "\nsafety:\n" << safety.output() << "\nsim:\n" << l.procs[0].output();
+  for (int i = 2; i >= 0; --i) {
+    auto& p = l.procs[static_cast<std::size_t>(i)];
+    const auto st = p.process.stop(10s);
+    EXPECT_TRUE(st.success()) << st.describe() << "\n" << p.output();
   }
   std::printf("%s\n", out.c_str());
-  const std::string safety_out = safety.output();
+  safety_out = safety.output();
   if (const auto pos = safety_out.find("LATENCY"); pos != std::string::npos)
     std::printf("%s\n", safety_out.substr(pos, safety_out.find('\n', pos) - pos).c_str());
+  return out;
+}
+
+double signed_value(const std::string& out, const std::string& key) {
+  return result_value(out, key) * (result_value(out, key + "_sign") > 0 ? 1.0 : -1.0);
+}
+
+TEST(SafetyClosedLoop, RandomActionsThroughDdsStayWithinTolerance) {
+  Loop l = start_loop();
+  std::string safety_out;
+  const std::string out = run_campaign(l, {"--episodes", "200", "--steps", "500", "--home-every", "0"}, 1500s, safety_out);
   EXPECT_EQ(result_value(out, "episodes"), 200.0) << out;
   EXPECT_EQ(result_value(out, "nonfinite"), 0.0) << out;
   EXPECT_EQ(result_value(out, "over_limit"), 0.0) << out;
-  const double largest = result_value(out, "largest") * (result_value(out, "largest_sign") > 0 ? 1.0 : -1.0);
+  const double largest = signed_value(out, "largest");
+  std::printf("stated tolerance %.0e: largest constraint value %+.4e, episode violation rate (above %.0e) %.3f\n",
+              kTolerance, largest, kViolation, result_value(out, "violated") / 200.0);
   EXPECT_LT(largest, kTolerance) << out;
   EXPECT_EQ(safety_out.find("fault latched"), std::string::npos) << safety_out;
-  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(l.dir);
+}
+
+// The simulator runs in real time here: in lock-step mode the safety service can answer one
+// period twice (a late-action fallback and then the late action itself), the simulator advances a
+// period per command, and its FIFO of commands then lags the clock by whole periods; at two
+// periods the driver finds every command older than its 40 ms command timeout and holds the arm
+// while the service keeps commanding (docs/safety.md, "Not done"). In process, homing after
+// random episodes is tested by safety_sim_loop_test (HomingAfterRandomEpisodes).
+TEST(SafetyClosedLoop, HomingFromWhereRandomEpisodesLeaveTheArm) {
+  Loop l = start_loop("real_time");
+  std::string safety_out;
+  const int homes = 8;
+  const std::string out = run_campaign(
+      l, {"--episodes", std::to_string(homes), "--steps", "150", "--home-every", "1"}, 600s, safety_out);
+  EXPECT_EQ(result_value(out, "homes"), homes) << out;
+  EXPECT_EQ(result_value(out, "homes_ok"), homes) << out;
+  EXPECT_EQ(result_value(out, "homing_violations"), 0.0) << out;
+  const double largest = signed_value(out, "homing_largest");
+  std::printf("homing over DDS: %g of %d reached home, %g with a violation, largest constraint value while homing %+.4e\n",
+              result_value(out, "homes_ok"), homes, result_value(out, "homing_violations"), largest);
+  EXPECT_LT(largest, kViolation) << out;
+  EXPECT_EQ(result_value(out, "nonfinite"), 0.0) << out;
+  EXPECT_EQ(result_value(out, "over_limit"), 0.0) << out;
+  EXPECT_EQ(safety_out.find("fault latched"), std::string::npos) << safety_out;
+  std::filesystem::remove_all(l.dir);
 }
 
 }  // namespace

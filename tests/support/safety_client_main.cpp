@@ -12,7 +12,8 @@
 //       E episodes of S steps (START, wait for step S in the safety status, STOP), HOME every H
 //       episodes; prints
 //       RESULT episodes=<n> largest=<k> violated=<n> homes=<n> homes_ok=<n> homing_violations=<n>
-//         commands=<n> nonfinite=<n> over_limit=<n> largest_sign=<0|1>
+//         homing_largest=<|k|> homing_largest_sign=<0|1> commands=<n> nonfinite=<n> over_limit=<n>
+//         largest_sign=<0|1>   (a homing that does not reach home ends the campaign)
 //
 // Every command is checked: finite, and within the iiwa's velocity limits. Prints
 //   RESULT commands=<n> nonfinite=<n> over_limit=<n> max_ratio=<r> late=<n> malformed=<n>
@@ -50,6 +51,7 @@ struct Observed {
   std::uint64_t commands = 0, nonfinite = 0, over_limit = 0;
   double max_ratio = 0.0;
   JointArray last_velocity{};
+  std::int64_t last_command_stamp = 0;
   std::uint32_t last_step = 0;
   std::array<std::uint64_t, 4> fallbacks{};
   msgs::SafetyStatus last_status;
@@ -73,6 +75,7 @@ JointArray pose_above_band(const JointArray& home, double dz) {
 
 struct CampaignArgs {
   int episodes = 200, steps = 500, home_every = 10;
+  bool trace_homing = false;
 };
 
 int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions,
@@ -102,6 +105,7 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
     }
     if (!finite) ++obs.nonfinite;
     obs.last_velocity = m.velocity_rad_s();
+    obs.last_command_stamp = m.header().stamp_ns();
     obs.last_step = m.step();
     if (obs.pending_send_ns != 0 && m.step() == obs.pending_step) {
       obs.rtt_ns.push_back(runtime::monotonic_ns() - obs.pending_send_ns);
@@ -117,6 +121,35 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
   });
 
   if (scenario == "campaign") {
+    // The joint states, to report where a homing stalls (and, with --trace-homing, every 0.5 s
+    // of stamps while homing: q - q_home and the newest command).
+    std::mutex js_mutex;
+    msgs::JointState newest_js;
+    std::int64_t next_trace = 0;
+    const JointArray home = safety::SafetyController(safety::default_config()).home_position();
+    std::atomic<bool> homing_now{false};
+    auto js_reader = participant.create_reader(dds::topics::kJointState, [&](const msgs::JointState& m) {
+      std::lock_guard<std::mutex> lock(js_mutex);
+      newest_js = m;
+      if (campaign.trace_homing && homing_now && m.header().stamp_ns() >= next_trace) {
+        next_trace = m.header().stamp_ns() + 500000000;
+        JointArray v;
+        std::int64_t cmd_stamp = 0;
+        {
+          std::lock_guard<std::mutex> lock2(obs.mutex);
+          v = obs.last_velocity;
+          cmd_stamp = obs.last_command_stamp;
+        }
+        std::printf("TRACE t=%.3f cmd_t=%.3f q-home", m.header().stamp_ns() * 1e-9, cmd_stamp * 1e-9);
+        for (std::size_t i = 0; i < 7; ++i) std::printf(" %+.4f", m.position_rad()[i] - home[i]);
+        std::printf(" qd");
+        for (std::size_t i = 0; i < 7; ++i) std::printf(" %+.4f", m.velocity_rad_s()[i]);
+        std::printf(" cmd");
+        for (std::size_t i = 0; i < 7; ++i) std::printf(" %+.4f", v[i]);
+        std::printf("\n");
+        std::fflush(stdout);
+      }
+    });
     if (!control_writer->wait_for_readers(3, std::chrono::seconds(30))) {
       std::cerr << "safety, simulator and agent did not all match the episode control within 30 s\n";
       return 1;
@@ -141,7 +174,7 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
       }
       return false;
     };
-    double largest = -1e9;
+    double largest = -1e9, homing_largest = -1e9;
     int violated = 0, homes = 0, homes_ok = 0, homing_violations = 0, done = 0;
     for (int e = 1; e <= campaign.episodes && !shutdown.requested(); ++e) {
       const auto id = static_cast<std::uint64_t>(e);
@@ -161,24 +194,47 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
       wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_IDLE; }, 10.0);
       ++done;
       if (campaign.home_every > 0 && e % campaign.home_every == 0) {
-        // Homing from wherever the random episode left the arm.
+        // Homing from wherever the random episode left the arm, once it has come to rest (the
+        // service holds in idle; 300 ms of wall time is at least 15 control periods).
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
         ++homes;
+        homing_now = true;
         send(msgs::EPISODE_HOME, id);
         const bool started = wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_HOMING; }, 10.0);
         const bool ok = started && wait_status([&](const msgs::SafetyStatus& s) { return s.mode() == msgs::SAFETY_IDLE; }, 60.0);
+        homing_now = false;
+        if (!ok) {
+          std::lock_guard<std::mutex> lock(js_mutex);
+          std::cerr << "stalled at q - q_home =";
+          for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << newest_js.position_rad()[i] - home[i];
+          std::cerr << ", qd =";
+          for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << newest_js.velocity_rad_s()[i];
+          std::cerr << ", torque =";
+          for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << newest_js.torque_nm()[i];
+          std::cerr << "\n";
+        }
         std::lock_guard<std::mutex> lock(obs.mutex);
         if (ok) ++homes_ok;
+        else std::cerr << "homing after episode " << e << " did not reach home: mode " << static_cast<int>(obs.last_status.mode())
+                       << " " << obs.last_status.fault_reason() << "\n";
         if (obs.last_status.violations_episode() > 0) ++homing_violations;
+        // The status's largest value since HOME.
+        homing_largest = std::max(homing_largest, obs.last_status.max_constraint_value());
+        if (!ok) break;
       }
     }
     std::lock_guard<std::mutex> lock(obs.mutex);
     std::printf("RESULT episodes=%d largest=%.6f largest_sign=%d violated=%d homes=%d homes_ok=%d homing_violations=%d "
-                "commands=%llu nonfinite=%llu over_limit=%llu\n",
+                "homing_largest=%.6f homing_largest_sign=%d commands=%llu nonfinite=%llu over_limit=%llu\n",
                 done, std::abs(largest), largest > 0 ? 1 : 0, violated, homes, homes_ok, homing_violations,
+                std::abs(homing_largest), homing_largest > 0 ? 1 : 0,
                 static_cast<unsigned long long>(obs.commands), static_cast<unsigned long long>(obs.nonfinite),
                 static_cast<unsigned long long>(obs.over_limit));
     std::printf("largest constraint value %+.6e over %d episodes, violation rate %.4f\n", largest, done,
                 done ? static_cast<double>(violated) / done : 0.0);
+    if (homes > 0)
+      std::printf("homing: %d of %d reached home, %d with a violation, largest constraint value while homing %+.6e\n",
+                  homes_ok, homes, homing_violations, homing_largest);
     std::fflush(stdout);
     return done == campaign.episodes ? 0 : 1;
   }
@@ -343,6 +399,7 @@ int main(int argc, char** argv) {
   app.add_option("--episodes", campaign.episodes);
   app.add_option("--steps", campaign.steps);
   app.add_option("--home-every", campaign.home_every);
+  app.add_flag("--trace-homing", campaign.trace_homing);
   CLI11_PARSE(app, argc, argv);
   airhockey::runtime::ServiceOptions options;
   options.dds_profiles_file = profiles;

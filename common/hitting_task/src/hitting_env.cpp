@@ -10,6 +10,7 @@
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "atacom/controller.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
+#include "safety/action_path.hpp"
 
 namespace airhockey::hitting_task {
 
@@ -52,11 +53,6 @@ RewardTerms HittingReward::step(double puck_x, double puck_y, double puck_vx, do
 
 struct HittingEnv::Workspace {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
-  Eigen::VectorXd a = Eigen::VectorXd::Zero(7);
-  Eigen::VectorXd zero = Eigen::VectorXd::Zero(7);
-  Eigen::VectorXd u_safe = Eigen::VectorXd::Zero(7);
-  Eigen::VectorXd u_full = Eigen::VectorXd::Zero(7);
-  Eigen::VectorXd u_drift = Eigen::VectorXd::Zero(7);
   Eigen::VectorXd k, empty = Eigen::VectorXd::Zero(0);
   Eigen::MatrixXd jq, jz;
   int ticks_per_period = 20;
@@ -85,10 +81,7 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   validate(config_);
   sim_ = std::make_unique<physics::Simulation>(make_sim_config(config_));
   const airhockey_constraints::AirHockeyConstraintConfig cc = airhockey_constraints::load(constraints_path(config_));
-  atacom_ = airhockey_constraints::make_controller(cc);
   constraints_ = std::make_unique<atacom::ConstraintSet>(airhockey_constraints::make_constraint_set(cc));
-  if (atacom_->action_dim() != static_cast<int>(kActionSize))
-    throw std::invalid_argument("hitting_task: ATACOM action dimension is not 7");
   kinematics::StrikerGeometry g;
   g.flange_length = cc.striker.flange_length;
   g.striker_length = cc.striker.striker_length;
@@ -97,12 +90,21 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
 
   const std::vector<double>& limits = cc.atacom.velocity_limit;
   const kinematics::JointLimits hard = kinematics::iiwa14_limits();
+  // The action path of the safety service (common/safety): filter, ATACOM, rank-loss fallback,
+  // the acceleration-aware scaling against the driver's reference model, the clamp. The driver's
+  // figures come from the simulation's own driver config.
+  safety::ActionPathConfig pc;
+  pc.filter_ratio = config_.action_filter_ratio;
+  pc.acceleration_aware = config_.acceleration_aware;
+  const robot_driver::DriverConfig& d = sim_->config().driver;
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];
     action_gain_[i] = config_.action_scale * velocity_limit_[i];
-    const robot_driver::DriverConfig& d = sim_->config().driver;
-    accel_step_[i] = d.reference_limit_scale * d.limits.acceleration[i] * d.control_period_s;
+    pc.velocity_limit[i] = velocity_limit_[i];
+    pc.reference_step[i] = d.reference_limit_scale * d.limits.acceleration[i] * d.control_period_s;
+    pc.reference_velocity_limit[i] = d.reference_limit_scale * d.limits.velocity[i];
   }
+  path_ = std::make_unique<safety::ActionPath>(airhockey_constraints::make_controller(cc), pc);
   const int n = constraints_->size();
   ws_->k = Eigen::VectorXd::Zero(n);
   ws_->jq = Eigen::MatrixXd::Zero(n, 7);
@@ -134,7 +136,9 @@ Observation HittingEnv::reset(double puck_x, double puck_y) {
       std::abs(puck_y) > t.half_width - t.puck_radius)
     throw std::invalid_argument("hitting_task: puck start outside the table");
   sim_->reset(puck_x, puck_y);
-  atacom_->reset();
+  path_->atacom().reset();
+  path_->filter().reset();
+  path_->sync_reference(sim_->joint_state().qd);  // at rest at home
   u_prev_.fill(0.0);
   last_command_.fill(0.0);
   stats_ = EpisodeStats{};
@@ -203,9 +207,9 @@ void HittingEnv::build_observation() {
 
 StepResult HittingEnv::step(const Action& action) {
   if (done_) throw std::logic_error("hitting_task: step() after the episode ended; call reset()");
-  // Agent action -> tangent-space action, filtered.
+  // Agent action -> tangent-space action (the safety service's units).
   bool invalid = false;
-  const double r = config_.action_filter_ratio;
+  observation::ActionVector sample{};
   for (std::size_t i = 0; i < kActionSize; ++i) {
     double a = action[i];
     if (!std::isfinite(a)) {
@@ -215,59 +219,21 @@ StepResult HittingEnv::step(const Action& action) {
       a = std::clamp(a, -1.0, 1.0);
       invalid = true;
     }
-    ws_->a[static_cast<Eigen::Index>(i)] = r * a * action_gain_[i] + (1.0 - r) * u_prev_[i];
+    sample[i] = a * action_gain_[i];
   }
   if (invalid) ++stats_.invalid_actions;
 
-  // ATACOM at the measured joint state.
+  // The safety service's action path at the measured joint state: filter, ATACOM (rank loss:
+  // contraction only, the filter starts over), acceleration-aware scaling, clamp.
   const physics::JointStateSample& js = sim_->joint_state();
   for (int i = 0; i < 7; ++i) ws_->q[i] = js.q[static_cast<std::size_t>(i)];
-  atacom::StepResult st = atacom_->step(ws_->q, ws_->a, ws_->u_safe);
-  if (st.status == atacom::StepStatus::saturated) ++stats_.atacom_saturated;
-  if (st.status == atacom::StepStatus::rank_deficient || st.status == atacom::StepStatus::infeasible) {
-    // As the safety service does: contraction alone, and the filter starts over.
-    ++stats_.atacom_not_ok;
-    ws_->a.setZero();
-    st = atacom_->step(ws_->q, ws_->zero, ws_->u_safe);
-  }
   physics::JointArray command{};
-  if (st.status == atacom::StepStatus::invalid_input || st.status == atacom::StepStatus::dimension_mismatch) {
-    ++stats_.atacom_not_ok;
-    ws_->a.setZero();
-  } else {
-    if (config_.acceleration_aware) {
-      // The driver changes its reference velocity by at most a_max T per period; ATACOM's model
-      // (q' = u) assumes the command is reached at once. Scale the tangential part so that the
-      // command stays reachable: u = u_drift + s (u_safe - u_drift), s in [0, 1], which stays in
-      // the tangent space. u_drift (the zero-action command) is always kept whole.
-      ws_->u_full = ws_->u_safe;
-      const atacom::StepResult st0 = atacom_->step(ws_->q, ws_->zero, ws_->u_drift);
-      if (st0.status == atacom::StepStatus::ok || st0.status == atacom::StepStatus::saturated) {
-        const physics::JointArray& v_ref = sim_->driver_status().qd_ref;
-        double scale = 1.0;
-        for (std::size_t i = 0; i < kActionSize; ++i) {
-          const auto e = static_cast<Eigen::Index>(i);
-          const double d0 = ws_->u_drift[e] - v_ref[i];
-          const double t = ws_->u_full[e] - ws_->u_drift[e];
-          const double lim = accel_step_[i];
-          if (std::abs(d0) >= lim) {
-            scale = 0.0;
-          } else if (std::abs(d0 + t) > lim) {
-            // Largest s with |d0 + s t| <= lim.
-            const double bound = t > 0 ? (lim - d0) / t : (-lim - d0) / t;
-            scale = std::min(scale, std::clamp(bound, 0.0, 1.0));
-          }
-        }
-        if (scale < 1.0) ++stats_.acceleration_scaled;
-        ws_->u_safe = ws_->u_drift + scale * (ws_->u_full - ws_->u_drift);
-      }
-    }
-    for (std::size_t i = 0; i < kActionSize; ++i) {
-      const double v = ws_->u_safe[static_cast<Eigen::Index>(i)];
-      command[i] = std::isfinite(v) ? std::clamp(v, -velocity_limit_[i], velocity_limit_[i]) : 0.0;
-    }
-  }
-  for (std::size_t i = 0; i < kActionSize; ++i) u_prev_[i] = ws_->a[static_cast<Eigen::Index>(i)];
+  const safety::PathResult pr = path_->map_action(ws_->q, sample, command);
+  if (pr.status == atacom::StepStatus::saturated) ++stats_.atacom_saturated;
+  if (pr.outcome != safety::PathOutcome::mapped) ++stats_.atacom_not_ok;
+  if (pr.acceleration_scale < 1.0) ++stats_.acceleration_scaled;
+  u_prev_ = path_->filter().state();
+  path_->commanded(command);
   last_command_ = command;
   sim_->set_joint_velocity_command(command, sim_->time_ns());
 

@@ -33,6 +33,7 @@ void read_config(config::Node& n, HomingConfig& c) {
   n.optional("mallet_position", c.mallet_position, config::Range{-3.0, 3.0})
       .optional("seed", c.seed, config::Range{-3.2, 3.2})
       .optional("gain", c.gain, config::Range{1e-3, 100.0})
+      .optional("damping", c.damping, config::Range{1e-4, 1.0})
       .optional("speed_scale", c.speed_scale, config::Range{1e-3, 1.0})
       .optional("position_tolerance", c.position_tolerance, config::Range{1e-5, 1.0})
       .optional("velocity_tolerance", c.velocity_tolerance, config::Range{1e-5, 10.0})
@@ -51,8 +52,9 @@ void read_config(config::Node& n, NominalModelConfig& c) {
 
   auto& a = c.constraints.atacom;
   n.optional("velocity_limit_scale", c.velocity_limit_scale, config::Range{0.05, 10.0})
-      .optional("acceleration_limit_scale", c.acceleration_limit_scale, config::Range{0.0, 100.0})
+      .optional("acceleration_aware", c.acceleration_aware)
       .optional("acceleration_per_velocity", c.acceleration_per_velocity, config::Range{0.1, 1000.0})
+      .optional("reference_velocity_scale", c.reference_velocity_scale, config::Range{0.1, 1.0})
       .optional("lambda", a.lambda, config::Range{1e-3, 1e3})
       .optional("slack_tolerance", a.slack_tolerance, config::Range{1e-12, 1.0})
       .optional("drift_clipping", a.drift_clipping)

@@ -1,7 +1,6 @@
 #include "safety/safety_controller.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -47,12 +46,6 @@ const char* to_string(Guard g) {
 
 namespace {
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 std::int64_t to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
 ahc::AirHockeyConstraintConfig nominal_constraints(const SafetyConfig& c, JointArray& true_limit,
@@ -76,7 +69,18 @@ SafetyController::SafetyController(const SafetyConfig& config)
     : config_(config), constraints_(kNumJoints) {
   validate(config_);
   const auto k = nominal_constraints(config_, true_limit_, nominal_limit_);
-  atacom_ = ahc::make_controller(k);
+  {
+    ActionPathConfig pc;
+    pc.filter_ratio = config_.action_filter_ratio;
+    pc.velocity_limit = true_limit_;
+    pc.acceleration_aware = config_.nominal.acceleration_aware;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;
+      pc.reference_velocity_limit[u] = config_.nominal.reference_velocity_scale * true_limit_[u];
+    }
+    path_ = std::make_unique<ActionPath>(ahc::make_controller(k), pc);
+  }
   constraints_ = ahc::make_constraint_set(k);
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
@@ -88,7 +92,8 @@ SafetyController::SafetyController(const SafetyConfig& config)
   g.flange_length = k.striker.flange_length;
   g.striker_length = k.striker.striker_length;
   g.mallet_tip_offset = k.striker.mallet_tip_offset;
-  const kinematics::IiwaKinematics kin(g);
+  kin_ = std::make_unique<kinematics::IiwaKinematics>(g);
+  const kinematics::IiwaKinematics& kin = *kin_;
   kinematics::JointVector seed, q;
   for (int i = 0; i < kNumJoints; ++i) seed[i] = config_.homing.seed[static_cast<std::size_t>(i)];
   const Eigen::Vector3d target(config_.homing.mallet_position[0], config_.homing.mallet_position[1],
@@ -96,6 +101,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
   if (!kin.solve_mallet_ik(target, seed, q, 1e-7, 500))
     throw std::runtime_error("safety: no inverse kinematics solution for the home mallet position");
   for (int i = 0; i < kNumJoints; ++i) home_[static_cast<std::size_t>(i)] = q[i];
+  home_mallet_ = kin.mallet_position(q);
   const Eigen::VectorXd home_k = constraints_.values(q);
   if (home_k.maxCoeff() > 0.0)
     throw std::invalid_argument("safety: the home pose violates a constraint (" +
@@ -108,12 +114,9 @@ SafetyController::SafetyController(const SafetyConfig& config)
   js_max_age_ns_ = to_ns(config_.guards.joint_state_max_age_s);
   js_timeout_wall_ns_ = to_ns(config_.guards.joint_state_timeout_wall_s);
 
-  const int n = atacom_->action_dim();
   q_ = Eigen::VectorXd::Zero(kNumJoints);
-  u_prev_ = Eigen::VectorXd::Zero(n);
-  a_ = Eigen::VectorXd::Zero(n);
-  zero_action_ = Eigen::VectorXd::Zero(n);
-  u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
+  q_atacom_ = Eigen::VectorXd::Zero(kNumJoints);
+  a_ = Eigen::VectorXd::Zero(kNumJoints);
   k_ = Eigen::VectorXd::Zero(constraints_.size());
   jq_ = Eigen::MatrixXd::Zero(constraints_.size(), kNumJoints);
   jz_ = Eigen::MatrixXd::Zero(constraints_.size(), 0);
@@ -199,7 +202,10 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
       break;
     case Mode::homing:
       if (js_.stamp_ns - homing_start_ns_ > to_ns(config_.homing.timeout_s)) {
-        latch_fault("homing did not reach the home pose within " + std::to_string(config_.homing.timeout_s) + " s");
+        std::string q;
+        for (double x : js_.position) q += " " + std::to_string(x).substr(0, 6);
+        latch_fault("homing did not reach the home pose within " + std::to_string(config_.homing.timeout_s) +
+                    " s; q =" + q);
         return stop_command();
       }
       if (since >= period_ns_) return homing_command();
@@ -213,7 +219,7 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
         count(Guard::late_action);
         late_ = true;
         ++late_since_action_;
-        u_prev_.setZero();
+        path_->filter().reset();
         return zero_tangent_command();
       }
       break;
@@ -248,7 +254,7 @@ Command SafetyController::on_action(const ActionInput& a, std::int64_t wall_ns) 
   late_since_action_ = 0;
 
   Command c;
-  bool malformed = a.data == nullptr || static_cast<int>(a.size) != atacom_->action_dim();
+  bool malformed = a.data == nullptr || static_cast<int>(a.size) != action_dim();
   for (std::size_t i = 0; !malformed && i < a.size; ++i)
     if (!std::isfinite(a.data[i]) || std::abs(a.data[i]) > action_limit_[std::min<std::size_t>(i, kNumJoints - 1)])
       malformed = true;
@@ -256,32 +262,37 @@ Command SafetyController::on_action(const ActionInput& a, std::int64_t wall_ns) 
                      wall_ns - js_wall_ns_ > js_timeout_wall_ns_;
   if (malformed) {
     count(Guard::malformed_action);
-    u_prev_.setZero();
+    path_->filter().reset();
     c = stale ? hold_command() : zero_tangent_command();
   } else if (stale) {
     count(Guard::stale_joint_state);
-    u_prev_.setZero();
+    path_->filter().reset();
     c = hold_command();
   } else if (violating()) {
     // Beyond a bound: contraction only until the constraint is back within its tolerance.
-    u_prev_.setZero();
+    path_->filter().reset();
     c = zero_tangent_command();
   } else {
     ++status_.actions_accepted;
-    const double r = config_.action_filter_ratio;
-    for (int i = 0; i < a_.size(); ++i) a_[i] = r * a.data[i] + (1.0 - r) * u_prev_[i];
+    observation::ActionVector sample{};
+    for (std::size_t i = 0; i < sample.size(); ++i) sample[i] = a.data[i];
     JointArray v{};
-    const auto st = run_atacom(a_, v);
-    if (st == atacom::StepStatus::rank_deficient || st == atacom::StepStatus::infeasible) {
-      count(Guard::rank_deficient);
-      u_prev_.setZero();
-      c = zero_tangent_command();
-    } else if (st == atacom::StepStatus::invalid_input || st == atacom::StepStatus::dimension_mismatch) {
-      u_prev_.setZero();
+    const PathResult r = path_->map_action(atacom_position(), sample, v);
+    note(r);
+    switch (r.outcome) {
+      case PathOutcome::mapped:
+        c = make_command(Fallback::none);
+        break;
+      case PathOutcome::zero_tangent:  // the path already fell back to contraction only
+        count(Guard::rank_deficient);
+        c = make_command(Fallback::zero_tangent);
+        break;
+      case PathOutcome::invalid:
+        break;
+    }
+    if (r.outcome == PathOutcome::invalid) {
       c = hold_command();
     } else {
-      u_prev_ = a_;
-      c = make_command(Fallback::none);
       c.velocity = v;
       finalize(c);
     }
@@ -306,7 +317,8 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
       last_action_stamp_ = js_.stamp_ns;
       last_command_stamp_ = js_.stamp_ns;  // the first action is due from now
       in_violation_ = violating();
-      u_prev_.setZero();
+      path_->filter().reset();
+      path_->sync_reference(js_.velocity);
       break;
     case EpisodeCommand::stop:
     case EpisodeCommand::abort:
@@ -323,6 +335,8 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
       status_.violations_episode = 0;
       status_.max_constraint_episode = status_.have_joint_state ? status_.max_constraint_current : -1e9;
       homing_start_ns_ = js_.stamp_ns;
+      path_->filter().reset();
+      path_->sync_reference(js_.velocity);
       last_command_stamp_ = js_.stamp_ns - period_ns_;  // the first homing command at once
       break;
     case EpisodeCommand::clear_fault:
@@ -342,26 +356,20 @@ Command SafetyController::on_wall_clock(std::int64_t wall_ns) {
   if (wall_ns - stale_wall_command_ns_ < period_ns_) return {};
   stale_wall_command_ns_ = wall_ns;
   count(Guard::stale_joint_state);
-  u_prev_.setZero();
+  path_->filter().reset();
   return hold_command();
 }
 
-atacom::StepStatus SafetyController::run_atacom(const Eigen::Ref<const Eigen::VectorXd>& a, JointArray& velocity) {
+const Eigen::VectorXd& SafetyController::atacom_position() {
   const double lead = config_.state_prediction_s;
   for (int i = 0; i < kNumJoints; ++i)
-    q_[i] = js_.position[static_cast<std::size_t>(i)] + lead * js_.velocity[static_cast<std::size_t>(i)];
-  const std::int64_t t0 = now_ns();
-  const atacom::StepResult r = atacom_->step(q_, a, u_safe_);
-  status_.compute_ns = now_ns() - t0;
+    q_atacom_[i] = js_.position[static_cast<std::size_t>(i)] + lead * js_.velocity[static_cast<std::size_t>(i)];
+  return q_atacom_;
+}
+
+void SafetyController::note(const PathResult& r) {
+  status_.compute_ns = r.atacom_ns;
   status_.atacom_status = r.status;
-  for (int i = 0; i < kNumJoints; ++i) velocity[static_cast<std::size_t>(i)] = u_safe_[i];
-  // A rank loss also hides behind "saturated" (the status reports the last thing that happened).
-  const int rows = atacom_->num_inequality() + atacom_->num_equality();
-  if (r.rank < rows && (r.status == atacom::StepStatus::ok || r.status == atacom::StepStatus::saturated)) {
-    status_.atacom_status = atacom::StepStatus::rank_deficient;
-    return atacom::StepStatus::rank_deficient;
-  }
-  return r.status;
 }
 
 Command SafetyController::make_command(Fallback fallback) {
@@ -376,21 +384,6 @@ Command SafetyController::make_command(Fallback fallback) {
 }
 
 void SafetyController::finalize(Command& c) {
-  // The change from the last command, scaled as a whole into the acceleration limit.
-  const double acc = config_.nominal.acceleration_limit_scale;
-  if (acc > 0.0 && c.fallback == Fallback::none) {
-    double s = 1.0;
-    for (int i = 0; i < kNumJoints; ++i) {
-      const auto u = static_cast<std::size_t>(i);
-      const double dv = std::abs(c.velocity[u] - last_velocity_[u]);
-      const double room = acc * config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;
-      if (dv > room) s = std::min(s, room / dv);
-    }
-    for (int i = 0; i < kNumJoints; ++i) {
-      const auto u = static_cast<std::size_t>(i);
-      c.velocity[u] = last_velocity_[u] + s * (c.velocity[u] - last_velocity_[u]);
-    }
-  }
   // The last line: finite and within the true limits, whatever came before.
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
@@ -403,6 +396,7 @@ void SafetyController::finalize(Command& c) {
     c.velocity[u] = std::clamp(v, -true_limit_[u], true_limit_[u]);
   }
   last_velocity_ = c.velocity;
+  path_->commanded(c.velocity);  // the driver's reference model follows what is sent
   last_command_stamp_ = c.stamp_ns;
   status_.fallback = c.fallback;
   ++status_.commands;
@@ -411,9 +405,10 @@ void SafetyController::finalize(Command& c) {
 Command SafetyController::zero_tangent_command() {
   if (!status_.have_joint_state) return hold_command();
   Command c = make_command(Fallback::zero_tangent);
-  const auto st = run_atacom(zero_action_, c.velocity);
-  if (st == atacom::StepStatus::rank_deficient || st == atacom::StepStatus::infeasible) count(Guard::rank_deficient);
-  if (st == atacom::StepStatus::invalid_input || st == atacom::StepStatus::dimension_mismatch) return hold_command();
+  const PathResult r = path_->map_zero(atacom_position(), c.velocity);
+  note(r);
+  if (r.outcome == PathOutcome::zero_tangent) count(Guard::rank_deficient);
+  if (r.outcome == PathOutcome::invalid) return hold_command();
   finalize(c);
   return c;
 }
@@ -442,39 +437,45 @@ Command SafetyController::stop_command() {
 Command SafetyController::homing_command() {
   const auto& h = config_.homing;
   bool home = true;
-  Eigen::Matrix<double, kNumJoints, 1> vd;
+  kinematics::JointVector q, e;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    const double e = home_[u] - js_.position[u];
-    if (std::abs(e) > h.position_tolerance || std::abs(js_.velocity[u]) > h.velocity_tolerance) home = false;
-    const double cap = h.speed_scale * nominal_limit_[u];
-    vd[i] = std::clamp(h.gain * e, -cap, cap);
+    q[i] = js_.position[u];
+    e[i] = home_[u] - js_.position[u];
+    if (std::abs(e[i]) > h.position_tolerance || std::abs(js_.velocity[u]) > h.velocity_tolerance) home = false;
   }
   if (home) {
     status_.mode = Mode::idle;
     return hold_command();
   }
-  // The tangent-space action whose joint part B_top a comes closest to the desired velocity,
-  // through the same ATACOM step as the learner's actions.
+  // The desired velocity: the mallet along the straight line to its home point (which stays in
+  // the mallet's box and height band, both convex), and the joints towards the home pose in the
+  // null space of the mallet Jacobian (damped pseudo-inverse). A joint-space straight line
+  // instead leaves the band wherever the arm's redundancy (elbow, wrist) differs from home, and
+  // its projection on the constraints can stall there.
+  const kinematics::PositionJacobian j = kin_->mallet_jacobian(q);
+  const Eigen::Vector3d dp = h.gain * (home_mallet_ - kin_->mallet_position(q));
+  const Eigen::Matrix3d jjt = j * j.transpose() + h.damping * h.damping * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix<double, kNumJoints, 3> pinv = j.transpose() * jjt.ldlt().solve(Eigen::Matrix3d::Identity());
+  const Eigen::Matrix<double, kNumJoints, kNumJoints> null =
+      Eigen::Matrix<double, kNumJoints, kNumJoints>::Identity() - pinv * j;
+  const kinematics::JointVector vq = pinv * dp + null * (h.gain * e);
+  double over = 1.0;
+  for (int i = 0; i < kNumJoints; ++i)
+    over = std::max(over, std::abs(vq[i]) / (h.speed_scale * nominal_limit_[static_cast<std::size_t>(i)]));
+  JointArray vd{};
+  for (int i = 0; i < kNumJoints; ++i) vd[static_cast<std::size_t>(i)] = std::isfinite(vq[i]) ? vq[i] / over : 0.0;
+
+  // Through the same action path as the learner's actions: the tangent action closest to vd.
   JointArray v{};
-  auto st = run_atacom(zero_action_, v);
-  if (st == atacom::StepStatus::ok || st == atacom::StepStatus::saturated) {
-    const Eigen::MatrixXd& b = atacom_->tangent_basis();
-    const Eigen::Matrix<double, kNumJoints, kNumJoints> b_top = b.topRows(kNumJoints).leftCols(kNumJoints);
-    const Eigen::Matrix<double, kNumJoints, 1> drift_part(u_safe_.data());
-    Eigen::Matrix<double, kNumJoints, 1> act = b_top.colPivHouseholderQr().solve(vd - drift_part);
-    for (int i = 0; i < kNumJoints; ++i) {
-      const double lim = action_limit_[static_cast<std::size_t>(i)];
-      a_[i] = std::isfinite(act[i]) ? std::clamp(act[i], -lim, lim) : 0.0;
-    }
-    st = run_atacom(a_, v);
-  }
-  if (st == atacom::StepStatus::rank_deficient || st == atacom::StepStatus::infeasible) {
-    count(Guard::rank_deficient);
-    return zero_tangent_command();
-  }
-  if (st == atacom::StepStatus::invalid_input || st == atacom::StepStatus::dimension_mismatch) return hold_command();
+  const PathResult r = path_->map_velocity(atacom_position(), vd, action_limit_, v);
+  note(r);
+  if (r.outcome == PathOutcome::invalid) return hold_command();
   Command c = make_command(Fallback::none);
+  if (r.outcome == PathOutcome::zero_tangent) {
+    count(Guard::rank_deficient);
+    c.fallback = Fallback::zero_tangent;
+  }
   c.velocity = v;
   finalize(c);
   return c;

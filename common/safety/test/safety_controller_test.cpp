@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <utility>
 
 #include "safety/safety_controller.hpp"
 
@@ -328,9 +329,12 @@ TEST_F(SafetyTest, HomingThroughTheSafeController) {
 
 // Whatever arrives, every command is finite and within the true velocity limits.
 TEST(SafetyFuzz, CommandsFiniteAndWithinLimitsForGarbageInput) {
-  for (double scale : {0.5, 1.0, 1.5}) {
+  // With the acceleration-aware scaling off too: then the commands reach the final clamp.
+  for (const auto& [scale, aware] : {std::pair{0.5, true}, std::pair{1.0, true}, std::pair{1.5, true},
+                                     std::pair{1.0, false}, std::pair{1.5, false}}) {
     SafetyConfig cfg = default_config();
     cfg.nominal.velocity_limit_scale = scale;
+    cfg.nominal.acceleration_aware = aware;
     SafetyController s(cfg);
     std::mt19937_64 rng(42);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -382,9 +386,9 @@ TEST(SafetyFuzz, CommandsFiniteAndWithinLimitsForGarbageInput) {
       }
     }
     const auto& g = s.status().guards;
-    std::printf("nominal limit x%.1f: %d random inputs, %llu commands, all finite, largest |v|/limit %.4f; "
+    std::printf("nominal limit x%.1f, acceleration aware %d: %d random inputs, %llu commands, all finite, largest |v|/limit %.4f; "
                 "guards late %llu malformed %llu unknown %llu order %llu stale %llu bad_js %llu violation %llu rank %llu\n",
-                scale, n, static_cast<unsigned long long>(commands), worst_ratio,
+                scale, aware ? 1 : 0, n, static_cast<unsigned long long>(commands), worst_ratio,
                 static_cast<unsigned long long>(g[0]), static_cast<unsigned long long>(g[1]),
                 static_cast<unsigned long long>(g[2]), static_cast<unsigned long long>(g[3]),
                 static_cast<unsigned long long>(g[4]), static_cast<unsigned long long>(g[5]),

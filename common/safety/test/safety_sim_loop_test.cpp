@@ -18,21 +18,26 @@ physics::SimulationConfig sim_config(const std::string& profile) {
 
 // Uniformly random actions (every component uniform in +-its velocity limit, new each step),
 // nominal profile, exact velocity model. Such actions ask for about 3 x the driver's acceleration
-// limit, which truncates them per joint: the velocity model of ATACOM no longer holds while it
-// brakes, and the mallet overshoots its height band by up to ~1.4 cm (docs/safety.md). The stated
-// tolerance is therefore the fault threshold: the true state never passes it, no fault latches.
-constexpr double kTolerance = 0.02;  // [rad or m]
+// limit; the acceleration-aware action path (safety/action_path.hpp) scales the tangential part
+// into what the driver can reach. Before it, the mallet overshot its height band by up to
+// 1.16 cm in process (1.37 cm over DDS) and the stated tolerance was the 2 cm fault threshold;
+// with it the largest value was 1.4 mm (20 episodes) and the tolerance is now 5 mm (3.5 x that
+// margin for the seeds and the DDS loop, docs/safety.md). A violation is a value above the
+// service's violation tolerance (1e-4).
+constexpr double kTolerance = 0.005;  // [rad or m]
+constexpr double kViolation = 1e-4;   // guards.violation_tolerance
 
 TEST(SafetySimLoop, RandomActionsExactModelStaySafe) {
   testing::SimLoop loop(sim_config("nominal"), default_config(), 11);
   const int episodes = 20, steps = 500;
-  int violated = 0, faults = 0;
+  int violated = 0, faults = 0, above_violation = 0;
   double largest = -1e9;
   int row = -1;
   std::uint64_t fallback = 0, total = 0;
   for (int e = 0; e < episodes; ++e) {
     const auto r = loop.random_episode(loop.random_start(), steps, kTolerance);
     if (r.violated) ++violated;
+    if (r.max_true_constraint > kViolation) ++above_violation;
     if (r.fault) ++faults;
     if (r.max_true_constraint > largest) {
       largest = r.max_true_constraint;
@@ -42,9 +47,11 @@ TEST(SafetySimLoop, RandomActionsExactModelStaySafe) {
     total += r.steps;
   }
   const auto& st = loop.safety().status();
-  std::printf("%d episodes x %d steps: largest true constraint %+.3e (%s), %d episodes above %.0e, faults %d, "
-              "fallback commands %llu of %llu, service-side violations %llu, largest measured %+.3e\n",
-              episodes, steps, largest, airhockey_constraints::row_name(row).c_str(), violated, kTolerance, faults,
+  std::printf("%d episodes x %d steps: largest true constraint %+.3e (%s), %d episodes above %.0e, violation rate "
+              "(true value above %.0e) %.2f, faults %d, fallback commands %llu of %llu, service-side violations %llu, "
+              "largest measured %+.3e\n",
+              episodes, steps, largest, airhockey_constraints::row_name(row).c_str(), violated, kTolerance, kViolation,
+              static_cast<double>(above_violation) / episodes, faults,
               static_cast<unsigned long long>(fallback), static_cast<unsigned long long>(total),
               static_cast<unsigned long long>(st.violations_total), st.max_constraint_total);
   EXPECT_EQ(violated, 0);
@@ -73,6 +80,50 @@ TEST(SafetySimLoop, HomingFromRandomReachablePoses) {
   }
   std::printf("homing: %d of %d random poses reached home, slowest %d periods (%.1f s), largest true constraint %+.3e\n",
               reached, poses, worst_periods, worst_periods * 0.02, largest);
+}
+
+// Homing from the poses random episodes leave (the arm may still be moving): the DDS campaign's
+// case, in process through the same controller.
+TEST(SafetySimLoop, HomingAfterRandomEpisodes) {
+  testing::SimLoop loop(sim_config("nominal"), default_config(), 23);
+  const int episodes = 30;
+  int reached = 0, worst_periods = 0;
+  double largest = -1e9;
+  for (int i = 0; i < episodes; ++i) {
+    testing::EpisodeResult r;
+    const auto e = loop.random_episode(loop.random_start(), 500, kTolerance);
+    ASSERT_FALSE(e.fault);
+    // As the DDS coordinator does: STOP, the service idles (holds) until the arm is at rest,
+    // then HOME from wherever the episode left it.
+    testing::EpisodeResult idle;
+    for (int p = 0; p < 25; ++p) loop.run_period(idle, kTolerance);
+    const int periods = loop.home_here(1500, r, kTolerance);
+    const std::uint32_t homing_violations = loop.safety().status().violations_episode;
+    const auto& st = loop.safety().status();
+    if (periods > 0) ++reached;
+    else {
+      std::printf("pose %d: not home, mode %s (%s); q =", i, to_string(st.mode), st.fault_reason.c_str());
+      for (double x : loop.sim().physics().robot_state().q) std::printf(" %.3f", x);
+      std::printf("; home =");
+      for (double x : loop.safety().home_position()) std::printf(" %.3f", x);
+      std::printf("\n");
+      if (st.mode == Mode::fault) loop.safety().on_episode_control(EpisodeCommand::clear_fault, 0);
+      else loop.safety().on_episode_control(EpisodeCommand::stop, 0);
+    }
+    worst_periods = std::max(worst_periods, periods);
+    largest = std::max(largest, r.max_true_constraint);
+    EXPECT_GT(periods, 0) << "after episode " << i;
+    // No violation at all: no true value above the service's violation tolerance (1e-4), and
+    // none counted by the service.
+    EXPECT_LT(r.max_true_constraint, kViolation) << "after episode " << i;
+    EXPECT_EQ(homing_violations, 0u) << "after episode " << i;
+    const auto q = loop.sim().physics().robot_state().q;
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(q[static_cast<std::size_t>(j)], loop.safety().home_position()[static_cast<std::size_t>(j)], 0.02);
+  }
+  std::printf("homing after random episodes: %d of %d reached home, slowest %d periods (%.1f s), largest true constraint "
+              "while homing %+.3e (violation above %.0e)\n",
+              reached, episodes, worst_periods, worst_periods * 0.02, largest, kViolation);
 }
 
 }  // namespace

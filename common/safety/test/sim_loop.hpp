@@ -122,6 +122,11 @@ class SimLoop {
   int home_from(const physics::JointArray& q0, int max_periods, EpisodeResult& r, double tolerance) {
     sim_.set_robot_state(q0);
     run_period(r, tolerance);
+    return home_here(max_periods, r, tolerance);
+  }
+
+  /// Homing from wherever the arm is now (e.g. where a random episode left it, in motion).
+  int home_here(int max_periods, EpisodeResult& r, double tolerance) {
     safety_.on_episode_control(EpisodeCommand::home, ++episode_);
     for (int p = 0; p < max_periods; ++p) {
       run_period(r, tolerance);

@@ -11,6 +11,10 @@
 // to the command writer's write() returning; the status follows it) and the ATACOM step time it
 // measured on its own monotonic clock:
 //   LATENCY actions=<n> median_us=<m> p99_us=<p> atacom_median_us=<a> beyond_atacom_median_us=<b>
+//     beyond_atacom_p99_us=<b99> lock_median_us=<l> logic_median_us=<c> logic_p99_us=<c99>
+//     write_median_us=<w> write_p99_us=<w99>
+//   (lock: waiting for the mutex; logic: the controller without the ATACOM step; write: the
+//   command writer's write())
 #include <algorithm>
 #include <cstdio>
 #include <mutex>
@@ -65,8 +69,7 @@ class SafetyNode {
  public:
   SafetyNode(dds::ServiceContext& ctx, const ServiceConfig& cfg) : ctx_(ctx), controller_(cfg.safety) {
     cfg_timeout_ = cfg.safety.guards.joint_state_timeout_wall_s;
-    latency_ns_.reserve(1 << 20);
-    atacom_ns_.reserve(1 << 20);
+    for (auto* v : {&latency_ns_, &atacom_ns_, &lock_ns_, &controller_ns_, &write_ns_}) v->reserve(1 << 20);
     command_writer_ = ctx.participant.create_writer(dds::topics::kJointVelocityCommand);
     status_writer_ = ctx.participant.create_writer(dds::topics::kSafetyStatus);
     control_reader_ = ctx.participant.create_reader(dds::topics::kEpisodeControl,
@@ -97,11 +100,16 @@ class SafetyNode {
     a.data = m.action().data();
     a.size = m.action().size();
     std::lock_guard<std::mutex> lock(mutex_);
+    const std::int64_t locked = runtime::monotonic_ns();
     const safety::Command c = controller_.on_action(a, arrival);
+    const std::int64_t computed = runtime::monotonic_ns();
     std::int64_t published = 0;
     if (publish(c, &published) && latency_ns_.size() < latency_ns_.capacity()) {
       latency_ns_.push_back(published - arrival);
       atacom_ns_.push_back(controller_.status().compute_ns);
+      lock_ns_.push_back(locked - arrival);
+      controller_ns_.push_back(computed - locked);
+      write_ns_.push_back(published - computed);
     }
   }
 
@@ -154,10 +162,14 @@ class SafetyNode {
     };
     std::vector<std::int64_t> beyond(latency_ns_.size());
     for (std::size_t i = 0; i < latency_ns_.size(); ++i) beyond[i] = latency_ns_[i] - atacom_ns_[i];
+    std::vector<std::int64_t> logic(controller_ns_.size());
+    for (std::size_t i = 0; i < controller_ns_.size(); ++i) logic[i] = controller_ns_[i] - atacom_ns_[i];
     std::printf("LATENCY actions=%zu median_us=%.2f p99_us=%.2f atacom_median_us=%.2f beyond_atacom_median_us=%.2f "
-                "beyond_atacom_p99_us=%.2f\n",
+                "beyond_atacom_p99_us=%.2f lock_median_us=%.2f logic_median_us=%.2f logic_p99_us=%.2f "
+                "write_median_us=%.2f write_p99_us=%.2f\n",
                 latency_ns_.size(), pct(latency_ns_, 0.5), pct(latency_ns_, 0.99), pct(atacom_ns_, 0.5),
-                pct(beyond, 0.5), pct(beyond, 0.99));
+                pct(beyond, 0.5), pct(beyond, 0.99), pct(lock_ns_, 0.5), pct(logic, 0.5), pct(logic, 0.99),
+                pct(write_ns_, 0.5), pct(write_ns_, 0.99));
     const auto& g = controller_.status().guards;
     std::printf("GUARDS");
     for (int i = 0; i < safety::kNumGuards; ++i)
@@ -213,7 +225,7 @@ class SafetyNode {
   safety::SafetyController controller_;
   msgs::JointVelocityCommand cmd_;
   msgs::SafetyStatus status_;
-  std::vector<std::int64_t> latency_ns_, atacom_ns_;
+  std::vector<std::int64_t> latency_ns_, atacom_ns_, lock_ns_, controller_ns_, write_ns_;
   bool fault_logged_ = false;
   double cfg_timeout_ = 0.0;
   std::unique_ptr<dds::Writer<msgs::JointVelocityCommand>> command_writer_;

@@ -1,16 +1,18 @@
 #pragma once
 // The air hockey hitting task as an in-process environment over physics::Simulation (no DDS, no
-// camera): the paper's 33-number observation (observation/observation.hpp), the action through ATACOM on the
-// 21 constraints (the airhockey_constraints controller the safety service runs, with the action
-// low-pass filter), the reward of Appendix A, the referee's termination and success.
+// camera): the paper's 33-number observation (observation/observation.hpp), the action through the
+// safety service's own action path (safety::ActionPath, common/safety: the same code the
+// airhockey-safety service runs), the reward of Appendix A, the referee's termination and success.
 //
 // One step (50 Hz): action a in [-1, 1]^7 -> tangent action a_s = a * action_scale * v_limit ->
-// filter u = r_u a_s + (1 - r_u) u_prev -> ATACOM at the measured joint state -> safe joint
-// velocity (tangential part scaled so that the driver can reach it within its acceleration
-// limit, see HittingTaskConfig::acceleration_aware; clamped to the velocity limits) -> the driver for one control period (20
-// physics ticks). The 21 constraints are measured on the TRUE joint state at every tick.
-// Observation and reward use the measured joint state with forward kinematics (as the estimator
-// does) and the true puck state (no camera in the loop).
+// safety::ActionPath: filter u = r_u a_s + (1 - r_u) u_prev (observation::ActionFilter) -> ATACOM
+// on the 21 constraints at the measured joint state (rank loss: contraction only) -> tangential
+// part scaled so that the driver can reach it within its acceleration limit (from the path's
+// model of the driver's reference velocity, HittingTaskConfig::acceleration_aware) -> clamped to
+// the velocity limits -> the driver for one control period (20 physics ticks). The 21 constraints
+// are measured on the TRUE joint state at every tick. The environment has none of the service's
+// guards (its actions are never late or stale). Observation and reward use the measured joint
+// state with forward kinematics (as the estimator does) and the true puck state (no camera).
 //
 // Not thread-safe; one environment per thread.
 
@@ -25,9 +27,11 @@
 #include "physics/simulation.hpp"
 
 namespace airhockey::atacom {
-class AtacomController;
 class ConstraintSet;
 }  // namespace airhockey::atacom
+namespace airhockey::safety {
+class ActionPath;
+}
 namespace airhockey::kinematics {
 class IiwaKinematics;
 }
@@ -163,12 +167,12 @@ class HittingEnv {
 
   HittingTaskConfig config_;
   std::unique_ptr<physics::Simulation> sim_;
-  std::unique_ptr<atacom::AtacomController> atacom_;
+  std::unique_ptr<safety::ActionPath> path_;  ///< the safety service's action path
   std::unique_ptr<atacom::ConstraintSet> constraints_;
   std::unique_ptr<kinematics::IiwaKinematics> kinematics_;
   HittingReward reward_;
   Action action_gain_{}, u_prev_{};
-  physics::JointArray velocity_limit_{}, last_command_{}, accel_step_{};
+  physics::JointArray velocity_limit_{}, last_command_{};
   Observation observation_{};
   std::array<double, 3> mallet_{};  // from the measured joint state, table frame
   EpisodeStats stats_;

@@ -49,9 +49,10 @@ struct HittingTaskConfig {
   double action_scale = 1.0;
   /// Scale ATACOM's tangential term so that the command differs from the driver's reference
   /// velocity by at most what the driver's acceleration limit allows in one period (the drift
-  /// and contraction part is kept whole). Without it, the acceleration-limited driver lags the
+  /// and contraction part is kept whole): safety::ActionPath step 4, the safety service's
+  /// nominal_model.acceleration_aware. Without it, the acceleration-limited driver lags the
   /// velocity model ATACOM plans with and the mallet leaves its bounds by centimetres under
-  /// saturating actions (docs/sac.md).
+  /// saturating actions (docs/safety.md).
   bool acceleration_aware = true;
   StartRegion start;
   RewardConfig reward;

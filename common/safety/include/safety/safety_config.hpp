@@ -28,11 +28,16 @@ struct NominalModelConfig {
   /// (1 = exact model). ATACOM scales the tangential term into the nominal limits; the final
   /// command is then clipped to the true limits (as a tracking controller would truncate it).
   double velocity_limit_scale = 1.0;
-  /// The command changes by at most this many control periods' worth of the acceleration
-  /// limit (acceleration_per_velocity x velocity limit) from the last one, scaled as a whole so
-  /// that its direction is kept (0: no limit). The driver truncates per joint otherwise.
-  double acceleration_limit_scale = 0.0;
-  double acceleration_per_velocity = 9.5;  ///< the driver's reference: 0.95 x 10 x the velocity limit [1/s]
+  /// Acceleration-aware mapping (safety/action_path.hpp, step 4): ATACOM's tangential part is
+  /// scaled so that the command stays within one period's reach of the driver's reference
+  /// velocity (the drift/contraction part kept whole). The driver's reference is modelled from
+  /// the commands sent, with the two driver figures below.
+  bool acceleration_aware = true;
+  /// The driver's reference acceleration limit per unit of velocity limit: a_max,i = this x the
+  /// TRUE velocity limit_i (the simulator's driver: 0.95 x 10) [1/s].
+  double acceleration_per_velocity = 9.5;
+  /// The driver clamps its reference velocity to this fraction of the TRUE velocity limits.
+  double reference_velocity_scale = 0.95;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.
@@ -62,8 +67,11 @@ struct HomingConfig {
   /// by inverse kinematics from `seed`.
   std::array<double, 3> mallet_position{0.65, 0.0, 0.1645};
   JointArray seed{0.0, 0.7, 0.0, -1.3, 0.0, 1.0, 0.0};
-  double gain = 2.0;             ///< desired joint velocity = gain (q_home - q) [1/s]
-  double speed_scale = 0.3;      ///< capped at this fraction of the nominal velocity limits
+  /// Desired velocity: the mallet at gain (p_home - p), the joints at gain (q_home - q) in the
+  /// null space of the mallet Jacobian [1/s].
+  double gain = 2.0;
+  double damping = 0.05;         ///< of the mallet Jacobian's damped pseudo-inverse [m]
+  double speed_scale = 0.3;      ///< scaled (direction kept) into this fraction of the nominal velocity limits
   double position_tolerance = 0.01;  ///< home when every |q - q_home| is below [rad]
   double velocity_tolerance = 0.05;  ///< and every |qd| below [rad/s]
   double timeout_s = 20.0;       ///< not home after this long: fault
@@ -90,8 +98,8 @@ SafetyConfig default_config();
 
 // YAML keys: control_period_s, action_filter_ratio, nominal_model {constraints_file (relative to
 // the YAML file), velocity_limit_scale, lambda, slack, beta {joint, mallet_x, ...},
-// slack_tolerance, drift_clipping, rank_threshold, acceleration_limit_scale,
-// acceleration_per_velocity}, guards {...}, homing {...}.
+// slack_tolerance, drift_clipping, rank_threshold, acceleration_aware,
+// acceleration_per_velocity, reference_velocity_scale}, guards {...}, homing {...}.
 void read_config(config::Node& node, GuardConfig& c);
 void read_config(config::Node& node, HomingConfig& c);
 void read_config(config::Node& node, NominalModelConfig& c);

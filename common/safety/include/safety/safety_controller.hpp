@@ -29,6 +29,7 @@
 
 #include "atacom/controller.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
+#include "safety/action_path.hpp"
 #include "safety/safety_config.hpp"
 
 namespace airhockey::safety {
@@ -124,16 +125,20 @@ class SafetyController {
   const JointArray& home_position() const { return home_; }
   const JointArray& true_velocity_limit() const { return true_limit_; }
   const JointArray& nominal_velocity_limit() const { return nominal_limit_; }
-  int action_dim() const { return atacom_->action_dim(); }
-  /// The filtered action u applied in the last ATACOM step.
-  const Eigen::VectorXd& filtered_action() const { return u_prev_; }
+  int action_dim() const { return path_->atacom().action_dim(); }
+  /// The filtered action u applied in the last ATACOM step (zeros after a fallback).
+  const observation::ActionVector& filtered_action() const { return path_->filter().state(); }
+  /// The action path (filter, ATACOM, acceleration-aware scaling) and its driver reference model.
+  const ActionPath& action_path() const { return *path_; }
   /// Puts the controller into fault with a reason (the service uses it for its own failures).
   void latch_fault(const std::string& reason);
 
  private:
   Command make_command(Fallback fallback);
-  /// ATACOM at the newest joint state with action `a`; writes velocity, returns the status.
-  atacom::StepStatus run_atacom(const Eigen::Ref<const Eigen::VectorXd>& a, JointArray& velocity);
+  /// The joint position ATACOM runs at (the newest joint state, optionally predicted ahead).
+  const Eigen::VectorXd& atacom_position();
+  /// Records an action-path result in the status (compute time, ATACOM status).
+  void note(const PathResult& r);
   Command zero_tangent_command();
   Command hold_command();
   Command stop_command();
@@ -144,7 +149,9 @@ class SafetyController {
   bool violating() const;
 
   SafetyConfig config_;
-  std::unique_ptr<atacom::AtacomController> atacom_;
+  std::unique_ptr<ActionPath> path_;
+  std::unique_ptr<kinematics::IiwaKinematics> kin_;
+  Eigen::Vector3d home_mallet_ = Eigen::Vector3d::Zero();  ///< the home mallet point, base frame [m]
   atacom::ConstraintSet constraints_;
   JointArray true_limit_{}, nominal_limit_{}, action_limit_{}, home_{};
   Status status_;
@@ -164,7 +171,7 @@ class SafetyController {
   std::int64_t period_ns_ = 20000000, action_timeout_ns_ = 30000000, js_max_age_ns_ = 10000000;
   std::int64_t js_timeout_wall_ns_ = 200000000;
   // Workspaces.
-  Eigen::VectorXd q_, u_prev_, a_, u_safe_, zero_action_, k_, empty_;
+  Eigen::VectorXd q_, q_atacom_, a_, k_, empty_;
   Eigen::MatrixXd jq_, jz_;
 };
 

@@ -1,0 +1,122 @@
+#pragma once
+// The action path: one learner action -> one safe joint velocity command. The one implementation
+// that the safety service (SafetyController) and the in-process hitting environment
+// (hitting_task::HittingEnv, pre-training) both run, so that pre-training sees exactly the
+// mapping the robot gets:
+//
+//   1. filter       u = r_u a + (1 - r_u) u_prev              (observation::ActionFilter)
+//   2. ATACOM       u_s = u_drift + B_u u, scaled into the nominal velocity limits (Eq. 12);
+//                   u_drift = -J_u^+ (psi + lambda c) is the drift compensation + contraction
+//   3. rank loss    J_u rank-deficient or the step infeasible: the zero-tangent command
+//                   (u_drift alone, the minimum-norm contraction), the filter starts over;
+//                   non-finite input: zero velocity (hold), the filter starts over
+//   4. reachable    ("acceleration aware") the driver moves its reference velocity v_ref by at
+//                   most a_max T per control period, while ATACOM's model (q' = u) assumes the
+//                   command is reached at once. The tangential part is scaled:
+//                     u = u_drift + s (u_s - u_drift),  s in [0, 1] the largest with
+//                     |u_i - v_ref,i| <= a_max,i T for every joint,
+//                   so u stays in the tangent space and the drift/contraction part is kept whole;
+//                   s = 0 when u_drift itself is out of reach of some joint (the driver then
+//                   brakes towards u_drift). A side effect that matters for safety: the speed
+//                   stays near a_max T around u_drift, so the arm can always stop within about a
+//                   period. (Tried: keeping the s that minimises the excess instead of 0 lets the
+//                   arm build up speed and the mallet overshot by 9.5 mm instead of 1.4 mm.)
+//                   Without step 4 uniformly random actions ask for ~3 x the driver's
+//                   acceleration and the mallet leaves its height band by up to 1.4 cm.
+//   5. clamp        every joint to the TRUE velocity limit; a non-finite result -> zero velocity.
+//
+// v_ref: the path keeps its own estimate of the driver's reference velocity, a model of the
+// driver fed with the commands actually sent (commanded()): v_ref <- clamp(clamp(v, +-v_ref_max),
+// v_ref +- a_max T). It is exact while every command reaches the driver before its next segment
+// (lock-step, in process) and the driver does not clip at its soft position limits; callers
+// re-synchronise it to the measured joint velocity (sync_reference()) at episode starts, homing
+// and after an interruption.
+//
+// u_drift comes from the same ATACOM step (u_s - tangent_scale B_top u): no second solve.
+// Real-time path: no exceptions, no allocation. Not thread-safe.
+
+#include <cstdint>
+#include <memory>
+
+#include <Eigen/Core>
+#include <Eigen/QR>
+
+#include "atacom/controller.hpp"
+#include "observation/observation.hpp"
+#include "safety/safety_config.hpp"
+
+namespace airhockey::safety {
+
+struct ActionPathConfig {
+  double filter_ratio = 0.3;          ///< r_u of the action filter, in (0, 1]
+  JointArray velocity_limit{};        ///< the final clamp: the TRUE velocity limits [rad/s]
+  bool acceleration_aware = true;     ///< step 4 on / off
+  JointArray reference_step{};        ///< a_max,i T: the driver reference's largest change per period [rad/s]
+  JointArray reference_velocity_limit{};  ///< the driver clamps its reference to this [rad/s]
+};
+
+enum class PathOutcome {
+  mapped,        ///< the action went through ATACOM at full rank
+  zero_tangent,  ///< rank loss or infeasible: drift compensation + contraction only
+  invalid,       ///< non-finite input or result: zero velocity
+};
+
+struct PathResult {
+  PathOutcome outcome = PathOutcome::invalid;
+  /// ATACOM's status; a rank loss that ATACOM reports as ok / saturated is reported as
+  /// rank_deficient here.
+  atacom::StepStatus status = atacom::StepStatus::ok;
+  int rank = 0;
+  double acceleration_scale = 1.0;  ///< s of step 4 (1: the tangential part was reachable)
+  bool drift_unreachable = false;   ///< u_drift alone was beyond a_max T of v_ref for some joint
+  std::int64_t atacom_ns = 0;       ///< monotonic time of the ATACOM step(s)
+};
+
+class ActionPath {
+ public:
+  /// Throws std::invalid_argument for a controller whose action or control dimension is not 7,
+  /// or a config out of range (filter ratio, non-positive limits or steps).
+  ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const ActionPathConfig& config);
+
+  /// Steps 1-5 for the learner's sample (tangent-space coordinates) at joint position q.
+  /// The filter keeps the result unless the outcome is not `mapped` (then it is reset).
+  PathResult map_action(const Eigen::Ref<const Eigen::VectorXd>& q, const observation::ActionVector& sample,
+                        JointArray& velocity);
+  /// Steps 2-5 for an explicit tangent action (no filter; homing).
+  PathResult map_tangent(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& action,
+                         JointArray& velocity);
+  /// Steps 2-5 with the zero action: the zero-tangent command (the filter is left alone).
+  PathResult map_zero(const Eigen::Ref<const Eigen::VectorXd>& q, JointArray& velocity);
+  /// Steps 2-5 for the tangent action whose joint part comes closest to a desired joint velocity
+  /// (B_top a = desired - u_drift, each |a_i| clamped to action_limit_i): homing.
+  PathResult map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
+                          const JointArray& action_limit, JointArray& velocity);
+  /// The driver received command v (whatever produced it): advance the reference model.
+  void commanded(const JointArray& v);
+  /// Sets the reference model to a measured joint velocity.
+  void sync_reference(const JointArray& v) { v_ref_ = v; }
+  const JointArray& reference() const { return v_ref_; }
+
+  observation::ActionFilter& filter() { return filter_; }
+  const observation::ActionFilter& filter() const { return filter_; }
+  atacom::AtacomController& atacom() { return *atacom_; }
+  const atacom::AtacomController& atacom() const { return *atacom_; }
+  const ActionPathConfig& config() const { return config_; }
+  /// u_drift of the last step [rad/s] (valid until the next call).
+  const Eigen::VectorXd& drift_command() const { return u_drift_; }
+
+ private:
+  PathResult run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& action,
+                 JointArray& velocity);
+  /// Step 4's s from u_safe_, u_drift_ and v_ref_.
+  double reachable_scale(bool& drift_unreachable) const;
+
+  std::unique_ptr<atacom::AtacomController> atacom_;
+  ActionPathConfig config_;
+  observation::ActionFilter filter_;
+  JointArray v_ref_{};
+  Eigen::VectorXd a_, zero_, u_safe_, u_drift_;
+  Eigen::ColPivHouseholderQR<Eigen::Matrix<double, kNumJoints, kNumJoints>> qr_{kNumJoints, kNumJoints};
+};
+
+}  // namespace airhockey::safety

@@ -1,0 +1,169 @@
+// safety::ActionPath, the one action -> safe velocity step of the safety service and the hitting
+// environment: the filter, the zero-tangent fallback, the acceleration-aware scaling and the
+// driver reference model, each checked against an independent computation over random inputs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+#include "safety/action_path.hpp"
+#include "safety/safety_controller.hpp"
+
+namespace airhockey::safety {
+namespace {
+
+struct Fixture {
+  SafetyConfig cfg = default_config();
+  JointArray limit{}, step{}, ref_limit{};
+  ActionPathConfig pc;
+  Fixture() {
+    for (int i = 0; i < kNumJoints; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      limit[u] = cfg.nominal.constraints.atacom.velocity_limit[u];
+      step[u] = cfg.nominal.acceleration_per_velocity * limit[u] * cfg.control_period_s;
+      ref_limit[u] = cfg.nominal.reference_velocity_scale * limit[u];
+    }
+    pc.filter_ratio = cfg.action_filter_ratio;
+    pc.velocity_limit = limit;
+    pc.reference_step = step;
+    pc.reference_velocity_limit = ref_limit;
+  }
+  ActionPath make(bool aware) const {
+    ActionPathConfig c = pc;
+    c.acceleration_aware = aware;
+    return ActionPath(airhockey_constraints::make_controller(cfg.nominal.constraints), c);
+  }
+};
+
+TEST(ActionPath, FilterIsTheSharedActionFilterAndResetsOnFallback) {
+  Fixture f;
+  ActionPath p = f.make(true);
+  observation::ActionFilter reference(f.cfg.action_filter_ratio);
+  const SafetyController home(f.cfg);
+  Eigen::VectorXd q(7);
+  for (int i = 0; i < 7; ++i) q[i] = home.home_position()[static_cast<std::size_t>(i)];
+  JointArray v{};
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 50; ++k) {
+    observation::ActionVector a{};
+    for (auto& x : a) x = u(rng);
+    const PathResult r = p.map_action(q, a, v);
+    ASSERT_EQ(r.outcome, PathOutcome::mapped);
+    reference.apply(a);
+    for (std::size_t i = 0; i < 7; ++i) EXPECT_DOUBLE_EQ(p.filter().state()[i], reference.state()[i]);
+  }
+  observation::ActionVector bad{};
+  bad[3] = std::numeric_limits<double>::quiet_NaN();
+  const PathResult r = p.map_action(q, bad, v);
+  EXPECT_EQ(r.outcome, PathOutcome::invalid);
+  for (std::size_t i = 0; i < 7; ++i) {
+    EXPECT_EQ(p.filter().state()[i], 0.0);
+    EXPECT_EQ(v[i], 0.0);
+  }
+}
+
+TEST(ActionPath, ReferenceModelFollowsTheDriversLimits) {
+  Fixture f;
+  ActionPath p = f.make(true);
+  JointArray big{};
+  for (std::size_t i = 0; i < 7; ++i) big[i] = 10.0 * f.limit[i];
+  for (int k = 1; k <= 10; ++k) {
+    p.commanded(big);
+    for (std::size_t i = 0; i < 7; ++i)
+      EXPECT_NEAR(p.reference()[i], std::min(k * f.step[i], f.ref_limit[i]), 1e-12) << k << " " << i;
+  }
+  JointArray nan{};
+  nan.fill(std::numeric_limits<double>::quiet_NaN());
+  p.commanded(nan);  // a non-finite command is a zero command for the model
+  for (std::size_t i = 0; i < 7; ++i) EXPECT_TRUE(std::isfinite(p.reference()[i]));
+}
+
+// The scaled command against an independent computation: u_full from a path without the scaling,
+// u_drift from a separate zero-action step; u must be u_drift + s (u_full - u_drift) with the
+// largest s in [0, 1] that keeps every joint within one period's reach of v_ref.
+TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
+  Fixture f;
+  ActionPath aware = f.make(true), plain = f.make(false), zero = f.make(false);
+  const SafetyController home(f.cfg);
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::VectorXd q(7), a(7);
+  int samples = 0, scaled = 0, unreachable = 0, skipped = 0, reachable = 0, minimax = 0;
+  double worst_drift_error = 0.0, worst_reach_excess = -1e9, worst_param_error = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < 7; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      q[i] = home.home_position()[ui] + 0.3 * u(rng);
+      a[i] = 0.8 * f.limit[ui] * u(rng);
+    }
+    // The driver's reference near the drift command: within reach of it in ~28 % of the samples.
+    JointArray v{}, v_full{}, v_drift{}, v_ref{};
+    const PathResult rz = zero.map_zero(q, v_drift);
+    for (std::size_t i = 0; i < 7; ++i) v_ref[i] = v_drift[i] + 1.2 * f.step[i] * u(rng);
+    aware.sync_reference(v_ref);
+    const PathResult r = aware.map_tangent(q, a, v);
+    const PathResult rf = plain.map_tangent(q, a, v_full);
+    ASSERT_EQ(r.outcome, rf.outcome);
+    for (std::size_t i = 0; i < 7; ++i) {
+      ASSERT_TRUE(std::isfinite(v[i]));
+      ASSERT_LE(std::abs(v[i]), f.limit[i]);
+    }
+    if (r.outcome != PathOutcome::mapped || rz.outcome != PathOutcome::mapped) {
+      ++skipped;
+      continue;
+    }
+    ++samples;
+    // The drift part from the same step equals a separate zero-action solve.
+    for (int i = 0; i < 7; ++i)
+      worst_drift_error = std::max(worst_drift_error, std::abs(aware.drift_command()[i] - v_drift[static_cast<std::size_t>(i)]));
+    const double s = r.acceleration_scale;
+    ASSERT_GE(s, 0.0);
+    ASSERT_LE(s, 1.0);
+    if (s < 1.0) ++scaled;
+    if (r.drift_unreachable) ++unreachable;
+    // The command is u_drift + s (u_full - u_drift) (before the final clamp, which is inactive
+    // unless u_full was clamped too).
+    bool clamped = false;
+    for (std::size_t i = 0; i < 7; ++i) clamped = clamped || std::abs(v_full[i]) >= f.limit[i];
+    if (!clamped) {
+      for (std::size_t i = 0; i < 7; ++i)
+        worst_param_error = std::max(worst_param_error, std::abs(v[i] - (v_drift[i] + s * (v_full[i] - v_drift[i]))));
+    }
+    if (r.drift_unreachable) {
+      EXPECT_EQ(s, 0.0) << k;
+      continue;
+    }
+    if (clamped) continue;
+    // Reachable: every joint within a T of v_ref, and s the largest such (some joint sits on
+    // its reach when s < 1).
+    ++reachable;
+    double excess = -1e9;
+    for (std::size_t i = 0; i < 7; ++i) excess = std::max(excess, std::abs(v[i] - v_ref[i]) - f.step[i]);
+    worst_reach_excess = std::max(worst_reach_excess, excess);
+    if (s < 1.0) {
+      ++minimax;
+      EXPECT_NEAR(excess, 0.0, 1e-9) << k;
+    }
+  }
+  std::printf("%d random (q, a, v_ref): %d mapped (%d rank loss / invalid), %d scaled, %d with the drift out of reach "
+              "(s = 0); %d with the drift reachable and no clamp: largest |u - v_ref| - aT = %+.2e, %d of them with "
+              "s < 1 on a joint's reach; drift from the same step vs a zero-action solve %.2e; |u - (u_drift + s t)| %.2e\n",
+              n, samples, skipped, scaled, unreachable, reachable, worst_reach_excess, minimax, worst_drift_error,
+              worst_param_error);
+  EXPECT_GT(samples, n / 2);
+  EXPECT_GT(scaled, samples / 4);
+  EXPECT_GT(unreachable, samples / 10);
+  EXPECT_GT(reachable, samples / 10);
+  EXPECT_GT(minimax, samples / 20);
+  EXPECT_LT(worst_drift_error, 1e-9);
+  EXPECT_LT(worst_param_error, 1e-9);
+  EXPECT_LT(worst_reach_excess, 1e-9);
+}
+
+}  // namespace
+}  // namespace airhockey::safety
