@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "airhockey_constraints/airhockey_constraints.hpp"
 #include "hitting_task/hitting_env.hpp"
 #include "sac/agent.hpp"
 
@@ -141,12 +142,13 @@ const char* kMetricsHeader =
     "updates,alpha,critic_loss,actor_loss,entropy,train_success_rate,train_mean_return,wall_s";
 const char* kEvalHeader =
     "evaluation,env_steps,episodes,success_rate,mean_return,mean_steps,mean_puck_speed_midline,"
-    "max_constraint,violation_episodes,atacom_not_ok,wall_s";
+    "max_constraint,max_constraint_row,violation_episodes,atacom_not_ok,wall_s";
 constexpr std::size_t kMetricsColumns = 26;
-constexpr std::size_t kEvalColumns = 11;
+constexpr std::size_t kEvalColumns = 12;
 
 struct EvalSummary {
   double success_rate = 0, mean_return = 0, mean_steps = 0, mean_speed = -1, max_constraint = -1e9;
+  int max_constraint_row = -1;  ///< the constraint row of max_constraint (airhockey_constraints::row_name)
   int violation_episodes = 0, atacom_not_ok = 0;
 };
 
@@ -175,7 +177,10 @@ EvalSummary evaluate(sac::Agent& agent, HittingEnv& env, const PretrainConfig& c
       ++crossed;
       speed += st.puck_speed_at_midline;
     }
-    s.max_constraint = std::max(s.max_constraint, st.max_constraint);
+    if (st.max_constraint > s.max_constraint) {
+      s.max_constraint = st.max_constraint;
+      s.max_constraint_row = st.max_constraint_row;
+    }
     s.violation_episodes += st.violation_events > 0 ? 1 : 0;
     s.atacom_not_ok += st.atacom_not_ok;
   }
@@ -310,9 +315,13 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
     std::vector<std::string> lines = read_complete_lines(eval_path);
     std::string text = std::string(kEvalHeader) + "\n";
     for (std::size_t i = 1; i < lines.size(); ++i) {
-      const auto f = split_csv(lines[i]);
+      auto f = split_csv(lines[i]);
+      // Rows of runs started before max_constraint_row existed: the row is unknown (-1).
+      if (f.size() == kEvalColumns - 1) f.insert(f.begin() + 8, "-1");
       if (f.size() != kEvalColumns || std::stoi(f[0]) != evals_done) break;
-      text += lines[i] + "\n";
+      std::string row;
+      for (std::size_t k = 0; k < f.size(); ++k) row += (k ? "," : "") + f[k];
+      text += row + "\n";
       ++evals_done;
       last_eval_success = std::stod(f[3]);
     }
@@ -347,7 +356,8 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
     std::ostringstream row;
     row << evals_done << ',' << env_steps << ',' << episode << ',' << fmt(s.success_rate) << ','
         << fmt(s.mean_return) << ',' << fmt(s.mean_steps) << ',' << fmt(s.mean_speed) << ','
-        << fmt(s.max_constraint) << ',' << s.violation_episodes << ',' << s.atacom_not_ok << ',' << fmt(wall);
+        << fmt(s.max_constraint) << ',' << s.max_constraint_row << ',' << s.violation_episodes << ','
+        << s.atacom_not_ok << ',' << fmt(wall);
     evals.append(row.str());
     ++evals_done;
     last_eval_success = s.success_rate;
@@ -355,7 +365,9 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
     if (cfg.plot) write_plot(dir.string(), cfg.success_window, log);
     log << (options.progress ? "\n" : "") << "pretrain: evaluation " << evals_done - 1 << " at " << env_steps
         << " steps: success " << fmt(s.success_rate, 3) << ", return " << fmt(s.mean_return, 4)
-        << ", max constraint " << fmt(s.max_constraint, 3) << " (" << fmt(seconds_since(t0), 3) << " s)\n";
+        << ", max constraint " << fmt(s.max_constraint, 3)
+        << (s.max_constraint_row >= 0 ? " (" + airhockey_constraints::row_name(s.max_constraint_row) + ")" : "")
+        << ", " << s.violation_episodes << " episodes with a violation (" << fmt(seconds_since(t0), 3) << " s)\n";
   };
 
   const bool tty = options.progress && ::isatty(STDERR_FILENO);
