@@ -13,3 +13,15 @@ if(TARGET airhockey_launcher)
   target_compile_definitions(safety_latency_bench PRIVATE AIRHOCKEY_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# A policy (exported by airhockey-pretrain) or a scripted action under the action path: the largest
+# constraint values per row and the split of their change per period (plan / lag / tracking /
+# curvature).
+if(TARGET airhockey_hitting_task AND TARGET airhockey_sac)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+  find_package(CLI11 REQUIRED)
+  add_executable(policy_constraint_probe ${CMAKE_SOURCE_DIR}/bench/safety/policy_constraint_probe.cpp)
+  target_link_libraries(policy_constraint_probe PRIVATE airhockey::hitting_task airhockey::sac
+    airhockey::airhockey_constraints airhockey::atacom CLI11::CLI11 Eigen3::Eigen airhockey_warnings)
+  target_compile_definitions(policy_constraint_probe PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

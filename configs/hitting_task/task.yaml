@@ -7,6 +7,7 @@ horizon: 500                     # control steps at 50 Hz (10 s, as in the chall
 action_filter_ratio: 0.3         # r_u (Table V)
 action_scale: 1.0                # action in [-1, 1] x this x the velocity limits -> ATACOM's action [rad/s]
 acceleration_aware: true         # the safety service's action path: tangential part scaled so the driver can reach the command (docs/safety.md)
+drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (keep the two equal)
 start:                           # puck starts uniformly here (the robot's half of the table)
   x_min: -0.7
   x_max: -0.2

@@ -18,6 +18,10 @@ nominal_model:
   acceleration_aware: true
   acceleration_per_velocity: 9.5   # the driver's reference acceleration: 0.95 x 10 x the velocity limit [1/s]
   reference_velocity_scale: 0.95   # the driver's reference velocity: 0.95 x the velocity limit
+  # The command stays within this x the driver's per-period reach of the drift/contraction
+  # command, so the arm can always switch to it next period. 1: safest (persistent pushes 0.3 mm
+  # over a bound, mallet up to ~0.7 m/s); 2: no cap (1.3 mm, ~1.1 m/s). docs/safety.md.
+  drift_reach_factor: 1.0
 
 guards:
   action_timeout_s: 0.03           # no action for 1.5 periods of joint-state time: late

@@ -96,6 +96,7 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   safety::ActionPathConfig pc;
   pc.filter_ratio = config_.action_filter_ratio;
   pc.acceleration_aware = config_.acceleration_aware;
+  pc.drift_reach_factor = config_.drift_reach_factor;
   const robot_driver::DriverConfig& d = sim_->config().driver;
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];

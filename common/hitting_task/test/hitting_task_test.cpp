@@ -307,6 +307,19 @@ TEST(HittingEnv, AtacomKeepsThe21ConstraintsUnderRandomActions) {
   EXPECT_LT(worst, 5e-3);  // see docs/sac.md: the 50 Hz hold and the tracking error
 }
 
+// Pre-training must run the action path the safety service runs: the repository's task config
+// and safety config agree on the action path's settings.
+TEST(TaskConfig, RepositoryActionPathMatchesTheSafetyService) {
+  const ht::HittingTaskConfig c = repo_config();
+  const YAML::Node safety =
+      airhockey::config::parse_yaml_file(ht::default_config_dir() + "/../safety/safety.yaml");
+  ASSERT_TRUE(safety["nominal_model"]["acceleration_aware"]);
+  ASSERT_TRUE(safety["nominal_model"]["drift_reach_factor"]);
+  EXPECT_EQ(c.acceleration_aware, safety["nominal_model"]["acceleration_aware"].as<bool>());
+  EXPECT_EQ(c.drift_reach_factor, safety["nominal_model"]["drift_reach_factor"].as<double>());
+  EXPECT_EQ(c.action_filter_ratio, safety["action_filter_ratio"].as<double>());
+}
+
 TEST(TaskConfig, RepositoryFileLoadsAndErrorsNameTheKey) {
   const ht::HittingTaskConfig c = repo_config();
   EXPECT_EQ(c.horizon, 500);

@@ -16,6 +16,9 @@ std::int64_t now_ns() {
 bool lost_rank(atacom::StepStatus s) {
   return s == atacom::StepStatus::rank_deficient || s == atacom::StepStatus::infeasible;
 }
+// Damping of map_velocity's least-squares solve (B_top is dimensionless, O(1) entries): small,
+// so that leaving an active bound (a weak direction of B_top) is still possible.
+constexpr double kHomingDamping = 1e-3;
 bool unusable(atacom::StepStatus s) {
   return s == atacom::StepStatus::invalid_input || s == atacom::StepStatus::dimension_mismatch;
 }
@@ -35,6 +38,8 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
         (!(config_.reference_step[u] > 0.0) || !(config_.reference_velocity_limit[u] > 0.0)))
       throw std::invalid_argument("safety::ActionPath: reference_step and reference_velocity_limit must be positive");
   }
+  if (!(config_.drift_reach_factor >= 1.0) || !std::isfinite(config_.drift_reach_factor))
+    throw std::invalid_argument("safety::ActionPath: drift_reach_factor must be at least 1");
   a_ = Eigen::VectorXd::Zero(kNumJoints);
   zero_ = Eigen::VectorXd::Zero(kNumJoints);
   u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -106,9 +111,18 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
   double s = 1.0;
   if (config_.acceleration_aware && has_tangent) s = reachable_scale(out.drift_unreachable);
   out.acceleration_scale = s;
+  // u_drift out of reach: brake along the straight line from v_ref towards it, by the largest
+  // fraction every joint can reach this period. Sending u_drift itself would let the driver cut
+  // each joint's change separately, which turns the braking velocity out of the tangent space
+  // (a learned policy drove the mallet 5 mm past its bounds that way); v_ref and u_drift both
+  // satisfy the linearised constraints, so every point between them does.
+  double brake = 1.0;
+  if (out.drift_unreachable) brake = brake_fraction();
+  out.brake_fraction = brake;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    const double v = u_drift_[i] + s * (u_safe_[i] - u_drift_[i]);
+    const double v = out.drift_unreachable ? v_ref_[u] + brake * (u_drift_[i] - v_ref_[u])
+                                           : u_drift_[i] + s * (u_safe_[i] - u_drift_[i]);
     if (!std::isfinite(v)) {
       velocity.fill(0.0);
       out.outcome = PathOutcome::invalid;
@@ -129,19 +143,36 @@ double ActionPath::reachable_scale(bool& drift_unreachable) const {
     const double t = u_safe_[i] - u_drift_[i];
     const double lim = config_.reference_step[u];
     if (std::abs(d0) >= lim) {
-      // The drift/contraction part alone is out of reach: no tangential part at all (the driver
-      // brakes towards u_drift at its acceleration limit). This also caps the speed the
-      // tangential part can build up near a_max T around u_drift, which keeps the stopping
-      // distance, and so the overshoot of a bound, small.
+      // The drift/contraction part alone is out of reach: no tangential part at all (run()
+      // brakes towards u_drift).
       s = 0.0;
       drift_unreachable = true;
-    } else if (std::abs(d0 + t) > lim) {
-      // The largest s with |d0 + s t| <= lim.
+      continue;
+    }
+    // Within reach of the driver this period: |d0 + s t| <= lim.
+    if (std::abs(d0 + t) > lim) {
       const double bound = t > 0.0 ? (lim - d0) / t : (-lim - d0) / t;
       s = std::min(s, std::clamp(bound, 0.0, 1.0));
     }
+    // And u_drift within reach of the command next period: |s t| <= c lim. The arm can then always
+    // switch to the drift/contraction command in one period, so its stopping distance, and the
+    // overshoot of a bound, stay small; and a command at the edge of its reach is not followed by
+    // a period in which u_drift is out of reach (which made the command alternate between full
+    // reach and braking, period after period).
+    const double cap = config_.drift_reach_factor * lim;
+    if (std::abs(t) > cap) s = std::min(s, cap / std::abs(t));
   }
   return s;
+}
+
+double ActionPath::brake_fraction() const {
+  double f = 1.0;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double d = std::abs(u_drift_[i] - v_ref_[u]);
+    if (d > config_.reference_step[u]) f = std::min(f, config_.reference_step[u] / d);
+  }
+  return f;
 }
 
 PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
@@ -153,12 +184,19 @@ PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, 
   const auto b_top = atacom_->tangent_basis().topRows(kNumJoints).leftCols(kNumJoints);
   Eigen::Matrix<double, kNumJoints, 1> rhs;
   for (int i = 0; i < kNumJoints; ++i) rhs[i] = desired[static_cast<std::size_t>(i)] - u_drift_[i];
-  qr_.compute(b_top);
-  const Eigen::Matrix<double, kNumJoints, 1> act = qr_.solve(rhs);
-  for (int i = 0; i < kNumJoints; ++i) {
-    const double lim = action_limit[static_cast<std::size_t>(i)];
-    a_[i] = std::isfinite(act[i]) ? std::clamp(act[i], -lim, lim) : 0.0;
-  }
+  // Damped least squares: near an active bound B_top loses a direction; the damping keeps the
+  // solve finite there.
+  const Eigen::Matrix<double, kNumJoints, kNumJoints> normal =
+      b_top.transpose() * b_top +
+      kHomingDamping * kHomingDamping * Eigen::Matrix<double, kNumJoints, kNumJoints>::Identity();
+  ldlt_.compute(normal);
+  const Eigen::Matrix<double, kNumJoints, 1> act = ldlt_.solve(b_top.transpose() * rhs);
+  // Scaled as a whole into the action limits, so that B_top a keeps the desired direction
+  // (clamping each component separately turns it).
+  double over = 1.0;
+  for (int i = 0; i < kNumJoints; ++i)
+    if (std::isfinite(act[i])) over = std::max(over, std::abs(act[i]) / action_limit[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < kNumJoints; ++i) a_[i] = std::isfinite(act[i]) ? act[i] / over : 0.0;
   const std::int64_t first_ns = r.atacom_ns;
   r = run(q, a_, velocity);
   r.atacom_ns += first_ns;

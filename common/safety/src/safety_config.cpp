@@ -55,6 +55,7 @@ void read_config(config::Node& n, NominalModelConfig& c) {
       .optional("acceleration_aware", c.acceleration_aware)
       .optional("acceleration_per_velocity", c.acceleration_per_velocity, config::Range{0.1, 1000.0})
       .optional("reference_velocity_scale", c.reference_velocity_scale, config::Range{0.1, 1.0})
+      .optional("drift_reach_factor", c.drift_reach_factor, config::Range{1.0, 2.0})
       .optional("lambda", a.lambda, config::Range{1e-3, 1e3})
       .optional("slack_tolerance", a.slack_tolerance, config::Range{1e-12, 1.0})
       .optional("drift_clipping", a.drift_clipping)

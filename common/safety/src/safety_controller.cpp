@@ -74,6 +74,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
     pc.filter_ratio = config_.action_filter_ratio;
     pc.velocity_limit = true_limit_;
     pc.acceleration_aware = config_.nominal.acceleration_aware;
+    pc.drift_reach_factor = config_.nominal.drift_reach_factor;
     for (int i = 0; i < kNumJoints; ++i) {
       const auto u = static_cast<std::size_t>(i);
       pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;

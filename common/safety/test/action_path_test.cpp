@@ -3,6 +3,7 @@
 // driver reference model, each checked against an independent computation over random inputs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -84,7 +85,8 @@ TEST(ActionPath, ReferenceModelFollowsTheDriversLimits) {
 
 // The scaled command against an independent computation: u_full from a path without the scaling,
 // u_drift from a separate zero-action step; u must be u_drift + s (u_full - u_drift) with the
-// largest s in [0, 1] that keeps every joint within one period's reach of v_ref.
+// largest s in [0, 1] that keeps every joint within one period's reach of v_ref and of u_drift,
+// or, with u_drift out of reach of v_ref, v_ref + f (u_drift - v_ref) with the largest reachable f.
 TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
   Fixture f;
   ActionPath aware = f.make(true), plain = f.make(false), zero = f.make(false);
@@ -93,7 +95,7 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Eigen::VectorXd q(7), a(7);
   int samples = 0, scaled = 0, unreachable = 0, skipped = 0, reachable = 0, minimax = 0;
-  double worst_drift_error = 0.0, worst_reach_excess = -1e9, worst_param_error = 0.0;
+  double worst_drift_error = 0.0, worst_reach_excess = -1e9, worst_param_error = 0.0, worst_brake_error = 0.0;
   const int n = 20000;
   for (int k = 0; k < n; ++k) {
     for (int i = 0; i < 7; ++i) {
@@ -104,7 +106,9 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
     // The driver's reference near the drift command: within reach of it in ~28 % of the samples.
     JointArray v{}, v_full{}, v_drift{}, v_ref{};
     const PathResult rz = zero.map_zero(q, v_drift);
-    for (std::size_t i = 0; i < 7; ++i) v_ref[i] = v_drift[i] + 1.2 * f.step[i] * u(rng);
+    // (A driver's reference never exceeds its own velocity limit.)
+    for (std::size_t i = 0; i < 7; ++i)
+      v_ref[i] = std::clamp(v_drift[i] + 1.2 * f.step[i] * u(rng), -f.ref_limit[i], f.ref_limit[i]);
     aware.sync_reference(v_ref);
     const PathResult r = aware.map_tangent(q, a, v);
     const PathResult rf = plain.map_tangent(q, a, v_full);
@@ -125,25 +129,37 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
     ASSERT_GE(s, 0.0);
     ASSERT_LE(s, 1.0);
     if (s < 1.0) ++scaled;
-    if (r.drift_unreachable) ++unreachable;
-    // The command is u_drift + s (u_full - u_drift) (before the final clamp, which is inactive
-    // unless u_full was clamped too).
     bool clamped = false;
     for (std::size_t i = 0; i < 7; ++i) clamped = clamped || std::abs(v_full[i]) >= f.limit[i];
-    if (!clamped) {
-      for (std::size_t i = 0; i < 7; ++i)
-        worst_param_error = std::max(worst_param_error, std::abs(v[i] - (v_drift[i] + s * (v_full[i] - v_drift[i]))));
-    }
     if (r.drift_unreachable) {
+      // No tangential part; the command brakes along the line from v_ref to u_drift, by the
+      // largest fraction that every joint reaches (one joint on its reach).
+      ++unreachable;
       EXPECT_EQ(s, 0.0) << k;
+      ASSERT_GT(r.brake_fraction, 0.0);
+      ASSERT_LT(r.brake_fraction, 1.0);
+      double excess = -1e9;
+      for (std::size_t i = 0; i < 7; ++i) {
+        worst_brake_error = std::max(
+            worst_brake_error, std::abs(v[i] - (v_ref[i] + r.brake_fraction * (v_drift[i] - v_ref[i]))));
+        excess = std::max(excess, std::abs(v[i] - v_ref[i]) - f.step[i]);
+      }
+      worst_reach_excess = std::max(worst_reach_excess, excess);
+      EXPECT_NEAR(excess, 0.0, 1e-9) << k;
       continue;
     }
+    EXPECT_EQ(r.brake_fraction, 1.0);
     if (clamped) continue;
-    // Reachable: every joint within a T of v_ref, and s the largest such (some joint sits on
-    // its reach when s < 1).
+    // Reachable: u = u_drift + s (u_full - u_drift), every joint within a T of v_ref (reached
+    // this period) and of u_drift (u_drift reachable next period), and s the largest such (some
+    // joint sits on one of the two when s < 1).
     ++reachable;
     double excess = -1e9;
-    for (std::size_t i = 0; i < 7; ++i) excess = std::max(excess, std::abs(v[i] - v_ref[i]) - f.step[i]);
+    for (std::size_t i = 0; i < 7; ++i) {
+      worst_param_error = std::max(worst_param_error, std::abs(v[i] - (v_drift[i] + s * (v_full[i] - v_drift[i]))));
+      excess = std::max(excess, std::abs(v[i] - v_ref[i]) - f.step[i]);
+      excess = std::max(excess, std::abs(v[i] - v_drift[i]) - f.step[i]);
+    }
     worst_reach_excess = std::max(worst_reach_excess, excess);
     if (s < 1.0) {
       ++minimax;
@@ -151,10 +167,11 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
     }
   }
   std::printf("%d random (q, a, v_ref): %d mapped (%d rank loss / invalid), %d scaled, %d with the drift out of reach "
-              "(s = 0); %d with the drift reachable and no clamp: largest |u - v_ref| - aT = %+.2e, %d of them with "
-              "s < 1 on a joint's reach; drift from the same step vs a zero-action solve %.2e; |u - (u_drift + s t)| %.2e\n",
-              n, samples, skipped, scaled, unreachable, reachable, worst_reach_excess, minimax, worst_drift_error,
-              worst_param_error);
+              "(braking: |u - (v_ref + f (u_drift - v_ref))| %.2e); %d with the drift reachable and no clamp, %d of "
+              "them with s < 1; largest reach excess (|u - v_ref| and |u - u_drift| against aT) %+.2e; drift from the "
+              "same step vs a zero-action solve %.2e; |u - (u_drift + s t)| %.2e\n",
+              n, samples, skipped, scaled, unreachable, worst_brake_error, reachable, minimax, worst_reach_excess,
+              worst_drift_error, worst_param_error);
   EXPECT_GT(samples, n / 2);
   EXPECT_GT(scaled, samples / 4);
   EXPECT_GT(unreachable, samples / 10);
@@ -162,6 +179,7 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
   EXPECT_GT(minimax, samples / 20);
   EXPECT_LT(worst_drift_error, 1e-9);
   EXPECT_LT(worst_param_error, 1e-9);
+  EXPECT_LT(worst_brake_error, 1e-9);
   EXPECT_LT(worst_reach_excess, 1e-9);
 }
 

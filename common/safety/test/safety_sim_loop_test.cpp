@@ -3,7 +3,10 @@
 // DDS closed-loop test: same controller code, no transport.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "sim_loop.hpp"
 
@@ -19,12 +22,14 @@ physics::SimulationConfig sim_config(const std::string& profile) {
 // Uniformly random actions (every component uniform in +-its velocity limit, new each step),
 // nominal profile, exact velocity model. Such actions ask for about 3 x the driver's acceleration
 // limit; the acceleration-aware action path (safety/action_path.hpp) scales the tangential part
-// into what the driver can reach. Before it, the mallet overshot its height band by up to
-// 1.16 cm in process (1.37 cm over DDS) and the stated tolerance was the 2 cm fault threshold;
-// with it the largest value was 1.4 mm (20 episodes) and the tolerance is now 5 mm (3.5 x that
-// margin for the seeds and the DDS loop, docs/safety.md). A violation is a value above the
-// service's violation tolerance (1e-4).
-constexpr double kTolerance = 0.005;  // [rad or m]
+// into what the driver can reach and keeps the command within one period of the contraction
+// command. History of the largest value in process: 1.16 cm without the scaling (1.37 cm over
+// DDS), 1.4-3.5 mm with the first version of it, 0.3-0.7 mm since the braking command follows a
+// straight line in velocity space and the speed stays within a T of the drift command. The
+// stated tolerance of the in-process loops is 2 mm (about 3 x the worst value measured; the
+// older path reached 4.3 mm under persistent pushes), the DDS loop's 5 mm (docs/safety.md). A
+// violation is a value above the service's violation tolerance (1e-4).
+constexpr double kTolerance = 0.002;  // [rad or m]
 constexpr double kViolation = 1e-4;   // guards.violation_tolerance
 
 TEST(SafetySimLoop, RandomActionsExactModelStaySafe) {
@@ -80,6 +85,65 @@ TEST(SafetySimLoop, HomingFromRandomReachablePoses) {
   }
   std::printf("homing: %d of %d random poses reached home, slowest %d periods (%.1f s), largest true constraint %+.3e\n",
               reached, poses, worst_periods, worst_periods * 0.02, largest);
+}
+
+// Policies that push persistently, as a learned one does, instead of averaging out as uniform
+// noise does: (1) one full-magnitude action held for the whole episode, which drives the arm into
+// a bound and keeps pushing; (2) two full-magnitude actions alternating every period, the pattern
+// a pre-trained policy settled into (it took the mallet 5.3 mm out of its band when the braking
+// command was the drift command itself, cut joint by joint by the driver); (3) a full action
+// whose sign flips every 2-25 periods (bang-bang into and out of bounds). The same 5 mm
+// tolerance as the random-action loop.
+TEST(SafetySimLoop, PersistentPushingPoliciesStaySafe) {
+  testing::SimLoop loop(sim_config("nominal"), default_config(), 29);
+  const int per_kind = 25, steps = 500;
+  const char* kinds[] = {"held", "alternating", "bang-bang"};
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> flip(2, 25);
+  double overall = -1e9;
+  for (int kind = 0; kind < 3; ++kind) {
+    int above_violation = 0, faults = 0, row = -1;
+    double largest = -1e9;
+    for (int e = 0; e < per_kind; ++e) {
+      // Full-magnitude actions: the largest component at +-1.
+      auto full = [&]() {
+        std::vector<double> a(7);
+        double m = 0.0;
+        for (double& x : a) {
+          x = u(loop.rng());
+          m = std::max(m, std::abs(x));
+        }
+        for (double& x : a) x /= m;
+        return a;
+      };
+      const std::vector<double> a0 = full(), a1 = full();
+      const int period = flip(loop.rng());
+      const auto r = loop.scripted_episode(loop.random_start(), steps, kTolerance, [&](int s, std::vector<double>& a) {
+        switch (kind) {
+          case 0: a = a0; break;
+          case 1: a = s % 2 == 0 ? a0 : a1; break;
+          default:
+            a = a0;
+            if ((s / period) % 2 == 1)
+              for (double& x : a) x = -x;
+        }
+      });
+      if (r.max_true_constraint > kViolation) ++above_violation;
+      if (r.fault) ++faults;
+      if (r.max_true_constraint > largest) {
+        largest = r.max_true_constraint;
+        row = r.max_row;
+      }
+      EXPECT_LT(r.max_true_constraint, kTolerance) << kinds[kind] << " episode " << e;
+      EXPECT_FALSE(r.fault) << kinds[kind] << " episode " << e;
+    }
+    std::printf("%s pushes, %d episodes x %d steps: largest true constraint %+.3e (%s), %d episodes above %.0e, "
+                "faults %d\n",
+                kinds[kind], per_kind, steps, largest, row >= 0 ? airhockey_constraints::row_name(row).c_str() : "-",
+                above_violation, kViolation, faults);
+    overall = std::max(overall, largest);
+  }
+  EXPECT_LT(overall, kTolerance);
 }
 
 // Homing from the poses random episodes leave (the arm may still be moving): the DDS campaign's

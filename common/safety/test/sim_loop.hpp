@@ -90,16 +90,26 @@ class SimLoop {
   /// An episode of `steps` control steps of uniformly random actions (each component uniform in
   /// +-action_scale x the nominal velocity limit), from joint pose q0.
   EpisodeResult random_episode(const physics::JointArray& q0, int steps, double tolerance, double action_scale = 1.0) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    return scripted_episode(q0, steps, tolerance, [&](int, std::vector<double>& a) {
+      for (double& x : a) x = action_scale * u(rng_);
+    });
+  }
+
+  /// An episode whose action at step s (0-based) is policy(s, a): a[i] in [-1, 1] x the nominal
+  /// velocity limit of joint i (the learner's units before the safety service's scaling).
+  EpisodeResult scripted_episode(const physics::JointArray& q0, int steps, double tolerance,
+                                 const std::function<void(int, std::vector<double>&)>& policy) {
     // The clock keeps running (the controller rejects joint states older than the newest).
     sim_.set_robot_state(q0);
     EpisodeResult r;
     run_period(r, tolerance);  // joint states of the start pose
     safety_.on_episode_control(EpisodeCommand::start, ++episode_);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
     std::vector<double> a(7);
     for (int s = 0; s < steps; ++s) {
+      policy(s, a);
       const auto& lim = safety_.nominal_velocity_limit();
-      for (int i = 0; i < 7; ++i) a[static_cast<std::size_t>(i)] = action_scale * lim[static_cast<std::size_t>(i)] * u(rng_);
+      for (int i = 0; i < 7; ++i) a[static_cast<std::size_t>(i)] *= lim[static_cast<std::size_t>(i)];
       ActionInput in;
       in.stamp_ns = sim_.joint_state().stamp_ns;
       in.episode_id = episode_;
@@ -116,6 +126,8 @@ class SimLoop {
     if (r.fault) safety_.on_episode_control(EpisodeCommand::clear_fault, 0);
     return r;
   }
+
+  std::mt19937_64& rng() { return rng_; }
 
   /// Homing from q0: returns the number of control periods until the controller reports idle
   /// (home), or -1 after max_periods.

@@ -54,6 +54,9 @@ struct HittingTaskConfig {
   /// velocity model ATACOM plans with and the mallet leaves its bounds by centimetres under
   /// saturating actions (docs/safety.md).
   bool acceleration_aware = true;
+  /// safety::ActionPathConfig::drift_reach_factor, the safety service's
+  /// nominal_model.drift_reach_factor: 1 keeps the contraction command one period away.
+  double drift_reach_factor = 1.0;
   StartRegion start;
   RewardConfig reward;
   /// A constraint value above this is a violation [rad or m] (the safety service's default).

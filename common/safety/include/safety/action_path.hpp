@@ -13,14 +13,22 @@
 //   4. reachable    ("acceleration aware") the driver moves its reference velocity v_ref by at
 //                   most a_max T per control period, while ATACOM's model (q' = u) assumes the
 //                   command is reached at once. The tangential part is scaled:
-//                     u = u_drift + s (u_s - u_drift),  s in [0, 1] the largest with
-//                     |u_i - v_ref,i| <= a_max,i T for every joint,
-//                   so u stays in the tangent space and the drift/contraction part is kept whole;
-//                   s = 0 when u_drift itself is out of reach of some joint (the driver then
-//                   brakes towards u_drift). A side effect that matters for safety: the speed
-//                   stays near a_max T around u_drift, so the arm can always stop within about a
-//                   period. (Tried: keeping the s that minimises the excess instead of 0 lets the
-//                   arm build up speed and the mallet overshot by 9.5 mm instead of 1.4 mm.)
+//                     u = u_drift + s (u_s - u_drift),  s in [0, 1] the largest with, every joint,
+//                     |u_i - v_ref,i| <= a_max,i T      (the driver reaches u this period) and
+//                     |u_i - u_drift,i| <= c a_max,i T  (it can reach u_drift from u next period;
+//                                                        c = drift_reach_factor, 1 by default),
+//                   so u stays in the tangent space and the drift/contraction part is kept whole.
+//                   The second condition keeps the arm within one period of the contraction
+//                   command: its stopping distance, and so the overshoot of a bound, stay small
+//                   (the cost: the speed relative to u_drift is capped at a_max T, about 0.19 of
+//                   the velocity limits). When u_drift itself is out of reach (it moved by more
+//                   than a_max T since the last period), no tangential part, and the command
+//                   brakes along the straight line in velocity space:
+//                     u = v_ref + f (u_drift - v_ref),  f in (0, 1] the largest reachable,
+//                   so the driver's velocity stays a convex combination of two commands that
+//                   satisfy the linearised constraints. Sending u_drift itself, the driver cut
+//                   each joint's change separately and turned the braking velocity towards a
+//                   bound: a learned policy's pushes took the mallet 5.3 mm out that way.
 //                   Without step 4 uniformly random actions ask for ~3 x the driver's
 //                   acceleration and the mallet leaves its height band by up to 1.4 cm.
 //   5. clamp        every joint to the TRUE velocity limit; a non-finite result -> zero velocity.
@@ -39,7 +47,7 @@
 #include <memory>
 
 #include <Eigen/Core>
-#include <Eigen/QR>
+#include <Eigen/Cholesky>
 
 #include "atacom/controller.hpp"
 #include "observation/observation.hpp"
@@ -53,6 +61,10 @@ struct ActionPathConfig {
   bool acceleration_aware = true;     ///< step 4 on / off
   JointArray reference_step{};        ///< a_max,i T: the driver reference's largest change per period [rad/s]
   JointArray reference_velocity_limit{};  ///< the driver clamps its reference to this [rad/s]
+  /// Step 4's second condition: |u_i - u_drift,i| <= this x a_max,i T. 1: the contraction
+  /// command is always one period away (the safe default); 2 and above: no cap beyond the reach
+  /// of this period (faster arm, about 4 x the overshoot under persistent pushes, docs/safety.md).
+  double drift_reach_factor = 1.0;
 };
 
 enum class PathOutcome {
@@ -69,6 +81,9 @@ struct PathResult {
   int rank = 0;
   double acceleration_scale = 1.0;  ///< s of step 4 (1: the tangential part was reachable)
   bool drift_unreachable = false;   ///< u_drift alone was beyond a_max T of v_ref for some joint
+  /// With drift_unreachable: the fraction f of the way from v_ref to u_drift that was commanded
+  /// (v_ref + f (u_drift - v_ref), every joint within a_max T); 1 otherwise.
+  double brake_fraction = 1.0;
   std::int64_t atacom_ns = 0;       ///< monotonic time of the ATACOM step(s)
 };
 
@@ -88,7 +103,8 @@ class ActionPath {
   /// Steps 2-5 with the zero action: the zero-tangent command (the filter is left alone).
   PathResult map_zero(const Eigen::Ref<const Eigen::VectorXd>& q, JointArray& velocity);
   /// Steps 2-5 for the tangent action whose joint part comes closest to a desired joint velocity
-  /// (B_top a = desired - u_drift, each |a_i| clamped to action_limit_i): homing.
+  /// (B_top a = desired - u_drift in damped least squares, each |a_i| clamped to
+  /// action_limit_i): homing.
   PathResult map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                           const JointArray& action_limit, JointArray& velocity);
   /// The driver received command v (whatever produced it): advance the reference model.
@@ -110,13 +126,15 @@ class ActionPath {
                  JointArray& velocity);
   /// Step 4's s from u_safe_, u_drift_ and v_ref_.
   double reachable_scale(bool& drift_unreachable) const;
+  /// The largest f in [0, 1] with |f (u_drift - v_ref)_i| <= a_max,i T for every joint.
+  double brake_fraction() const;
 
   std::unique_ptr<atacom::AtacomController> atacom_;
   ActionPathConfig config_;
   observation::ActionFilter filter_;
   JointArray v_ref_{};
   Eigen::VectorXd a_, zero_, u_safe_, u_drift_;
-  Eigen::ColPivHouseholderQR<Eigen::Matrix<double, kNumJoints, kNumJoints>> qr_{kNumJoints, kNumJoints};
+  Eigen::LDLT<Eigen::Matrix<double, kNumJoints, kNumJoints>> ldlt_{kNumJoints};
 };
 
 }  // namespace airhockey::safety

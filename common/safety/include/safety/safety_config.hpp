@@ -38,6 +38,9 @@ struct NominalModelConfig {
   double acceleration_per_velocity = 9.5;
   /// The driver clamps its reference velocity to this fraction of the TRUE velocity limits.
   double reference_velocity_scale = 0.95;
+  /// The command stays within this x a_max T of the drift/contraction command (ActionPathConfig::
+  /// drift_reach_factor): 1 keeps the contraction one period away; 2 lifts the cap.
+  double drift_reach_factor = 1.0;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.
@@ -99,7 +102,7 @@ SafetyConfig default_config();
 // YAML keys: control_period_s, action_filter_ratio, nominal_model {constraints_file (relative to
 // the YAML file), velocity_limit_scale, lambda, slack, beta {joint, mallet_x, ...},
 // slack_tolerance, drift_clipping, rank_threshold, acceleration_aware,
-// acceleration_per_velocity, reference_velocity_scale}, guards {...}, homing {...}.
+// acceleration_per_velocity, reference_velocity_scale, drift_reach_factor}, guards {...}, homing {...}.
 void read_config(config::Node& node, GuardConfig& c);
 void read_config(config::Node& node, HomingConfig& c);
 void read_config(config::Node& node, NominalModelConfig& c);
