@@ -1,13 +1,14 @@
 // The closed loop through DDS: airhockey-simulator (lock-step, nominal profile, no camera),
 // airhockey-safety (exact velocity model) and airhockey-test-agent (uniformly random actions),
 // coordinated by airhockey-safety-client.
-//  - RandomActions: 200 episodes of 10 s. Asserts that no constraint value measured by the safety
-//    service on any joint state passed the stated tolerance, that no fault latched, and that every
-//    command was finite and within the velocity limits; prints the largest constraint value and
-//    the episode violation rate (violation: a value above 1e-4).
-//  - Homing (simulator in real time): 8 random episodes of 3 s, each followed by HOME from wherever
-//    it left the arm: every homing reaches home, none with a violation; prints how many and the
-//    largest value.
+//  - RandomActions: 200 episodes of 10 s, chained (each starts wherever the last left the arm,
+//    often at a bound). Asserts that no constraint value measured by the safety service on any
+//    joint state passed the stated tolerance, that no fault latched, and that every command was
+//    finite and within the velocity limits; prints the largest constraint value and the episode
+//    violation rate (violation: a value above 1e-4).
+//  - Homing (simulator in lock-step, and in real time): 8 random episodes of 3 s, each followed
+//    by HOME from wherever it left the arm: every homing reaches home, none with a violation;
+//    prints how many and the largest value.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -24,7 +25,9 @@ using testing::result_value;
 // Uniformly random actions ask for ~3 x the driver's acceleration limit. Before the
 // acceleration-aware action path (safety/action_path.hpp) the mallet overshot its 4 cm height band
 // by up to 1.37 cm here (episode violation rate 0.86) and the tolerance was the 2 cm fault
-// threshold; with it, the tolerance is 5 mm (docs/safety.md has the measured figures).
+// threshold; with it, 1.5-3.2 mm and a tolerance of 5 mm; with the straight-line braking and the
+// reach cap around the drift command, 0.6-0.9 mm. The tolerance stays 5 mm here (the DDS loop's
+// timing varies with the machine's load); the in-process loops state 2 mm (docs/safety.md).
 constexpr double kTolerance = 0.005;  // [rad or m]
 constexpr double kViolation = 1e-4;   // the service's guards.violation_tolerance
 
@@ -96,14 +99,16 @@ TEST(SafetyClosedLoop, RandomActionsThroughDdsStayWithinTolerance) {
   std::filesystem::remove_all(l.dir);
 }
 
-// The simulator runs in real time here: in lock-step mode the safety service can answer one
-// period twice (a late-action fallback and then the late action itself), the simulator advances a
-// period per command, and its FIFO of commands then lags the clock by whole periods; at two
-// periods the driver finds every command older than its 40 ms command timeout and holds the arm
-// while the service keeps commanding (docs/safety.md, "Not done"). In process, homing after
-// random episodes is tested by safety_sim_loop_test (HomingAfterRandomEpisodes).
-TEST(SafetyClosedLoop, HomingFromWhereRandomEpisodesLeaveTheArm) {
-  Loop l = start_loop("real_time");
+// Homing after random episodes, with the simulator in lock-step and in real time. In lock-step
+// one extra command (at start-up, or an action decided on a joint state the service had not seen)
+// used to leave the simulator's command FIFO a period behind its clock for good; the driver then
+// found commands older than its 40 ms timeout and held the arm while the service kept commanding.
+// Now the service's periodic commands fall on the control grid, an action's command carries the
+// action's stamp, and the simulator drops a command decided a whole period before the state it
+// waits at (RunnerStats::lock_step_late). In process, homing after random episodes is tested by
+// safety_sim_loop_test (HomingAfterRandomEpisodes).
+void home_after_random_episodes(const std::string& clock) {
+  Loop l = start_loop(clock);
   std::string safety_out;
   const int homes = 8;
   const std::string out = run_campaign(
@@ -120,6 +125,9 @@ TEST(SafetyClosedLoop, HomingFromWhereRandomEpisodesLeaveTheArm) {
   EXPECT_EQ(safety_out.find("fault latched"), std::string::npos) << safety_out;
   std::filesystem::remove_all(l.dir);
 }
+
+TEST(SafetyClosedLoop, HomingFromWhereRandomEpisodesLeaveTheArmLockStep) { home_after_random_episodes("lock_step"); }
+TEST(SafetyClosedLoop, HomingFromWhereRandomEpisodesLeaveTheArmRealTime) { home_after_random_episodes("real_time"); }
 
 }  // namespace
 }  // namespace airhockey

@@ -203,6 +203,15 @@ PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, 
   return r;
 }
 
+void ActionPath::sync_reference(const JointArray& v) {
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double vmax = config_.reference_velocity_limit[u] > 0.0 ? config_.reference_velocity_limit[u]
+                                                                  : config_.velocity_limit[u];
+    v_ref_[u] = std::isfinite(v[u]) ? std::clamp(v[u], -vmax, vmax) : 0.0;
+  }
+}
+
 void ActionPath::commanded(const JointArray& v) {
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);

@@ -176,9 +176,11 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
   const auto& hard = config_.nominal.constraints.joint_position_limit;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    // Beyond the hard limits by more than 0.1 rad is physically impossible: a broken sample.
+    // Beyond the hard limits by more than 0.1 rad, or faster than 1.5 x the velocity limit, is
+    // physically impossible: a broken sample (the action path's driver model is synchronised to
+    // measured velocities).
     if (!std::isfinite(js.position[u]) || !std::isfinite(js.velocity[u]) ||
-        std::abs(js.position[u]) > hard[u] + 0.1) {
+        std::abs(js.position[u]) > hard[u] + 0.1 || std::abs(js.velocity[u]) > 1.5 * true_limit_[u]) {
       count(Guard::malformed_joint_state);
       return {};
     }
@@ -196,10 +198,25 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
   }
   measure_constraints();
 
+  // The joint state a waiting action was decided on.
+  if (pending_ && js_.stamp_ns >= pending_action_.stamp_ns) {
+    pending_ = false;
+    if (status_.mode == Mode::episode && pending_action_.episode_id == status_.episode_id)
+      return act(pending_action_, false, wall_ns);
+  }
+
   const std::int64_t since = js_.stamp_ns - last_command_stamp_;
+  // Periodic commands (idle hold, homing, fault stop, repeated late fallbacks) fall on the control
+  // grid of the joint clock (whole multiples of the period), as the agent's and the estimator's
+  // ticks do, so that a command sent off the grid (at an action or an episode control) does not
+  // shift the later ones. A lock-step simulator waits at a grid boundary for its command: one
+  // due later than the boundary would come only after its timeout, and then a period late.
+  std::int64_t grid = last_command_stamp_ / period_ns_;
+  if (last_command_stamp_ % period_ns_ < 0) --grid;  // floor for negative stamps
+  const bool tick = js_.stamp_ns >= (grid + 1) * period_ns_;
   switch (status_.mode) {
     case Mode::idle:
-      if (since >= period_ns_) return hold_command();
+      if (tick) return hold_command();
       break;
     case Mode::homing:
       if (js_.stamp_ns - homing_start_ns_ > to_ns(config_.homing.timeout_s)) {
@@ -209,13 +226,13 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
                     " s; q =" + q);
         return stop_command();
       }
-      if (since >= period_ns_) return homing_command();
+      if (tick) return homing_command();
       break;
     case Mode::fault:
-      if (since >= period_ns_) return stop_command();
+      if (tick) return stop_command();
       break;
     case Mode::episode:
-      if (since >= (late_ ? period_ns_ : action_timeout_ns_)) {
+      if (late_ ? tick : since >= action_timeout_ns_) {
         // No action in time: this period runs on drift compensation and contraction alone.
         count(Guard::late_action);
         late_ = true;
@@ -254,11 +271,29 @@ Command SafetyController::on_action(const ActionInput& a, std::int64_t wall_ns) 
   late_ = false;
   late_since_action_ = 0;
 
-  Command c;
   bool malformed = a.data == nullptr || static_cast<int>(a.size) != action_dim();
   for (std::size_t i = 0; !malformed && i < a.size; ++i)
     if (!std::isfinite(a.data[i]) || std::abs(a.data[i]) > action_limit_[std::min<std::size_t>(i, kNumJoints - 1)])
       malformed = true;
+  // Decided on a joint state that has not reached us yet (the learner's reader heard it first:
+  // in lock-step the simulator publishes a period's joint states at once): wait for it, so that
+  // ATACOM runs at the state the action was chosen for. A newer action replaces a waiting one.
+  if (!malformed && status_.have_joint_state && a.stamp_ns > js_.stamp_ns &&
+      a.stamp_ns - js_.stamp_ns <= js_max_age_ns_ && wall_ns - js_wall_ns_ <= js_timeout_wall_ns_) {
+    pending_ = true;
+    pending_action_ = a;
+    for (std::size_t i = 0; i < pending_data_.size(); ++i) pending_data_[i] = a.data[i];
+    pending_action_.data = pending_data_.data();
+    pending_wall_ns_ = wall_ns;
+    ++status_.actions_deferred;
+    return {};
+  }
+  pending_ = false;
+  return act(a, malformed, wall_ns);
+}
+
+Command SafetyController::act(const ActionInput& a, bool malformed, std::int64_t wall_ns) {
+  Command c;
   const bool stale = !status_.have_joint_state || a.stamp_ns - js_.stamp_ns > js_max_age_ns_ ||
                      wall_ns - js_wall_ns_ > js_timeout_wall_ns_;
   if (malformed) {
@@ -298,12 +333,21 @@ Command SafetyController::on_action(const ActionInput& a, std::int64_t wall_ns) 
       finalize(c);
     }
   }
+  // The command is for the period the action was decided for: when the action's observation is
+  // newer than the joint state it was computed at (a waiting action that timed out), the command
+  // carries the action's stamp. A lock-step simulator then never takes it for a period that
+  // already ran.
+  if (c.publish && a.stamp_ns > c.stamp_ns) {
+    c.stamp_ns = a.stamp_ns;
+    last_command_stamp_ = c.stamp_ns;
+  }
   c.step = a.step;
   status_.step = a.step;
   return c;
 }
 
 Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64_t episode_id) {
+  pending_ = false;
   switch (command) {
     case EpisodeCommand::start:
       if (status_.mode == Mode::fault) break;  // refused until cleared
@@ -338,7 +382,8 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
       homing_start_ns_ = js_.stamp_ns;
       path_->filter().reset();
       path_->sync_reference(js_.velocity);
-      last_command_stamp_ = js_.stamp_ns - period_ns_;  // the first homing command at once
+      // The first homing command comes on the next boundary of the control grid (on_joint_state),
+      // a whole period after the last hold: never two commands closer than the driver's reach.
       break;
     case EpisodeCommand::clear_fault:
       if (status_.mode == Mode::fault) {
@@ -351,6 +396,12 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
 }
 
 Command SafetyController::on_wall_clock(std::int64_t wall_ns) {
+  if (pending_ && wall_ns - pending_wall_ns_ > js_max_age_ns_) {
+    // The joint state a waiting action was decided on did not come: act on the newest one.
+    pending_ = false;
+    if (status_.mode == Mode::episode && pending_action_.episode_id == status_.episode_id)
+      return act(pending_action_, false, wall_ns);
+  }
   if (!status_.have_joint_state || status_.mode == Mode::idle) return {};
   if (wall_ns - js_wall_ns_ <= js_timeout_wall_ns_) return {};
   // The joint states stopped: hold, once per control period of our own clock.

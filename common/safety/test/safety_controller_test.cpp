@@ -101,11 +101,66 @@ TEST_F(SafetyTest, ActionLowPassFilterAndPlainMapping) {
   EXPECT_EQ(safety_->status().actions_accepted, 2u);
 }
 
+// An action stamped after the newest joint state (the learner heard that joint state first, as
+// in lock-step, where the simulator publishes a period's joint states at once) waits for it: its
+// command is computed at the state the action was chosen for and carries that stamp. Without the
+// joint state, the wall-clock check acts on the newest state after the joint-state age limit.
+TEST_F(SafetyTest, ActionAheadOfTheJointStateWaitsForIt) {
+  start(1);
+  const std::vector<double> a{0.5, -0.2, 0.1, 0.3, -0.4, 0.2, 0.1};
+  const std::int64_t ahead = t_ + 3 * kMs;
+  Command c = act(1, 1, a, ahead);
+  EXPECT_FALSE(c.publish) << "computed on a joint state older than the action's";
+  EXPECT_EQ(safety_->status().actions_deferred, 1u);
+  c = tick();
+  EXPECT_FALSE(c.publish);
+  c = tick();
+  EXPECT_FALSE(c.publish);
+  c = tick();  // the joint state at the action's stamp
+  ASSERT_TRUE(c.publish);
+  EXPECT_EQ(c.stamp_ns, ahead);
+  EXPECT_EQ(c.step, 1u);
+  EXPECT_EQ(c.fallback, Fallback::none);
+  EXPECT_EQ(safety_->status().actions_accepted, 1u);
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(safety_->filtered_action()[i], 0.3 * a[static_cast<std::size_t>(i)], 1e-15);
+  EXPECT_EQ(guard(*safety_, Guard::late_action), 0u);
+
+  // A newer action replaces a waiting one; a waiting action goes with the episode.
+  ticks(17);
+  act(1, 2, a, t_ + 2 * kMs);
+  act(1, 3, a, t_ + 2 * kMs);
+  ticks(2);
+  EXPECT_EQ(last_.step, 3u);
+  ticks(18);
+  act(1, 4, a, t_ + 2 * kMs);
+  safety_->on_episode_control(EpisodeCommand::stop, 1);
+  const int before = commands_;
+  ticks(2);
+  EXPECT_EQ(last_.step, 3u) << "the stopped episode's waiting action was not computed";
+  EXPECT_LE(commands_ - before, 1);
+
+  // The joint state never comes: the wall-clock check computes the command on the newest state
+  // once the action has waited longer than the joint-state age limit (10 ms).
+  safety_->on_episode_control(EpisodeCommand::start, 2);
+  ticks(20);
+  const std::int64_t stamp = t_ + 5 * kMs;
+  act(2, 1, a, stamp);
+  EXPECT_FALSE(safety_->on_wall_clock(t_ + 5 * kMs).publish);
+  const Command w = safety_->on_wall_clock(t_ + 11 * kMs);
+  ASSERT_TRUE(w.publish);
+  EXPECT_EQ(w.step, 1u);
+  EXPECT_EQ(w.stamp_ns, stamp) << "stamped for the period it was decided for";
+  expect_bounded(*safety_, w);
+}
+
 TEST_F(SafetyTest, IdleHoldsOncePerControlPeriod) {
   commands_ = 0;
   ticks(200);
   EXPECT_EQ(safety_->status().mode, Mode::idle);
-  EXPECT_EQ(commands_, 10);  // 200 ms of joint states, one hold per 20 ms
+  // 200 ms of joint states (1..200 ms): a hold at once, then one on every 20 ms boundary of the
+  // joint clock (20, 40, ..., 200): the grid a lock-step simulator waits at.
+  EXPECT_EQ(commands_, 11);
+  EXPECT_EQ(last_.stamp_ns, 200 * kMs);
   EXPECT_EQ(last_.fallback, Fallback::hold);
   for (double v : last_.velocity) EXPECT_EQ(v, 0.0);
 }
@@ -213,8 +268,11 @@ TEST_F(SafetyTest, MalformedJointStatesAreIgnoredAndCounted) {
   JointArray vel = cmd_;
   vel[6] = -kInf;
   EXPECT_FALSE(safety_->on_joint_state({t_ + kMs, q_, vel}, t_).publish);
-  EXPECT_EQ(guard(*safety_, Guard::malformed_joint_state), 3u);
-  EXPECT_EQ(safety_->status().joint_states, 8u);
+  vel = cmd_;
+  vel[0] = 1.6 * safety_->true_velocity_limit()[0];  // faster than the arm can move
+  EXPECT_FALSE(safety_->on_joint_state({t_ + kMs, q_, vel}, t_).publish);
+  EXPECT_EQ(guard(*safety_, Guard::malformed_joint_state), 4u);
+  EXPECT_EQ(safety_->status().joint_states, 9u);
 }
 
 TEST_F(SafetyTest, ConstraintViolationContractsThenFaultStopsAndClears) {

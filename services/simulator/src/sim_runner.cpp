@@ -168,6 +168,14 @@ bool Runner::apply(const Input& in) {
     ++stats_.lock_step_duplicates;
     return false;
   }
+  // Lock-step runs the period that starts now with a command decided at the state now (or a tick
+  // or so before it). One decided a whole period or more ago belongs to a period that already ran
+  // (a controller that answered a period twice, or an advance on timeout): applying it would leave
+  // every later command a period behind the clock for good, and the driver would time out.
+  if (config_.mode == ClockMode::kLockStep && in.stamp_ns <= sim_.time_ns() - control_period_ns_) {
+    ++stats_.lock_step_late;
+    return false;
+  }
   switch (sim_.set_joint_velocity_command(in.qd, in.stamp_ns)) {
     case robot_driver::CommandResult::kAccepted:
       ++stats_.commands_accepted;
@@ -271,7 +279,11 @@ bool Runner::lock_step_cycle(std::int64_t timeout_ns) {
       }
     }
     if (have) {
-      if (apply(in) && in.kind == Input::Kind::kJointVelocity) {
+      const bool applied = apply(in);
+      if (in.kind == Input::Kind::kJointVelocity)
+        spdlog::debug("lock-step: command stamped {} at t={} ({}), {} queued", in.stamp_ns, sim_.time_ns(),
+                      applied ? "advance" : "refused", inputs_.size());
+      if (applied && in.kind == Input::Kind::kJointVelocity) {
         last_advance_stamp_ns_ = in.stamp_ns;
         advance_period();
         return true;

@@ -178,6 +178,9 @@ struct RunnerStats {
   std::atomic<std::uint64_t> rejected_stale{0};      ///< older than the newest (driver)
   std::atomic<std::uint64_t> rejected_nonfinite{0};
   std::atomic<std::uint64_t> lock_step_duplicates{0};  ///< lock-step: stamp not newer, no advance
+  /// lock-step: computed a whole period or more before the state the clock waits at (its period
+  /// already ran), dropped so that commands never queue up behind the clock
+  std::atomic<std::uint64_t> lock_step_late{0};
   std::atomic<std::uint64_t> lock_step_timeouts{0};    ///< periods advanced without a command
   std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
   std::atomic<std::uint64_t> episode_starts{0};

@@ -136,7 +136,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     const std::uint64_t rejected = st.rejected() + dds_rejected + sim.driver_status().commands_rejected;
     char detail[256];
     std::snprintf(detail, sizeof(detail),
-                  "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu "
+                  "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu/%llu "
                   "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu",
                   to_string(runner_config.mode), cfg.profile.c_str(), runtime::ns_to_s(simt), scale,
                   static_cast<unsigned long long>(st.commands_accepted.load()),
@@ -145,6 +145,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                   static_cast<unsigned long long>(st.rejected_future.load()),
                   static_cast<unsigned long long>(st.rejected_stale.load() + sim.driver_status().commands_rejected),
                   static_cast<unsigned long long>(st.lock_step_duplicates.load()),
+                  static_cast<unsigned long long>(st.lock_step_late.load()),
                   static_cast<unsigned long long>(st.lock_step_timeouts.load()),
                   static_cast<unsigned long long>(st.pa10_accepted.load()),
                   static_cast<unsigned long long>(st.pa10_refused.load()),

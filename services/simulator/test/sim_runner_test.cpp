@@ -88,6 +88,17 @@ TEST(Runner, LockStepAdvancesOnePeriodPerAcceptedCommand) {
   EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
   EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
   EXPECT_EQ(sim.time_ns(), t + 40 * kMs);
+
+  // A command decided a whole period before the state the clock waits at belongs to a period that
+  // already ran: dropped (else every later command would run a period behind the clock). One
+  // decided a tick before it still runs the period.
+  runner.post_joint_velocity(physics::JointArray{}, t + 20 * kMs, 0.02);
+  EXPECT_FALSE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(runner.stats().lock_step_late.load(), 1u);
+  EXPECT_EQ(sim.time_ns(), t + 40 * kMs);
+  runner.post_joint_velocity(physics::JointArray{}, t + 39 * kMs, 0.02);
+  EXPECT_TRUE(runner.lock_step_cycle(30 * kMs));
+  EXPECT_EQ(sim.time_ns(), t + 60 * kMs);
 }
 
 TEST(Runner, LockStepTimeoutAdvancesOrHolds) {

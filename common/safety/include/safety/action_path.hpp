@@ -109,8 +109,10 @@ class ActionPath {
                           const JointArray& action_limit, JointArray& velocity);
   /// The driver received command v (whatever produced it): advance the reference model.
   void commanded(const JointArray& v);
-  /// Sets the reference model to a measured joint velocity.
-  void sync_reference(const JointArray& v) { v_ref_ = v; }
+  /// Sets the reference model to a measured joint velocity, clamped to the driver's reference
+  /// limits (a non-finite component reads as 0): the driver never holds a faster reference, and
+  /// the braking command of step 4 starts from the model.
+  void sync_reference(const JointArray& v);
   const JointArray& reference() const { return v_ref_; }
 
   observation::ActionFilter& filter() { return filter_; }

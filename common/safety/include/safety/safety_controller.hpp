@@ -105,6 +105,8 @@ struct Status {
   std::int64_t compute_ns = 0;                  ///< the last ATACOM step (monotonic time)
   atacom::StepStatus atacom_status = atacom::StepStatus::ok;
   std::uint64_t commands = 0, actions_accepted = 0, joint_states = 0;
+  /// Actions decided on a joint state this controller had not received yet, computed when it came.
+  std::uint64_t actions_deferred = 0;
   std::string fault_reason;
   bool have_joint_state = false;
 };
@@ -143,6 +145,9 @@ class SafetyController {
   Command hold_command();
   Command stop_command();
   Command homing_command();
+  /// The command for a validated, in-order action (guards for staleness and violation, then the
+  /// action path) at the newest joint state.
+  Command act(const ActionInput& a, bool malformed, std::int64_t wall_ns);
   void measure_constraints();
   void finalize(Command& c);
   void count(Guard g) { ++status_.guards[static_cast<int>(g)]; }
@@ -167,6 +172,12 @@ class SafetyController {
   std::int64_t stale_wall_command_ns_ = 0;
   bool in_violation_ = false;
   std::int64_t homing_start_ns_ = 0;
+  // An action stamped after the newest joint state waits for that joint state (or for a wall-clock
+  // timeout), so that ATACOM runs at the state the learner acted on.
+  bool pending_ = false;
+  ActionInput pending_action_;
+  observation::ActionVector pending_data_{};
+  std::int64_t pending_wall_ns_ = 0;
   JointArray last_velocity_{};
   std::int64_t period_ns_ = 20000000, action_timeout_ns_ = 30000000, js_max_age_ns_ = 10000000;
   std::int64_t js_timeout_wall_ns_ = 200000000;
