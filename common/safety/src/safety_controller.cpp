@@ -313,6 +313,7 @@ Command SafetyController::act(const ActionInput& a, bool malformed, std::int64_t
     observation::ActionVector sample{};
     for (std::size_t i = 0; i < sample.size(); ++i) sample[i] = a.data[i];
     JointArray v{};
+    check_reference();
     const PathResult r = path_->map_action(atacom_position(), sample, v);
     note(r);
     switch (r.outcome) {
@@ -486,6 +487,22 @@ Command SafetyController::stop_command() {
   return c;
 }
 
+void SafetyController::check_reference() {
+  // The driver model feeds the acceleration-aware step (and its braking command starts from it):
+  // a model that disagrees with the measured velocity by more than three periods' reach on some
+  // joint (a bad sample at START, a driver that re-synchronised itself, commands lost on the way)
+  // is set to the measurement. Tracking alone keeps the two within about one period's reach.
+  const JointArray& ref = path_->reference();
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (std::abs(ref[u] - js_.velocity[u]) > 3.0 * path_->config().reference_step[u]) {
+      path_->sync_reference(js_.velocity);
+      ++status_.reference_resyncs;
+      return;
+    }
+  }
+}
+
 Command SafetyController::homing_command() {
   const auto& h = config_.homing;
   bool home = true;
@@ -519,6 +536,7 @@ Command SafetyController::homing_command() {
   for (int i = 0; i < kNumJoints; ++i) vd[static_cast<std::size_t>(i)] = std::isfinite(vq[i]) ? vq[i] / over : 0.0;
 
   // Through the same action path as the learner's actions: the tangent action closest to vd.
+  check_reference();
   JointArray v{};
   const PathResult r = path_->map_velocity(atacom_position(), vd, action_limit_, v);
   note(r);

@@ -153,6 +153,32 @@ TEST_F(SafetyTest, ActionAheadOfTheJointStateWaitsForIt) {
   expect_bounded(*safety_, w);
 }
 
+// The driver model (the action path's v_ref) is synchronised to the measured velocity at START;
+// a bad sample there would make every braking command start from a velocity the arm does not
+// have. The next action re-synchronises it when it disagrees with the measurement by more than
+// three periods' reach, and counts it; the command is then within one period's reach of the
+// measured velocity.
+TEST_F(SafetyTest, DriverModelFollowsTheMeasuredVelocity) {
+  ticks(20);
+  JointArray fast{};
+  fast[0] = 1.2;  // plausible, but the arm is at rest
+  t_ += kMs;
+  safety_->on_joint_state({t_, q_, fast}, t_);
+  safety_->on_episode_control(EpisodeCommand::start, 1);
+  EXPECT_DOUBLE_EQ(safety_->action_path().reference()[0], 1.2);
+  tick();  // at rest again
+  const std::vector<double> zero(7, 0.0);
+  const Command c = act(1, 1, zero);
+  ASSERT_TRUE(c.publish);
+  EXPECT_EQ(safety_->status().reference_resyncs, 1u);
+  const double reach = safety_->action_path().config().reference_step[0];
+  EXPECT_LE(std::abs(c.velocity[0]), reach + 1e-12) << "the command brakes from the measured velocity, not 1.2 rad/s";
+  // Consistent model and measurement: no further resync.
+  ticks(20);
+  act(1, 2, zero);
+  EXPECT_EQ(safety_->status().reference_resyncs, 1u);
+}
+
 TEST_F(SafetyTest, IdleHoldsOncePerControlPeriod) {
   commands_ = 0;
   ticks(200);

@@ -54,11 +54,14 @@ TEST(SafetySimLoop, RandomActionsExactModelStaySafe) {
   const auto& st = loop.safety().status();
   std::printf("%d episodes x %d steps: largest true constraint %+.3e (%s), %d episodes above %.0e, violation rate "
               "(true value above %.0e) %.2f, faults %d, fallback commands %llu of %llu, service-side violations %llu, "
-              "largest measured %+.3e\n",
+              "largest measured %+.3e, driver-model resyncs %llu\n",
               episodes, steps, largest, airhockey_constraints::row_name(row).c_str(), violated, kTolerance, kViolation,
               static_cast<double>(above_violation) / episodes, faults,
               static_cast<unsigned long long>(fallback), static_cast<unsigned long long>(total),
-              static_cast<unsigned long long>(st.violations_total), st.max_constraint_total);
+              static_cast<unsigned long long>(st.violations_total), st.max_constraint_total,
+              static_cast<unsigned long long>(st.reference_resyncs));
+  // In process the driver model is exact: it never disagrees with the plant by 3 periods' reach.
+  EXPECT_EQ(st.reference_resyncs, 0u);
   EXPECT_EQ(violated, 0);
   EXPECT_EQ(faults, 0);
   EXPECT_LT(largest, kTolerance);

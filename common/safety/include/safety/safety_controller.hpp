@@ -107,6 +107,8 @@ struct Status {
   std::uint64_t commands = 0, actions_accepted = 0, joint_states = 0;
   /// Actions decided on a joint state this controller had not received yet, computed when it came.
   std::uint64_t actions_deferred = 0;
+  /// Times the driver model was set to the measured velocity because the two disagreed.
+  std::uint64_t reference_resyncs = 0;
   std::string fault_reason;
   bool have_joint_state = false;
 };
@@ -148,6 +150,9 @@ class SafetyController {
   /// The command for a validated, in-order action (guards for staleness and violation, then the
   /// action path) at the newest joint state.
   Command act(const ActionInput& a, bool malformed, std::int64_t wall_ns);
+  /// Re-synchronises the action path's driver model to the measured joint velocity when they
+  /// disagree by more than 3 a_max T on a joint (counted in Status::reference_resyncs).
+  void check_reference();
   void measure_constraints();
   void finalize(Command& c);
   void count(Guard g) { ++status_.guards[static_cast<int>(g)]; }
