@@ -109,7 +109,17 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
     u_drift_ = u_safe_;
 
   double s = 1.0;
-  if (config_.acceleration_aware && has_tangent) s = reachable_scale(out.drift_unreachable);
+  if (config_.acceleration_aware) {
+    if (has_tangent) {
+      s = reachable_scale(out.drift_unreachable);
+    } else {
+      // The zero-tangent command is u_drift alone: the same braking rule when it is out of reach.
+      for (int i = 0; i < kNumJoints; ++i) {
+        const auto u = static_cast<std::size_t>(i);
+        if (std::abs(u_drift_[i] - v_ref_[u]) >= config_.reference_step[u]) out.drift_unreachable = true;
+      }
+    }
+  }
   out.acceleration_scale = s;
   // u_drift out of reach: brake along the straight line from v_ref towards it, by the largest
   // fraction every joint can reach this period. Sending u_drift itself would let the driver cut

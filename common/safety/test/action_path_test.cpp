@@ -83,6 +83,38 @@ TEST(ActionPath, ReferenceModelFollowsTheDriversLimits) {
   for (std::size_t i = 0; i < 7; ++i) EXPECT_TRUE(std::isfinite(p.reference()[i]));
 }
 
+// Rank loss: the zero-tangent command is u_drift alone, and it follows the same braking rule as a
+// mapped step when u_drift is out of reach of the driver reference (straight line from v_ref).
+TEST(ActionPath, ZeroTangentCommandBrakesAlongTheLineWhenOutOfReach) {
+  Fixture f;
+  f.cfg.nominal.constraints.atacom.rank_threshold = 0.9;  // J_u at home counts as rank-deficient
+  ActionPath p = f.make(true);
+  const SafetyController home(default_config());
+  Eigen::VectorXd q(7), a = Eigen::VectorXd::Constant(7, 0.3);
+  for (int i = 0; i < 7; ++i) q[i] = home.home_position()[static_cast<std::size_t>(i)];
+  JointArray v_ref{}, v{};
+  for (std::size_t i = 0; i < 7; ++i) v_ref[i] = (i % 2 == 0 ? 0.9 : -0.6) * f.ref_limit[i];
+  p.sync_reference(v_ref);
+  const PathResult r = p.map_tangent(q, a, v);
+  ASSERT_EQ(r.outcome, PathOutcome::zero_tangent);
+  ASSERT_TRUE(r.drift_unreachable);
+  ASSERT_GT(r.brake_fraction, 0.0);
+  ASSERT_LT(r.brake_fraction, 1.0);
+  double excess = -1e9;
+  for (int i = 0; i < 7; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    EXPECT_NEAR(v[u], v_ref[u] + r.brake_fraction * (p.drift_command()[i] - v_ref[u]), 1e-12) << i;
+    excess = std::max(excess, std::abs(v[u] - v_ref[u]) - f.step[u]);
+  }
+  EXPECT_NEAR(excess, 0.0, 1e-12) << "one joint on its reach, none beyond";
+  // Within reach: u_drift itself.
+  p.sync_reference(JointArray{});
+  const PathResult r2 = p.map_tangent(q, a, v);
+  ASSERT_EQ(r2.outcome, PathOutcome::zero_tangent);
+  EXPECT_FALSE(r2.drift_unreachable);
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(v[static_cast<std::size_t>(i)], p.drift_command()[i], 1e-15);
+}
+
 // The scaled command against an independent computation: u_full from a path without the scaling,
 // u_drift from a separate zero-action step; u must be u_drift + s (u_full - u_drift) with the
 // largest s in [0, 1] that keeps every joint within one period's reach of v_ref and of u_drift,

@@ -23,7 +23,8 @@
 //                   (the cost: the speed relative to u_drift is capped at a_max T, about 0.19 of
 //                   the velocity limits). When u_drift itself is out of reach (it moved by more
 //                   than a_max T since the last period), no tangential part, and the command
-//                   brakes along the straight line in velocity space:
+//                   (also step 3's zero-tangent one) brakes along the straight line in velocity
+//                   space:
 //                     u = v_ref + f (u_drift - v_ref),  f in (0, 1] the largest reachable,
 //                   so the driver's velocity stays a convex combination of two commands that
 //                   satisfy the linearised constraints. Sending u_drift itself, the driver cut
