@@ -3,7 +3,7 @@
 // runs, over physics::Simulation), and why.
 //
 //   policy_constraint_probe --policy run/policy.pt [--episodes 100] [--seed 1000]
-//   policy_constraint_probe --scripted random|constant:a0,a1,...,a6
+//   policy_constraint_probe --scripted random|striker|constant:a0,a1,...,a6
 //       [--task configs/hitting_task/task.yaml] [--constraints file] [--tolerance 1e-4]
 //
 // For every row: the largest value on the TRUE joint state (every physics tick) and the episodes
@@ -32,6 +32,7 @@
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "atacom/constraint_set.hpp"
 #include "hitting_task/hitting_env.hpp"
+#include "hitting_task/scripted_striker.hpp"
 #include "sac/policy.hpp"
 
 using namespace airhockey;
@@ -115,11 +116,12 @@ int main(int argc, char** argv) {
     if (scripted.rfind("constant:", 0) == 0) {
       constant = parse_list(scripted.substr(9));
       if (constant.size() != 7) throw std::invalid_argument("--scripted constant: needs 7 numbers");
-    } else if (!scripted.empty() && scripted != "random") {
+    } else if (!scripted.empty() && scripted != "random" && scripted != "striker") {
       throw std::invalid_argument("--scripted: unknown " + scripted);
     }
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> uni(-1.0, 1.0);
+    hitting_task::ScriptedStriker striker;
 
     std::array<double, kRows> row_max;
     row_max.fill(-1e9);
@@ -139,6 +141,7 @@ int main(int argc, char** argv) {
     for (int e = 0; e < episodes; ++e) {
       const auto start = env.sample_start(rng);
       hitting_task::Observation o = env.reset(start[0], start[1]);
+      striker.reset(env);
       std::array<double, kRows> ep_max;
       ep_max.fill(-1e9);
       std::vector<std::array<double, 5 * kRows>> rows_store;
@@ -149,6 +152,8 @@ int main(int argc, char** argv) {
           for (std::size_t i = 0; i < obs.size(); ++i) obs[i] = static_cast<float>(o[i]);
           policy->act(obs.data(), act.data());
           for (std::size_t i = 0; i < 7; ++i) a[i] = act[i];
+        } else if (scripted == "striker") {
+          a = striker.act(env);
         } else if (!constant.empty()) {
           for (std::size_t i = 0; i < 7; ++i) a[i] = constant[i];
         } else {

@@ -5,9 +5,10 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
 airhockey_add_library(hitting_task
-  SOURCES src/task_config.cpp src/hitting_env.cpp
+  SOURCES src/task_config.cpp src/hitting_env.cpp src/scripted_striker.cpp
   PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
-  PRIVATE_LIBS airhockey::safety airhockey::atacom airhockey::iiwa_kinematics Eigen3::Eigen)
+    airhockey::iiwa_kinematics
+  PRIVATE_LIBS airhockey::safety airhockey::atacom Eigen3::Eigen)
 target_compile_definitions(airhockey_hitting_task PRIVATE
   AIRHOCKEY_TASK_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/hitting_task")
 
@@ -19,6 +20,11 @@ airhockey_add_library(hitting_pretrain
 target_include_directories(airhockey_hitting_pretrain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 add_executable(airhockey-pretrain apps/pretrain_main.cpp)
 target_link_libraries(airhockey-pretrain PRIVATE airhockey::hitting_pretrain airhockey::runtime airhockey_warnings)
+
+# The scripted striker over the evaluation starts (speed and success through the action path).
+find_package(CLI11 REQUIRED)
+add_executable(scripted_striker apps/striker_main.cpp)
+target_link_libraries(scripted_striker PRIVATE airhockey::hitting_task CLI11::CLI11 airhockey_warnings)
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(hitting_task_test SOURCES test/hitting_task_test.cpp

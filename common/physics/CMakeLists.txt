@@ -12,16 +12,18 @@ get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." A
 
 airhockey_add_library(physics
   SOURCES src/profile.cpp src/physics_core.cpp src/simulation.cpp
-  PUBLIC_LIBS airhockey::robot_driver airhockey::camera_model airhockey::pa10
-  PRIVATE_LIBS airhockey_mujoco Eigen3::Eigen airhockey::config)
+  PUBLIC_LIBS airhockey::robot_driver airhockey::camera_model airhockey::pa10 airhockey::iiwa_kinematics
+  PRIVATE_LIBS airhockey_mujoco Eigen3::Eigen airhockey::config airhockey::airhockey_constraints)
 # Default locations of the model and of configs/sim, baked in for tools and tests.
 target_compile_definitions(airhockey_physics PRIVATE
   AIRHOCKEY_PHYSICS_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models"
-  AIRHOCKEY_SIM_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/sim")
+  AIRHOCKEY_SIM_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/sim"
+  AIRHOCKEY_CONSTRAINTS_FILE="${AIRHOCKEY_REPO_ROOT}/configs/atacom/airhockey_constraints.yaml")
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(physics_test SOURCES test/physics_test.cpp
-    LIBS airhockey::physics airhockey::config airhockey_mujoco Eigen3::Eigen LABELS unit TIMEOUT 120)
+    LIBS airhockey::physics airhockey::config airhockey::iiwa_kinematics airhockey_mujoco Eigen3::Eigen
+    LABELS unit TIMEOUT 120)
   airhockey_add_test(simulation_test SOURCES test/simulation_test.cpp
     LIBS airhockey::physics airhockey::config LABELS unit TIMEOUT 120)
 endif()

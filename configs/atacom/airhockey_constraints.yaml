@@ -2,9 +2,13 @@
 # the safety layer. Positions in the ROBOT BASE frame (table frame + (1.51, 0, 0.1) m), angles in
 # rad. Loaded by airhockey::airhockey_constraints::load().
 
+# The one source of the striker geometry: the kinematics, these constraints, the safety service,
+# the hitting task and the simulator's MuJoCo model (its universal joint is placed from it).
+# The lab's robot description: flange frame 0.07 m from joint 7, universal joint 0.515 m beyond
+# it (0.585 m in all; the air hockey challenge's model: 0.585 m from link 7).
 striker:
-  flange_length: 0.045       # joint 7 frame -> flange [m] (the iiwa media flange)
-  striker_length: 0.585      # flange -> universal joint centre [m] (the lab's striker)
+  flange_length: 0.07        # joint 7 frame -> flange frame [m]
+  striker_length: 0.515      # flange frame -> universal joint centre [m]
   mallet_tip_offset: 0.0645  # universal joint -> mallet tip [m]: tip on the surface at z = 0.1
 
 # 14 joint limits at 0.95 of the hard limits (the hard limits of the iiwa 14 R820).

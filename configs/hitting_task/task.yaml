@@ -3,11 +3,14 @@
 profile: nominal                 # configs/sim/<profile>.yaml: nominal | real_world
 sim_config_dir: ../sim           # with driver.yaml, camera.yaml, pa10.yaml (camera disabled here)
 constraints_file: ../atacom/airhockey_constraints.yaml   # the safety service's 21 constraints + ATACOM
-horizon: 500                     # control steps at 50 Hz (10 s, as in the challenge)
+horizon: 150                     # control steps at 50 Hz: 3 s, one shot (set-up ~1 s, strike, ~1.5 s of puck travel);
+                                 # the lab's public code uses 2-10 s; the horizon cuts, it does not end (no r_pg)
 action_filter_ratio: 0.3         # r_u (Table V)
 action_scale: 1.0                # action in [-1, 1] x this x the velocity limits -> ATACOM's action [rad/s]
 acceleration_aware: true         # the safety service's action path: tangential part scaled so the driver can reach the command (docs/safety.md)
-drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (keep the two equal)
+reach_rule: braking_distance     # the safety service's nominal_model.reach_rule (keep the two equal)
+braking_distance_fraction: 1.0   # the safety service's nominal_model.braking_distance_fraction
+drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (drift_cap only)
 start:                           # puck starts uniformly here (the robot's half of the table)
   x_min: -0.7
   x_max: -0.2

@@ -18,10 +18,12 @@ nominal_model:
   acceleration_aware: true
   acceleration_per_velocity: 9.5   # the driver's reference acceleration: 0.95 x 10 x the velocity limit [1/s]
   reference_velocity_scale: 0.95   # the driver's reference velocity: 0.95 x the velocity limit
-  # The command stays within this x the driver's per-period reach of the drift/contraction
-  # command, so the arm can always switch to it next period. 1: safest (persistent pushes 0.3 mm
-  # over a bound, mallet up to ~0.7 m/s); 2: no cap (1.3 mm, ~1.1 m/s). docs/safety.md.
-  drift_reach_factor: 1.0
+  # Step 4's rule: braking_distance (the fastest reachable command on ATACOM's line from which
+  # the arm can still brake before every bound) or drift_cap (session 10: within
+  # drift_reach_factor x one period's reach of the contraction command; slow). docs/safety.md.
+  reach_rule: braking_distance
+  braking_distance_fraction: 1.0   # (B) may use this fraction of each row's distance to its bound
+  drift_reach_factor: 1.0          # drift_cap only
 
 guards:
   action_timeout_s: 0.03           # no action for 1.5 periods of joint-state time: late

@@ -31,7 +31,7 @@ struct SimulatorRun {
     const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
     ASSERT_NE(source, nullptr);
     const std::string shipped = testing::read_file(std::string(source) + "/configs/sim/service.yaml");
-    // The shipped file with config_dir made absolute, then the test's keys replacing the shipped ones.
+    // The shipped file with config_dir and constraints_file made absolute, then the test's keys replacing the shipped ones.
     std::string yaml;
     std::istringstream in(shipped);
     std::string line;
@@ -42,10 +42,11 @@ struct SimulatorRun {
     bool skipping = false;
     while (std::getline(in, line)) {
       if (!line.empty() && line[0] != ' ' && line[0] != '#') skipping = replaced.count(line.substr(0, line.find(':'))) > 0;
-      if (skipping || line.rfind("config_dir:", 0) == 0) continue;
+      if (skipping || line.rfind("config_dir:", 0) == 0 || line.rfind("constraints_file:", 0) == 0) continue;
       yaml += line + "\n";
     }
-    yaml += "config_dir: " + std::string(source) + "/configs/sim\n" + overrides;
+    yaml += "config_dir: " + std::string(source) + "/configs/sim\n";
+    yaml += "constraints_file: " + std::string(source) + "/configs/atacom/airhockey_constraints.yaml\n" + overrides;
     std::ofstream(dir + "/service.yaml") << yaml;
     sim = testing::start_logged({testing::bin("airhockey-simulator"), "--config", dir + "/service.yaml", "--domain", domain},
                                 dir, "simulator");

@@ -76,15 +76,19 @@ TEST(VisionEstimator, WorldStateAtTheControlRateMatchesTheGroundTruth) {
   const int domain_id = testing::unique_domain();
   const std::string domain = std::to_string(domain_id);
 
-  // The simulator's shipped service.yaml with absolute config_dir and the puck off-centre.
+  // The simulator's shipped service.yaml with absolute config_dir and constraints_file, and the
+  // puck off-centre.
   // Beside the mallet (home: (-0.86, 0)), where turning joint 1 pushes it towards +y.
   const double puck_x = -0.86, puck_y = 0.14;
   {
     std::istringstream in(testing::read_file(src + "/configs/sim/service.yaml"));
     std::string line, yaml;
     while (std::getline(in, line))
-      if (line.rfind("config_dir:", 0) != 0 && line.rfind("initial_puck:", 0) != 0) yaml += line + "\n";
+      if (line.rfind("config_dir:", 0) != 0 && line.rfind("constraints_file:", 0) != 0 &&
+          line.rfind("initial_puck:", 0) != 0)
+        yaml += line + "\n";
     yaml += "config_dir: " + src + "/configs/sim\n";
+    yaml += "constraints_file: " + src + "/configs/atacom/airhockey_constraints.yaml\n";
     yaml += "initial_puck: [" + std::to_string(puck_x) + ", " + std::to_string(puck_y) + "]\n";
     std::ofstream(dir + "/service.yaml") << yaml;
   }

@@ -4,16 +4,19 @@
 #include <limits>
 #include <stdexcept>
 
-namespace airhockey::airhockey_constraints {
-
-namespace kin = airhockey::kinematics;
-
-void read_config(config::Node& node, StrikerConfig& c) {
+namespace airhockey::kinematics {
+void read_config(config::Node& node, StrikerGeometry& c) {
   const config::Range length{0.0, 2.0};
   node.optional("flange_length", c.flange_length, length)
       .optional("striker_length", c.striker_length, length)
       .optional("mallet_tip_offset", c.mallet_tip_offset, length);
+  if (!(c.striker_length > 0.0)) node.fail("striker_length", "must be positive");
 }
+}  // namespace airhockey::kinematics
+
+namespace airhockey::airhockey_constraints {
+
+namespace kin = airhockey::kinematics;
 
 void read_config(config::Node& node, SlackRates& c) {
   const config::Range rate{1e-6, 1e6};
@@ -62,11 +65,7 @@ std::string row_name(int i) {
 
 atacom::ConstraintSet make_constraint_set(const AirHockeyConstraintConfig& c) {
   validate(c);
-  kin::StrikerGeometry g;
-  g.flange_length = c.striker.flange_length;
-  g.striker_length = c.striker.striker_length;
-  g.mallet_tip_offset = c.striker.mallet_tip_offset;
-  auto kinematics = std::make_shared<kin::IiwaKinematics>(g);
+  auto kinematics = std::make_shared<kin::IiwaKinematics>(c.striker);
   auto points = std::make_shared<kin::IiwaKinematics::Points>();
   kin::JointVector upper;
   for (int i = 0; i < 7; ++i) upper[i] = c.joint_limit_scale * c.joint_position_limit[static_cast<std::size_t>(i)];

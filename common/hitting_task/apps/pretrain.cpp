@@ -139,11 +139,12 @@ std::vector<std::string> split_csv(const std::string& line) {
 const char* kMetricsHeader =
     "episode,env_steps,steps,return,success,termination,r_pe,r_pv,r_pg,mallet_hits,puck_speed_midline,"
     "max_constraint,max_constraint_row,violation_ticks,violation_events,atacom_not_ok,puck_x0,puck_y0,"
-    "updates,alpha,critic_loss,actor_loss,entropy,train_success_rate,train_mean_return,wall_s";
+    "updates,alpha,critic_loss,actor_loss,entropy,train_success_rate,train_mean_return,wall_s,"
+    "hit,mallet_speed_at_hit,puck_speed_after_hit,braking_periods,scaled_periods";
 const char* kEvalHeader =
     "evaluation,env_steps,episodes,success_rate,mean_return,mean_steps,mean_puck_speed_midline,"
     "max_constraint,max_constraint_row,violation_episodes,atacom_not_ok,wall_s";
-constexpr std::size_t kMetricsColumns = 26;
+constexpr std::size_t kMetricsColumns = 31;
 constexpr std::size_t kEvalColumns = 12;
 
 struct EvalSummary {
@@ -249,6 +250,8 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
 
   PretrainResult result;
   HittingEnv env(cfg.task);
+  // The agent scales the observation to the task's fixed bounds (saved in the exported policy).
+  env.observation_bounds(cfg.sac.observation_low, cfg.sac.observation_high);
   sac::Agent agent(cfg.sac);
 
   // Resume: the checkpoint, then the replay file (the record of completed episodes).
@@ -456,7 +459,9 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
         << st.violation_ticks << ',' << st.violation_events << ',' << st.atacom_not_ok << ','
         << fmt(st.puck_start_x) << ',' << fmt(st.puck_start_y) << ',' << updates << ',' << fmt(agent.alpha()) << ','
         << fmt(last_update.critic_loss) << ',' << fmt(last_update.actor_loss) << ',' << fmt(last_update.entropy)
-        << ',' << fmt(sr) << ',' << fmt(mr) << ',' << fmt(wall_before + seconds_since(session_start));
+        << ',' << fmt(sr) << ',' << fmt(mr) << ',' << fmt(wall_before + seconds_since(session_start)) << ','
+        << (st.mallet_hits > 0 ? 1 : 0) << ',' << fmt(st.mallet_speed_at_hit) << ',' << fmt(st.puck_speed_after_hit)
+        << ',' << st.braking_periods << ',' << st.acceleration_scaled;
     metrics.append(row.str());
 
     // The episode is complete once it is in the replay file.

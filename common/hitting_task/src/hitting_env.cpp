@@ -22,6 +22,7 @@ const char* to_string(Termination t) {
     case Termination::kPuckReturned: return "puck_returned";
     case Termination::kOffTable: return "off_table";
     case Termination::kOwnGoal: return "own_goal";
+    case Termination::kPuckStopped: return "puck_stopped";
   }
   return "unknown";
 }
@@ -34,17 +35,19 @@ Termination classify(const physics::RefereeEvents& events, const physics::PuckSt
     case physics::Outcome::kNone: break;
   }
   if (puck.x > 0.0 && puck.vx < 0.0) return Termination::kPuckReturned;
+  if (events.mallet_hits > 0 && puck.x < 0.0 && std::hypot(puck.vx, puck.vy) < kPuckStoppedSpeed)
+    return Termination::kPuckStopped;
   return Termination::kNone;
 }
 
 RewardTerms HittingReward::step(double puck_x, double puck_y, double puck_vx, double mallet_x,
-                                double mallet_y, bool episode_ended) {
+                                double mallet_y, bool absorbing) {
   RewardTerms r;
   const double d = std::hypot(puck_x - mallet_x, puck_y - mallet_y);
   r.approach = config_.approach_gain * std::max(min_distance_ - d, 0.0);
   min_distance_ = std::min(min_distance_, d);
   if (puck_x > 0.0) r.velocity = config_.velocity_gain * puck_vx;
-  if (episode_ended) {
+  if (absorbing) {
     const double dg = std::hypot(puck_x - config_.goal_x, puck_y - config_.goal_y);
     r.goal = (config_.goal_offset - dg) / (1.0 - config_.gamma);
   }
@@ -59,11 +62,13 @@ struct HittingEnv::Workspace {
 };
 
 namespace {
-physics::SimulationConfig make_sim_config(const HittingTaskConfig& c) {
+physics::SimulationConfig make_sim_config(const HittingTaskConfig& c,
+                                          const kinematics::StrikerGeometry& striker) {
   const std::filesystem::path d(c.sim_config_dir);
   physics::SimulationConfig s = physics::load_simulation_config(
       (d / (c.profile + ".yaml")).string(), (d / "driver.yaml").string(), (d / "camera.yaml").string(),
       (d / "pa10.yaml").string());
+  s.striker = striker;  // the constraints file is the one source of the striker geometry
   s.camera_enabled = false;  // pre-training observes the true puck; no frames are rendered
   return s;
 }
@@ -79,14 +84,10 @@ std::string constraints_path(const HittingTaskConfig& c) {
 HittingEnv::HittingEnv(const HittingTaskConfig& config)
     : config_(config), reward_(config.reward), ws_(std::make_unique<Workspace>()) {
   validate(config_);
-  sim_ = std::make_unique<physics::Simulation>(make_sim_config(config_));
   const airhockey_constraints::AirHockeyConstraintConfig cc = airhockey_constraints::load(constraints_path(config_));
+  sim_ = std::make_unique<physics::Simulation>(make_sim_config(config_, cc.striker));
   constraints_ = std::make_unique<atacom::ConstraintSet>(airhockey_constraints::make_constraint_set(cc));
-  kinematics::StrikerGeometry g;
-  g.flange_length = cc.striker.flange_length;
-  g.striker_length = cc.striker.striker_length;
-  g.mallet_tip_offset = cc.striker.mallet_tip_offset;
-  kinematics_ = std::make_unique<kinematics::IiwaKinematics>(g);
+  kinematics_ = std::make_unique<kinematics::IiwaKinematics>(cc.striker);
 
   const std::vector<double>& limits = cc.atacom.velocity_limit;
   const kinematics::JointLimits hard = kinematics::iiwa14_limits();
@@ -97,6 +98,8 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   pc.filter_ratio = config_.action_filter_ratio;
   pc.acceleration_aware = config_.acceleration_aware;
   pc.drift_reach_factor = config_.drift_reach_factor;
+  pc.reach_rule = safety::parse_reach_rule(config_.reach_rule);
+  pc.braking_distance_fraction = config_.braking_distance_fraction;
   const robot_driver::DriverConfig& d = sim_->config().driver;
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];
@@ -147,10 +150,54 @@ Observation HittingEnv::reset(double puck_x, double puck_y) {
   stats_.puck_start_y = puck_y;
   in_violation_ = false;
   done_ = false;
+  first_hit_ns_ = -1;
   measure_constraints();
   build_observation();
   reward_.reset(std::hypot(puck_x - mallet_[0], puck_y - mallet_[1]));
   return observation_;
+}
+
+void HittingEnv::observation_bounds(std::vector<double>& low, std::vector<double>& high) const {
+  namespace ob = observation::obs;
+  const physics::TableGeometry& t = sim_->physics().table();
+  std::array<double, kObservationSize> h{};
+  h[ob::kPuckPose + 0] = t.half_length;
+  h[ob::kPuckPose + 1] = t.half_width;
+  h[ob::kPuckPose + 2] = M_PI;
+  h[ob::kPuckVelocity + 0] = 3.0;
+  h[ob::kPuckVelocity + 1] = 3.0;
+  h[ob::kPuckVelocity + 2] = 50.0;
+  const kinematics::JointVector q_max = kinematics::iiwa14_limits().position_upper;
+  for (std::size_t i = 0; i < 7; ++i) {
+    h[ob::kJointPosition + i] = q_max[static_cast<int>(i)];
+    h[ob::kJointVelocity + i] = velocity_limit_[i];
+    h[ob::kPreviousAction + i] = action_gain_[i];
+  }
+  h[ob::kRelativePosition + 0] = 2.0 * t.half_length;
+  h[ob::kRelativePosition + 1] = 2.0 * t.half_width;
+  h[ob::kRelativePosition + 2] = 0.2;
+  h[ob::kRelativeVelocity + 0] = 5.0;
+  h[ob::kRelativeVelocity + 1] = 5.0;
+  h[ob::kRelativeVelocity + 2] = 1.0;
+  low.resize(kObservationSize);
+  high.resize(kObservationSize);
+  for (std::size_t i = 0; i < kObservationSize; ++i) {
+    low[i] = -h[i];
+    high[i] = h[i];
+  }
+}
+
+Action HittingEnv::agent_action_for(const physics::JointArray& joint_velocity) {
+  const physics::JointStateSample& js = sim_->joint_state();
+  for (int i = 0; i < 7; ++i) ws_->q[i] = js.q[static_cast<std::size_t>(i)];
+  observation::ActionVector tangent{};
+  Action a{};
+  if (!path_->tangent_action_for(ws_->q, joint_velocity, action_gain_, tangent)) return a;
+  // Invert the filter u = r_u a_s + (1 - r_u) u_prev, then the agent's scaling.
+  const double r = config_.action_filter_ratio;
+  for (std::size_t i = 0; i < kActionSize; ++i)
+    a[i] = std::clamp((tangent[i] - (1.0 - r) * u_prev_[i]) / r / action_gain_[i], -1.0, 1.0);
+  return a;
 }
 
 void HittingEnv::measure_constraints() {
@@ -233,6 +280,7 @@ StepResult HittingEnv::step(const Action& action) {
   if (pr.status == atacom::StepStatus::saturated) ++stats_.atacom_saturated;
   if (pr.outcome != safety::PathOutcome::mapped) ++stats_.atacom_not_ok;
   if (pr.acceleration_scale < 1.0) ++stats_.acceleration_scaled;
+  if (pr.braking) ++stats_.braking_periods;
   u_prev_ = path_->filter().state();
   path_->commanded(command);
   last_command_ = command;
@@ -246,6 +294,14 @@ StepResult HittingEnv::step(const Action& action) {
     const physics::PuckState p = sim_->physics().puck_state();
     if (stats_.puck_speed_at_midline < 0.0 && x_before <= 0.0 && p.x > 0.0)
       stats_.puck_speed_at_midline = std::hypot(p.vx, p.vy);
+    // The first hit: the mallet's speed at its onset, the puck's largest speed in the 0.1 s after.
+    if (stats_.mallet_speed_at_hit < 0.0 && sim_->physics().events().mallet_hits > 0) {
+      const physics::Vec3 mv = sim_->physics().mallet_pose().velocity;
+      stats_.mallet_speed_at_hit = std::hypot(mv[0], mv[1]);
+      first_hit_ns_ = sim_->time_ns();
+    }
+    if (first_hit_ns_ >= 0 && sim_->time_ns() - first_hit_ns_ <= 100000000)
+      stats_.puck_speed_after_hit = std::max(stats_.puck_speed_after_hit, std::hypot(p.vx, p.vy));
   }
   ++stats_.steps;
 
@@ -260,7 +316,7 @@ StepResult HittingEnv::step(const Action& action) {
 
   build_observation();
   out.observation = observation_;
-  out.terms = reward_.step(p.x, p.y, p.vx, mallet_[0], mallet_[1], out.done);
+  out.terms = reward_.step(p.x, p.y, p.vx, mallet_[0], mallet_[1], out.terminal);
   out.reward = out.terms.total();
   stats_.episode_return += out.reward;
   stats_.reward_sums.approach += out.terms.approach;

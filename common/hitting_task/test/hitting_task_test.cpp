@@ -12,6 +12,7 @@
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "config/config.hpp"
 #include "hitting_task/hitting_env.hpp"
+#include "hitting_task/scripted_striker.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
 
 namespace ht = airhockey::hitting_task;
@@ -176,7 +177,8 @@ TEST(HittingEnv, TerminationCases) {
     EXPECT_EQ(r.termination, ht::Termination::kOffTable);
     EXPECT_TRUE(r.terminal);
   }
-  // Horizon: a short one, puck at rest; not absorbing, the final reward on the last step only.
+  // Horizon: a short one, puck at rest; not absorbing, so no r_pg at all (the episode is cut,
+  // the critic bootstraps through the last step).
   {
     ht::HittingTaskConfig c = repo_config();
     c.horizon = 7;
@@ -186,16 +188,24 @@ TEST(HittingEnv, TerminationCases) {
       const ht::StepResult r = env.step(ht::Action{});
       EXPECT_EQ(r.done, s == 7);
       EXPECT_FALSE(r.terminal);
-      if (s < 7) {
-        EXPECT_EQ(r.terms.goal, 0.0);
-      } else {
+      EXPECT_EQ(r.terms.goal, 0.0) << s;
+      if (s == 7) {
         EXPECT_EQ(r.termination, ht::Termination::kHorizon);
-        EXPECT_NEAR(r.terms.goal, (1.5 - std::hypot(-0.4 - 0.974, -0.1)) / 0.01, 1e-6);
       }
     }
     EXPECT_EQ(env.episode_stats().steps, 7);
     EXPECT_EQ(env.episode_stats().termination, ht::Termination::kHorizon);
     EXPECT_FALSE(env.episode_stats().success);
+  }
+  // classify() alone: a hit puck at rest on the robot's half ends the episode (absorbing); an
+  // untouched one does not.
+  {
+    physics::RefereeEvents hit;
+    hit.mallet_hits = 1;
+    EXPECT_EQ(ht::classify(hit, physics::PuckState{-0.3, 0.1, 0, 0.02, -0.03, 0}), ht::Termination::kPuckStopped);
+    EXPECT_EQ(ht::classify(hit, physics::PuckState{-0.3, 0.1, 0, 0.2, 0.0, 0}), ht::Termination::kNone);
+    EXPECT_EQ(ht::classify(physics::RefereeEvents{}, physics::PuckState{-0.3, 0.1, 0, 0.0, 0.0, 0}),
+              ht::Termination::kNone);
   }
   // classify() alone: the latched outcome wins over the returned rule.
   physics::RefereeEvents ev;
@@ -317,12 +327,16 @@ TEST(TaskConfig, RepositoryActionPathMatchesTheSafetyService) {
   ASSERT_TRUE(safety["nominal_model"]["drift_reach_factor"]);
   EXPECT_EQ(c.acceleration_aware, safety["nominal_model"]["acceleration_aware"].as<bool>());
   EXPECT_EQ(c.drift_reach_factor, safety["nominal_model"]["drift_reach_factor"].as<double>());
+  ASSERT_TRUE(safety["nominal_model"]["reach_rule"]);
+  ASSERT_TRUE(safety["nominal_model"]["braking_distance_fraction"]);
+  EXPECT_EQ(c.reach_rule, safety["nominal_model"]["reach_rule"].as<std::string>());
+  EXPECT_EQ(c.braking_distance_fraction, safety["nominal_model"]["braking_distance_fraction"].as<double>());
   EXPECT_EQ(c.action_filter_ratio, safety["action_filter_ratio"].as<double>());
 }
 
 TEST(TaskConfig, RepositoryFileLoadsAndErrorsNameTheKey) {
   const ht::HittingTaskConfig c = repo_config();
-  EXPECT_EQ(c.horizon, 500);
+  EXPECT_EQ(c.horizon, 150);
   EXPECT_DOUBLE_EQ(c.action_filter_ratio, 0.3);
   EXPECT_DOUBLE_EQ(c.start.y_max, 0.39105);
   EXPECT_EQ(c.profile, "nominal");
@@ -336,4 +350,35 @@ TEST(TaskConfig, RepositoryFileLoadsAndErrorsNameTheKey) {
                airhockey::config::ConfigError);
   EXPECT_THROW(airhockey::config::load_config_string<ht::HittingTaskConfig>("profile: nowhere\n", "bad.yaml"),
                airhockey::config::ConfigError);
+}
+
+// The scripted striker through the safety action path (braking_distance): it proves the physics
+// and the speed before any learning. 100 evaluation starts of the pre-training (seed 1000).
+TEST(ScriptedStriker, ScoresFromTheEvaluationStartsAtSpeedWithinTheBounds) {
+  ht::HittingEnv env(repo_config());
+  ht::ScriptedStriker striker;
+  std::mt19937_64 rng(1000);
+  int successes = 0, hits = 0;
+  double worst = -1e9, speed_sum = 0.0;
+  for (int e = 0; e < 100; ++e) {
+    const auto start = env.sample_start(rng);
+    env.reset(start[0], start[1]);
+    striker.reset(env);
+    while (!env.done()) env.step(striker.act(env));
+    const ht::EpisodeStats& st = env.episode_stats();
+    successes += st.success ? 1 : 0;
+    if (st.mallet_speed_at_hit >= 0.0) {
+      ++hits;
+      speed_sum += st.mallet_speed_at_hit;
+      EXPECT_GT(st.puck_speed_after_hit, st.mallet_speed_at_hit) << e;  // e = 0.8 off a mallet
+    }
+    worst = std::max(worst, st.max_constraint);
+  }
+  std::printf("scripted striker: success %d of 100, %d hits, mean mallet speed at the hit %.3f m/s, largest "
+              "constraint %+.3e\n",
+              successes, hits, hits > 0 ? speed_sum / hits : -1.0, worst);
+  EXPECT_GE(successes, 80);
+  EXPECT_GE(hits, 95);
+  EXPECT_GT(speed_sum / std::max(hits, 1), 1.0);
+  EXPECT_LT(worst, 1e-3);
 }

@@ -26,7 +26,9 @@ TEST(IiwaKinematics, ZeroConfigurationPointsStraightUp) {
     EXPECT_NEAR(f.link[static_cast<std::size_t>(i)].translation().z(), z[i], 1e-12) << i;
     EXPECT_NEAR(f.link[static_cast<std::size_t>(i)].translation().head<2>().norm(), 0.0, 1e-12);
   }
-  EXPECT_NEAR(f.mallet.z(), 1.261 + 0.045 + 0.585, 1e-12);
+  // The lab's robot: the universal joint 0.585 m from the joint 7 frame (flange 0.07 + striker 0.515).
+  EXPECT_NEAR(f.mallet.z(), 1.261 + 0.585, 1e-12);
+  EXPECT_NEAR(f.flange.translation().z(), 1.261 + 0.07, 1e-12);
   // Joint axes alternate between vertical and horizontal.
   EXPECT_NEAR(f.link[1].linear().col(2).z(), 1.0, 1e-12);
   EXPECT_NEAR(std::abs(f.link[2].linear().col(2).y()), 1.0, 1e-12);
@@ -54,7 +56,7 @@ TEST(IiwaKinematics, RotationsStayOrthonormal) {
     // The distance shoulder (link 2) -> elbow (link 4) is 0.42 m, elbow -> wrist (link 6) 0.40 m.
     EXPECT_NEAR((f.link[4].translation() - f.link[2].translation()).norm(), 0.42, 1e-12);
     EXPECT_NEAR((f.link[6].translation() - f.link[4].translation()).norm(), 0.40, 1e-12);
-    EXPECT_NEAR((f.mallet - f.link[7].translation()).norm(), 0.63, 1e-12);
+    EXPECT_NEAR((f.mallet - f.link[7].translation()).norm(), 0.585, 1e-12);
   }
 }
 

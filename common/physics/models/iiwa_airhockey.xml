@@ -93,10 +93,13 @@
                     <inertial pos="0.000735 0.000387 0.026460" mass="1.285417"
                               fullinertia="0.000151 0.000150 0.000187 -7.2e-08 2.0e-06 -3.4e-07"/>
                     <joint name="iiwa_joint_7" class="iiwa" armature="0.05" range="-3.05433 3.05433" damping="0.1" frictionloss="0.299"/>
-                    <!-- flange (0.045) and striker rod (0.585) along z7 -->
-                    <geom name="striker_rod" type="capsule" fromto="0 0 0 0 0 0.63" size="0.015"/>
+                    <!-- flange and striker rod along z7 to the universal joint, 0.585 m from the
+                         joint 7 frame. PhysicsCore places the rod and the joint from the striker
+                         block of configs/atacom/airhockey_constraints.yaml at load time, so the
+                         0.585 here is only what a plain MuJoCo viewer shows. -->
+                    <geom name="striker_rod" type="capsule" fromto="0 0 0 0 0 0.585" size="0.015"/>
                     <!-- passive universal joint at the end of the striker: hinge about x, then y -->
-                    <body name="striker_joint_link" pos="0 0 0.63">
+                    <body name="striker_joint_link" pos="0 0 0.585">
                       <inertial pos="0 0 0" mass="0.1" diaginertia="0.001 0.001 0.001"/>
                       <joint name="striker_joint_1" type="hinge" axis="1 0 0" limited="true"
                              range="-1.5707963 1.5707963" damping="0.05"/>

@@ -56,11 +56,22 @@ constexpr double kParkY = 3.0;       // where a held puck waits, far outside the
 
 }  // namespace
 
-PhysicsCore::PhysicsCore(const std::string& model_path, const Profile& profile) {
+PhysicsCore::PhysicsCore(const std::string& model_path, const Profile& profile,
+                         const kinematics::StrikerGeometry& striker) {
+  const double uj_distance = striker.universal_joint_distance();
+  if (!(uj_distance > 0.0) || !std::isfinite(uj_distance) || !std::isfinite(striker.mallet_tip_offset))
+    throw std::invalid_argument("physics: the striker's universal joint distance must be positive and finite");
   char error[1024] = "";
   model_ = mj_loadXML(model_path.c_str(), nullptr, error, sizeof(error));
   if (!model_) throw std::runtime_error("cannot load MJCF model '" + model_path + "': " + error);
+  try {
+    place_striker(model_path, striker);
+  } catch (...) {
+    mj_deleteModel(model_);
+    throw;
+  }
   data_ = mj_makeData(model_);
+  mj_setConst(model_, data_);  // the constants that depend on the (moved) body positions
   scratch_ = mj_makeData(model_);
   tick_ns_ = static_cast<std::int64_t>(std::llround(model_->opt.timestep * 1e9));
 
@@ -99,6 +110,39 @@ PhysicsCore::PhysicsCore(const std::string& model_path, const Profile& profile) 
   last_contacts_.reserve(16);
   apply_profile(profile);
   reset();
+}
+
+void PhysicsCore::place_striker(const std::string& model_path, const kinematics::StrikerGeometry& striker) {
+  // The striker geometry has one source (the constraints config): the universal joint body and
+  // the rod that reaches it are placed from it, whatever numbers the MJCF file holds.
+  const double length = striker.universal_joint_distance();
+  const int uj = require_id(model_, mjOBJ_BODY, "striker_joint_link");
+  const int rod = require_id(model_, mjOBJ_GEOM, "striker_rod");
+  const int link7 = require_id(model_, mjOBJ_BODY, "iiwa_link_7");
+  if (model_->body_parentid[uj] != link7 || model_->geom_bodyid[rod] != link7 ||
+      model_->geom_type[rod] != mjGEOM_CAPSULE)
+    throw std::runtime_error("physics model '" + model_path +
+                             "': striker_joint_link and the capsule striker_rod must hang from iiwa_link_7");
+  model_->body_pos[3 * uj + 0] = 0.0;
+  model_->body_pos[3 * uj + 1] = 0.0;
+  model_->body_pos[3 * uj + 2] = length;
+  // A capsule along z7 from the joint 7 frame's origin to the universal joint (size[1]: half length).
+  model_->geom_pos[3 * rod + 0] = 0.0;
+  model_->geom_pos[3 * rod + 1] = 0.0;
+  model_->geom_pos[3 * rod + 2] = 0.5 * length;
+  model_->geom_size[3 * rod + 1] = 0.5 * length;
+  model_->geom_rbound[rod] = 0.5 * length + model_->geom_size[3 * rod + 0];
+  // The mallet's own shape stays the model's; its tip must be where the kinematics puts it.
+  const int mallet = require_id(model_, mjOBJ_BODY, "striker_mallet");
+  const int tip = require_id(model_, mjOBJ_SITE, "mallet_tip");
+  const double* mp = model_->body_pos + 3 * mallet;
+  const double* sp = model_->site_pos + 3 * tip;
+  const double tip_offset = mp[2] + sp[2];
+  if (model_->site_bodyid[tip] != mallet || std::abs(mp[0] + sp[0]) > 1e-9 || std::abs(mp[1] + sp[1]) > 1e-9 ||
+      std::abs(tip_offset - striker.mallet_tip_offset) > 1e-9)
+    throw std::runtime_error("physics model '" + model_path + "': the mallet tip lies " + std::to_string(tip_offset) +
+                             " m from the universal joint, the striker config says " +
+                             std::to_string(striker.mallet_tip_offset) + " m");
 }
 
 PhysicsCore::~PhysicsCore() {

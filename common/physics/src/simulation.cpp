@@ -4,17 +4,25 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "airhockey_constraints/airhockey_constraints.hpp"
+
 #ifndef AIRHOCKEY_SIM_CONFIG_DIR
 #define AIRHOCKEY_SIM_CONFIG_DIR "configs/sim"
+#endif
+#ifndef AIRHOCKEY_CONSTRAINTS_FILE
+#define AIRHOCKEY_CONSTRAINTS_FILE "configs/atacom/airhockey_constraints.yaml"
 #endif
 
 namespace airhockey::physics {
 
 std::string default_config_dir() { return AIRHOCKEY_SIM_CONFIG_DIR; }
+std::string default_constraints_file() { return AIRHOCKEY_CONSTRAINTS_FILE; }
 
 SimulationConfig load_simulation_config(const std::string& profile_yaml, const std::string& driver_yaml,
-                                        const std::string& camera_yaml, const std::string& pa10_yaml) {
+                                        const std::string& camera_yaml, const std::string& pa10_yaml,
+                                        const std::string& constraints_yaml) {
   SimulationConfig c;
+  c.striker = airhockey_constraints::load(constraints_yaml).striker;
   c.profile = load_profile(profile_yaml);
   c.driver = robot_driver::load_driver_config(driver_yaml);
   c.camera = camera_model::load_camera_config(camera_yaml);
@@ -29,7 +37,7 @@ SimulationConfig load_default_simulation_config(const std::string& profile) {
 
 Simulation::Simulation(const SimulationConfig& config)
     : config_(config), rng_(config.profile.seed) {
-  physics_ = std::make_unique<PhysicsCore>(config.model_path, config.profile);
+  physics_ = std::make_unique<PhysicsCore>(config.model_path, config.profile, config.striker);
   // The driver works at the physics tick; the profile's sensors override the camera's noise.
   config_.driver.tick_s = physics_->timestep();
   driver_ = std::make_unique<robot_driver::RobotDriver>(config_.driver);

@@ -6,10 +6,15 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <random>
 #include <vector>
 
+#include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "physics/physics_core.hpp"
+#include "physics/simulation.hpp"
 
 namespace ph = airhockey::physics;
 namespace rd = airhockey::robot_driver;
@@ -53,10 +58,10 @@ TEST(PhysicsModel, ChainMatchesTheFactsSheet) {
   EXPECT_EQ(core.timestep(), 0.001);
   core.set_robot_state(JointArray{}, JointArray{});
   const ph::MalletPose m = core.mallet_pose();
-  // Arm straight up: base z -0.1, links 1.261, flange + striker 0.63 to the universal joint.
+  // Arm straight up: base z -0.1, links 1.261, flange + striker 0.585 to the universal joint.
   EXPECT_NEAR(m.position[0], -1.51, 1e-9);
   EXPECT_NEAR(m.position[1], 0.0, 1e-9);
-  EXPECT_NEAR(m.position[2], -0.1 + 1.261 + 0.63, 1e-9);
+  EXPECT_NEAR(m.position[2], -0.1 + 1.261 + 0.585, 1e-9);
   EXPECT_NEAR(m.elbow[2], -0.1 + 0.1575 + 0.2025 + 0.2045 + 0.2155, 1e-9);
   // A positive joint 2 angle leans the arm towards +x.
   JointArray q{};
@@ -65,6 +70,90 @@ TEST(PhysicsModel, ChainMatchesTheFactsSheet) {
   EXPECT_GT(core.mallet_pose().position[0], -1.51 + 0.1);
   EXPECT_EQ(core.torque_limits()[0], 320.0);
   EXPECT_NEAR(core.position_upper_limits()[6], 3.05433, 1e-12);
+}
+
+namespace {
+// Largest distances between the kinematics' points and the MuJoCo model's bodies and site over
+// random configurations within the joint limits; `tip_checked` counts the configurations in
+// which the mallet can hang vertically (link 7's z axis pointing down), where the kinematics'
+// tip (vertical mallet) applies.
+struct ChainErrors {
+  double universal_joint = 0.0, tip = 0.0, wrist = 0.0, elbow = 0.0;
+  int tip_checked = 0;
+};
+ChainErrors compare_with_kinematics(ph::PhysicsCore& core, const airhockey::kinematics::StrikerGeometry& g,
+                                    int samples, unsigned seed) {
+  namespace kin = airhockey::kinematics;
+  const kin::IiwaKinematics k(g);
+  const Eigen::Vector3d robot_in_table(-1.51, 0.0, -0.1);  // robot base frame origin, table frame
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const JointArray upper = core.position_upper_limits();
+  ChainErrors e;
+  for (int n = 0; n < samples; ++n) {
+    JointArray q{};
+    kin::JointVector qk;
+    for (std::size_t i = 0; i < 7; ++i) {
+      q[i] = 0.98 * upper[i] * unit(rng);
+      qk[static_cast<int>(i)] = q[i];
+    }
+    core.set_robot_state(q, JointArray{});
+    const ph::MalletPose m = core.mallet_pose();
+    const kin::LinkFrames f = k.forward(qk);
+    auto dist = [&](const ph::Vec3& mj, const Eigen::Vector3d& robot) {
+      return (Eigen::Vector3d(mj[0], mj[1], mj[2]) - (robot + robot_in_table)).norm();
+    };
+    e.universal_joint = std::max(e.universal_joint, dist(m.position, f.mallet));
+    e.wrist = std::max(e.wrist, dist(m.wrist, f.link[7].translation()));
+    e.elbow = std::max(e.elbow, dist(m.elbow, f.link[4].translation()));
+    if (f.link[7].linear().col(2).z() < -0.05) {
+      ++e.tip_checked;
+      e.tip = std::max(e.tip, dist(m.tip, f.mallet_tip));
+    }
+  }
+  return e;
+}
+}  // namespace
+
+// The one source of the striker geometry: the shipped constraints file places the model's
+// universal joint, and the kinematics (constraints, safety, task) computes the same points.
+TEST(PhysicsModel, StrikerMatchesTheKinematicsOverRandomConfigurations) {
+  const airhockey::kinematics::StrikerGeometry shipped = ph::load_default_simulation_config("nominal").striker;
+  // The lab's robot: universal joint 0.585 m from the joint 7 frame, tip 0.0645 m below it.
+  EXPECT_NEAR(shipped.universal_joint_distance(), 0.585, 1e-12);
+  EXPECT_NEAR(shipped.mallet_tip_offset, 0.0645, 1e-12);
+  ph::PhysicsCore core(ph::default_model_path(), ph::Profile{}, shipped);
+  const ChainErrors e = compare_with_kinematics(core, shipped, 2000, 11);
+  std::printf("RESULT striker_vs_mujoco universal_joint=%.3e tip=%.3e wrist=%.3e elbow=%.3e tip_checked=%d of 2000\n",
+              e.universal_joint, e.tip, e.wrist, e.elbow, e.tip_checked);
+  EXPECT_LT(e.universal_joint, 1e-9);
+  EXPECT_LT(e.tip, 1e-9);
+  EXPECT_LT(e.wrist, 1e-9);
+  EXPECT_LT(e.elbow, 1e-9);
+  EXPECT_GT(e.tip_checked, 500);
+}
+
+TEST(PhysicsModel, TheModelFollowsTheStrikerConfigNotTheFile) {
+  // Another striker: the model's universal joint moves with it (the MJCF holds 0.585).
+  airhockey::kinematics::StrikerGeometry longer;
+  longer.flange_length = 0.045;
+  longer.striker_length = 0.585;
+  ph::PhysicsCore core(ph::default_model_path(), ph::Profile{}, longer);
+  const ChainErrors e = compare_with_kinematics(core, longer, 300, 12);
+  EXPECT_LT(e.universal_joint, 1e-9);
+  EXPECT_LT(e.tip, 1e-9);
+  // And the 0.585 m model does not match the 0.63 m kinematics: the comparison sees 4.5 cm.
+  ph::PhysicsCore shipped_core;
+  const ChainErrors wrong = compare_with_kinematics(shipped_core, longer, 300, 12);
+  EXPECT_NEAR(wrong.universal_joint, 0.045, 1e-9);
+  // A mallet tip that disagrees with the model's mallet is refused; so is a non-positive striker.
+  airhockey::kinematics::StrikerGeometry bad_tip;
+  bad_tip.mallet_tip_offset = 0.07;
+  EXPECT_THROW(ph::PhysicsCore(ph::default_model_path(), ph::Profile{}, bad_tip), std::runtime_error);
+  airhockey::kinematics::StrikerGeometry none;
+  none.flange_length = 0.0;
+  none.striker_length = 0.0;
+  EXPECT_THROW(ph::PhysicsCore(ph::default_model_path(), ph::Profile{}, none), std::invalid_argument);
 }
 
 TEST(PhysicsModel, HomePoseHasTheMalletOnTheTableAndHangingVertically) {

@@ -55,6 +55,8 @@ void write_meta(torch::serialize::OutputArchive& ar, const SacConfig& c, const c
   ar.write("activation", c10::IValue(c.activation));
   ar.write("log_std_min", c10::IValue(c.log_std_min));
   ar.write("log_std_max", c10::IValue(c.log_std_max));
+  ar.write("observation_low", torch::tensor(c.observation_low, torch::kFloat64));
+  ar.write("observation_high", torch::tensor(c.observation_high, torch::kFloat64));
 }
 
 struct Meta {
@@ -63,6 +65,7 @@ struct Meta {
   std::vector<std::int64_t> hidden;
   std::string activation;
   double log_std_min = 0, log_std_max = 0;
+  std::vector<double> observation_low, observation_high;  ///< empty in files from before scaling
 };
 
 Meta read_meta(torch::serialize::InputArchive& ar, const std::string& path) {
@@ -84,6 +87,11 @@ Meta read_meta(torch::serialize::InputArchive& ar, const std::string& path) {
     m.log_std_min = v.toDouble();
     ar.read("log_std_max", v);
     m.log_std_max = v.toDouble();
+    torch::Tensor b;
+    if (ar.try_read("observation_low", b))
+      for (std::int64_t i = 0; i < b.numel(); ++i) m.observation_low.push_back(b[i].item<double>());
+    if (ar.try_read("observation_high", b))
+      for (std::int64_t i = 0; i < b.numel(); ++i) m.observation_high.push_back(b[i].item<double>());
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": missing or malformed metadata: " + e.what_without_backtrace());
   }
@@ -165,6 +173,8 @@ struct Agent::Impl {
     const auto B = static_cast<std::size_t>(c.batch_size);
     const auto O = static_cast<std::size_t>(c.obs_dim), A = static_cast<std::size_t>(c.act_dim);
     obs.resize(B * O);
+    act_obs.resize(O);
+    scaling = detail::ObservationScaling(c.observation_low, c.observation_high);
     act.resize(B * A);
     rew.resize(B);
     next.resize(B * O);
@@ -187,6 +197,8 @@ struct Agent::Impl {
     // fused_step.hpp. Same order of RNG draws: batch, noise for a', then noise for the actor.
     const std::size_t B = static_cast<std::size_t>(cfg.batch_size);
     replay.sample(update_rng, B, obs.data(), act.data(), rew.data(), next.data(), term.data());
+    scaling.apply(obs.data(), B);
+    scaling.apply(next.data(), B);
     fill_gaussian(update_rng, eps_next);
     const float alpha = std::exp(log_alpha.item<float>());
 
@@ -246,6 +258,8 @@ struct Agent::Impl {
   AgentCounters counters;
   detail::FusedSac fused;
   std::vector<float> obs, act, rew, next, term, eps_next, eps;  // one batch
+  std::vector<float> act_obs;                                   // act()'s scaled observation
+  detail::ObservationScaling scaling;
   torch::Tensor alpha_grad;
 };
 
@@ -264,7 +278,9 @@ const ReplayBuffer& Agent::replay() const { return impl_->replay; }
 void Agent::act(const float* obs, float* action, bool deterministic) {
   auto& m = *impl_;
   torch::NoGradGuard no_grad;
-  auto o = torch::from_blob(const_cast<float*>(obs), {1, m.cfg.obs_dim}, torch::kFloat32);
+  std::copy(obs, obs + m.cfg.obs_dim, m.act_obs.begin());
+  m.scaling.apply(m.act_obs.data(), 1);
+  auto o = torch::from_blob(m.act_obs.data(), {1, m.cfg.obs_dim}, torch::kFloat32);
   auto [mu, ls] = m.actor->forward(o);
   torch::Tensor a;
   if (deterministic) a = torch::tanh(mu);
@@ -355,9 +371,10 @@ void Agent::load_checkpoint(const std::string& path) {
   if (meta.format != kCheckpointFormat)
     throw std::runtime_error(path + ": not a SAC checkpoint (format '" + meta.format + "')");
   if (meta.obs_dim != m.cfg.obs_dim || meta.act_dim != m.cfg.act_dim ||
-      meta.hidden != m.cfg.hidden || meta.activation != m.cfg.activation)
+      meta.hidden != m.cfg.hidden || meta.activation != m.cfg.activation ||
+      meta.observation_low != m.cfg.observation_low || meta.observation_high != m.cfg.observation_high)
     throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden "
-                                    "layers or activation than this agent's config");
+                                    "layers, activation or observation scaling than this agent's config");
   try {
     torch::NoGradGuard no_grad;
     auto read_into = [&](const char* key, torch::Tensor& dst) {

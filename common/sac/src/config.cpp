@@ -1,3 +1,4 @@
+#include <cmath>
 #include "sac/config.hpp"
 
 #include <algorithm>
@@ -39,6 +40,13 @@ void SacConfig::validate() const {
   if (target_entropy.steps < 1) fail("target_entropy.steps must be >= 1");
   if (num_threads < 1) fail("num_threads must be >= 1");
   if (blas_threads < 0) fail("blas_threads must be >= 0");
+  if (observation_low.size() != observation_high.size() ||
+      (!observation_low.empty() && static_cast<std::int64_t>(observation_low.size()) != obs_dim))
+    fail("observation_low and observation_high must both be empty or have obs_dim entries");
+  for (std::size_t i = 0; i < observation_low.size(); ++i)
+    if (!(observation_high[i] > observation_low[i]) || !std::isfinite(observation_low[i]) ||
+        !std::isfinite(observation_high[i]))
+      fail("observation bound " + std::to_string(i) + ": high must be finite and above low");
 }
 
 void read_config(config::Node& n, EntropyScheduleConfig& c) {

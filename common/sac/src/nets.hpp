@@ -97,4 +97,28 @@ void load_flat_parameters(torch::nn::Module& m, const torch::Tensor& flat);
 /// All parameters of a module, flattened and concatenated.
 std::vector<float> flat_parameters(const torch::nn::Module& m);
 
+/// o -> o * scale + offset per entry, the map of SacConfig::observation_low/high onto [-1, 1]
+/// (identity when both are empty).
+class ObservationScaling {
+ public:
+  ObservationScaling() = default;
+  ObservationScaling(const std::vector<double>& low, const std::vector<double>& high) {
+    for (std::size_t i = 0; i < low.size(); ++i) {
+      const double s = 2.0 / (high[i] - low[i]);
+      scale_.push_back(static_cast<float>(s));
+      offset_.push_back(static_cast<float>(-1.0 - low[i] * s));
+    }
+  }
+  /// Scales `rows` observations stored one after another, in place.
+  void apply(float* obs, std::size_t rows) const {
+    const std::size_t n = scale_.size();
+    if (n == 0) return;
+    for (std::size_t r = 0; r < rows; ++r)
+      for (std::size_t i = 0; i < n; ++i) obs[r * n + i] = obs[r * n + i] * scale_[i] + offset_[i];
+  }
+
+ private:
+  std::vector<float> scale_, offset_;
+};
+
 }  // namespace airhockey::sac::detail

@@ -9,6 +9,7 @@ namespace airhockey::sac {
 struct Policy::Impl {
   detail::Actor actor{nullptr};
   std::int64_t obs_dim = 0, act_dim = 0;
+  detail::ObservationScaling scaling;  ///< the agent's, from the file (none in older exports)
 };
 
 Policy::Policy(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -41,6 +42,15 @@ Policy Policy::load(const std::string& path) {
     ar.read("log_std_max", v);
     const double hi = v.toDouble();
     impl->actor = detail::Actor(impl->obs_dim, impl->act_dim, hidden, activation, lo, hi);
+    std::vector<double> low, high;
+    torch::Tensor b;
+    if (ar.try_read("observation_low", b))
+      for (std::int64_t i = 0; i < b.numel(); ++i) low.push_back(b[i].item<double>());
+    if (ar.try_read("observation_high", b))
+      for (std::int64_t i = 0; i < b.numel(); ++i) high.push_back(b[i].item<double>());
+    if (low.size() != high.size() || (!low.empty() && static_cast<std::int64_t>(low.size()) != impl->obs_dim))
+      throw std::runtime_error(path + ": observation bounds of the wrong size");
+    impl->scaling = detail::ObservationScaling(low, high);
     torch::Tensor flat;
     ar.read("actor_params", flat);
     detail::load_flat_parameters(*impl->actor, flat);
@@ -56,7 +66,9 @@ std::int64_t Policy::act_dim() const { return impl_->act_dim; }
 
 void Policy::act(const float* obs, float* action) const {
   torch::NoGradGuard no_grad;
-  auto o = torch::from_blob(const_cast<float*>(obs), {1, impl_->obs_dim}, torch::kFloat32);
+  std::vector<float> scaled(obs, obs + impl_->obs_dim);
+  impl_->scaling.apply(scaled.data(), 1);
+  auto o = torch::from_blob(scaled.data(), {1, impl_->obs_dim}, torch::kFloat32);
   auto a = torch::tanh(impl_->actor->forward(o).first).contiguous();
   std::copy(a.data_ptr<float>(), a.data_ptr<float>() + impl_->act_dim, action);
 }

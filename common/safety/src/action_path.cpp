@@ -40,7 +40,19 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
   }
   if (!(config_.drift_reach_factor >= 1.0) || !std::isfinite(config_.drift_reach_factor))
     throw std::invalid_argument("safety::ActionPath: drift_reach_factor must be at least 1");
+  if (!(config_.braking_distance_fraction > 0.0) || !(config_.braking_distance_fraction <= 1.0))
+    throw std::invalid_argument("safety::ActionPath: braking_distance_fraction must be in (0, 1]");
   a_ = Eigen::VectorXd::Zero(kNumJoints);
+  tangent_ = Eigen::VectorXd::Zero(kNumJoints);
+  cmd_ = Eigen::VectorXd::Zero(kNumJoints);
+  goal_ = Eigen::VectorXd::Zero(kNumJoints);
+  q_ = Eigen::VectorXd::Zero(atacom_->q_dim());
+  q_probe_ = q_;
+  const int rows = atacom_->constraints().size();
+  z_empty_ = Eigen::VectorXd::Zero(atacom_->z_dim());
+  k_probe_ = Eigen::VectorXd::Zero(rows);
+  jq_probe_ = Eigen::MatrixXd::Zero(rows, atacom_->q_dim());
+  jz_probe_ = Eigen::MatrixXd::Zero(rows, atacom_->z_dim());
   zero_ = Eigen::VectorXd::Zero(kNumJoints);
   u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
   u_drift_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -57,23 +69,24 @@ PathResult ActionPath::map_action(const Eigen::Ref<const Eigen::VectorXd>& q, co
     }
   const observation::ActionVector& u = filter_.apply(sample);
   for (int i = 0; i < kNumJoints; ++i) a_[i] = u[static_cast<std::size_t>(i)];
-  const PathResult r = run(q, a_, velocity);
+  const PathResult r = run(q, a_, velocity, config_.reach_rule);
   if (r.outcome != PathOutcome::mapped) filter_.reset();
   return r;
 }
 
 PathResult ActionPath::map_tangent(const Eigen::Ref<const Eigen::VectorXd>& q,
                                    const Eigen::Ref<const Eigen::VectorXd>& action, JointArray& velocity) {
-  return run(q, action, velocity);
+  return run(q, action, velocity, config_.reach_rule);
 }
 
 PathResult ActionPath::map_zero(const Eigen::Ref<const Eigen::VectorXd>& q, JointArray& velocity) {
-  return run(q, zero_, velocity);
+  return run(q, zero_, velocity, config_.reach_rule);
 }
 
 PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& action,
-                           JointArray& velocity) {
+                           JointArray& velocity, ReachRule rule) {
   PathResult out;
+  q_ = q;
   const std::int64_t t0 = now_ns();
   atacom::StepResult st = atacom_->step(q, action, u_safe_);
   out.rank = st.rank;
@@ -108,8 +121,16 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
   else
     u_drift_ = u_safe_;
 
-  double s = 1.0;
-  if (config_.acceleration_aware) {
+  if (has_tangent)
+    tangent_ = u_safe_ - u_drift_;
+  else
+    tangent_.setZero();
+  if (!config_.acceleration_aware) {
+    cmd_ = u_safe_;
+  } else if (rule == ReachRule::braking_distance) {
+    braking_distance_command(out);
+  } else {
+    double s = 1.0;
     if (has_tangent) {
       s = reachable_scale(out.drift_unreachable);
     } else {
@@ -119,20 +140,25 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
         if (std::abs(u_drift_[i] - v_ref_[u]) >= config_.reference_step[u]) out.drift_unreachable = true;
       }
     }
+    out.acceleration_scale = s;
+    // u_drift out of reach: brake along the straight line from v_ref towards it, by the largest
+    // fraction every joint can reach this period. Sending u_drift itself would let the driver cut
+    // each joint's change separately, which turns the braking velocity out of the tangent space
+    // (a learned policy drove the mallet 5 mm past its bounds that way); v_ref and u_drift both
+    // satisfy the linearised constraints, so every point between them does.
+    if (out.drift_unreachable) {
+      out.braking = true;
+      out.brake_fraction = brake_fraction(u_drift_);
+      for (int i = 0; i < kNumJoints; ++i)
+        cmd_[i] = v_ref_[static_cast<std::size_t>(i)] +
+                  out.brake_fraction * (u_drift_[i] - v_ref_[static_cast<std::size_t>(i)]);
+    } else {
+      cmd_ = u_drift_ + s * tangent_;
+    }
   }
-  out.acceleration_scale = s;
-  // u_drift out of reach: brake along the straight line from v_ref towards it, by the largest
-  // fraction every joint can reach this period. Sending u_drift itself would let the driver cut
-  // each joint's change separately, which turns the braking velocity out of the tangent space
-  // (a learned policy drove the mallet 5 mm past its bounds that way); v_ref and u_drift both
-  // satisfy the linearised constraints, so every point between them does.
-  double brake = 1.0;
-  if (out.drift_unreachable) brake = brake_fraction();
-  out.brake_fraction = brake;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    const double v = out.drift_unreachable ? v_ref_[u] + brake * (u_drift_[i] - v_ref_[u])
-                                           : u_drift_[i] + s * (u_safe_[i] - u_drift_[i]);
+    const double v = cmd_[i];
     if (!std::isfinite(v)) {
       velocity.fill(0.0);
       out.outcome = PathOutcome::invalid;
@@ -142,6 +168,112 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
     velocity[u] = std::clamp(v, -config_.velocity_limit[u], config_.velocity_limit[u]);
   }
   return out;
+}
+
+bool ActionPath::stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const {
+  const double period = atacom_->config().period;
+  // Periods of a full braking ramp from u to u_drift.
+  double n = 0.0;
+  for (int i = 0; i < kNumJoints; ++i)
+    n = std::max(n, std::abs(u[i] - u_drift_[i]) / config_.reference_step[static_cast<std::size_t>(i)]);
+  const double ramp = 0.5 * (n + 1.0) * period;
+  const Eigen::VectorXd& k = atacom_->constraint_values();
+  const auto j = atacom_->jacobian_u().leftCols(kNumJoints);
+  const int rows = atacom_->num_inequality();
+  // The second-order change of every row over one period at u, from the rows at q + u T: the
+  // Cartesian rows curve (a fast sweep of joint 1 bends the mallet's path towards a side rim by
+  // ~0.4 mm per period at 1.5 rad/s), which the linear prediction misses. Over the braking ramp it
+  // adds up to about (n + 1)^2 / 2 periods' worth.
+  q_probe_ = q_ + period * u;
+  atacom_->constraints().evaluate(q_probe_, z_empty_, k_probe_, jq_probe_, jz_probe_);
+  const double bend = 1.0 + 0.5 * (n + 1.0) * (n + 1.0);
+  for (int r = 0; r < rows; ++r) {
+    double ju = 0.0, jt = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      ju += j(r, i) * u[i];
+      jt += j(r, i) * (u[i] - u_drift_[i]);
+    }
+    const double curvature = std::max(0.0, k_probe_[r] - k[r] - period * ju);
+    const double rise = period * ju + ramp * jt + bend * curvature;
+    if (rise > config_.braking_distance_fraction * std::max(0.0, -k[r])) return false;
+  }
+  return true;
+}
+
+void ActionPath::braking_distance_command(PathResult& out) {
+  // The largest s in [0, 1] whose command the driver executes as sent: every |u_i(s)| within
+  // the driver's reference velocity limit (beyond it the driver clamps that joint alone, which
+  // turns the velocity off ATACOM's line: a held push took the mallet 11 mm over its height band
+  // that way).
+  double s_max = 1.0;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double t = tangent_[i], vmax = config_.reference_velocity_limit[u];
+    if (std::abs(u_drift_[i] + t) > vmax && std::abs(t) > 1e-12)
+      s_max = std::min(s_max, std::max(0.0, ((t > 0.0 ? vmax : -vmax) - u_drift_[i]) / t));
+  }
+  // (R): the interval [lo, hi] of s in [0, s_max] whose command u(s) = u_drift + s t the driver
+  // reaches this period.
+  double lo = 0.0, hi = s_max;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double d0 = u_drift_[i] - v_ref_[u], t = tangent_[i], lim = config_.reference_step[u];
+    if (std::abs(d0) > lim) out.drift_unreachable = true;
+    if (std::abs(t) < 1e-12) {
+      if (std::abs(d0) > lim) hi = -1.0;  // no s reaches this joint
+      continue;
+    }
+    double a = (-lim - d0) / t, b = (lim - d0) / t;
+    if (a > b) std::swap(a, b);
+    lo = std::max(lo, a);
+    hi = std::min(hi, b);
+  }
+  auto on_line = [this](double s, Eigen::VectorXd& u) { u = u_drift_ + s * tangent_; };
+  // The largest s in [a, b] with (B), given (B) at a and not at b (10 halvings: 1e-3 of the line).
+  auto largest_safe = [&](double a, double b) {
+    for (int it = 0; it < 10; ++it) {
+      const double m = 0.5 * (a + b);
+      on_line(m, goal_);
+      (stops_in_time(goal_) ? a : b) = m;
+    }
+    return a;
+  };
+  if (lo <= hi) {
+    on_line(hi, cmd_);
+    if (stops_in_time(cmd_)) {
+      out.acceleration_scale = hi;
+      return;
+    }
+    on_line(lo, cmd_);
+    if (stops_in_time(cmd_)) {
+      const double s = largest_safe(lo, hi);
+      out.acceleration_scale = s;
+      on_line(s, cmd_);
+      return;
+    }
+  }
+  // No point of the line is both reachable and safe: brake (or turn) from v_ref towards the
+  // fastest safe point of the line, or towards u_drift when even that fails (B).
+  out.braking = true;
+  double s_goal = 0.0;
+  on_line(s_max, goal_);
+  if (stops_in_time(goal_)) {
+    s_goal = s_max;
+  } else if (stops_in_time(u_drift_)) {
+    s_goal = largest_safe(0.0, s_max);
+  }
+  out.acceleration_scale = s_goal;
+  on_line(s_goal, goal_);
+  out.brake_fraction = brake_fraction(goal_);
+  for (int i = 0; i < kNumJoints; ++i)
+    cmd_[i] = v_ref_[static_cast<std::size_t>(i)] + out.brake_fraction * (goal_[i] - v_ref_[static_cast<std::size_t>(i)]);
+  if (s_goal > 0.0 && !stops_in_time(cmd_)) {
+    out.acceleration_scale = 0.0;
+    out.brake_fraction = brake_fraction(u_drift_);
+    for (int i = 0; i < kNumJoints; ++i)
+      cmd_[i] = v_ref_[static_cast<std::size_t>(i)] +
+                out.brake_fraction * (u_drift_[i] - v_ref_[static_cast<std::size_t>(i)]);
+  }
 }
 
 double ActionPath::reachable_scale(bool& drift_unreachable) const {
@@ -175,27 +307,23 @@ double ActionPath::reachable_scale(bool& drift_unreachable) const {
   return s;
 }
 
-double ActionPath::brake_fraction() const {
+double ActionPath::brake_fraction(const Eigen::Ref<const Eigen::VectorXd>& goal) const {
   double f = 1.0;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    const double d = std::abs(u_drift_[i] - v_ref_[u]);
+    const double d = std::abs(goal[i] - v_ref_[u]);
     if (d > config_.reference_step[u]) f = std::min(f, config_.reference_step[u] / d);
   }
   return f;
 }
 
-PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
-                                    const JointArray& action_limit, JointArray& velocity) {
-  // The zero-action step gives u_drift and the tangent basis at q; the joint part of the basis
-  // B_top (7 x 7) maps the action to the tangential command: B_top a = desired - u_drift.
-  PathResult r = run(q, zero_, velocity);
-  if (r.outcome != PathOutcome::mapped) return r;
+void ActionPath::solve_tangent(const JointArray& desired, const JointArray& action_limit) {
+  // B_top (the joint part of the tangent basis, 7 x 7) maps the action to the tangential command:
+  // B_top a = desired - u_drift, in damped least squares (near an active bound B_top loses a
+  // direction; the damping keeps the solve finite there).
   const auto b_top = atacom_->tangent_basis().topRows(kNumJoints).leftCols(kNumJoints);
   Eigen::Matrix<double, kNumJoints, 1> rhs;
   for (int i = 0; i < kNumJoints; ++i) rhs[i] = desired[static_cast<std::size_t>(i)] - u_drift_[i];
-  // Damped least squares: near an active bound B_top loses a direction; the damping keeps the
-  // solve finite there.
   const Eigen::Matrix<double, kNumJoints, kNumJoints> normal =
       b_top.transpose() * b_top +
       kHomingDamping * kHomingDamping * Eigen::Matrix<double, kNumJoints, kNumJoints>::Identity();
@@ -207,10 +335,30 @@ PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, 
   for (int i = 0; i < kNumJoints; ++i)
     if (std::isfinite(act[i])) over = std::max(over, std::abs(act[i]) / action_limit[static_cast<std::size_t>(i)]);
   for (int i = 0; i < kNumJoints; ++i) a_[i] = std::isfinite(act[i]) ? act[i] / over : 0.0;
+}
+
+PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
+                                    const JointArray& action_limit, JointArray& velocity) {
+  // The zero-action step gives u_drift and the tangent basis at q.
+  PathResult r = run(q, zero_, velocity, config_.reach_rule);
+  if (r.outcome != PathOutcome::mapped) return r;
+  solve_tangent(desired, action_limit);
   const std::int64_t first_ns = r.atacom_ns;
-  r = run(q, a_, velocity);
+  r = run(q, a_, velocity, config_.reach_rule);
   r.atacom_ns += first_ns;
   return r;
+}
+
+bool ActionPath::tangent_action_for(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
+                                    const JointArray& action_limit, observation::ActionVector& action) {
+  action.fill(0.0);
+  const atacom::StepResult st = atacom_->step(q, zero_, u_safe_);
+  const int rows = atacom_->num_inequality() + atacom_->num_equality();
+  if (unusable(st.status) || lost_rank(st.status) || st.rank < rows) return false;
+  u_drift_ = u_safe_;
+  solve_tangent(desired, action_limit);
+  for (int i = 0; i < kNumJoints; ++i) action[static_cast<std::size_t>(i)] = a_[i];
+  return true;
 }
 
 void ActionPath::sync_reference(const JointArray& v) {

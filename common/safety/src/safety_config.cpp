@@ -19,6 +19,20 @@ std::string default_config_path() {
 
 SafetyConfig default_config() { return config::load_config_file<SafetyConfig>(default_config_path()); }
 
+const char* to_string(ReachRule r) {
+  switch (r) {
+    case ReachRule::braking_distance: return "braking_distance";
+    case ReachRule::drift_cap: return "drift_cap";
+  }
+  return "unknown";
+}
+
+ReachRule parse_reach_rule(const std::string& text) {
+  if (text == "braking_distance") return ReachRule::braking_distance;
+  if (text == "drift_cap") return ReachRule::drift_cap;
+  throw std::invalid_argument("unknown reach rule '" + text + "' (braking_distance | drift_cap)");
+}
+
 void read_config(config::Node& n, GuardConfig& c) {
   n.optional("action_timeout_s", c.action_timeout_s, config::Range{1e-3, 10.0})
       .optional("joint_state_max_age_s", c.joint_state_max_age_s, config::Range{1e-4, 10.0})
@@ -56,12 +70,16 @@ void read_config(config::Node& n, NominalModelConfig& c) {
       .optional("acceleration_per_velocity", c.acceleration_per_velocity, config::Range{0.1, 1000.0})
       .optional("reference_velocity_scale", c.reference_velocity_scale, config::Range{0.1, 1.0})
       .optional("drift_reach_factor", c.drift_reach_factor, config::Range{1.0, 2.0})
+      .optional("braking_distance_fraction", c.braking_distance_fraction, config::Range{1e-3, 1.0})
       .optional("lambda", a.lambda, config::Range{1e-3, 1e3})
       .optional("slack_tolerance", a.slack_tolerance, config::Range{1e-12, 1.0})
       .optional("drift_clipping", a.drift_clipping)
       .optional("rank_threshold", a.rank_threshold, config::Range{1e-16, 1.0})
       .optional("smooth_basis", a.smooth_basis)
       .optional("beta", c.constraints.beta);
+  std::string rule = to_string(c.reach_rule);
+  n.optional("reach_rule", rule, config::OneOf{{"braking_distance", "drift_cap"}});
+  c.reach_rule = parse_reach_rule(rule);
   std::string slack = atacom::to_string(a.slack);
   n.optional("slack", slack, config::OneOf{{"linear", "exponential"}});
   a.slack = atacom::parse_slack_type(slack);

@@ -75,6 +75,8 @@ SafetyController::SafetyController(const SafetyConfig& config)
     pc.velocity_limit = true_limit_;
     pc.acceleration_aware = config_.nominal.acceleration_aware;
     pc.drift_reach_factor = config_.nominal.drift_reach_factor;
+    pc.reach_rule = config_.nominal.reach_rule;
+    pc.braking_distance_fraction = config_.nominal.braking_distance_fraction;
     for (int i = 0; i < kNumJoints; ++i) {
       const auto u = static_cast<std::size_t>(i);
       pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;
@@ -89,11 +91,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
   }
 
   // Home pose: IK of the configured mallet point from the seed.
-  kinematics::StrikerGeometry g;
-  g.flange_length = k.striker.flange_length;
-  g.striker_length = k.striker.striker_length;
-  g.mallet_tip_offset = k.striker.mallet_tip_offset;
-  kin_ = std::make_unique<kinematics::IiwaKinematics>(g);
+  kin_ = std::make_unique<kinematics::IiwaKinematics>(k.striker);
   const kinematics::IiwaKinematics& kin = *kin_;
   kinematics::JointVector seed, q;
   for (int i = 0; i < kNumJoints; ++i) seed[i] = config_.homing.seed[static_cast<std::size_t>(i)];
@@ -216,7 +214,11 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
   const bool tick = js_.stamp_ns >= (grid + 1) * period_ns_;
   switch (status_.mode) {
     case Mode::idle:
-      if (tick) return hold_command();
+      // Idle holds the arm; an arm still moving (a STOP mid-motion) first brakes through the
+      // action path, along the straight line in velocity space towards the drift/contraction
+      // command: a zero command would let the driver brake each joint on its own, off the
+      // tangent space (at the new speeds the mallet overshot its band by up to 1.6 mm that way).
+      if (tick) return reference_moving() ? zero_tangent_command() : hold_command();
       break;
     case Mode::homing:
       if (js_.stamp_ns - homing_start_ns_ > to_ns(config_.homing.timeout_s)) {
@@ -464,6 +466,16 @@ Command SafetyController::zero_tangent_command() {
   if (r.outcome == PathOutcome::invalid) return hold_command();
   finalize(c);
   return c;
+}
+
+bool SafetyController::reference_moving() const {
+  // The driver's reference faster than a hundredth of a period's reach on some joint.
+  const JointArray& ref = path_->reference();
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (std::abs(ref[u]) > 0.01 * path_->config().reference_step[u]) return true;
+  }
+  return false;
 }
 
 Command SafetyController::hold_command() {

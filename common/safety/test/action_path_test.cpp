@@ -10,6 +10,7 @@
 #include <random>
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
+#include "atacom/constraint_set.hpp"
 #include "safety/action_path.hpp"
 #include "safety/safety_controller.hpp"
 
@@ -32,9 +33,10 @@ struct Fixture {
     pc.reference_step = step;
     pc.reference_velocity_limit = ref_limit;
   }
-  ActionPath make(bool aware) const {
+  ActionPath make(bool aware, ReachRule rule = ReachRule::drift_cap) const {
     ActionPathConfig c = pc;
     c.acceleration_aware = aware;
+    c.reach_rule = rule;
     return ActionPath(airhockey_constraints::make_controller(cfg.nominal.constraints), c);
   }
 };
@@ -115,6 +117,7 @@ TEST(ActionPath, ZeroTangentCommandBrakesAlongTheLineWhenOutOfReach) {
   for (int i = 0; i < 7; ++i) EXPECT_NEAR(v[static_cast<std::size_t>(i)], p.drift_command()[i], 1e-15);
 }
 
+// drift_cap (the session-10 rule, kept for comparison) below; braking_distance (the default) after.
 // The scaled command against an independent computation: u_full from a path without the scaling,
 // u_drift from a separate zero-action step; u must be u_drift + s (u_full - u_drift) with the
 // largest s in [0, 1] that keeps every joint within one period's reach of v_ref and of u_drift,
@@ -213,6 +216,166 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
   EXPECT_LT(worst_param_error, 1e-9);
   EXPECT_LT(worst_brake_error, 1e-9);
   EXPECT_LT(worst_reach_excess, 1e-9);
+}
+
+// (B) of the braking_distance rule, written out from its specification (action_path.hpp) on an
+// independent evaluation of the 21 constraints: the predicted rise of every row while braking
+// from u to u_drift fits within its distance to the bound. Returns the largest excess.
+double braking_excess(const atacom::ConstraintSet& set, const Eigen::VectorXd& q, const JointArray& u,
+                      const JointArray& drift, const JointArray& step, double period) {
+  Eigen::VectorXd k(set.size()), empty = Eigen::VectorXd::Zero(0);
+  Eigen::MatrixXd jq(set.size(), 7), jz(set.size(), 0);
+  set.evaluate(q, empty, k, jq, jz);
+  Eigen::VectorXd ahead = q;
+  for (int i = 0; i < 7; ++i) ahead[i] += period * u[static_cast<std::size_t>(i)];
+  const Eigen::VectorXd k_ahead = set.values(ahead);
+  double n = 0.0;
+  for (std::size_t i = 0; i < 7; ++i) n = std::max(n, std::abs(u[i] - drift[i]) / step[i]);
+  double worst = -1e9;
+  for (int r = 0; r < k.size(); ++r) {
+    double ju = 0.0, jt = 0.0;
+    for (int i = 0; i < 7; ++i) {
+      ju += jq(r, i) * u[static_cast<std::size_t>(i)];
+      jt += jq(r, i) * (u[static_cast<std::size_t>(i)] - drift[static_cast<std::size_t>(i)]);
+    }
+    const double curvature = std::max(0.0, k_ahead[r] - k[r] - period * ju);
+    worst = std::max(worst, period * ju + 0.5 * (n + 1.0) * period * jt +
+                                (1.0 + 0.5 * (n + 1.0) * (n + 1.0)) * curvature - std::max(0.0, -k[r]));
+  }
+  return worst;
+}
+
+// Over random (q, a, v_ref): every command is reached by the driver this period; on ATACOM's line
+// it satisfies (B) and is the fastest such point (s + 0.005 fails (R), the driver's reference
+// velocity limit or (B)); off the line
+// (braking) it lies on the straight line from v_ref towards a point of ATACOM's line with one
+// joint on its reach.
+TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) {
+  Fixture f;
+  ActionPath aware = f.make(true, ReachRule::braking_distance), plain = f.make(false), zero = f.make(false);
+  const atacom::ConstraintSet set = airhockey_constraints::make_constraint_set(f.cfg.nominal.constraints);
+  const double period = f.cfg.control_period_s;
+  const SafetyController home(f.cfg);
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::VectorXd q(7), a(7);
+  int samples = 0, on_line = 0, scaled = 0, braking = 0, near_bound = 0;
+  double worst_reach = -1e9, worst_b = -1e9, worst_line = 0.0, worst_brake_line = 0.0, worst_not_max = -1e9;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    // Half the samples near the mallet's side bound (joint 1 turned far), half around home.
+    const double spread = k % 2 == 0 ? 0.3 : 0.6;
+    for (int i = 0; i < 7; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      q[i] = home.home_position()[ui] + spread * u(rng);
+      a[i] = f.limit[ui] * u(rng);
+    }
+    JointArray v{}, v_full{}, v_drift{}, v_ref{};
+    const PathResult rz = zero.map_zero(q, v_drift);
+    const PathResult rf = plain.map_tangent(q, a, v_full);
+    // The driver's reference somewhere along ATACOM's line, give or take 1.2 periods' reach.
+    const double s0 = 0.5 * (1.0 + u(rng));
+    for (std::size_t i = 0; i < 7; ++i)
+      v_ref[i] = std::clamp(v_drift[i] + s0 * (v_full[i] - v_drift[i]) + 1.2 * f.step[i] * u(rng), -f.ref_limit[i],
+                            f.ref_limit[i]);
+    aware.sync_reference(v_ref);
+    const PathResult r = aware.map_tangent(q, a, v);
+    if (r.outcome != PathOutcome::mapped || rf.outcome != PathOutcome::mapped || rz.outcome != PathOutcome::mapped)
+      continue;
+    bool clamped = false;
+    for (std::size_t i = 0; i < 7; ++i) clamped = clamped || std::abs(v_full[i]) >= f.limit[i];
+    if (clamped) continue;
+    ++samples;
+    if (set.values(q).maxCoeff() > -0.005) ++near_bound;
+    double reach = -1e9;
+    for (std::size_t i = 0; i < 7; ++i) reach = std::max(reach, std::abs(v[i] - v_ref[i]) - f.step[i]);
+    worst_reach = std::max(worst_reach, reach);
+    if (!r.braking) {
+      ++on_line;
+      const double s = r.acceleration_scale;
+      if (s < 1.0) ++scaled;
+      for (std::size_t i = 0; i < 7; ++i)
+        worst_line = std::max(worst_line, std::abs(v[i] - (v_drift[i] + s * (v_full[i] - v_drift[i]))));
+      worst_b = std::max(worst_b, braking_excess(set, q, v, v_drift, f.step, period));
+      if (s < 0.995) {
+        // A little further along the line breaks (R) or (B).
+        JointArray w{};
+        double w_reach = -1e9;
+        for (std::size_t i = 0; i < 7; ++i) {
+          w[i] = v_drift[i] + (s + 0.005) * (v_full[i] - v_drift[i]);
+          w_reach = std::max(w_reach, std::abs(w[i] - v_ref[i]) - f.step[i]);
+          w_reach = std::max(w_reach, std::abs(w[i]) - f.ref_limit[i]);  // beyond the driver's clamp
+        }
+        const double w_b = braking_excess(set, q, w, v_drift, f.step, period);
+        worst_not_max = std::max(worst_not_max, -std::max(w_reach, w_b));
+      }
+    } else {
+      ++braking;
+      // v = v_ref + f (goal - v_ref), goal = u_drift + s_goal (u_full - u_drift) (s_goal may be 0).
+      const double s = r.acceleration_scale, fr = r.brake_fraction;
+      for (std::size_t i = 0; i < 7; ++i) {
+        const double goal = v_drift[i] + s * (v_full[i] - v_drift[i]);
+        worst_brake_line = std::max(worst_brake_line, std::abs(v[i] - (v_ref[i] + fr * (goal - v_ref[i]))));
+      }
+      if (fr < 1.0) {
+        EXPECT_NEAR(reach, 0.0, 1e-9) << k;
+      }
+    }
+  }
+  std::printf("braking_distance, %d random (q, a, v_ref) mapped without clamp (%d within 5 mm of a bound): %d on "
+              "ATACOM's line (%d of them scaled), %d braking; largest reach excess %+.2e, (B) excess on the line "
+              "%+.2e, |u - (u_drift + s t)| %.2e, braking line error %.2e; s + 0.005 still feasible by %+.2e\n",
+              samples, near_bound, on_line, scaled, braking, worst_reach, worst_b, worst_line, worst_brake_line,
+              worst_not_max);
+  EXPECT_GT(samples, n / 4);
+  EXPECT_GT(near_bound, samples / 20);
+  EXPECT_GT(scaled, samples / 20);
+  EXPECT_GT(braking, samples / 20);
+  EXPECT_LT(worst_reach, 1e-9);
+  EXPECT_LT(worst_b, 1e-9);
+  EXPECT_LT(worst_line, 1e-9);
+  EXPECT_LT(worst_brake_line, 1e-9);
+  EXPECT_LT(worst_not_max, 0.0);  // the 10 halvings find s to within 1/1024 < 0.005
+}
+
+// A held saturating action from rest, away from the bounds: braking_distance ramps the command by
+// one period's reach every period up to ATACOM's command (within the driver's reference velocity
+// limit) and holds it (no stutter); drift_cap
+// with factor 1 alternates between its cap and braking, as measured in issue 12.
+TEST(ActionPath, AHeldSaturatingActionGivesASteadyCommand) {
+  Fixture f;
+  const SafetyController home(f.cfg);
+  Eigen::VectorXd q(7), a = Eigen::VectorXd::Zero(7);
+  for (int i = 0; i < 7; ++i) q[i] = home.home_position()[static_cast<std::size_t>(i)];
+  a[0] = f.limit[0];
+  for (ReachRule rule : {ReachRule::braking_distance, ReachRule::drift_cap}) {
+    ActionPath p = f.make(true, rule);
+    JointArray v{}, previous{};
+    int braking = 0, decreasing = 0;
+    for (int k = 0; k < 20; ++k) {
+      const PathResult r = p.map_tangent(q, a, v);
+      ASSERT_EQ(r.outcome, PathOutcome::mapped);
+      braking += r.braking ? 1 : 0;
+      if (std::abs(v[0]) < std::abs(previous[0]) - 1e-12) ++decreasing;
+      p.commanded(v);
+      previous = v;
+    }
+    JointArray full{};
+    f.make(false).map_tangent(q, a, full);
+    std::printf("%s: held action on joint 1 for 20 periods: %d braking, %d decreasing, last |u_1| %.3f of ATACOM's "
+                "%.3f rad/s\n",
+                to_string(rule), braking, decreasing, std::abs(v[0]), std::abs(full[0]));
+    if (rule == ReachRule::braking_distance) {
+      EXPECT_EQ(braking, 0);
+      EXPECT_EQ(decreasing, 0);
+      // ATACOM's command, scaled along its line into the driver's reference velocity limit.
+      EXPECT_NEAR(std::abs(v[0]), std::min(std::abs(full[0]), f.ref_limit[0]), 1e-6);
+      for (std::size_t i = 0; i < 7; ++i) EXPECT_LE(std::abs(v[i]), f.ref_limit[i] + 1e-12) << i;
+    } else {
+      EXPECT_GT(braking, 0);  // the stutter of the old rule
+      EXPECT_LT(std::abs(v[0]), 0.5 * std::abs(full[0]));
+    }
+  }
 }
 
 }  // namespace

@@ -53,6 +53,7 @@ void read_config(config::Node& n, SimulatorServiceConfig& c) {
   n.optional("domain_id", c.domain_id, config::Range{0, 232});
   n.optional("profile", c.profile);
   n.optional("config_dir", c.config_dir);
+  n.optional("constraints_file", c.constraints_file);
   n.optional("clock", c.clock);
   n.optional("camera", c.camera);
   n.optional("pa10", c.pa10);
@@ -78,10 +79,18 @@ std::string resolve_config_dir(const SimulatorServiceConfig& c) {
   return normal(std::filesystem::path(c.file_dir) / p);
 }
 
+std::string resolve_constraints_file(const SimulatorServiceConfig& c) {
+  if (c.constraints_file.empty()) return physics::default_constraints_file();
+  const std::filesystem::path p(c.constraints_file);
+  if (p.is_absolute() || c.file_dir.empty()) return normal(p);
+  return normal(std::filesystem::path(c.file_dir) / p);
+}
+
 physics::SimulationConfig load_simulation_config(const SimulatorServiceConfig& c) {
   const std::string d = resolve_config_dir(c) + "/";
   physics::SimulationConfig s = physics::load_simulation_config(d + c.profile + ".yaml", d + "driver.yaml",
-                                                                d + "camera.yaml", d + "pa10.yaml");
+                                                                d + "camera.yaml", d + "pa10.yaml",
+                                                                resolve_constraints_file(c));
   // The service renders frames on its camera thread (sim_runner.hpp), never inside a tick.
   s.camera_enabled = false;
   return s;

@@ -74,6 +74,10 @@ struct SimulatorServiceConfig {
   /// Folder with the profile, driver.yaml, camera.yaml and pa10.yaml; relative to the folder
   /// of this config file. Empty: the source tree's configs/sim.
   std::string config_dir;
+  /// The constraints file whose `striker` block places the model's universal joint (the file the
+  /// safety service uses); relative to the folder of this config file. Empty: the source tree's
+  /// configs/atacom/airhockey_constraints.yaml.
+  std::string constraints_file;
   ClockConfig clock;
   CameraServiceConfig camera;
   Pa10ServiceConfig pa10;
@@ -90,7 +94,9 @@ void read_config(config::Node& n, SimulatorServiceConfig& c);
 
 /// The folder of the simulation files, config_dir resolved.
 std::string resolve_config_dir(const SimulatorServiceConfig& c);
-/// Loads the four library files for c.profile, with the Simulation's own camera off (the
+/// The constraints file, constraints_file resolved.
+std::string resolve_constraints_file(const SimulatorServiceConfig& c);
+/// Loads the four library files for c.profile and the striker of the constraints file, with the Simulation's own camera off (the
 /// service renders frames on a thread of its own; camera.enabled says whether it does). Throws
 /// config::ConfigError (file and key) or std::invalid_argument.
 physics::SimulationConfig load_simulation_config(const SimulatorServiceConfig& c);

@@ -22,15 +22,19 @@
 #include "config/config.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
 
+namespace airhockey::kinematics {
+/// YAML block `striker` (flange_length, striker_length, mallet_tip_offset [m]); declared here,
+/// next to the other config readers, so that iiwa_kinematics itself needs no config library.
+void read_config(config::Node& node, StrikerGeometry& c);
+}  // namespace airhockey::kinematics
+
 namespace airhockey::airhockey_constraints {
 
 constexpr int kNumConstraints = 21;
 
-struct StrikerConfig {
-  double flange_length = 0.045;
-  double striker_length = 0.585;
-  double mallet_tip_offset = 0.0645;
-};
+/// The striker's geometry: one struct for the kinematics, the constraints and the simulator's
+/// model (physics::PhysicsCore sets its universal joint from it). YAML block `striker`.
+using StrikerConfig = kinematics::StrikerGeometry;
 
 /// Slack rates beta per group [1/rad for joints, 1/m for the Cartesian rows].
 struct SlackRates {
@@ -58,7 +62,6 @@ struct AirHockeyConstraintConfig {
   atacom::AtacomConfig atacom;      ///< lambda, slack type, clipping, basis, velocity limits...
 };
 
-void read_config(config::Node& node, StrikerConfig& c);
 void read_config(config::Node& node, SlackRates& c);
 void read_config(config::Node& node, AirHockeyConstraintConfig& c);
 

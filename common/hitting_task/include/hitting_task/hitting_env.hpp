@@ -21,6 +21,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "observation/observation.hpp"
 #include "hitting_task/task_config.hpp"
@@ -56,18 +57,23 @@ enum class Termination {
   kPuckReturned,  ///< puck on the far half (x > 0) moving back (vx < 0)
   kOffTable,      ///< puck left the table elsewhere
   kOwnGoal,       ///< puck entered the robot's own goal
+  kPuckStopped,   ///< the mallet hit the puck and it came to rest on the robot's half (x < 0)
 };
 const char* to_string(Termination t);
 
-/// The referee's verdict for one instant: latched physics events plus the "returned" rule.
-/// Horizon is the environment's business (kNone here).
+/// The referee's verdict for one instant: latched physics events plus the "returned" rule, and,
+/// once the mallet has hit the puck (events.mallet_hits > 0), the "stopped" rule: the puck on
+/// the robot's half slower than kPuckStoppedSpeed. Horizon is the environment's business (kNone
+/// here). Every verdict but kNone is absorbing.
 Termination classify(const physics::RefereeEvents& events, const physics::PuckState& puck);
+/// A hit puck on the robot's half slower than this has stopped [m/s].
+constexpr double kPuckStoppedSpeed = 0.05;
 
 /// The three reward terms of one step.
 struct RewardTerms {
   double approach = 0.0;  ///< r_pe
   double velocity = 0.0;  ///< r_pv
-  double goal = 0.0;      ///< r_pg (last step only)
+  double goal = 0.0;      ///< r_pg (absorbing ends only)
   double total() const { return approach + velocity + goal; }
 };
 
@@ -78,9 +84,11 @@ class HittingReward {
   /// Starts an episode: d_pe = the puck-mallet distance at the start.
   void reset(double initial_distance) { min_distance_ = initial_distance; }
   /// Reward of a step ending with the puck at (puck_x, puck_y) moving at puck_vx and the mallet
-  /// at (mallet_x, mallet_y); `episode_ended` adds r_pg. Updates d_pe.
+  /// at (mallet_x, mallet_y); `absorbing` (the referee ended the episode) adds r_pg, which is paid
+  /// at absorbing ends only: at the horizon the episode is cut, not ended, and the critic
+  /// bootstraps through it. Updates d_pe.
   RewardTerms step(double puck_x, double puck_y, double puck_vx, double mallet_x, double mallet_y,
-                   bool episode_ended);
+                   bool absorbing);
   double min_distance() const { return min_distance_; }
   const RewardConfig& config() const { return config_; }
 
@@ -97,6 +105,10 @@ struct EpisodeStats {
   Termination termination = Termination::kNone;
   bool success = false;
   int mallet_hits = 0;                ///< puck-mallet contact onsets (referee)
+  /// Planar mallet (universal joint) speed at the first hit's onset tick [m/s]; -1 no hit.
+  double mallet_speed_at_hit = -1;
+  /// Largest planar puck speed within 0.1 s after the first hit's onset [m/s]; -1 no hit.
+  double puck_speed_after_hit = -1;
   double puck_speed_at_midline = -1;  ///< |v| when the puck first crossed x = 0 [m/s]; -1 never
   double puck_start_x = 0, puck_start_y = 0;
   // Constraints, measured on the true joint state at every physics tick.
@@ -106,7 +118,8 @@ struct EpisodeStats {
   int violation_events = 0;           ///< runs of violating ticks
   int atacom_not_ok = 0;              ///< steps whose ATACOM status was not ok or saturated
   int atacom_saturated = 0;
-  int acceleration_scaled = 0;        ///< steps whose tangential part was scaled to stay reachable
+  int acceleration_scaled = 0;        ///< steps whose tangential part was scaled (step 4, s < 1)
+  int braking_periods = 0;            ///< steps whose command left ATACOM's line to brake (step 4)
   int invalid_actions = 0;            ///< actions with non-finite or out-of-range entries
 };
 
@@ -155,6 +168,19 @@ class HittingEnv {
   const physics::JointArray& last_command() const { return last_command_; }
   /// Tangent-space action per unit of agent action [rad/s] (action_scale * velocity limits).
   const Action& action_gain() const { return action_gain_; }
+  /// The agent action (entries in [-1, 1]) whose filtered, ATACOM-mapped command comes closest
+  /// to moving the joints at `joint_velocity` [rad/s] from the measured state now: the tangent
+  /// action of the safety path (safety::ActionPath::tangent_action_for) with the action filter
+  /// inverted, clamped. For scripted agents (ScriptedStriker); changes no state.
+  Action agent_action_for(const physics::JointArray& joint_velocity);
+  /// Fixed bounds of the 33 observation numbers, for the agent's observation scaling
+  /// (sac::SacConfig::observation_low / high): the table for the puck (positions, +-3 m/s,
+  /// +-50 rad/s), the joint and velocity limits for the arm, the table's extent for the
+  /// puck-mallet offsets, the action gains for the previous action.
+  void observation_bounds(std::vector<double>& low, std::vector<double>& high) const;
+  /// The kinematics of the constraints file's striker (robot base frame).
+  const kinematics::IiwaKinematics& kinematics() const { return *kinematics_; }
+
   /// The 21 constraint values at the true joint state now.
   std::array<double, 21> constraint_values() const;
 
@@ -178,6 +204,7 @@ class HittingEnv {
   EpisodeStats stats_;
   bool done_ = true;
   bool in_violation_ = false;
+  std::int64_t first_hit_ns_ = -1;  // simulation time of the first hit's onset; -1 none yet
   struct Workspace;
   std::unique_ptr<Workspace> ws_;
 };

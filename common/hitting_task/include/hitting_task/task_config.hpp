@@ -57,6 +57,10 @@ struct HittingTaskConfig {
   /// safety::ActionPathConfig::drift_reach_factor, the safety service's
   /// nominal_model.drift_reach_factor: 1 keeps the contraction command one period away.
   double drift_reach_factor = 1.0;
+  /// safety::ActionPathConfig::reach_rule and braking_distance_fraction, the safety service's
+  /// nominal_model.reach_rule and braking_distance_fraction (a test keeps them equal).
+  std::string reach_rule = "braking_distance";
+  double braking_distance_fraction = 1.0;
   StartRegion start;
   RewardConfig reward;
   /// A constraint value above this is a violation [rad or m] (the safety service's default).

@@ -1,6 +1,6 @@
 #pragma once
 // Forward kinematics and analytic position Jacobians of the KUKA LBR iiwa 14 R820 with the air
-// hockey striker (flange, 0.585 m striker link, passive universal joint, mallet).
+// hockey striker (flange 0.07 m, striker link 0.515 m, passive universal joint, mallet).
 //
 // Frames and units: everything is in metres and radians, expressed in the ROBOT BASE frame
 // (the table frame shifted by +1.51 m in x and +0.1 m in z: the playing surface is at z = 0.1).
@@ -27,11 +27,15 @@ constexpr int kNumJoints = 7;
 using JointVector = Eigen::Matrix<double, kNumJoints, 1>;
 using PositionJacobian = Eigen::Matrix<double, 3, kNumJoints>;
 
-/// Geometry of the striker mounted on the flange [m]. Defaults: the lab's striker.
+/// Geometry of the striker mounted on the flange [m]. Defaults: the lab's robot description
+/// (air_hockey_stack's iiwa_striker: flange frame 0.07 m from joint 7, universal joint 0.515 m
+/// beyond it; 0.585 m in all, as in the air hockey challenge's MuJoCo model).
 struct StrikerGeometry {
-  double flange_length = 0.045;      ///< joint 7 frame origin to the flange, along z7 [m]
-  double striker_length = 0.585;     ///< flange to the universal joint centre, along z7 [m]
+  double flange_length = 0.07;       ///< joint 7 frame origin to the flange frame, along z7 [m]
+  double striker_length = 0.515;     ///< flange frame to the universal joint centre, along z7 [m]
   double mallet_tip_offset = 0.0645; ///< universal joint centre to the mallet tip, along -z base [m]
+  /// joint 7 frame origin to the universal joint centre [m]
+  double universal_joint_distance() const { return flange_length + striker_length; }
 };
 
 /// Hard joint limits of the iiwa 14 (from the data sheet).

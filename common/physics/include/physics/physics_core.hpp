@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "physics/profile.hpp"
 #include "physics/types.hpp"
 
@@ -28,10 +29,16 @@ std::string default_model_path();
 
 class PhysicsCore {
  public:
-  /// Loads the MJCF model at `model_path` and applies `profile`. Throws std::runtime_error when
-  /// the model does not load or lacks a body, joint or pair this class needs.
+  /// Loads the MJCF model at `model_path`, places its striker from `striker` and applies
+  /// `profile`. The striker: the universal joint body (`striker_joint_link`) at
+  /// striker.universal_joint_distance() along link 7's z axis and the rod capsule up to it; the
+  /// mallet tip site must lie striker.mallet_tip_offset below the joint (checked, not moved: the
+  /// mallet's shape is the model's). Throws std::runtime_error when the model does not load, lacks
+  /// a body, joint or pair this class needs, or its mallet disagrees with `striker`;
+  /// std::invalid_argument for a non-positive striker length.
   explicit PhysicsCore(const std::string& model_path = default_model_path(),
-                       const Profile& profile = {});
+                       const Profile& profile = {},
+                       const kinematics::StrikerGeometry& striker = {});
   ~PhysicsCore();
   PhysicsCore(const PhysicsCore&) = delete;
   PhysicsCore& operator=(const PhysicsCore&) = delete;
@@ -94,6 +101,7 @@ class PhysicsCore {
   const mjData_* data() const { return data_; }
 
  private:
+  void place_striker(const std::string& model_path, const kinematics::StrikerGeometry& striker);
   void prepare();
   void update_referee();
   void apply_drift();

@@ -33,8 +33,14 @@ namespace airhockey::physics {
 /// Absolute path of configs/sim in the source tree (compile-time default).
 std::string default_config_dir();
 
+/// Absolute path of configs/atacom/airhockey_constraints.yaml in the source tree: the one source
+/// of the striker geometry (its `striker` block).
+std::string default_constraints_file();
+
 struct SimulationConfig {
   std::string model_path = default_model_path();
+  /// The striker of the model (the universal joint's place): from the constraints file.
+  kinematics::StrikerGeometry striker;
   Profile profile;
   robot_driver::DriverConfig driver;
   camera_model::CameraConfig camera;
@@ -47,13 +53,15 @@ struct SimulationConfig {
   double home_velocity_tolerance = 0.05;  ///< and every |qd| below [rad/s]
 };
 
-/// Loads the four files of configs/sim (profile, driver, camera, PA10). Throws
-/// config::ConfigError naming the file and key.
+/// Loads the four files of configs/sim (profile, driver, camera, PA10) and the striker block of
+/// the constraints file. Throws config::ConfigError naming the file and key.
 SimulationConfig load_simulation_config(const std::string& profile_yaml,
                                         const std::string& driver_yaml,
                                         const std::string& camera_yaml,
-                                        const std::string& pa10_yaml);
-/// The same with the files of default_config_dir(); profile is "nominal" or "real_world".
+                                        const std::string& pa10_yaml,
+                                        const std::string& constraints_yaml = default_constraints_file());
+/// The same with the files of default_config_dir() and default_constraints_file(); profile is
+/// "nominal" or "real_world".
 SimulationConfig load_default_simulation_config(const std::string& profile = "nominal");
 
 /// Joint states as the robot's interface publishes them (with the profile's noise, velocity

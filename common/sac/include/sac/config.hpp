@@ -32,6 +32,12 @@ struct SacConfig {
   // Dimensions of the observation and of the action. Actions are in [-1, 1]^act_dim (tanh).
   std::int64_t obs_dim = 33;
   std::int64_t act_dim = 7;
+  /// Observation scaling inside the agent: every network (and the exported policy) sees
+  /// 2 (o - low) / (high - low) - 1, so that the task's fixed bounds map to [-1, 1]; the replay
+  /// keeps the raw observations. Empty (both): no scaling. Otherwise obs_dim entries each,
+  /// high > low. Set by the task (hitting_task::HittingEnv::observation_bounds), not YAML;
+  /// saved in checkpoints and exported policies.
+  std::vector<double> observation_low, observation_high;
 
   // Networks: hidden layer widths and activation, shared by actor and critics.
   std::vector<std::int64_t> hidden = {128, 128, 128};

@@ -12,24 +12,40 @@
 //                   non-finite input: zero velocity (hold), the filter starts over
 //   4. reachable    ("acceleration aware") the driver moves its reference velocity v_ref by at
 //                   most a_max T per control period, while ATACOM's model (q' = u) assumes the
-//                   command is reached at once. The tangential part is scaled:
-//                     u = u_drift + s (u_s - u_drift),  s in [0, 1] the largest with, every joint,
-//                     |u_i - v_ref,i| <= a_max,i T      (the driver reaches u this period) and
-//                     |u_i - u_drift,i| <= c a_max,i T  (it can reach u_drift from u next period;
-//                                                        c = drift_reach_factor, 1 by default),
-//                   so u stays in the tangent space and the drift/contraction part is kept whole.
-//                   The second condition keeps the arm within one period of the contraction
-//                   command: its stopping distance, and so the overshoot of a bound, stay small
-//                   (the cost: the speed relative to u_drift is capped at a_max T, about 0.19 of
-//                   the velocity limits). When u_drift itself is out of reach (it moved by more
-//                   than a_max T since the last period), no tangential part, and the command
-//                   (also step 3's zero-tangent one) brakes along the straight line in velocity
-//                   space:
-//                     u = v_ref + f (u_drift - v_ref),  f in (0, 1] the largest reachable,
-//                   so the driver's velocity stays a convex combination of two commands that
-//                   satisfy the linearised constraints. Sending u_drift itself, the driver cut
-//                   each joint's change separately and turned the braking velocity towards a
-//                   bound: a learned policy's pushes took the mallet 5.3 mm out that way.
+//                   command is reached at once. Two rules (ActionPathConfig::reach_rule):
+//
+//                   braking_distance (the default): the command is the fastest point
+//                     u(s) = u_drift + s (u_s - u_drift),  s in [0, 1],
+//                   on ATACOM's line (tangential part scaled, drift/contraction kept whole) that
+//                   (R) the driver reaches this period, |u_i - v_ref,i| <= a_max,i T, and
+//                       executes as sent, |u_i| <= its reference velocity limit (the driver
+//                       clamps a faster joint alone, which turns the motion off the line), and
+//                   (B) from which the arm can still brake to u_drift before any bound: for
+//                       every constraint row j (value k_j <= 0, gradient J_j), the predicted
+//                       rise of k_j, this period at u and then over the n periods of a full
+//                       braking ramp from u to u_drift (n = max_i |u_i - u_drift,i| / (a_max,i T)),
+//                         T J_j u + (n + 1) T / 2 J_j (u - u_drift) + (1 + (n + 1)^2 / 2) c_j(u)
+//                       (c_j(u) = max(0, k_j(q + u T) - k_j(q) - T J_j u): the row's curvature
+//                       over one period at u) stays within braking_distance_fraction x the
+//                       distance -k_j (0 once the row is violated).
+//                   Far from every bound (B) is slack and the arm accelerates along the line up
+//                   to the full ATACOM command (a held action gives a steady ramp, no stutter);
+//                   near a bound (B) caps the speed towards it at about sqrt(2 a d). When no
+//                   point of the line satisfies both (the line moved beyond this period's reach,
+//                   or the arm is too fast for the distance left), the command brakes along the
+//                   straight line in velocity space towards the fastest point of the line that
+//                   satisfies (B), u = v_ref + f (u_goal - v_ref), f in (0, 1] the largest
+//                   reachable, and towards u_drift itself when that command fails (B):
+//                   the driver's velocity stays a convex combination of commands that satisfy
+//                   the linearised constraints.
+//
+//                   drift_cap (the session-10 rule, kept for comparison): the largest s with (R)
+//                   and |u_i - u_drift,i| <= c a_max,i T (c = drift_reach_factor), i.e. the arm
+//                   stays within one period of the contraction command. Safe but slow: away from
+//                   the bounds u_drift = 0 and no joint exceeds ~0.19 of its velocity limit, and
+//                   with c = 1 a held saturating action stutters (cap, brake, cap, ...). When
+//                   u_drift itself is out of reach, the command brakes towards it as above.
+//
 //                   Without step 4 uniformly random actions ask for ~3 x the driver's
 //                   acceleration and the mallet leaves its height band by up to 1.4 cm.
 //   5. clamp        every joint to the TRUE velocity limit; a non-finite result -> zero velocity.
@@ -46,6 +62,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
@@ -66,6 +83,11 @@ struct ActionPathConfig {
   /// command is always one period away (the safe default); 2 and above: no cap beyond the reach
   /// of this period (faster arm, about 4 x the overshoot under persistent pushes, docs/safety.md).
   double drift_reach_factor = 1.0;
+  ReachRule reach_rule = ReachRule::braking_distance;
+  /// braking_distance's (B): the predicted rise of a row while braking may use this fraction of
+  /// its distance to the bound, in (0, 1]; smaller leaves room for the curvature of the
+  /// Cartesian rows and the driver's tracking lag.
+  double braking_distance_fraction = 1.0;
 };
 
 enum class PathOutcome {
@@ -82,8 +104,11 @@ struct PathResult {
   int rank = 0;
   double acceleration_scale = 1.0;  ///< s of step 4 (1: the tangential part was reachable)
   bool drift_unreachable = false;   ///< u_drift alone was beyond a_max T of v_ref for some joint
-  /// With drift_unreachable: the fraction f of the way from v_ref to u_drift that was commanded
-  /// (v_ref + f (u_drift - v_ref), every joint within a_max T); 1 otherwise.
+  /// The command left ATACOM's line: it brakes (or turns) from v_ref towards a point of the line
+  /// (braking_distance), or towards u_drift (either rule).
+  bool braking = false;
+  /// With braking: the fraction f of the way from v_ref to the braking goal that was commanded
+  /// (v_ref + f (u_goal - v_ref), every joint within a_max T); 1 otherwise.
   double brake_fraction = 1.0;
   std::int64_t atacom_ns = 0;       ///< monotonic time of the ATACOM step(s)
 };
@@ -108,6 +133,11 @@ class ActionPath {
   /// action_limit_i): homing.
   PathResult map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                           const JointArray& action_limit, JointArray& velocity);
+  /// The tangent action that map_velocity() would send for `desired` at q (no filter, no step 4;
+  /// the reference model and the filter are left alone): what a scripted agent asks for to move
+  /// the joints at `desired`. False (action zero) when ATACOM loses rank or the input is unusable.
+  bool tangent_action_for(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
+                          const JointArray& action_limit, observation::ActionVector& action);
   /// The driver received command v (whatever produced it): advance the reference model.
   void commanded(const JointArray& v);
   /// Sets the reference model to a measured joint velocity, clamped to the driver's reference
@@ -126,17 +156,26 @@ class ActionPath {
 
  private:
   PathResult run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& action,
-                 JointArray& velocity);
-  /// Step 4's s from u_safe_, u_drift_ and v_ref_.
+                 JointArray& velocity, ReachRule rule);
+  /// a_ = the damped least-squares tangent action for `desired`, from the last zero-action step.
+  void solve_tangent(const JointArray& desired, const JointArray& action_limit);
+  /// drift_cap's s from u_safe_, u_drift_ and v_ref_.
   double reachable_scale(bool& drift_unreachable) const;
-  /// The largest f in [0, 1] with |f (u_drift - v_ref)_i| <= a_max,i T for every joint.
-  double brake_fraction() const;
+  /// The largest f in [0, 1] with |f (goal - v_ref)_i| <= a_max,i T for every joint.
+  double brake_fraction(const Eigen::Ref<const Eigen::VectorXd>& goal) const;
+  /// braking_distance: writes the step-4 command into cmd_ (tangent_ = u_s - u_drift).
+  void braking_distance_command(PathResult& out);
+  /// (B) for the command u, with the constraint values and gradients of the last ATACOM step.
+  bool stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const;
 
   std::unique_ptr<atacom::AtacomController> atacom_;
   ActionPathConfig config_;
   observation::ActionFilter filter_;
   JointArray v_ref_{};
-  Eigen::VectorXd a_, zero_, u_safe_, u_drift_;
+  Eigen::VectorXd a_, zero_, u_safe_, u_drift_, tangent_, cmd_, goal_, q_;
+  // stops_in_time()'s evaluation of the rows one period ahead (preallocated: real-time path).
+  mutable Eigen::VectorXd q_probe_, z_empty_, k_probe_;
+  mutable Eigen::MatrixXd jq_probe_, jz_probe_;
   Eigen::LDLT<Eigen::Matrix<double, kNumJoints, kNumJoints>> ldlt_{kNumJoints};
 };
 

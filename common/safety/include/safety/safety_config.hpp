@@ -19,6 +19,15 @@ constexpr int kNumJoints = 7;
 using JointArray = std::array<double, kNumJoints>;
 
 /// The model ATACOM plans with (the paper's Section VII-D mismatch study varies it).
+/// Step 4 of the action path (safety/action_path.hpp): how the command is kept reachable.
+enum class ReachRule {
+  braking_distance,  ///< (R) and the braking-distance condition (B) per constraint row
+  drift_cap,         ///< (R) and |u - u_drift| <= drift_reach_factor a_max T (session 10)
+};
+const char* to_string(ReachRule r);
+/// "braking_distance" | "drift_cap"; throws std::invalid_argument otherwise.
+ReachRule parse_reach_rule(const std::string& text);
+
 struct NominalModelConfig {
   /// The 21 constraints and the ATACOM settings (lambda, slack, beta, clipping, tolerances). Its
   /// atacom.velocity_limit are the robot's TRUE velocity limits [rad/s]: the published command
@@ -39,8 +48,13 @@ struct NominalModelConfig {
   /// The driver clamps its reference velocity to this fraction of the TRUE velocity limits.
   double reference_velocity_scale = 0.95;
   /// The command stays within this x a_max T of the drift/contraction command (ActionPathConfig::
-  /// drift_reach_factor): 1 keeps the contraction one period away; 2 lifts the cap.
+  /// drift_reach_factor, reach_rule drift_cap only): 1 keeps the contraction one period away;
+  /// 2 lifts the cap.
   double drift_reach_factor = 1.0;
+  /// Step 4's rule: braking_distance (the default) or drift_cap (ActionPathConfig::reach_rule).
+  ReachRule reach_rule = ReachRule::braking_distance;
+  /// ActionPathConfig::braking_distance_fraction, in (0, 1].
+  double braking_distance_fraction = 1.0;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.

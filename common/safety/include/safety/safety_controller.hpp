@@ -144,6 +144,8 @@ class SafetyController {
   /// Records an action-path result in the status (compute time, ATACOM status).
   void note(const PathResult& r);
   Command zero_tangent_command();
+  /// The driver's reference model is still moving (idle brakes through the path first).
+  bool reference_moving() const;
   Command hold_command();
   Command stop_command();
   Command homing_command();

@@ -1,0 +1,135 @@
+// scripted_striker: the scripted striker (hitting_task::ScriptedStriker) over the hitting task's
+// evaluation starts, through the safety action path. Prints the success rate, the mallet speed at
+// the first hit, the puck speed after it and the safety figures.
+//   scripted_striker [--task configs/hitting_task/task.yaml] [--profile nominal|real_world]
+//                    [--episodes 100] [--seed 1000] [--reach-rule braking_distance|drift_cap]
+//                    [--no-acceleration-aware] [--drift-reach-factor 1] [--csv FILE]
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+#include "hitting_task/hitting_env.hpp"
+#include "hitting_task/scripted_striker.hpp"
+#include "hitting_task/task_config.hpp"
+
+using namespace airhockey::hitting_task;
+
+namespace {
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return -1.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+  return v[std::min(i, v.size() - 1)];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string task = default_config_dir() + "/task.yaml", profile, reach_rule, csv;
+  int episodes = 100;
+  unsigned long long seed = 1000;
+  bool no_aware = false;
+  double drift_reach_factor = 0.0, strike_speed = 0.0;
+  CLI::App app{"The scripted striker through the safety action path: success, speeds, safety"};
+  app.add_option("--task", task, "task YAML");
+  app.add_option("--profile", profile, "simulation profile (overrides the task's)");
+  app.add_option("--episodes", episodes, "evaluation starts")->check(CLI::PositiveNumber);
+  app.add_option("--seed", seed, "seed of the starts (the pre-training evaluation's: 1000)");
+  app.add_option("--reach-rule", reach_rule, "step 4's rule (overrides the task's)");
+  app.add_flag("--no-acceleration-aware", no_aware, "step 4 off");
+  app.add_option("--drift-reach-factor", drift_reach_factor, "drift_cap's factor (overrides the task's)");
+  app.add_option("--strike-speed", strike_speed, "desired mallet speed of the strike [m/s]");
+  bool weighted = false;
+  double setup = 0.0;
+  app.add_flag("--limit-weighted", weighted, "least squares weighted by the velocity limits");
+  app.add_option("--setup-distance", setup, "run-up behind the contact point [m]");
+  app.add_option("--csv", csv, "per-episode CSV");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    HittingTaskConfig cfg = load_task_config(task);
+    if (!profile.empty()) cfg.profile = profile;
+    if (!reach_rule.empty()) cfg.reach_rule = reach_rule;
+    if (no_aware) cfg.acceleration_aware = false;
+    if (drift_reach_factor > 0.0) cfg.drift_reach_factor = drift_reach_factor;
+    HittingEnv env(cfg);
+    ScriptedStrikerConfig sc;
+    if (strike_speed > 0.0) sc.strike_speed_m_s = strike_speed;
+    if (setup > 0.0) sc.setup_distance_m = setup;
+    sc.limit_weighted = weighted;
+    ScriptedStriker striker(sc);
+    std::mt19937_64 rng(seed);
+    std::ofstream out;
+    if (!csv.empty()) {
+      out.open(csv);
+      out << "episode,puck_x0,puck_y0,success,termination,steps,mallet_speed_at_hit,puck_speed_after_hit,"
+             "max_constraint,max_constraint_row,violation_events,braking_periods,scaled_periods\n";
+    }
+    int successes = 0, hits = 0, violations = 0;
+    long braking = 0, scaled = 0, steps = 0;
+    double worst = -1e9;
+    int worst_row = -1;
+    std::vector<double> mallet_speed, puck_speed, saturations;
+    for (int e = 0; e < episodes; ++e) {
+      const auto start = env.sample_start(rng);
+      env.reset(start[0], start[1]);
+      striker.reset(env);
+      double saturation = -1.0;  // largest |command_i| / v_max,i in the period of the first hit
+      while (!env.done()) {
+        const int hits_before = env.episode_stats().mallet_hits;
+        env.step(striker.act(env));
+        if (hits_before == 0 && env.episode_stats().mallet_hits > 0)
+          for (std::size_t i = 0; i < 7; ++i)
+            saturation = std::max(saturation, std::abs(env.last_command()[i]) / env.action_gain()[i]);
+      }
+      if (saturation >= 0.0) saturations.push_back(saturation);
+      const EpisodeStats& st = env.episode_stats();
+      successes += st.success ? 1 : 0;
+      if (st.mallet_speed_at_hit >= 0) {
+        ++hits;
+        mallet_speed.push_back(st.mallet_speed_at_hit);
+        puck_speed.push_back(st.puck_speed_after_hit);
+      }
+      if (st.max_constraint > worst) {
+        worst = st.max_constraint;
+        worst_row = st.max_constraint_row;
+      }
+      violations += st.violation_events > 0 ? 1 : 0;
+      braking += st.braking_periods;
+      scaled += st.acceleration_scaled;
+      steps += st.steps;
+      if (out)
+        out << e << ',' << start[0] << ',' << start[1] << ',' << (st.success ? 1 : 0) << ','
+            << to_string(st.termination) << ',' << st.steps << ',' << st.mallet_speed_at_hit << ','
+            << st.puck_speed_after_hit << ',' << st.max_constraint << ',' << st.max_constraint_row << ','
+            << st.violation_events << ',' << st.braking_periods << ',' << st.acceleration_scaled << '\n';
+    }
+    std::printf("scripted_striker: profile %s, reach rule %s%s, %d episodes\n", cfg.profile.c_str(),
+                cfg.reach_rule.c_str(), cfg.acceleration_aware ? "" : " (step 4 off)", episodes);
+    std::printf("  success %.3f (%d of %d), hit the puck in %d\n", successes / static_cast<double>(episodes),
+                successes, episodes, hits);
+    std::printf("  mallet speed at the hit [m/s]: median %.3f, p10 %.3f, p90 %.3f, max %.3f\n",
+                percentile(mallet_speed, 0.5), percentile(mallet_speed, 0.1), percentile(mallet_speed, 0.9),
+                percentile(mallet_speed, 1.0));
+    std::printf("  puck speed after the hit [m/s]: median %.3f, p10 %.3f, p90 %.3f\n", percentile(puck_speed, 0.5),
+                percentile(puck_speed, 0.1), percentile(puck_speed, 0.9));
+    const auto saturated = std::count_if(saturations.begin(), saturations.end(), [](double x) { return x > 0.94; });
+    std::printf("  at the hit the fastest joint command is at %.2f (median) of its velocity limit; %ld of %zu hits "
+                "with a joint at the driver's reference limit (0.95 of the velocity limit)\n",
+                percentile(saturations, 0.5), static_cast<long>(saturated), saturations.size());
+    std::printf("  largest constraint value %.3e (%s), episodes with a violation %d, braking periods %.3f, "
+                "scaled periods %.3f\n",
+                worst, worst_row >= 0 ? airhockey::airhockey_constraints::row_name(worst_row).c_str() : "-",
+                violations, static_cast<double>(braking) / static_cast<double>(std::max(steps, 1L)),
+                static_cast<double>(scaled) / static_cast<double>(std::max(steps, 1L)));
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "scripted_striker: %s\n", e.what());
+    return 2;
+  }
+}
