@@ -9,12 +9,19 @@
 //   safety_experiments --study exact      the exact model on the nominal profile (the closed loop)
 //   safety_experiments --study acceleration   the acceleration-aware action path on / off
 //   safety_experiments --study beta | prediction   Cartesian slack rate; ATACOM at q + qd t
+//   safety_experiments --study reach [--pattern random|held|alternating|bang-bang]
+//       step 4's candidates side by side: braking_distance (the default), braking_distance with
+//       a gentler acceleration model, drift_cap (c = 1, 2), no step 4; random actions or the
+//       persistent pushes of SafetySimLoop.PersistentPushingPoliciesStaySafe
 //
 // A violation: the TRUE joint state (the plant's, not the published one) puts a constraint above
 // --tolerance. Prints one markdown table.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -43,7 +50,7 @@ struct Row {
 };
 
 Row run(const Setting& s, const physics::SimulationConfig& sim_config, int episodes, int steps, double tolerance,
-        std::uint64_t seed, bool verbose) {
+        std::uint64_t seed, bool verbose, const std::string& pattern) {
   safety::testing::SimLoop loop(sim_config, s.config, seed);
   if (std::getenv("AIRHOCKEY_SAFETY_TRACE"))
     loop.trace = [](std::int64_t t, double k, int row, double measured, const safety::Command&) {
@@ -56,7 +63,35 @@ Row run(const Setting& s, const physics::SimulationConfig& sim_config, int episo
   const auto t0 = std::chrono::steady_clock::now();
   for (int e = 0; e < episodes; ++e) {
     const auto q0 = loop.random_start();
-    const auto r = loop.random_episode(q0, steps, tolerance);
+    safety::testing::EpisodeResult r;
+    if (pattern == "random") {
+      r = loop.random_episode(q0, steps, tolerance);
+    } else {
+      // Full-magnitude actions (largest component +-1): held, alternating every period, or
+      // sign flips every 2-25 periods (the in-process test's three patterns).
+      std::uniform_real_distribution<double> u(-1.0, 1.0);
+      auto full = [&]() {
+        std::vector<double> a(7);
+        double m = 0.0;
+        for (double& x : a) {
+          x = u(loop.rng());
+          m = std::max(m, std::abs(x));
+        }
+        for (double& x : a) x /= m;
+        return a;
+      };
+      const std::vector<double> a0 = full(), a1 = full();
+      const int flip = std::uniform_int_distribution<int>(2, 25)(loop.rng());
+      r = loop.scripted_episode(q0, steps, tolerance, [&](int k, std::vector<double>& a) {
+        if (pattern == "held") a = a0;
+        else if (pattern == "alternating") a = k % 2 == 0 ? a0 : a1;
+        else {
+          a = a0;
+          if ((k / flip) % 2 == 1)
+            for (double& x : a) x = -x;
+        }
+      });
+    }
     ++row.episodes;
     if (r.violated) ++row.violated;
     if (r.fault) ++row.faults;
@@ -96,14 +131,18 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool verbose = false;
   app.add_flag("--verbose", verbose, "one line per episode");
-  app.add_option("--study", study, "mismatch | clipping | slack | exact | acceleration | beta | prediction")->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration"}));
+  app.add_option("--study", study, "mismatch | clipping | slack | exact | acceleration | beta | prediction | reach")
+      ->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration", "reach"}));
+  std::string pattern = "random";
+  app.add_option("--pattern", pattern, "random | held | alternating | bang-bang actions")
+      ->check(CLI::IsMember({"random", "held", "alternating", "bang-bang"}));
   app.add_option("--episodes", episodes, "episodes per setting");
   app.add_option("--steps", steps, "control steps per episode (500 = 10 s)");
   app.add_option("--profile", profile, "simulation profile (default: real_world; exact: nominal)");
   app.add_option("--tolerance", tolerance, "a constraint value above this is a violation [rad or m]");
   app.add_option("--seed", seed, "random seed");
   CLI11_PARSE(app, argc, argv);
-  if (profile.empty()) profile = study == "exact" ? "nominal" : "real_world";
+  if (profile.empty()) profile = study == "exact" || study == "reach" ? "nominal" : "real_world";
 
   auto sim_config = physics::load_default_simulation_config(profile);
   sim_config.camera_enabled = false;
@@ -143,6 +182,36 @@ int main(int argc, char** argv) {
       s.config.nominal.acceleration_aware = on;
       settings.push_back(s);
     }
+  } else if (study == "reach") {
+    Setting a{"braking_distance", base};
+    a.config.nominal.reach_rule = safety::ReachRule::braking_distance;
+    settings.push_back(a);
+    for (double lag : {1.0, 2.0}) {
+      Setting l{"braking_distance, lag " + std::to_string(static_cast<int>(lag)) + " periods", base};
+      l.config.nominal.braking_lag_periods = lag;
+      settings.push_back(l);
+    }
+    Setting lf{"braking_distance, lag 1, fraction 0.5", base};
+    lf.config.nominal.braking_lag_periods = 1.0;
+    lf.config.nominal.braking_distance_fraction = 0.5;
+    settings.push_back(lf);
+    Setting la{"braking_distance, lag 1, acceleration model 7 x v_max", base};
+    la.config.nominal.braking_lag_periods = 1.0;
+    la.config.nominal.acceleration_per_velocity = 7.0;
+    settings.push_back(la);
+    Setting b{"braking_distance, acceleration model 7 x v_max", base};
+    b.config.nominal.reach_rule = safety::ReachRule::braking_distance;
+    b.config.nominal.acceleration_per_velocity = 7.0;
+    settings.push_back(b);
+    for (double c : {1.0, 2.0}) {
+      Setting d{"drift_cap c = " + std::to_string(static_cast<int>(c)), base};
+      d.config.nominal.reach_rule = safety::ReachRule::drift_cap;
+      d.config.nominal.drift_reach_factor = c;
+      settings.push_back(d);
+    }
+    Setting off{"no step 4", base};
+    off.config.nominal.acceleration_aware = false;
+    settings.push_back(off);
   } else if (study == "prediction") {
     for (double lead : {0.0, 0.005, 0.01, 0.02, 0.03}) {
       Setting s{"prediction " + std::to_string(lead) + " s", base};
@@ -153,12 +222,12 @@ int main(int argc, char** argv) {
     settings.push_back({"exact model", base});
   }
 
-  std::printf("study %s, profile %s, %d episodes x %d steps (%.1f s) per setting, tolerance %.1e\n\n", study.c_str(),
-              profile.c_str(), episodes, steps, steps * base.control_period_s, tolerance);
+  std::printf("study %s (%s actions), profile %s, %d episodes x %d steps (%.1f s) per setting, tolerance %.1e\n\n", study.c_str(),
+              pattern.c_str(), profile.c_str(), episodes, steps, steps * base.control_period_s, tolerance);
   std::printf("| setting | episodes | violation rate | largest constraint value | row | faults | fallback steps | wall s |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const auto& s : settings) {
-    const Row r = run(s, sim_config, episodes, steps, tolerance, seed, verbose);
+    const Row r = run(s, sim_config, episodes, steps, tolerance, seed, verbose, pattern);
     std::printf("| %s | %d | %.3f | %+.2e | %s | %d | %.4f | %.1f |\n", r.name.c_str(), r.episodes,
                 static_cast<double>(r.violated) / r.episodes, r.largest,
                 airhockey_constraints::row_name(r.largest_row).c_str(), r.faults, r.fallback_rate, r.seconds);

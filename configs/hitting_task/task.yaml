@@ -9,7 +9,8 @@ action_filter_ratio: 0.3         # r_u (Table V)
 action_scale: 1.0                # action in [-1, 1] x this x the velocity limits -> ATACOM's action [rad/s]
 acceleration_aware: true         # the safety service's action path: tangential part scaled so the driver can reach the command (docs/safety.md)
 reach_rule: braking_distance     # the safety service's nominal_model.reach_rule (keep the two equal)
-braking_distance_fraction: 1.0   # the safety service's nominal_model.braking_distance_fraction
+braking_distance_fraction: 0.5   # the safety service's nominal_model.braking_distance_fraction
+braking_lag_periods: 1.0         # the safety service's nominal_model.braking_lag_periods
 drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (drift_cap only)
 start:                           # puck starts uniformly here (the robot's half of the table)
   x_min: -0.7

@@ -22,7 +22,8 @@ nominal_model:
   # the arm can still brake before every bound) or drift_cap (session 10: within
   # drift_reach_factor x one period's reach of the contraction command; slow). docs/safety.md.
   reach_rule: braking_distance
-  braking_distance_fraction: 1.0   # (B) may use this fraction of each row's distance to its bound
+  braking_distance_fraction: 0.5   # (B) may use this fraction of each row's distance to its bound
+  braking_lag_periods: 1.0         # (B): the plant goes on at the command this many periods before braking takes hold
   drift_reach_factor: 1.0          # drift_cap only
 
 guards:

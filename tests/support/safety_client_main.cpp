@@ -12,7 +12,10 @@
 //       E episodes of S steps (START, wait for step S in the safety status, STOP), HOME every H
 //       episodes; prints
 //       RESULT episodes=<n> largest=<k> violated=<n> homes=<n> homes_ok=<n> homing_violations=<n>
-//         homing_largest=<|k|> homing_largest_sign=<0|1> commands=<n> nonfinite=<n> over_limit=<n>
+//         homing_largest=<|k|> homing_largest_sign=<0|1> homing_added=<|dk|> homing_added_sign=<0|1>
+//         rest_largest=<|k|> rest_largest_sign=<0|1> commands=<n> nonfinite=<n> over_limit=<n>
+//         (homing_added: the largest value while homing less where the arm rested when HOME went out,
+//         clamped at 0 from below; rest_largest: the largest such resting value)
 //         largest_sign=<0|1>   (a homing that does not reach home ends the campaign)
 //
 // Every command is checked: finite, and within the iiwa's velocity limits. Prints
@@ -174,7 +177,7 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
       }
       return false;
     };
-    double largest = -1e9, homing_largest = -1e9;
+    double largest = -1e9, homing_largest = -1e9, homing_added = -1e9, rest_largest = -1e9;
     int violated = 0, homes = 0, homes_ok = 0, homing_violations = 0, done = 0;
     for (int e = 1; e <= campaign.episodes && !shutdown.requested(); ++e) {
       const auto id = static_cast<std::uint64_t>(e);
@@ -197,6 +200,12 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
         // Homing from wherever the random episode left the arm, once it has come to rest (the
         // service holds in idle; 300 ms of wall time is at least 15 control periods).
         std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        double rest = -1e9;  // the largest constraint value where the arm rests when HOME goes out
+        {
+          std::lock_guard<std::mutex> lock(obs.mutex);
+          for (double k : obs.last_status.constraint_values()) rest = std::max(rest, k);
+        }
+        rest_largest = std::max(rest_largest, rest);
         ++homes;
         homing_now = true;
         send(msgs::EPISODE_HOME, id);
@@ -220,14 +229,17 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
         if (obs.last_status.violations_episode() > 0) ++homing_violations;
         // The status's largest value since HOME.
         homing_largest = std::max(homing_largest, obs.last_status.max_constraint_value());
+        homing_added = std::max(homing_added, obs.last_status.max_constraint_value() - std::max(0.0, rest));
         if (!ok) break;
       }
     }
     std::lock_guard<std::mutex> lock(obs.mutex);
     std::printf("RESULT episodes=%d largest=%.6f largest_sign=%d violated=%d homes=%d homes_ok=%d homing_violations=%d "
-                "homing_largest=%.6f homing_largest_sign=%d commands=%llu nonfinite=%llu over_limit=%llu\n",
+                "homing_largest=%.6f homing_largest_sign=%d homing_added=%.6f homing_added_sign=%d rest_largest=%.6f "
+                "rest_largest_sign=%d commands=%llu nonfinite=%llu over_limit=%llu\n",
                 done, std::abs(largest), largest > 0 ? 1 : 0, violated, homes, homes_ok, homing_violations,
-                std::abs(homing_largest), homing_largest > 0 ? 1 : 0,
+                std::abs(homing_largest), homing_largest > 0 ? 1 : 0, std::abs(homing_added), homing_added > 0 ? 1 : 0,
+                std::abs(rest_largest), rest_largest > 0 ? 1 : 0,
                 static_cast<unsigned long long>(obs.commands), static_cast<unsigned long long>(obs.nonfinite),
                 static_cast<unsigned long long>(obs.over_limit));
     std::printf("largest constraint value %+.6e over %d episodes, violation rate %.4f\n", largest, done,

@@ -100,6 +100,7 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   pc.drift_reach_factor = config_.drift_reach_factor;
   pc.reach_rule = safety::parse_reach_rule(config_.reach_rule);
   pc.braking_distance_fraction = config_.braking_distance_fraction;
+  pc.braking_lag_periods = config_.braking_lag_periods;
   const robot_driver::DriverConfig& d = sim_->config().driver;
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];

@@ -56,6 +56,7 @@ void read_config(config::Node& n, HittingTaskConfig& c) {
   n.optional("drift_reach_factor", c.drift_reach_factor, config::Range{1.0, 2.0});
   n.optional("reach_rule", c.reach_rule, config::OneOf{{"braking_distance", "drift_cap"}});
   n.optional("braking_distance_fraction", c.braking_distance_fraction, config::Range{1e-3, 1.0});
+  n.optional("braking_lag_periods", c.braking_lag_periods, config::Range{0.0, 10.0});
   n.optional("start", c.start);
   n.optional("reward", c.reward);
   n.optional("violation_tolerance", c.violation_tolerance, config::Range{0.0, 1.0});

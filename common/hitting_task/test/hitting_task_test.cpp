@@ -331,6 +331,8 @@ TEST(TaskConfig, RepositoryActionPathMatchesTheSafetyService) {
   ASSERT_TRUE(safety["nominal_model"]["braking_distance_fraction"]);
   EXPECT_EQ(c.reach_rule, safety["nominal_model"]["reach_rule"].as<std::string>());
   EXPECT_EQ(c.braking_distance_fraction, safety["nominal_model"]["braking_distance_fraction"].as<double>());
+  ASSERT_TRUE(safety["nominal_model"]["braking_lag_periods"]);
+  EXPECT_EQ(c.braking_lag_periods, safety["nominal_model"]["braking_lag_periods"].as<double>());
   EXPECT_EQ(c.action_filter_ratio, safety["action_filter_ratio"].as<double>());
 }
 

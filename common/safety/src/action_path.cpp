@@ -194,7 +194,7 @@ bool ActionPath::stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const
       jt += j(r, i) * (u[i] - u_drift_[i]);
     }
     const double curvature = std::max(0.0, k_probe_[r] - k[r] - period * ju);
-    const double rise = period * ju + ramp * jt + bend * curvature;
+    const double rise = (1.0 + config_.braking_lag_periods) * period * ju + ramp * jt + bend * curvature;
     if (rise > config_.braking_distance_fraction * std::max(0.0, -k[r])) return false;
   }
   return true;

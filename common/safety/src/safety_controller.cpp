@@ -77,6 +77,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
     pc.drift_reach_factor = config_.nominal.drift_reach_factor;
     pc.reach_rule = config_.nominal.reach_rule;
     pc.braking_distance_fraction = config_.nominal.braking_distance_fraction;
+    pc.braking_lag_periods = config_.nominal.braking_lag_periods;
     for (int i = 0; i < kNumJoints; ++i) {
       const auto u = static_cast<std::size_t>(i);
       pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;
@@ -218,7 +219,7 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
       // action path, along the straight line in velocity space towards the drift/contraction
       // command: a zero command would let the driver brake each joint on its own, off the
       // tangent space (at the new speeds the mallet overshot its band by up to 1.6 mm that way).
-      if (tick) return reference_moving() ? zero_tangent_command() : hold_command();
+      if (tick) return reference_moving() ? braking_hold_command() : hold_command();
       break;
     case Mode::homing:
       if (js_.stamp_ns - homing_start_ns_ > to_ns(config_.homing.timeout_s)) {
@@ -463,6 +464,16 @@ Command SafetyController::zero_tangent_command() {
   const PathResult r = path_->map_zero(atacom_position(), c.velocity);
   note(r);
   if (r.outcome == PathOutcome::zero_tangent) count(Guard::rank_deficient);
+  if (r.outcome == PathOutcome::invalid) return hold_command();
+  finalize(c);
+  return c;
+}
+
+Command SafetyController::braking_hold_command() {
+  // The zero-tangent command (step 4 brakes it towards u_drift), reported as the hold it leads to.
+  Command c = make_command(Fallback::hold);
+  const PathResult r = path_->map_zero(atacom_position(), c.velocity);
+  note(r);
   if (r.outcome == PathOutcome::invalid) return hold_command();
   finalize(c);
   return c;

@@ -222,7 +222,7 @@ TEST(ActionPath, AccelerationAwareScalingIsTheLargestReachableTangentialScale) {
 // independent evaluation of the 21 constraints: the predicted rise of every row while braking
 // from u to u_drift fits within its distance to the bound. Returns the largest excess.
 double braking_excess(const atacom::ConstraintSet& set, const Eigen::VectorXd& q, const JointArray& u,
-                      const JointArray& drift, const JointArray& step, double period) {
+                      const JointArray& drift, const JointArray& step, double period, const ActionPathConfig& c) {
   Eigen::VectorXd k(set.size()), empty = Eigen::VectorXd::Zero(0);
   Eigen::MatrixXd jq(set.size(), 7), jz(set.size(), 0);
   set.evaluate(q, empty, k, jq, jz);
@@ -239,8 +239,9 @@ double braking_excess(const atacom::ConstraintSet& set, const Eigen::VectorXd& q
       jt += jq(r, i) * (u[static_cast<std::size_t>(i)] - drift[static_cast<std::size_t>(i)]);
     }
     const double curvature = std::max(0.0, k_ahead[r] - k[r] - period * ju);
-    worst = std::max(worst, period * ju + 0.5 * (n + 1.0) * period * jt +
-                                (1.0 + 0.5 * (n + 1.0) * (n + 1.0)) * curvature - std::max(0.0, -k[r]));
+    worst = std::max(worst, (1.0 + c.braking_lag_periods) * period * ju + 0.5 * (n + 1.0) * period * jt +
+                                (1.0 + 0.5 * (n + 1.0) * (n + 1.0)) * curvature -
+                                c.braking_distance_fraction * std::max(0.0, -k[r]));
   }
   return worst;
 }
@@ -296,7 +297,7 @@ TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) 
       if (s < 1.0) ++scaled;
       for (std::size_t i = 0; i < 7; ++i)
         worst_line = std::max(worst_line, std::abs(v[i] - (v_drift[i] + s * (v_full[i] - v_drift[i]))));
-      worst_b = std::max(worst_b, braking_excess(set, q, v, v_drift, f.step, period));
+      worst_b = std::max(worst_b, braking_excess(set, q, v, v_drift, f.step, period, f.pc));
       if (s < 0.995) {
         // A little further along the line breaks (R) or (B).
         JointArray w{};
@@ -306,7 +307,7 @@ TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) 
           w_reach = std::max(w_reach, std::abs(w[i] - v_ref[i]) - f.step[i]);
           w_reach = std::max(w_reach, std::abs(w[i]) - f.ref_limit[i]);  // beyond the driver's clamp
         }
-        const double w_b = braking_excess(set, q, w, v_drift, f.step, period);
+        const double w_b = braking_excess(set, q, w, v_drift, f.step, period, f.pc);
         worst_not_max = std::max(worst_not_max, -std::max(w_reach, w_b));
       }
     } else {

@@ -60,7 +60,8 @@ struct HittingTaskConfig {
   /// safety::ActionPathConfig::reach_rule and braking_distance_fraction, the safety service's
   /// nominal_model.reach_rule and braking_distance_fraction (a test keeps them equal).
   std::string reach_rule = "braking_distance";
-  double braking_distance_fraction = 1.0;
+  double braking_distance_fraction = 0.5;
+  double braking_lag_periods = 1.0;  ///< nominal_model.braking_lag_periods
   StartRegion start;
   RewardConfig reward;
   /// A constraint value above this is a violation [rad or m] (the safety service's default).

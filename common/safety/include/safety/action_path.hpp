@@ -24,10 +24,12 @@
 //                       every constraint row j (value k_j <= 0, gradient J_j), the predicted
 //                       rise of k_j, this period at u and then over the n periods of a full
 //                       braking ramp from u to u_drift (n = max_i |u_i - u_drift,i| / (a_max,i T)),
-//                         T J_j u + (n + 1) T / 2 J_j (u - u_drift) + (1 + (n + 1)^2 / 2) c_j(u)
+//                         (1 + L) T J_j u + (n + 1) T / 2 J_j (u - u_drift) + (1 + (n + 1)^2 / 2) c_j(u)
 //                       (c_j(u) = max(0, k_j(q + u T) - k_j(q) - T J_j u): the row's curvature
-//                       over one period at u) stays within braking_distance_fraction x the
-//                       distance -k_j (0 once the row is violated).
+//                       over one period at u; L = braking_lag_periods, the plant's lag behind the
+//                       reference) stays within braking_distance_fraction x the distance -k_j
+//                       (0 once the row is violated). Defaults L = 1, fraction 0.5: measured
+//                       side by side in docs/safety.md (safety_experiments --study reach).
 //                   Far from every bound (B) is slack and the arm accelerates along the line up
 //                   to the full ATACOM command (a held action gives a steady ramp, no stutter);
 //                   near a bound (B) caps the speed towards it at about sqrt(2 a d). When no
@@ -87,7 +89,10 @@ struct ActionPathConfig {
   /// braking_distance's (B): the predicted rise of a row while braking may use this fraction of
   /// its distance to the bound, in (0, 1]; smaller leaves room for the curvature of the
   /// Cartesian rows and the driver's tracking lag.
-  double braking_distance_fraction = 1.0;
+  double braking_distance_fraction = 0.5;
+  /// braking_distance's (B): periods of the plant's lag behind the driver's reference, during
+  /// which the arm goes on at u before the braking ramp takes hold (the PD's tracking error).
+  double braking_lag_periods = 1.0;
 };
 
 enum class PathOutcome {

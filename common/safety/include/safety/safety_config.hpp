@@ -54,7 +54,9 @@ struct NominalModelConfig {
   /// Step 4's rule: braking_distance (the default) or drift_cap (ActionPathConfig::reach_rule).
   ReachRule reach_rule = ReachRule::braking_distance;
   /// ActionPathConfig::braking_distance_fraction, in (0, 1].
-  double braking_distance_fraction = 1.0;
+  double braking_distance_fraction = 0.5;
+  /// ActionPathConfig::braking_lag_periods, >= 0.
+  double braking_lag_periods = 1.0;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.

@@ -146,6 +146,8 @@ class SafetyController {
   Command zero_tangent_command();
   /// The driver's reference model is still moving (idle brakes through the path first).
   bool reference_moving() const;
+  /// Idle while the arm still moves: the path's zero-tangent command, reported as a hold.
+  Command braking_hold_command();
   Command hold_command();
   Command stop_command();
   Command homing_command();
