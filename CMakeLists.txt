@@ -43,6 +43,7 @@ set(AIRHOCKEY_COMPONENTS
   robot_driver           # 50 Hz velocity command -> 1 kHz interpolation + PD torque
   camera_model           # emulated pinhole camera rendering frames with OpenCV
   pa10                   # emulated PA10 reset arm
+  reset_sequencer        # the PA10 reset sequencer's state machine
   sac                    # SAC learner (LibTorch), replay buffer, checkpoints
   vision                 # puck detection and camera calibration (OpenCV)
   estimator              # puck Kalman filter and world-state assembly

@@ -1,0 +1,243 @@
+#pragma once
+// The PA10 reset sequencer between episodes, without DDS: a state machine that puts the puck at a
+// requested position with the PA10 and verifies it there from the vision estimate.
+//
+//   IDLE -> HOMING_ROBOT      a request: wait until the safety side reports the iiwa homed and
+//                             holding, and the PA10 idle outside the shared workspace
+//        -> WAITING_PUCK_REST the estimated puck visible, inside the PA10's reach and at rest
+//                             (a puck it cannot reach: the operator puts it back, below)
+//        -> PICKING           PICK_AND_PLACE sent; until the PA10 holds the puck
+//        -> PLACING           until the PA10 released it at the target
+//        -> RETRACTING        until the PA10 is idle outside the shared workspace
+//        -> VERIFYING         the estimated puck at rest within the tolerance of the target
+//        -> DONE
+//   Any phase -> FAULT        latched with a reason (FaultKind + text) until operator_command().
+//
+// Retries: a failed pick (the PA10 retracts without the puck) and a puck that slid after placing
+// (at rest outside the tolerance) go back to WAITING_PUCK_REST for another pick, up to
+// max_attempts pick-and-place commands per request; then a fault. A puck already at rest within
+// the tolerance of the target is verified without a pick (skip_if_in_place).
+//
+// Interlock (this side): a command that enters the shared workspace (PICK_AND_PLACE) is sent only
+// while the newest safety state, fresh, reports the iiwa homed and holding, and the PA10 is idle
+// outside the workspace. If homed-and-holding is lost (false or stale) while the PA10 reports
+// itself in the shared workspace, the sequencer sends RETRACT (once) and faults (interlock_lost).
+//
+// Unreachable puck (not seen by vision, off the table, in a goal, outside the PA10's reach) for
+// unreachable_confirm_s: WAITING_PUCK_REST with waiting_for_operator set. operator_mode
+// "simulator": the simulator's operator puts the puck back; the sequence continues by itself once
+// the puck is seen reachable (operator_timeout_s, if > 0, then a fault). "manual" (hardware): it
+// waits for operator_command() (the operator says the puck is back), with no timeout.
+//
+// operator_command(): clears a latched fault (the request that was active restarts from
+// HOMING_ROBOT with its attempts reset; a PA10 in its own fault gets CLEAR_FAULT), or confirms
+// the operator's placement while waiting for the operator; otherwise it does nothing.
+//
+// Time: int64 ns of the plant's clock (the message stamps); update() takes "now" (the service
+// passes the newest stamp it received). Positions: table frame [m]; speeds [m/s].
+// Not thread-safe; never throws after construction.
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace airhockey::config {
+class Node;
+}
+
+namespace airhockey::reset_sequencer {
+
+struct ResetConfig {
+  // Per-phase timeouts [s of plant time].
+  double homing_timeout_s = 30.0;      ///< HOMING_ROBOT: iiwa homed and holding, PA10 idle outside
+  double puck_rest_timeout_s = 15.0;   ///< WAITING_PUCK_REST: a visible, reachable puck comes to rest
+  double pick_timeout_s = 8.0;         ///< PICKING: command sent -> PA10 holds the puck (nominal 3.3 s)
+  double place_timeout_s = 6.0;        ///< PLACING: holding -> released at the target (nominal 2.3 s)
+  double retract_timeout_s = 6.0;      ///< RETRACTING: -> PA10 idle outside the workspace (nominal 2.5 s)
+  double verify_timeout_s = 5.0;       ///< VERIFYING: puck seen at rest (within tolerance or not)
+  double command_ack_timeout_s = 1.0;  ///< the PA10 state must echo our command id within this
+  /// Pick-and-place commands per request (first try + retries after a failed pick or a slide).
+  int max_attempts = 3;
+  // The puck estimate.
+  double rest_speed_m_s = 0.02;        ///< at rest: estimated speed below this
+  double rest_hold_s = 0.25;           ///< ... continuously for this long
+  double puck_stale_s = 0.25;          ///< an estimate older than this (vs now) is not a sighting
+  double state_stale_s = 0.5;          ///< safety / PA10 states older than this are not trusted
+  /// The PA10's reach, where it can pick and place: |x| <= half_length, |y| <= half_width [m]
+  /// (the emulated PA10's place region).
+  double reach_half_length = 0.9;
+  double reach_half_width = 0.45;
+  bool skip_if_in_place = true;        ///< a puck already at rest within tolerance: verify only
+  // The operator, for a puck the PA10 cannot reach.
+  std::string operator_mode = "simulator";  ///< simulator | manual
+  double unreachable_confirm_s = 0.5;  ///< unreachable this long before the operator is called
+  double operator_timeout_s = 30.0;    ///< simulator: the puck back within this, else fault (0: none)
+};
+
+void read_config(config::Node& n, ResetConfig& c);
+/// Throws std::invalid_argument for inconsistent values.
+void validate(const ResetConfig& c);
+
+/// ResetPhase of idl/reset.idl, in the same order.
+enum class Phase { idle, homing_robot, waiting_puck_rest, picking, placing, retracting, verifying, done, fault };
+const char* to_string(Phase p);
+
+enum class FaultKind {
+  none,
+  invalid_request,   ///< target outside the PA10's reach, non-finite, tolerance <= 0
+  homing_timeout,    ///< iiwa not homed and holding / PA10 not idle outside within homing_timeout_s
+  puck_rest_timeout, ///< the puck did not come to rest
+  operator_timeout,  ///< simulator: the operator did not put the puck back
+  pa10_refused,      ///< the PA10 did not take our command (its reason in the text)
+  pick_timeout,
+  pick_failed,       ///< failed picks used up the attempts
+  place_timeout,
+  dropped_puck,      ///< the PA10 retracted while still holding the puck (an abort)
+  retract_timeout,
+  verify_timeout,
+  puck_slid,         ///< placed puck outside the tolerance after the last attempt
+  interlock_lost,    ///< homed-and-holding lost while the PA10 was in the shared workspace
+  pa10_fault,        ///< the PA10 reports its own fault phase
+  pa10_stale,        ///< no fresh PA10 state during a request
+  external,          ///< latched by the service (latch_fault)
+};
+const char* to_string(FaultKind f);
+
+/// Pa10Phase of idl/reset.idl, in the same order.
+enum class Pa10Phase { idle, moving_to_pick, picking, carrying, placing, retracting, fault };
+
+struct Request {
+  std::uint64_t request_id = 0;
+  std::uint64_t episode_id = 0;
+  double x = 0.0, y = 0.0;   ///< target [m]
+  double tolerance = 0.02;   ///< [m]
+};
+
+struct SafetyObservation {
+  bool valid = false;              ///< one was received
+  std::int64_t stamp_ns = 0;
+  bool homed_and_holding = false;  ///< the iiwa at its home pose, the safety service holding it
+};
+
+struct Pa10Observation {
+  bool valid = false;
+  std::int64_t stamp_ns = 0;
+  std::uint64_t command_id = 0;    ///< the command being executed or last finished
+  Pa10Phase phase = Pa10Phase::idle;
+  bool in_shared_workspace = false;
+  bool holding_puck = false;
+  std::uint32_t failed_picks = 0;
+  std::string fault_reason;
+};
+
+struct PuckObservation {
+  bool valid = false;
+  std::int64_t stamp_ns = 0;
+  bool tracking = false;           ///< the estimator tracks it from fresh detections
+  double x = 0.0, y = 0.0, vx = 0.0, vy = 0.0;
+};
+
+/// The newest of each input.
+struct Observations {
+  SafetyObservation safety;
+  Pa10Observation pa10;
+  PuckObservation puck;
+};
+
+enum class Pa10CommandKind { pick_and_place, retract, clear_fault };
+
+struct Pa10Order {
+  Pa10CommandKind kind = Pa10CommandKind::pick_and_place;
+  std::uint64_t command_id = 0;
+  double pick_x = 0.0, pick_y = 0.0, place_x = 0.0, place_y = 0.0;
+};
+
+struct Output {
+  std::optional<Pa10Order> command;  ///< to send now
+  bool status_changed = false;       ///< phase, attempts, fault or operator flag changed
+};
+
+struct Counters {
+  std::uint64_t requests = 0;            ///< accepted
+  std::uint64_t requests_ignored = 0;    ///< duplicates, or while busy / faulted
+  std::uint64_t done = 0;
+  std::uint64_t faults = 0;
+  std::uint64_t retries = 0;             ///< failed picks and slides retried
+  std::uint64_t interlock_waits = 0;     ///< picks withheld: iiwa not homed and holding
+  std::uint64_t interlock_aborts = 0;    ///< RETRACTs sent because the interlock broke
+  std::uint64_t operator_calls = 0;
+};
+
+struct Status {
+  Phase phase = Phase::idle;
+  std::uint64_t request_id = 0;
+  std::uint64_t episode_id = 0;
+  std::uint32_t attempts = 0;            ///< pick-and-place commands for this request
+  double puck_x = 0.0, puck_y = 0.0;     ///< last estimated puck position
+  FaultKind fault = FaultKind::none;
+  std::string fault_reason;              ///< empty unless phase is fault
+  bool waiting_for_operator = false;
+  std::string operator_reason;           ///< why the operator is needed
+  Counters counters;
+};
+
+class ResetSequencer {
+ public:
+  /// Command ids start at first_command_id (a service passes something unique per run, so that
+  /// a PA10 state from before a restart never echoes one of ours). Throws std::invalid_argument.
+  explicit ResetSequencer(const ResetConfig& config, std::uint64_t first_command_id = 1);
+
+  /// A request, acted on in the next update(). The same request_id as the active or last one is a
+  /// duplicate; a new one while a request is active or a fault is latched is ignored (counted).
+  void request(const Request& r);
+  /// See the header comment; acted on in the next update().
+  void operator_command();
+  /// Latches a fault from outside (the service's own watchdogs); acted on in the next update().
+  void latch_fault(const std::string& reason);
+
+  Output update(std::int64_t now_ns, const Observations& obs);
+
+  const Status& status() const { return status_; }
+  const ResetConfig& config() const { return config_; }
+
+ private:
+  bool active() const;
+  bool homed_ok(const Observations& obs) const;
+  bool pa10_ready(const Observations& obs) const;
+  bool puck_fresh(const Observations& obs) const;
+  bool reachable(double x, double y) const;
+  void enter(Phase p);
+  void fault(FaultKind kind, const std::string& reason, Output& out);
+  void set_operator(bool waiting, const std::string& reason, Output& out);
+  Pa10Order next_command(Pa10CommandKind kind);
+  /// Tracks the puck's rest; true when at rest for rest_hold_s.
+  bool at_rest(const Observations& obs);
+  void step_phase(const Observations& obs, Output& out);
+
+  ResetConfig config_;
+  Status status_;
+  std::uint64_t next_command_id_;
+  std::int64_t now_ = 0;
+  std::int64_t phase_start_ns_ = 0;
+  std::optional<Request> pending_request_;
+  bool pending_operator_ = false;
+  std::optional<std::string> pending_external_;
+  Request active_;
+  bool have_request_ = false;          ///< active_ holds the current (or last) request
+  bool request_in_fault_ = false;      ///< the fault interrupted active_ (cleared: it restarts)
+  // The pick-and-place command in flight.
+  std::uint64_t command_id_ = 0;
+  std::int64_t command_ns_ = 0;
+  bool acked_ = false;
+  bool saw_holding_ = false;
+  bool retry_after_retract_ = false;
+  std::string retry_reason_;
+  bool retract_sent_ = false;          ///< a RETRACT went out since the PA10 was last outside
+  std::int64_t clear_sent_ns_ = -1;    ///< when CLEAR_FAULT went out (-1: never)
+  // Puck tracking.
+  std::int64_t rest_since_ns_ = -1;
+  std::int64_t unreachable_since_ns_ = -1;
+  std::int64_t operator_since_ns_ = 0;
+  bool operator_confirmed_ = false;
+};
+
+}  // namespace airhockey::reset_sequencer

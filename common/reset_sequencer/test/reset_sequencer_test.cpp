@@ -1,0 +1,675 @@
+// The reset sequencer's state machine against the emulated PA10 (common/pa10) and a toy puck and
+// safety side: every transition, every timeout, every fault, the retries, the interlock, the
+// operator cases and the config.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "config/config.hpp"
+#include "pa10/pa10.hpp"
+#include "reset_sequencer/reset_sequencer.hpp"
+
+namespace airhockey::reset_sequencer {
+namespace {
+
+constexpr std::int64_t kMs = 1000000;
+constexpr std::int64_t kStepNs = 10 * kMs;
+
+Pa10Phase to_phase(pa10::Phase p) {
+  switch (p) {
+    case pa10::Phase::kIdle: return Pa10Phase::idle;
+    case pa10::Phase::kMovingToPick: return Pa10Phase::moving_to_pick;
+    case pa10::Phase::kPicking: return Pa10Phase::picking;
+    case pa10::Phase::kTransporting: return Pa10Phase::carrying;
+    case pa10::Phase::kPlacing: return Pa10Phase::placing;
+    case pa10::Phase::kRetracting: return Pa10Phase::retracting;
+    case pa10::Phase::kFault: return Pa10Phase::fault;
+  }
+  return Pa10Phase::fault;
+}
+
+// The world the sequencer sees: the emulated PA10, a puck, the safety side's homed flag, each
+// controllable by the test, observed every 10 ms.
+struct Plant {
+  explicit Plant(const pa10::Pa10Config& c = {}) : arm(c) {}
+  pa10::Pa10Emulator arm;
+  std::int64_t now = 0;
+  double puck_x = -0.3, puck_y = 0.2;
+  double puck_vx = 0.0, puck_vy = 0.0;  // reported by the "estimator" (the puck does not move)
+  bool held = false;
+  bool visible = true;          // the vision sees the puck (when not held)
+  bool homed = true;            // the safety side reports homed and holding
+  bool arm_sees_home = true;    // the PA10's own interlock input
+  bool safety_publishing = true, pa10_publishing = true;
+  std::vector<double> slide_after_place;  // x offset of the puck after the k-th place
+  std::vector<double> move_at_pick;       // x offset of the puck when the k-th pick command arrives
+  int places = 0, picks = 0;
+  SafetyObservation safety;
+  Pa10Observation pa10_obs;
+
+  pa10::Environment env() const {
+    return {arm_sees_home, puck_x, puck_y, held ? 0.0 : std::hypot(puck_vx, puck_vy)};
+  }
+  void step() {
+    now += kStepNs;
+    const pa10::Effects fx = arm.update(now, env());
+    if (fx.grab_puck) held = true;
+    if (fx.place_puck) {
+      held = false;
+      const double slide = places < static_cast<int>(slide_after_place.size()) ? slide_after_place[static_cast<std::size_t>(places)] : 0.0;
+      puck_x = fx.place_x + slide;
+      puck_y = fx.place_y;
+      ++places;
+    }
+  }
+  Observations obs() {
+    Observations o;
+    if (safety_publishing) safety = {true, now, homed};
+    o.safety = safety;
+    if (pa10_publishing) {
+      const auto& s = arm.state();
+      pa10_obs.valid = true;
+      pa10_obs.stamp_ns = now;
+      pa10_obs.command_id = s.command_id;
+      pa10_obs.phase = to_phase(s.phase);
+      pa10_obs.in_shared_workspace = s.in_table_workspace;
+      pa10_obs.holding_puck = s.holding_puck;
+      pa10_obs.failed_picks = static_cast<std::uint32_t>(s.sequences_failed);
+      pa10_obs.fault_reason = s.fault == pa10::Fault::kNone ? "" : pa10::to_string(s.fault);
+    }
+    o.pa10 = pa10_obs;
+    o.puck.valid = true;
+    o.puck.stamp_ns = now;
+    o.puck.tracking = visible && !held;
+    o.puck.x = puck_x;
+    o.puck.y = puck_y;
+    o.puck.vx = puck_vx;
+    o.puck.vy = puck_vy;
+    return o;
+  }
+  void apply(const Pa10Order& order) {
+    pa10::Command c;
+    c.id = order.command_id;
+    c.pick_x = order.pick_x;
+    c.pick_y = order.pick_y;
+    c.place_x = order.place_x;
+    c.place_y = order.place_y;
+    switch (order.kind) {
+      case Pa10CommandKind::pick_and_place:
+        c.type = pa10::Command::Type::kPickAndPlace;
+        if (picks < static_cast<int>(move_at_pick.size())) puck_x += move_at_pick[static_cast<std::size_t>(picks)];
+        ++picks;
+        break;
+      case Pa10CommandKind::retract: c.type = pa10::Command::Type::kAbort; break;
+      case Pa10CommandKind::clear_fault: c.type = pa10::Command::Type::kClearFault; break;
+    }
+    arm.command(c, now, env());
+  }
+};
+
+class ResetTest : public ::testing::Test {
+ protected:
+  void make(const ResetConfig& c = {}, const pa10::Pa10Config& p = {}) {
+    cfg_ = c;
+    seq_ = std::make_unique<ResetSequencer>(c, 100);
+    plant_ = std::make_unique<Plant>(p);
+    phases_.clear();
+    sent_.clear();
+    homed_at_send_.clear();
+  }
+  void SetUp() override { make(); }
+
+  void step() {
+    plant_->step();
+    const Output out = seq_->update(plant_->now, plant_->obs());
+    const Phase ph = seq_->status().phase;
+    if (phases_.empty() || phases_.back() != ph) phases_.push_back(ph);
+    if (out.command) {
+      sent_.push_back(*out.command);
+      homed_at_send_.push_back(plant_->homed);
+      plant_->apply(*out.command);
+    }
+  }
+  bool run_until(const std::function<bool()>& done, double max_s) {
+    const std::int64_t end = plant_->now + static_cast<std::int64_t>(max_s * 1e9);
+    while (plant_->now < end) {
+      step();
+      if (done()) return true;
+    }
+    return false;
+  }
+  bool run_until_phase(Phase p, double max_s) {
+    return run_until([&] { return seq_->status().phase == p; }, max_s);
+  }
+  void request(double x = -0.5, double y = -0.1, double tol = 0.01, std::uint64_t id = 1) {
+    seq_->request(Request{id, 7, x, y, tol});
+  }
+  int count(Pa10CommandKind k) const {
+    int n = 0;
+    for (const auto& c : sent_) n += c.kind == k;
+    return n;
+  }
+  const Status& st() const { return seq_->status(); }
+
+  ResetConfig cfg_;
+  std::unique_ptr<ResetSequencer> seq_;
+  std::unique_ptr<Plant> plant_;
+  std::vector<Phase> phases_;
+  std::vector<Pa10Order> sent_;
+  std::vector<bool> homed_at_send_;
+};
+
+// ---- the nominal sequence ----
+
+TEST_F(ResetTest, PutsThePuckAtTheTargetThroughEveryPhaseInOrder) {
+  step();
+  EXPECT_EQ(st().phase, Phase::idle);
+  request(-0.5, -0.1, 0.01, 42);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  const std::vector<Phase> expected{Phase::idle,    Phase::homing_robot, Phase::waiting_puck_rest, Phase::picking,
+                                    Phase::placing, Phase::retracting,   Phase::verifying,         Phase::done};
+  EXPECT_EQ(phases_, expected);
+  EXPECT_EQ(st().request_id, 42u);
+  EXPECT_EQ(st().episode_id, 7u);
+  EXPECT_EQ(st().attempts, 1u);
+  EXPECT_EQ(st().fault, FaultKind::none);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].kind, Pa10CommandKind::pick_and_place);
+  EXPECT_EQ(sent_[0].command_id, 100u);
+  EXPECT_DOUBLE_EQ(sent_[0].pick_x, -0.3);
+  EXPECT_DOUBLE_EQ(sent_[0].pick_y, 0.2);
+  EXPECT_DOUBLE_EQ(sent_[0].place_x, -0.5);
+  EXPECT_DOUBLE_EQ(sent_[0].place_y, -0.1);
+  EXPECT_DOUBLE_EQ(plant_->puck_x, -0.5);
+  EXPECT_DOUBLE_EQ(st().puck_x, -0.5);
+  EXPECT_DOUBLE_EQ(st().puck_y, -0.1);
+  EXPECT_EQ(st().counters.done, 1u);
+  // Done stays done; the next request starts again.
+  run_until([] { return false; }, 1.0);
+  EXPECT_EQ(st().phase, Phase::done);
+  request(-0.2, 0.1, 0.01, 43);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().request_id, 43u);
+  EXPECT_DOUBLE_EQ(plant_->puck_x, -0.2);
+  EXPECT_EQ(sent_.size(), 2u);
+  EXPECT_EQ(sent_[1].command_id, 101u);
+}
+
+TEST_F(ResetTest, APuckAlreadyInPlaceIsVerifiedWithoutAPick) {
+  request(-0.3, 0.205, 0.01);
+  ASSERT_TRUE(run_until_phase(Phase::done, 5.0));
+  EXPECT_TRUE(sent_.empty());
+  EXPECT_EQ(st().attempts, 0u);
+  const std::vector<Phase> expected{Phase::homing_robot, Phase::waiting_puck_rest, Phase::verifying, Phase::done};
+  EXPECT_EQ(phases_, expected);
+
+  ResetConfig c;
+  c.skip_if_in_place = false;
+  make(c);
+  request(-0.3, 0.205, 0.01);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0));
+  EXPECT_EQ(count(Pa10CommandKind::pick_and_place), 1);
+}
+
+TEST_F(ResetTest, WaitsForThePuckToComeToRest) {
+  plant_->puck_vx = 0.1;  // still sliding
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::waiting_puck_rest, 1.0));
+  run_until([] { return false; }, 3.0);
+  EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
+  EXPECT_TRUE(sent_.empty());
+  plant_->puck_vx = 0.005;  // below rest_speed
+  ASSERT_TRUE(run_until_phase(Phase::picking, 1.0));
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+}
+
+// ---- requests ----
+
+TEST_F(ResetTest, DuplicateBusyAndFaultedRequestsAreIgnored) {
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until_phase(Phase::picking, 5.0));
+  request(-0.5, -0.1, 0.01, 1);  // duplicate
+  request(0.2, 0.0, 0.01, 2);    // busy: only the last pending one counts
+  step();
+  EXPECT_EQ(st().counters.requests_ignored, 1u);
+  EXPECT_EQ(st().request_id, 1u);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0));
+  request(-0.5, -0.1, 0.01, 1);  // the same id again, after done
+  step();
+  EXPECT_EQ(st().phase, Phase::done);
+  EXPECT_EQ(st().counters.requests_ignored, 2u);
+  EXPECT_EQ(st().counters.requests, 1u);
+}
+
+TEST_F(ResetTest, AnInvalidRequestFaultsAndAClearGoesIdle) {
+  request(0.95, 0.0, 0.01);  // outside the PA10's reach
+  step();
+  EXPECT_EQ(st().phase, Phase::fault);
+  EXPECT_EQ(st().fault, FaultKind::invalid_request);
+  EXPECT_NE(st().fault_reason.find("outside the PA10's reach"), std::string::npos) << st().fault_reason;
+  request(0.0, 0.0, 0.01, 5);  // ignored while faulted
+  step();
+  EXPECT_EQ(st().phase, Phase::fault);
+  EXPECT_EQ(st().counters.requests_ignored, 1u);
+  seq_->operator_command();
+  step();
+  EXPECT_EQ(st().phase, Phase::idle);
+  EXPECT_TRUE(st().fault_reason.empty());
+  request(-0.2, 0.0, 0.0, 6);  // tolerance 0
+  step();
+  EXPECT_EQ(st().fault, FaultKind::invalid_request);
+  EXPECT_TRUE(sent_.empty());
+}
+
+// ---- the interlock, this side ----
+
+TEST_F(ResetTest, NeverSendsThePa10InWhileTheIiwaIsNotHomedAndHolding) {
+  plant_->homed = false;
+  request();
+  run_until([] { return false; }, 10.0);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  EXPECT_TRUE(sent_.empty());
+  plant_->homed = true;
+  ASSERT_TRUE(run_until_phase(Phase::waiting_puck_rest, 1.0));
+  // Lost again before the pick: back to waiting for it, still nothing sent.
+  plant_->homed = false;
+  run_until([] { return false; }, 2.0);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  EXPECT_GE(st().counters.interlock_waits, 1u);
+  EXPECT_TRUE(sent_.empty());
+  plant_->homed = true;
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  for (bool h : homed_at_send_) EXPECT_TRUE(h);
+}
+
+TEST_F(ResetTest, AStaleSafetyStateIsNotHomed) {
+  step();
+  plant_->safety_publishing = false;  // last said homed, then nothing
+  run_until([] { return false; }, 1.0);
+  request();
+  run_until([] { return false; }, 5.0);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  EXPECT_TRUE(sent_.empty());
+  EXPECT_NE(st().phase, Phase::picking);
+  plant_->safety_publishing = true;
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+}
+
+TEST_F(ResetTest, HomedLostWhileThePa10IsInTheWorkspaceRetractsAndFaults) {
+  request();
+  ASSERT_TRUE(run_until([&] { return plant_->arm.state().phase == pa10::Phase::kTransporting; }, 10.0));
+  ASSERT_TRUE(plant_->arm.state().in_table_workspace);
+  plant_->homed = false;  // the safety side says the iiwa is not homed (the PA10's own input still says home)
+  step();
+  EXPECT_EQ(st().phase, Phase::fault);
+  EXPECT_EQ(st().fault, FaultKind::interlock_lost);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_EQ(sent_[1].kind, Pa10CommandKind::retract);
+  EXPECT_EQ(st().counters.interlock_aborts, 1u);
+  EXPECT_EQ(plant_->arm.state().phase, pa10::Phase::kRetracting);
+  ASSERT_TRUE(run_until([&] { return !plant_->arm.state().in_table_workspace; }, 5.0));
+  EXPECT_EQ(count(Pa10CommandKind::retract), 1);  // once
+  EXPECT_EQ(st().phase, Phase::fault);
+}
+
+TEST_F(ResetTest, AStaleSafetyStateWhileThePa10IsInTheWorkspaceRetractsAndFaults) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::picking, 5.0));
+  ASSERT_TRUE(run_until([&] { return plant_->arm.state().in_table_workspace; }, 1.0));
+  plant_->safety_publishing = false;
+  ASSERT_TRUE(run_until_phase(Phase::fault, 1.0));
+  EXPECT_EQ(st().fault, FaultKind::interlock_lost);
+  EXPECT_NE(st().fault_reason.find("stale"), std::string::npos) << st().fault_reason;
+  EXPECT_EQ(count(Pa10CommandKind::retract), 1);
+}
+
+TEST_F(ResetTest, AnInterlockBreakOutsideARequestStillRetractsThePa10) {
+  // A PA10 in the workspace that no request of ours sent, and the iiwa not homed.
+  pa10::Command c;
+  c.id = 5;
+  c.pick_x = -0.3; c.pick_y = 0.2; c.place_x = 0.0; c.place_y = 0.0;
+  plant_->arm.command(c, 0, plant_->env());
+  step();
+  EXPECT_TRUE(sent_.empty());  // homed: nothing to do
+  plant_->homed = false;
+  step();
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].kind, Pa10CommandKind::retract);
+  EXPECT_EQ(st().phase, Phase::idle);  // no request to fault
+}
+
+// ---- timeouts ----
+
+TEST_F(ResetTest, HomingTimeout) {
+  plant_->homed = false;
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 31.0));
+  EXPECT_EQ(st().fault, FaultKind::homing_timeout);
+  EXPECT_NE(st().fault_reason.find("homed and holding"), std::string::npos) << st().fault_reason;
+  EXPECT_NEAR(static_cast<double>(plant_->now) * 1e-9, cfg_.homing_timeout_s, 0.05);
+  EXPECT_TRUE(sent_.empty());
+}
+
+TEST_F(ResetTest, HomingTimeoutWhenThePa10IsNotOutOfTheWorkspace) {
+  pa10::Pa10Config slow;
+  slow.move_to_pick_s = 100.0;
+  make({}, slow);
+  pa10::Command c;
+  c.id = 5;
+  c.pick_x = -0.3; c.pick_y = 0.2; c.place_x = 0.0; c.place_y = 0.0;
+  plant_->arm.command(c, 0, plant_->env());
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 31.0));
+  EXPECT_EQ(st().fault, FaultKind::homing_timeout);
+  EXPECT_NE(st().fault_reason.find("PA10 is not idle"), std::string::npos) << st().fault_reason;
+  // In fault with the PA10 in the workspace: it is sent out.
+  EXPECT_EQ(count(Pa10CommandKind::retract), 1);
+}
+
+TEST_F(ResetTest, PuckRestTimeout) {
+  plant_->puck_vx = 0.1;
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 16.0));
+  EXPECT_EQ(st().fault, FaultKind::puck_rest_timeout);
+  EXPECT_NEAR(static_cast<double>(plant_->now) * 1e-9, cfg_.puck_rest_timeout_s, 0.05);
+  EXPECT_TRUE(sent_.empty());
+}
+
+TEST_F(ResetTest, PickTimeoutRetractsThePa10) {
+  pa10::Pa10Config slow;
+  slow.move_to_pick_s = 20.0;
+  make({}, slow);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 12.0));
+  EXPECT_EQ(st().fault, FaultKind::pick_timeout);
+  EXPECT_EQ(count(Pa10CommandKind::retract), 1);
+  EXPECT_EQ(plant_->arm.state().phase, pa10::Phase::kRetracting);
+}
+
+TEST_F(ResetTest, PlaceTimeoutRetractsThePa10) {
+  pa10::Pa10Config slow;
+  slow.transport_s = 20.0;
+  make({}, slow);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 15.0));
+  EXPECT_EQ(st().fault, FaultKind::place_timeout);
+  EXPECT_EQ(count(Pa10CommandKind::retract), 1);
+}
+
+TEST_F(ResetTest, RetractTimeout) {
+  pa10::Pa10Config slow;
+  slow.retract_s = 20.0;
+  make({}, slow);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 20.0));
+  EXPECT_EQ(st().fault, FaultKind::retract_timeout);
+  EXPECT_EQ(phases_[phases_.size() - 2], Phase::retracting);
+  EXPECT_EQ(count(Pa10CommandKind::retract), 0);  // it is retracting already
+}
+
+TEST_F(ResetTest, VerifyTimeout) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::verifying, 20.0));
+  plant_->puck_vx = 0.1;  // never seen at rest
+  ASSERT_TRUE(run_until_phase(Phase::fault, 6.0));
+  EXPECT_EQ(st().fault, FaultKind::verify_timeout);
+}
+
+TEST_F(ResetTest, Pa10CommandNotTakenFaultsWithThePa10sReason) {
+  plant_->arm_sees_home = false;  // the PA10's own interlock refuses (the safety side says homed)
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
+  EXPECT_EQ(st().fault, FaultKind::pa10_refused);
+  EXPECT_NE(st().fault_reason.find("iiwa_not_home"), std::string::npos) << st().fault_reason;
+}
+
+TEST_F(ResetTest, Pa10StateStopsDuringARequest) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::picking, 5.0));
+  plant_->pa10_publishing = false;
+  ASSERT_TRUE(run_until_phase(Phase::fault, 1.0));
+  EXPECT_EQ(st().fault, FaultKind::pa10_stale);
+}
+
+// ---- PA10 faults ----
+
+TEST_F(ResetTest, Pa10FaultPhaseFaultsAndAClearClearsThePa10AndRestartsTheRequest) {
+  request();
+  ASSERT_TRUE(run_until([&] { return plant_->arm.state().phase == pa10::Phase::kPicking; }, 10.0));
+  plant_->arm_sees_home = false;  // the PA10 sees the iiwa leave: it aborts and latches its fault
+  ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
+  EXPECT_EQ(st().fault, FaultKind::pa10_fault);
+  EXPECT_NE(st().fault_reason.find("iiwa_left_home"), std::string::npos) << st().fault_reason;
+  EXPECT_EQ(plant_->arm.state().phase, pa10::Phase::kFault);
+  plant_->arm_sees_home = true;
+  seq_->operator_command();
+  step();
+  EXPECT_EQ(sent_.back().kind, Pa10CommandKind::clear_fault);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  EXPECT_EQ(st().attempts, 0u);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 1u);
+  EXPECT_DOUBLE_EQ(plant_->puck_x, -0.5);
+}
+
+TEST_F(ResetTest, ThePa10GoingBackHoldingThePuckFaults) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::placing, 10.0));
+  pa10::Command abort;
+  abort.type = pa10::Command::Type::kAbort;
+  plant_->arm.command(abort, plant_->now, plant_->env());  // someone else aborts it
+  step();
+  EXPECT_EQ(st().fault, FaultKind::dropped_puck);
+}
+
+// ---- retries ----
+
+TEST_F(ResetTest, AFailedPickIsRetried) {
+  plant_->move_at_pick = {0.05};  // the puck is 5 cm away when the first pick comes: not found
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::done, 40.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 2u);
+  EXPECT_EQ(st().counters.retries, 1u);
+  EXPECT_EQ(count(Pa10CommandKind::pick_and_place), 2);
+  EXPECT_DOUBLE_EQ(sent_[1].pick_x, -0.25);  // the second pick where the puck is now
+  const std::vector<Phase> expected{Phase::homing_robot, Phase::waiting_puck_rest, Phase::picking,
+                                    Phase::retracting,   Phase::waiting_puck_rest, Phase::picking,
+                                    Phase::placing,      Phase::retracting,        Phase::verifying,
+                                    Phase::done};
+  EXPECT_EQ(phases_, expected);
+}
+
+TEST_F(ResetTest, FailedPicksBeyondTheBudgetFault) {
+  pa10::Pa10Config p;
+  p.pick_failure_probability = 1.0;
+  make({}, p);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 60.0));
+  EXPECT_EQ(st().fault, FaultKind::pick_failed);
+  EXPECT_EQ(st().attempts, 3u);
+  EXPECT_EQ(st().counters.retries, 2u);
+  EXPECT_EQ(count(Pa10CommandKind::pick_and_place), 3);
+  EXPECT_NE(st().fault_reason.find("3 times (pick_failed)"), std::string::npos) << st().fault_reason;
+  EXPECT_FALSE(plant_->arm.state().in_table_workspace);
+}
+
+TEST_F(ResetTest, APuckThatSlidAfterPlacingIsPickedAgain) {
+  plant_->slide_after_place = {0.04};
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::done, 40.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 2u);
+  EXPECT_EQ(st().counters.retries, 1u);
+  EXPECT_DOUBLE_EQ(sent_[1].pick_x, -0.46);
+  EXPECT_DOUBLE_EQ(plant_->puck_x, -0.5);
+}
+
+TEST_F(ResetTest, APuckThatKeepsSlidingFaultsAfterTheBudget) {
+  plant_->slide_after_place = {0.04, 0.04, 0.04};
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 60.0));
+  EXPECT_EQ(st().fault, FaultKind::puck_slid);
+  EXPECT_EQ(st().attempts, 3u);
+  EXPECT_NE(st().fault_reason.find("40.0 mm"), std::string::npos) << st().fault_reason;
+}
+
+// ---- the unreachable puck and the operator ----
+
+TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {
+  plant_->visible = false;  // off the table, or in a goal
+  request();
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
+  EXPECT_NE(st().operator_reason.find("not seen"), std::string::npos) << st().operator_reason;
+  EXPECT_EQ(st().counters.operator_calls, 1u);
+  run_until([] { return false; }, 10.0);
+  EXPECT_TRUE(st().waiting_for_operator);
+  EXPECT_TRUE(sent_.empty());
+  // The operator puts it back.
+  plant_->puck_x = -0.2;
+  plant_->puck_y = 0.0;
+  plant_->visible = true;
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_FALSE(st().waiting_for_operator);
+  EXPECT_DOUBLE_EQ(sent_[0].pick_x, -0.2);
+}
+
+TEST_F(ResetTest, APuckOutsideTheReachCallsTheOperator) {
+  plant_->puck_x = 0.0;
+  plant_->puck_y = 0.48;  // beside the side rim, beyond the PA10's place region
+  request();
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  EXPECT_NE(st().operator_reason.find("outside the PA10's reach"), std::string::npos) << st().operator_reason;
+  plant_->puck_y = 0.3;
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+}
+
+TEST_F(ResetTest, ABriefVisionDropoutDoesNotCallTheOperator) {
+  plant_->puck_vx = 0.1;
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::waiting_puck_rest, 1.0));
+  plant_->visible = false;
+  run_until([] { return false; }, 0.3);
+  plant_->visible = true;
+  plant_->puck_vx = 0.0;
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0));
+  EXPECT_EQ(st().counters.operator_calls, 0u);
+}
+
+TEST_F(ResetTest, OperatorTimeout) {
+  plant_->visible = false;
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::fault, 35.0));
+  EXPECT_EQ(st().fault, FaultKind::operator_timeout);
+  EXPECT_FALSE(st().waiting_for_operator);
+  EXPECT_NEAR(static_cast<double>(plant_->now) * 1e-9, cfg_.unreachable_confirm_s + cfg_.operator_timeout_s, 0.05);
+}
+
+TEST_F(ResetTest, ManualOperatorModeWaitsForTheOperatorsCommand) {
+  ResetConfig c;
+  c.operator_mode = "manual";
+  make(c);
+  plant_->visible = false;
+  request();
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  plant_->puck_x = -0.2;
+  plant_->visible = true;
+  run_until([] { return false; }, 60.0);  // no timeout, no progress without the command
+  EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
+  EXPECT_TRUE(st().waiting_for_operator);
+  seq_->operator_command();
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+}
+
+TEST_F(ResetTest, ManualOperatorConfirmingWithThePuckStillGoneWaitsAgain) {
+  ResetConfig c;
+  c.operator_mode = "manual";
+  make(c);
+  plant_->visible = false;
+  request();
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  seq_->operator_command();
+  step();
+  EXPECT_FALSE(st().waiting_for_operator);
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  EXPECT_EQ(st().counters.operator_calls, 2u);
+}
+
+TEST_F(ResetTest, APuckGoneAfterPlacingGoesBackToWaitingForTheOperator) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::verifying, 20.0));
+  plant_->visible = false;
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
+  plant_->visible = true;
+  ASSERT_TRUE(run_until_phase(Phase::done, 5.0));  // it is at the target: verified without a pick
+  EXPECT_EQ(count(Pa10CommandKind::pick_and_place), 1);
+}
+
+// ---- the latched fault ----
+
+TEST_F(ResetTest, AFaultStaysLatchedUntilClearedAndTheClearRestartsTheRequest) {
+  plant_->homed = false;
+  request(-0.5, -0.1, 0.01, 9);
+  ASSERT_TRUE(run_until_phase(Phase::fault, 31.0));
+  plant_->homed = true;
+  run_until([] { return false; }, 10.0);
+  EXPECT_EQ(st().phase, Phase::fault);  // latched
+  EXPECT_FALSE(st().fault_reason.empty());
+  seq_->operator_command();
+  step();
+  EXPECT_EQ(st().fault, FaultKind::none);
+  EXPECT_TRUE(st().fault_reason.empty());
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().request_id, 9u);
+  EXPECT_EQ(st().counters.faults, 1u);
+}
+
+TEST_F(ResetTest, AnExternalFaultLatchesAndRetractsThePa10) {
+  request();
+  ASSERT_TRUE(run_until([&] { return plant_->arm.state().phase == pa10::Phase::kPicking; }, 10.0));
+  seq_->latch_fault("inputs stopped");
+  step();
+  EXPECT_EQ(st().fault, FaultKind::external);
+  EXPECT_NE(st().fault_reason.find("inputs stopped"), std::string::npos);
+  EXPECT_EQ(sent_.back().kind, Pa10CommandKind::retract);
+  seq_->operator_command();  // no clear needed from the PA10 (not in its fault phase)
+  step();
+  EXPECT_EQ(count(Pa10CommandKind::clear_fault), 0);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  ASSERT_TRUE(run_until_phase(Phase::done, 30.0)) << st().fault_reason;
+}
+
+TEST_F(ResetTest, AnOperatorCommandWithNothingToDoDoesNothing) {
+  seq_->operator_command();
+  step();
+  EXPECT_EQ(st().phase, Phase::idle);
+  EXPECT_TRUE(sent_.empty());
+}
+
+// ---- config ----
+
+TEST(ResetConfigTest, LoadsAndRejectsWithTheKey) {
+  const auto c = config::load_config_string<ResetConfig>("pick_timeout_s: 4.5\nmax_attempts: 5\noperator_mode: manual\n",
+                                                         "reset.yaml");
+  EXPECT_DOUBLE_EQ(c.pick_timeout_s, 4.5);
+  EXPECT_EQ(c.max_attempts, 5);
+  EXPECT_EQ(c.operator_mode, "manual");
+  try {
+    config::load_config_string<ResetConfig>("operator_mode: robot\n", "reset.yaml");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "operator_mode");
+    EXPECT_EQ(e.file(), "reset.yaml");
+  }
+  EXPECT_THROW(config::load_config_string<ResetConfig>("max_attempts: 0\n", "reset.yaml"), config::ConfigError);
+  EXPECT_THROW(config::load_config_string<ResetConfig>("pick_timeout: 3\n", "reset.yaml"), config::ConfigError);
+  ResetConfig bad;
+  bad.verify_timeout_s = 0.0;
+  EXPECT_THROW(ResetSequencer s(bad), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace airhockey::reset_sequencer
