@@ -165,6 +165,9 @@ inline msgs::SafetyStatus make_sample(std::uint64_t k) {
   m.guards().rank_deficient(8);
   m.compute_ns(12'000);
   m.fault_reason("none");
+  m.iiwa_homed(true);
+  m.pa10_in_workspace(true);
+  m.pa10_interlock_holds(3);
   return m;
 }
 template <>
@@ -218,6 +221,8 @@ inline msgs::ResetStatus make_sample(std::uint64_t k) {
   m.puck_x_m(-0.44);
   m.puck_y_m(0.16);
   m.fault_reason("");
+  m.waiting_for_operator(true);
+  m.operator_reason("puck not seen by the vision");
   return m;
 }
 template <>

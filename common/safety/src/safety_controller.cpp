@@ -219,6 +219,7 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
       if (tick) return hold_command();
       break;
     case Mode::homing:
+      if (status_.pa10_in_workspace) homing_start_ns_ = js_.stamp_ns;  // held: the timeout waits
       if (js_.stamp_ns - homing_start_ns_ > to_ns(config_.homing.timeout_s)) {
         std::string q;
         for (double x : js_.position) q += " " + std::to_string(x).substr(0, 6);
@@ -436,7 +437,39 @@ Command SafetyController::make_command(Fallback fallback) {
   return c;
 }
 
+void SafetyController::on_pa10_state(bool in_shared_workspace) { status_.pa10_in_workspace = in_shared_workspace; }
+
+bool SafetyController::homed_and_holding() const {
+  if (status_.mode != Mode::idle || !status_.have_joint_state) return false;
+  const auto& h = config_.homing;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(kNumJoints); ++i)
+    if (!(std::abs(js_.position[i] - home_[i]) <= h.position_tolerance) ||
+        !(std::abs(js_.velocity[i]) <= h.velocity_tolerance))
+      return false;
+  return true;
+}
+
+void SafetyController::apply_pa10_interlock(Command& c) {
+  if (!status_.pa10_in_workspace) return;
+  bool moves = false;
+  for (double v : c.velocity) moves = moves || v != 0.0;
+  if (!moves) return;
+  // Never faster than the last command, ramping to zero within stop_time_s: from rest, a hold.
+  const double frac = config_.control_period_s / config_.guards.stop_time_s;
+  bool at_rest = true;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double step = frac * true_limit_[u];
+    const double v = last_velocity_[u];
+    c.velocity[u] = std::abs(v) <= step ? 0.0 : v - std::copysign(step, v);
+    at_rest = at_rest && c.velocity[u] == 0.0;
+  }
+  c.fallback = at_rest ? Fallback::hold : Fallback::stop;
+  ++status_.pa10_interlock_holds;
+}
+
 void SafetyController::finalize(Command& c) {
+  apply_pa10_interlock(c);
   // The last line: finite and within the true limits, whatever came before.
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);

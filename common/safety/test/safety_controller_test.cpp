@@ -505,5 +505,103 @@ TEST(SafetyConfigFile, RepositoryConfigLoadsAndBadKeysAreNamed) {
   EXPECT_THROW(SafetyController{inconsistent}, std::invalid_argument);
 }
 
+// The reset interlock, this side: while the PA10 reports itself in the shared workspace, no command
+// moves the arm (an action gets a hold), a moving arm ramps down as in the controlled stop, homing
+// waits (its timeout too), and everything resumes once the PA10 is out.
+TEST_F(SafetyTest, Pa10InTheSharedWorkspaceRefusesToMoveTheArm) {
+  const std::vector<double> a{0.5, -0.2, 0.1, 0.3, -0.4, 0.2, 0.1};
+  start(1);
+  safety_->on_pa10_state(true);
+  EXPECT_TRUE(safety_->status().pa10_in_workspace);
+  const JointArray q0 = q_;
+  Command c = act(1, 1, a);
+  ASSERT_TRUE(c.publish);
+  EXPECT_EQ(c.fallback, Fallback::hold);
+  for (double v : c.velocity) EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(safety_->status().pa10_interlock_holds, 1u);
+  for (std::uint32_t k = 2; k < 50; ++k) {
+    ticks(20);
+    c = act(1, k, a);
+    EXPECT_EQ(c.fallback, Fallback::hold);
+  }
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(q_[static_cast<std::size_t>(i)], q0[static_cast<std::size_t>(i)]) << i;
+  EXPECT_GE(safety_->status().pa10_interlock_holds, 49u);
+  EXPECT_EQ(safety_->status().mode, Mode::episode);
+
+  // Out of the workspace: actions move the arm again.
+  safety_->on_pa10_state(false);
+  ticks(20);
+  c = act(1, 50, a);
+  EXPECT_EQ(c.fallback, Fallback::none);
+  double speed = 0.0;
+  for (double v : c.velocity) speed = std::max(speed, std::abs(v));
+  EXPECT_GT(speed, 0.05);
+
+  // The PA10 comes in while the arm moves: a controlled stop to rest, then holds.
+  for (std::uint32_t k = 51; k < 60; ++k) {
+    ticks(20);
+    act(1, k, a);
+  }
+  safety_->on_pa10_state(true);
+  JointArray previous = last_.velocity;
+  bool stopped = false;
+  int periods = 0;
+  for (std::uint32_t k = 60; k < 100 && !stopped; ++k, ++periods) {
+    ticks(20);
+    c = act(1, k, a);
+    for (int i = 0; i < 7; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      EXPECT_LE(std::abs(c.velocity[u]), std::abs(previous[u]) + 1e-12) << "never faster than the last command";
+    }
+    previous = c.velocity;
+    stopped = c.fallback == Fallback::hold;
+    if (!stopped) {
+      EXPECT_EQ(c.fallback, Fallback::stop);
+    }
+  }
+  EXPECT_TRUE(stopped);
+  EXPECT_LE(periods, 13) << "at rest within the controlled stop's 0.25 s";
+  for (double v : previous) EXPECT_EQ(v, 0.0);
+}
+
+TEST_F(SafetyTest, Pa10InTheSharedWorkspaceHoldsHomingAndItsTimeout) {
+  q_[0] += 0.2;  // away from home
+  ticks(20);
+  safety_->on_pa10_state(true);
+  safety_->on_episode_control(EpisodeCommand::home, 0);
+  const JointArray q0 = q_;
+  ticks(25 * 1000);  // longer than the homing timeout (20 s)
+  EXPECT_EQ(safety_->status().mode, Mode::homing) << safety_->status().fault_reason;
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(q_[static_cast<std::size_t>(i)], q0[static_cast<std::size_t>(i)]) << i;
+  EXPECT_GT(safety_->status().pa10_interlock_holds, 1000u);
+  EXPECT_FALSE(safety_->homed_and_holding());
+  safety_->on_pa10_state(false);
+  for (int p = 0; p < 1000 && safety_->status().mode == Mode::homing; ++p) ticks(20);
+  EXPECT_EQ(safety_->status().mode, Mode::idle) << safety_->status().fault_reason;
+  ticks(20);
+  EXPECT_TRUE(safety_->homed_and_holding());
+}
+
+TEST_F(SafetyTest, HomedAndHoldingOnlyIdleAtHomeAndAtRest) {
+  EXPECT_FALSE(safety_->homed_and_holding()) << "no joint state yet";
+  ticks(20);
+  EXPECT_TRUE(safety_->homed_and_holding());
+  safety_->on_episode_control(EpisodeCommand::start, 1);
+  EXPECT_FALSE(safety_->homed_and_holding()) << "in an episode";
+  safety_->on_episode_control(EpisodeCommand::stop, 1);
+  EXPECT_TRUE(safety_->homed_and_holding());
+  q_[3] += 0.02;  // beyond the 0.01 rad homing tolerance
+  ticks(20);
+  EXPECT_FALSE(safety_->homed_and_holding());
+  q_[3] -= 0.02;
+  cmd_[2] = 0.1;  // moving (faster than the 0.05 rad/s tolerance)
+  tick();
+  EXPECT_FALSE(safety_->homed_and_holding());
+  safety_->latch_fault("test");
+  cmd_.fill(0.0);
+  ticks(20);
+  EXPECT_FALSE(safety_->homed_and_holding()) << "in fault";
+}
+
 }  // namespace
 }  // namespace airhockey::safety

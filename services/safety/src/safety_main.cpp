@@ -3,6 +3,10 @@
 // the controller under one mutex; every command it returns is published on
 // joint_velocity_command at once, followed by a SafetyStatus.
 //
+// The reset interlock: the PA10's state (in_shared_workspace) goes to the controller, which then
+// lets no command move the arm (safety_controller.hpp); the status says whether the iiwa is homed
+// and holding (what the reset sequencer waits for) and whether the PA10 holds it.
+//
 // Readers of actions and joint states check only the header here: the controller's guards see
 // malformed contents (wrong size, NaN, out of range) so that they get their defined fallback and
 // are counted, instead of vanishing in the DDS layer.
@@ -80,6 +84,19 @@ class SafetyNode {
     action_reader_ = ctx.participant.create_reader(
         dds::topics::kAgentAction, [this](const msgs::AgentAction& m) { on_action(m); },
         [](const msgs::AgentAction& m, std::string& why) { return header_ok(m.header(), why); });
+    pa10_reader_ = ctx.participant.create_reader(dds::topics::kPa10State,
+        [this](const msgs::Pa10State& m) { on_pa10_state(m); });
+  }
+
+  void on_pa10_state(const msgs::Pa10State& m) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const bool before = controller_.status().pa10_in_workspace;
+    controller_.on_pa10_state(m.in_shared_workspace());
+    if (before != m.in_shared_workspace()) {
+      spdlog::info("PA10 {} the shared workspace{}", m.in_shared_workspace() ? "in" : "out of",
+                   m.in_shared_workspace() ? ": the arm is held" : "");
+      publish_status();
+    }
   }
 
   void on_joint_state(const msgs::JointState& m) {
@@ -148,6 +165,8 @@ class SafetyNode {
     const auto& st = controller_.status();
     std::string detail = std::string("mode ") + safety::to_string(st.mode) + ", violations " +
                          std::to_string(st.violations_total) + ", commands " + std::to_string(st.commands);
+    if (st.pa10_in_workspace) detail += ", PA10 in the workspace: held";
+    if (const auto rejected = pa10_reader_->counters().rejected.load()) detail += ", PA10 states rejected " + std::to_string(rejected);
     if (st.mode == safety::Mode::fault) detail += ", fault: " + st.fault_reason;
     ctx_.heartbeat.set_state(st.mode == safety::Mode::fault ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING,
                              detail.substr(0, 250));
@@ -174,7 +193,7 @@ class SafetyNode {
     std::printf("GUARDS");
     for (int i = 0; i < safety::kNumGuards; ++i)
       std::printf(" %s=%llu", safety::to_string(static_cast<safety::Guard>(i)), static_cast<unsigned long long>(g[static_cast<std::size_t>(i)]));
-    std::printf("\n");
+    std::printf(" pa10_interlock_holds=%llu\n", static_cast<unsigned long long>(controller_.status().pa10_interlock_holds));
     std::fflush(stdout);
   }
 
@@ -216,6 +235,9 @@ class SafetyNode {
     g.rank_deficient(st.guards[7]);
     status_.compute_ns(st.compute_ns);
     status_.fault_reason(st.fault_reason.substr(0, 250));
+    status_.iiwa_homed(controller_.homed_and_holding());
+    status_.pa10_in_workspace(st.pa10_in_workspace);
+    status_.pa10_interlock_holds(st.pa10_interlock_holds);
     status_writer_->write(status_);
   }
   std::int64_t last_stamp() const { return cmd_.header().stamp_ns(); }
@@ -233,6 +255,7 @@ class SafetyNode {
   std::unique_ptr<dds::Reader<msgs::EpisodeControl>> control_reader_;
   std::unique_ptr<dds::Reader<msgs::JointState>> joint_reader_;
   std::unique_ptr<dds::Reader<msgs::AgentAction>> action_reader_;
+  std::unique_ptr<dds::Reader<msgs::Pa10State>> pa10_reader_;
 };
 
 int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {

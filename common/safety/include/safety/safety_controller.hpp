@@ -12,7 +12,13 @@
 //                        (or none, for an action that belongs to no running episode);
 //   on_episode_control() START / STOP / ABORT / HOME / CLEAR_FAULT;
 //   on_wall_clock()      the service's own monotonic clock, for the one guard that cannot use
-//                        stamps: joint states that stopped coming.
+//                        stamps: joint states that stopped coming;
+//   on_pa10_state()      the reset interlock: while the PA10 reports itself in the shared
+//                        workspace, every command that would move the arm becomes a controlled
+//                        stop to rest and then a hold (counted in Status::pa10_interlock_holds),
+//                        in every mode; the homing timeout does not run meanwhile. The last report
+//                        stays in force until the next one (none received: not in the workspace).
+//                        homed_and_holding() is what the reset sequencer waits for.
 //
 // Commands: at most one per control step; every command is finite and within the TRUE velocity
 // limits (a last clamp enforces it whatever happened before). Stamps are the newest joint state's.
@@ -111,6 +117,8 @@ struct Status {
   std::uint64_t reference_resyncs = 0;
   std::string fault_reason;
   bool have_joint_state = false;
+  bool pa10_in_workspace = false;               ///< the newest PA10 report: in the shared workspace
+  std::uint64_t pa10_interlock_holds = 0;       ///< commands held or stopped because of it
 };
 
 class SafetyController {
@@ -123,6 +131,11 @@ class SafetyController {
   /// Returns a command when the mode change needs one now (a stop from a fault); usually none.
   Command on_episode_control(EpisodeCommand command, std::uint64_t episode_id);
   Command on_wall_clock(std::int64_t wall_ns);
+  /// The PA10's report (Pa10State.in_shared_workspace); takes effect from the next command.
+  void on_pa10_state(bool in_shared_workspace);
+  /// Idle (holding), with the newest joint state at the home pose within the homing position and
+  /// velocity tolerances.
+  bool homed_and_holding() const;
 
   const Status& status() const { return status_; }
   const SafetyConfig& config() const { return config_; }
@@ -155,6 +168,9 @@ class SafetyController {
   void check_reference();
   void measure_constraints();
   void finalize(Command& c);
+  /// The reset interlock in finalize(): a command that would move the arm while the PA10 is in
+  /// the shared workspace ramps down as the controlled stop does (a hold once at rest).
+  void apply_pa10_interlock(Command& c);
   void count(Guard g) { ++status_.guards[static_cast<int>(g)]; }
   bool violating() const;
 
