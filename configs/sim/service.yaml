@@ -20,5 +20,9 @@ pa10:
   home_position: [0.0, 0.9, 0.45]   # emulated gripper home beside the table, table frame [m]
   transit_height: 0.15
   grip_height: 0.01
+operator:                 # the lab's operator: puts back a puck the PA10 cannot reach when the
+  enabled: true           # reset sequencer's status says it waits for the operator
+  delay_s: 3.0            # that long after it asked (simulated time) [s]
+  place: [-0.5, 0.0]      # where the operator puts it, at rest, table frame [m]
 initial_puck: [-0.5, 0.0] # puck at rest here at start, table frame [m]
 report_period_s: 10.0     # timing statistics in the log this often

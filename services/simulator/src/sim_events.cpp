@@ -73,4 +73,16 @@ GripperTrack::Vec3 GripperTrack::update(const pa10::State& state) {
   return position_;
 }
 
+void SimOperator::on_request(bool waiting, std::int64_t now_ns) {
+  if (waiting && !waiting_) due_ns_ = now_ns + static_cast<std::int64_t>(std::llround(config_.delay_s * 1e9));
+  waiting_ = waiting;
+}
+
+bool SimOperator::update(std::int64_t now_ns, const pa10::State& pa10) {
+  if (!config_.enabled || !waiting_ || now_ns < due_ns_) return false;
+  if (pa10.phase != pa10::Phase::kIdle || pa10.in_table_workspace || pa10.holding_puck) return false;
+  due_ns_ = now_ns + static_cast<std::int64_t>(std::llround(config_.delay_s * 1e9));
+  return true;
+}
+
 }  // namespace airhockey::simulator

@@ -5,6 +5,8 @@
 //  - the emulated PA10 gripper position, which the PA10 emulator does not model: a straight-line
 //    motion through the phases (home -> above the pick -> down and up -> above the place ->
 //    down and up -> home), by the phase progress.
+//  - the lab's operator (SimOperator), who puts back a puck that the PA10 cannot reach when the
+//    reset sequencer asks for it.
 // Frames and units: table frame, metres, m/s.
 #include <array>
 
@@ -53,6 +55,24 @@ class GripperTrack {
   Vec3 origin_;  // where the current phase started
   pa10::Phase phase_ = pa10::Phase::kIdle;
   std::int64_t phase_start_ns_ = 0;
+};
+
+/// The operator: on the reset sequencer's "waiting for the operator" (on_request), the puck goes
+/// back at rest to config.place delay_s later, provided the PA10 is idle outside the table; while
+/// the request stands, again every delay_s. Times: simulated ns.
+class SimOperator {
+ public:
+  explicit SimOperator(const OperatorServiceConfig& config) : config_(config) {}
+  void on_request(bool waiting, std::int64_t now_ns);
+  /// True when the puck is to be placed now (at config().place).
+  bool update(std::int64_t now_ns, const pa10::State& pa10);
+  const OperatorServiceConfig& config() const { return config_; }
+  bool waiting() const { return waiting_; }
+
+ private:
+  OperatorServiceConfig config_;
+  bool waiting_ = false;
+  std::int64_t due_ns_ = 0;
 };
 
 }  // namespace airhockey::simulator

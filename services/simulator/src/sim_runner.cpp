@@ -74,13 +74,14 @@ RunnerConfig make_runner_config(const SimulatorServiceConfig& c) {
   r.max_lag_ns = runtime::s_to_ns(c.clock.max_lag_s);
   r.realtime_priority = c.clock.realtime_priority;
   r.pa10 = c.pa10;
+  r.lab_operator = c.lab_operator;
   return r;
 }
 
 Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs,
                CameraJobQueue* camera_jobs, const CameraTiming& camera)
     : sim_(sim), config_(config), outputs_(outputs), camera_jobs_(camera_jobs), camera_(camera),
-      gripper_(config.pa10) {
+      gripper_(config.pa10), operator_(config.lab_operator) {
   if (!(config.time_scale > 0.0)) throw std::invalid_argument("Runner: time_scale must be positive");
   if (camera_jobs && (camera.period_ns <= 0 || camera.exposure_ns < 0 || camera.latency_ns < 0))
     throw std::invalid_argument("Runner: the camera timing needs a positive period");
@@ -125,6 +126,12 @@ void Runner::post_episode_start(std::uint64_t episode_id) {
   push_input(in);
 }
 
+void Runner::post_operator_request(bool waiting) {
+  Input in{Input::Kind::kOperator};
+  in.waiting = waiting;
+  push_input(in);
+}
+
 void Runner::stop() {
   {
     std::lock_guard<std::mutex> lock(input_mutex_);
@@ -150,6 +157,9 @@ bool Runner::apply(const Input& in) {
       sim_.physics().clear_events();
       referee_.clear();
       ++stats_.episode_starts;
+      return false;
+    case Input::Kind::kOperator:
+      operator_.on_request(in.waiting, sim_.time_ns());
       return false;
     case Input::Kind::kJointVelocity:
       break;
@@ -208,6 +218,16 @@ void Runner::publish_pa10(bool force) {
   next_pa10_ns_ = now + pa10_period_ns_;
 }
 
+void Runner::run_operator() {
+  if (!operator_.update(sim_.time_ns(), sim_.pa10_state())) return;
+  const auto& place = operator_.config().place;
+  sim_.set_puck_state(physics::PuckState{place[0], place[1], 0.0, 0.0, 0.0, 0.0});
+  sim_.physics().clear_events();  // out of the goal / back on the table
+  ++stats_.operator_placements;
+  spdlog::info("operator: puck put back at ({:.3f}, {:.3f}) m at t = {:.3f} s", place[0], place[1],
+               static_cast<double>(sim_.time_ns()) * 1e-9);
+}
+
 void Runner::publish_initial() {
   stats_.sim_time_ns = sim_.time_ns();
   outputs_.joint_state(sim_.joint_state());
@@ -225,7 +245,10 @@ void Runner::publish_tick(bool wait_for_frames) {
   const std::int64_t now = sim_.time_ns();
   stats_.sim_time_ns = now;
   outputs_.joint_state(sim_.joint_state());
-  if (now % control_period_ns_ == 0) publish_truth();
+  if (now % control_period_ns_ == 0) {
+    run_operator();
+    publish_truth();
+  }
   publish_pa10(false);
   if (camera_jobs_) take_exposure(wait_for_frames);
 }

@@ -164,6 +164,7 @@ struct RunnerConfig {
   std::int64_t max_lag_ns = 50'000'000;
   int realtime_priority = 0;
   Pa10ServiceConfig pa10;
+  OperatorServiceConfig lab_operator;
 };
 /// From the service config (validated there).
 RunnerConfig make_runner_config(const SimulatorServiceConfig& c);
@@ -184,6 +185,7 @@ struct RunnerStats {
   std::atomic<std::uint64_t> lock_step_timeouts{0};    ///< periods advanced without a command
   std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
   std::atomic<std::uint64_t> episode_starts{0};
+  std::atomic<std::uint64_t> operator_placements{0};  ///< pucks the operator put back
   std::atomic<std::uint64_t> exposures{0};            ///< scenes handed to the camera thread
   std::atomic<std::uint64_t> deadline_misses{0};      ///< woke more than one tick late
   std::atomic<std::uint64_t> resyncs{0};              ///< new time base after a stall
@@ -211,6 +213,8 @@ class Runner {
   void post_joint_velocity(const physics::JointArray& qd, std::int64_t stamp_ns, double period_s);
   void post_pa10(const pa10::Command& command);
   void post_episode_start(std::uint64_t episode_id);
+  /// The reset sequencer's status: it waits (or no longer waits) for the operator (SimOperator).
+  void post_operator_request(bool waiting);
   /// Makes run() return (from any thread).
   void stop();
 
@@ -232,12 +236,13 @@ class Runner {
 
  private:
   struct Input {
-    enum class Kind { kJointVelocity, kPa10, kEpisodeStart } kind;
+    enum class Kind { kJointVelocity, kPa10, kEpisodeStart, kOperator } kind;
     physics::JointArray qd{};
     std::int64_t stamp_ns = 0;
     double period_s = 0.0;
     pa10::Command pa10{};
     std::uint64_t episode_id = 0;
+    bool waiting = false;
   };
   void push_input(const Input& in);
   /// Applies one input; true if it is a joint velocity command that was accepted.
@@ -248,6 +253,8 @@ class Runner {
   void publish_tick(bool wait_for_frames);
   void publish_truth();
   void publish_pa10(bool force);
+  /// The operator puts the puck back when due (control-period boundaries).
+  void run_operator();
   void take_exposure(bool wait);
   void record_period(std::int64_t wake_ns, std::int64_t deadline_ns);
 
@@ -268,6 +275,7 @@ class Runner {
 
   RefereeTracker referee_;
   GripperTrack gripper_;
+  SimOperator operator_;
   pa10::State last_pa10_;
   std::int64_t next_pa10_ns_ = 0;
   std::int64_t pa10_period_ns_ = 50'000'000;

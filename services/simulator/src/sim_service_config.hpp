@@ -68,6 +68,16 @@ struct Pa10ServiceConfig {
   double grip_height = 0.01;     ///< gripper height at the puck (its top face) [m]
 };
 
+/// The lab's operator, for a puck the PA10 cannot reach: when the reset sequencer's status says
+/// it waits for the operator, the operator puts the puck at rest at `place`, delay_s of simulated
+/// time later (and again every delay_s while it keeps waiting), with the PA10 idle outside the
+/// table. (A real operator answers the same status on hardware.)
+struct OperatorServiceConfig {
+  bool enabled = true;
+  double delay_s = 3.0;                       ///< [s] simulated time
+  std::array<double, 2> place{-0.5, 0.0};     ///< table frame [m]
+};
+
 struct SimulatorServiceConfig {
   std::optional<int> domain_id;
   std::string profile = "nominal";   ///< nominal | real_world: <config_dir>/<profile>.yaml
@@ -77,6 +87,7 @@ struct SimulatorServiceConfig {
   ClockConfig clock;
   CameraServiceConfig camera;
   Pa10ServiceConfig pa10;
+  OperatorServiceConfig lab_operator;  ///< key "operator"
   std::array<double, 2> initial_puck{-0.5, 0.0};  ///< puck at rest here at start (table frame) [m]
   double report_period_s = 10.0;     ///< timing statistics logged this often (wall time)
 
@@ -86,6 +97,7 @@ struct SimulatorServiceConfig {
 void read_config(config::Node& n, ClockConfig& c);
 void read_config(config::Node& n, CameraServiceConfig& c);
 void read_config(config::Node& n, Pa10ServiceConfig& c);
+void read_config(config::Node& n, OperatorServiceConfig& c);
 void read_config(config::Node& n, SimulatorServiceConfig& c);
 
 /// The folder of the simulation files, config_dir resolved.

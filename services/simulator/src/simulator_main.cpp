@@ -8,7 +8,8 @@
 // Publishes joint states (1 kHz of simulated time), camera frames (camera rate), the PA10 state
 // (latched, on change and every 50 ms) and the ground truth (every control period, with the
 // referee event), all stamped with the simulation clock. Subscribes to the joint velocity command,
-// the PA10 command and the episode control (START clears the referee). Every received message is
+// the PA10 command, the episode control (START clears the referee) and the reset status (the lab's
+// operator: a reset sequencer waiting for the operator gets its puck put back, sim_events.hpp). Every received message is
 // validated by the DDS layer and checked again by the Runner; rejections are counted and shown in
 // the heartbeat (DEGRADED while any were rejected).
 #include <unistd.h>
@@ -102,6 +103,8 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
       [&](const msgs::EpisodeControl& m) {
         if (m.command() == msgs::EPISODE_START) runner.post_episode_start(m.episode_id());
       });
+  auto reset_reader = ctx.participant.create_reader(dds::topics::kResetStatus,
+      [&](const msgs::ResetStatus& m) { runner.post_operator_request(m.waiting_for_operator()); });
 
   spdlog::info("simulator: profile {}, clock {} (time scale {:.3g}), camera {}, puck at ({:.3f}, {:.3f}), config {}",
                cfg.profile, to_string(runner_config.mode), runner_config.time_scale,
@@ -132,7 +135,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     const TimingReport t = runner.take_timing();
     if (t.samples > 0) timing = t;
     const std::uint64_t dds_rejected = command_reader->counters().rejected + pa10_reader->counters().rejected +
-                                       episode_reader->counters().rejected;
+                                       episode_reader->counters().rejected + reset_reader->counters().rejected;
     const std::uint64_t rejected = st.rejected() + dds_rejected + sim.driver_status().commands_rejected;
     char detail[256];
     std::snprintf(detail, sizeof(detail),
@@ -156,7 +159,8 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     ctx.heartbeat.set_state(rejected ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
     if (wall >= next_report) {
       next_report = wall + runtime::s_to_ns(cfg.report_period_s);
-      spdlog::info("{} | resyncs {} | wake lag max {:.0f} us", detail, st.resyncs.load(), timing.max_wake_lag_us);
+      spdlog::info("{} | resyncs {} | wake lag max {:.0f} us | operator placements {}", detail, st.resyncs.load(),
+                   timing.max_wake_lag_us, st.operator_placements.load());
     }
   }
   runner.stop();

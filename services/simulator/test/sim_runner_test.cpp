@@ -1,7 +1,8 @@
 // The simulator service's loop without DDS: lock-step advances exactly one control period per
 // accepted command, every command check, timeout advance/hold, joint velocity moves the arm,
 // camera frames are never dropped in lock-step, the real-time loop's stamps, the referee events,
-// the PA10 gripper track, the frame queue, the message conversions, the service config.
+// the PA10 gripper track, the lab's operator, the frame queue, the message conversions, the
+// service config.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -251,6 +252,63 @@ TEST(Runner, PuckIsPlacedFromConfigAndPa10CommandsAreCounted) {
   EXPECT_EQ(out.pa10.back().state.command_id, 7u);
 }
 
+// The operator puts back a puck the PA10 cannot reach (here: in the opponent's goal) when the reset
+// sequencer waits for it, delay_s later, and only with the PA10 idle outside the table.
+TEST(Operator, PutsThePuckBackWhenTheResetSequencerWaits) {
+  physics::Simulation sim(sim_config(false));
+  sim.reset(0.9, 0.0);
+  sim.set_puck_state(physics::PuckState{0.9, 0.0, 0.0, 3.0, 0.0, 0.0});  // into the goal
+  Recording out;
+  RunnerConfig rc = lock_step(TimeoutAction::kAdvance);
+  rc.lab_operator.delay_s = 0.5;
+  rc.lab_operator.place = {-0.4, 0.1};
+  Runner runner(sim, rc, out, nullptr);
+  runner.publish_initial();
+  for (int k = 0; k < 25; ++k) runner.lock_step_cycle(1 * kMs);  // 0.5 s
+  ASSERT_FALSE(out.truths.back().puck_on_table);
+  // Nobody asks: the operator does nothing.
+  for (int k = 0; k < 50; ++k) runner.lock_step_cycle(1 * kMs);
+  EXPECT_EQ(runner.stats().operator_placements.load(), 0u);
+  const std::int64_t asked = sim.time_ns();
+  runner.post_operator_request(true);
+  while (runner.stats().operator_placements.load() == 0 && sim.time_ns() < asked + 2'000 * kMs)
+    runner.lock_step_cycle(1 * kMs);
+  EXPECT_EQ(runner.stats().operator_placements.load(), 1u);
+  EXPECT_NEAR(static_cast<double>(sim.time_ns() - asked) * 1e-9, 0.5, 0.021);
+  const auto& g = out.truths.back();
+  EXPECT_TRUE(g.puck_on_table);
+  EXPECT_EQ(g.truth.events.outcome, physics::Outcome::kNone);
+  EXPECT_NEAR(g.truth.puck.x, -0.4, 1e-3);
+  EXPECT_NEAR(g.truth.puck.y, 0.1, 1e-3);
+  // Still asked: again every delay; no longer asked: never.
+  for (int k = 0; k < 26; ++k) runner.lock_step_cycle(1 * kMs);
+  EXPECT_EQ(runner.stats().operator_placements.load(), 2u);
+  runner.post_operator_request(false);
+  for (int k = 0; k < 100; ++k) runner.lock_step_cycle(1 * kMs);
+  EXPECT_EQ(runner.stats().operator_placements.load(), 2u);
+}
+
+TEST(Operator, WaitsForThePa10AndCanBeDisabled) {
+  OperatorServiceConfig cfg;
+  cfg.delay_s = 1.0;
+  SimOperator op(cfg);
+  pa10::State idle, busy;
+  busy.phase = pa10::Phase::kPicking;
+  busy.in_table_workspace = true;
+  EXPECT_FALSE(op.update(5'000 * kMs, idle)) << "not asked";
+  op.on_request(true, 0);
+  EXPECT_FALSE(op.update(999 * kMs, idle));
+  EXPECT_FALSE(op.update(1'000 * kMs, busy)) << "the PA10 is over the table";
+  EXPECT_TRUE(op.update(1'020 * kMs, idle));
+  EXPECT_FALSE(op.update(1'040 * kMs, idle));
+  op.on_request(true, 1'500 * kMs);  // the same request again: the timer keeps running
+  EXPECT_TRUE(op.update(2'020 * kMs, idle));
+  cfg.enabled = false;
+  SimOperator off(cfg);
+  off.on_request(true, 0);
+  EXPECT_FALSE(off.update(10'000 * kMs, idle));
+}
+
 TEST(Referee, LatchesTheFirstEventUntilCleared) {
   RefereeTracker r;
   physics::GroundTruth g;
@@ -375,6 +433,9 @@ TEST(ServiceConfig, LoadsTheShippedFileAndRejectsBadValues) {
   expect_error("initial_puck: [3.0, 0.0]\n", "initial_puck[0]");
   expect_error("camera: {queue_depth: 0}\n", "camera.queue_depth");
   expect_error("speed: 3\n", "speed");
+  expect_error("operator: {delay_s: -1}\n", "operator.delay_s");
+  expect_error("operator: {place: [1.2, 0.0]}\n", "operator.place[0]");
+  EXPECT_TRUE(c.lab_operator.enabled);
   std::ofstream(bad) << "profile: nowhere\nconfig_dir: " << physics::default_config_dir() << "\n";
   const auto missing = config::load_config_file<SimulatorServiceConfig>(bad);
   EXPECT_THROW(load_simulation_config(missing), config::ConfigError);
