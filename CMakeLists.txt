@@ -62,6 +62,7 @@ set(AIRHOCKEY_SERVICES
   vision      # camera frames -> puck detections
   estimator   # detections + joint states -> world state
   safety      # actions -> safe joint velocity commands (ATACOM), and the test agent
+  reset       # the PA10 reset sequencer
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
   add_subdirectory(services/${service})

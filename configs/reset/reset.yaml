@@ -1,0 +1,26 @@
+# airhockey-reset: the PA10 reset sequencer (common/reset_sequencer, docs/reset.md).
+# Times in s of the plant's clock (message stamps) unless they say wall; positions in m, table frame.
+sequencer:
+  # Per-phase timeouts; the emulated PA10's nominal sequence (configs/sim/pa10.yaml) takes
+  # 2.5 s to the pick + 0.8 s pick, 1.5 s carry + 0.8 s place, 2.5 s retract.
+  homing_timeout_s: 30.0       # the safety service reports the iiwa homed and holding, PA10 idle outside
+  puck_rest_timeout_s: 15.0    # a visible, reachable puck comes to rest
+  pick_timeout_s: 8.0          # PICK_AND_PLACE sent -> the PA10 holds the puck
+  place_timeout_s: 6.0         # holding -> released at the target
+  retract_timeout_s: 6.0       # -> the PA10 idle outside the shared workspace
+  verify_timeout_s: 5.0        # the placed puck seen at rest
+  command_ack_timeout_s: 1.0   # the PA10 state echoes our command id
+  max_attempts: 3              # pick-and-place commands per request (failed picks, slides)
+  rest_speed_m_s: 0.02         # at rest: estimated speed below this ...
+  rest_hold_s: 0.25            # ... for this long
+  puck_stale_s: 0.25           # an older puck estimate is not a sighting
+  state_stale_s: 0.5           # older safety / PA10 states are not trusted (interlock: not homed)
+  reach_half_length: 0.9       # the PA10 reaches |x| <= 0.9, |y| <= 0.45 (its place region)
+  reach_half_width: 0.45
+  skip_if_in_place: true       # a puck at rest within the tolerance already: verify only
+  operator_mode: simulator     # simulator: the simulator's operator puts an unreachable puck back;
+                               # manual (hardware): wait for the operator's EPISODE_CLEAR_FAULT
+  unreachable_confirm_s: 0.5
+  operator_timeout_s: 30.0     # simulator: the puck back within this, else fault (0: wait forever)
+pa10_state_timeout_wall_s: 2.0 # wall time without a PA10 state during a request: fault
+report_period_s: 10.0
