@@ -59,3 +59,13 @@ if(TARGET airhockey-safety AND TARGET airhockey-simulator)
   add_dependencies(safety_closed_loop_test airhockey-safety airhockey-safety-client airhockey-test-agent
     airhockey-simulator)
 endif()
+
+# The PA10 reset over DDS (issue 13): simulator, vision, estimator, safety and the reset sequencer
+# as processes; a reset to RESET_DONE within tolerance, and the interlock broken on purpose.
+if(TARGET airhockey-reset AND TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator
+   AND TARGET airhockey-safety)
+  airhockey_add_test(reset_integration_test SOURCES integration/reset_test.cpp
+    LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 400)
+  add_dependencies(reset_integration_test airhockey-reset airhockey-simulator airhockey-vision airhockey-estimator
+    airhockey-safety)
+endif()
