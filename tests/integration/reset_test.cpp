@@ -11,11 +11,15 @@
 //    ever sent, the PA10 never enters the shared workspace, and the homing timeout faults the
 //    reset with its reason. Then the robot is homed (STOP, HOME) and the operator's CLEAR_FAULT
 //    restarts the request, which completes.
+//  - UnreachablePuckTheOperatorPutsItBack: the puck at rest beside the side rim, outside the PA10's
+//    reach: the status waits for the operator (waiting_for_operator, with the reason), the
+//    simulator's operator puts the puck back after its delay, and the reset completes.
 // Every process is stopped with SIGTERM and exits cleanly; no /dev/shm file of theirs is left.
 #include <gtest/gtest.h>
 
 #include <signal.h>
 
+#include <array>
 #include <functional>
 #include <mutex>
 #include <sstream>
@@ -57,24 +61,25 @@ struct Received {
 
 class ResetLoop {
  public:
-  explicit ResetLoop(const std::string& reset_yaml_extra = "") {
+  /// reset_yaml: the reset service's config (empty: the shipped one); the puck starts at rest at
+  /// initial_puck.
+  explicit ResetLoop(const std::string& reset_yaml = "", std::array<double, 2> initial_puck = {-0.5, 0.0}) {
     const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
     src_ = source ? source : ".";
     dir_ = testing::make_temp_dir();
     domain_id_ = testing::unique_domain();
     const std::string domain = std::to_string(domain_id_);
     {
-      // The shipped simulator config, with an absolute config_dir.
+      // The shipped simulator config, with an absolute config_dir and the test's puck.
       std::istringstream in(testing::read_file(src_ + "/configs/sim/service.yaml"));
       std::string line, yaml;
       while (std::getline(in, line))
-        if (line.rfind("config_dir:", 0) != 0) yaml += line + "\n";
+        if (line.rfind("config_dir:", 0) != 0 && line.rfind("initial_puck:", 0) != 0) yaml += line + "\n";
       yaml += "config_dir: " + src_ + "/configs/sim\n";
+      yaml += "initial_puck: [" + std::to_string(initial_puck[0]) + ", " + std::to_string(initial_puck[1]) + "]\n";
       std::ofstream(dir_ + "/simulator.yaml") << yaml;
-      // The shipped reset config with the test's changes appended (later keys would be
-      // duplicates: the test's file replaces the sequencer block instead when it has one).
-      std::ofstream(dir_ + "/reset.yaml") << (reset_yaml_extra.empty() ? testing::read_file(src_ + "/configs/reset/reset.yaml")
-                                                                       : reset_yaml_extra);
+      std::ofstream(dir_ + "/reset.yaml") << (reset_yaml.empty() ? testing::read_file(src_ + "/configs/reset/reset.yaml")
+                                                                 : reset_yaml);
     }
     dds::ParticipantOptions opts;
     opts.domain_id = domain_id_;
@@ -197,6 +202,7 @@ class ResetLoop {
   }
 
   Received& rx() { return rx_; }
+  const testing::ProcessLog& simulator() const { return procs_[0]; }
   const std::string& dir() const { return dir_; }
 
  private:
@@ -310,6 +316,34 @@ TEST(ResetIntegration, InterlockBrokenThePa10IsNotSent) {
     ASSERT_EQ(loop.rx().commands.size(), 1u);
     EXPECT_EQ(loop.rx().commands[0].kind(), msgs::PA10_PICK_AND_PLACE);
   }
+  ASSERT_NO_FATAL_FAILURE(loop.stop_all());
+  std::filesystem::remove_all(loop.dir());
+}
+
+TEST(ResetIntegration, UnreachablePuckTheOperatorPutsItBack) {
+  ResetLoop loop("", {0.2, 0.47});  // |y| > 0.45: on the table, out of the PA10's reach
+  ASSERT_NO_FATAL_FAILURE(loop.wait_ready());
+  loop.send_request(31, -0.3, -0.15, 0.02);
+  const auto done = loop.wait_status(31, msgs::RESET_DONE, 60s);
+  ASSERT_TRUE(done.has_value()) << loop.logs();
+  bool waited = false;
+  std::string reason;
+  {
+    std::lock_guard<std::mutex> lock(loop.rx().mutex);
+    for (const auto& s : loop.rx().status)
+      if (s.request_id() == 31 && s.waiting_for_operator()) {
+        waited = true;
+        reason = s.operator_reason().to_string();
+        EXPECT_EQ(s.phase(), msgs::RESET_WAITING_PUCK_REST);
+      }
+    ASSERT_EQ(loop.rx().commands.size(), 1u);
+    EXPECT_NEAR(loop.rx().commands[0].pick_x_m(), -0.5, 0.01);  // where the operator put it
+    EXPECT_NEAR(loop.rx().commands[0].pick_y_m(), 0.0, 0.01);
+  }
+  EXPECT_TRUE(waited);
+  EXPECT_NE(reason.find("outside the PA10's reach"), std::string::npos) << reason;
+  EXPECT_NE(loop.simulator().output().find("operator: puck put back"), std::string::npos) << loop.simulator().output();
+  EXPECT_FALSE(done->waiting_for_operator());
   ASSERT_NO_FATAL_FAILURE(loop.stop_all());
   std::filesystem::remove_all(loop.dir());
 }
