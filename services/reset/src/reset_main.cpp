@@ -17,6 +17,7 @@
 // pa10_state_timeout_wall_s of wall time (the PA10 driver or the simulator stopped, so the stamps
 // stopped too) latches a fault.
 #include <chrono>
+#include <cstdio>
 #include <mutex>
 
 #include "dds/service.hpp"
@@ -160,7 +161,9 @@ class ResetNode {
     const auto phase = sequencer_.status().phase;
     const bool running = phase != rs::Phase::idle && phase != rs::Phase::done && phase != rs::Phase::fault;
     if (running && runtime::monotonic_ns() - last_pa10_wall_ns_ > runtime::s_to_ns(cfg_.pa10_state_timeout_wall_s)) {
-      sequencer_.latch_fault("no PA10 state for " + std::to_string(cfg_.pa10_state_timeout_wall_s) + " s (wall)");
+      char why[96];
+      std::snprintf(why, sizeof why, "no PA10 state for %.1f s of wall time", cfg_.pa10_state_timeout_wall_s);
+      sequencer_.latch_fault(why);
       step();
     }
   }
