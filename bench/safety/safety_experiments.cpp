@@ -183,28 +183,22 @@ int main(int argc, char** argv) {
       settings.push_back(s);
     }
   } else if (study == "reach") {
-    Setting a{"braking_distance", base};
+    // The shipped config is braking_distance with lag 1 and fraction 0.5 (configs/safety).
+    Setting a{"braking_distance (shipped: lag 1, fraction 0.5)", base};
     a.config.nominal.reach_rule = safety::ReachRule::braking_distance;
     settings.push_back(a);
-    for (double lag : {1.0, 2.0}) {
-      Setting l{"braking_distance, lag " + std::to_string(static_cast<int>(lag)) + " periods", base};
-      l.config.nominal.braking_lag_periods = lag;
-      settings.push_back(l);
-    }
-    Setting lf{"braking_distance, lag 1, fraction 0.5", base};
-    lf.config.nominal.braking_lag_periods = 1.0;
-    lf.config.nominal.braking_distance_fraction = 0.5;
-    settings.push_back(lf);
-    Setting la{"braking_distance, lag 1, acceleration model 7 x v_max", base};
-    la.config.nominal.braking_lag_periods = 1.0;
-    la.config.nominal.acceleration_per_velocity = 7.0;
-    settings.push_back(la);
-    Setting b{"braking_distance, acceleration model 7 x v_max", base};
-    b.config.nominal.reach_rule = safety::ReachRule::braking_distance;
-    b.config.nominal.acceleration_per_velocity = 7.0;
-    settings.push_back(b);
+    Setting first{"braking_distance, lag 0, fraction 1 (first cut)", a.config};
+    first.config.nominal.braking_lag_periods = 0.0;
+    first.config.nominal.braking_distance_fraction = 1.0;
+    settings.push_back(first);
+    Setting lag2{"braking_distance, lag 2, fraction 0.5", a.config};
+    lag2.config.nominal.braking_lag_periods = 2.0;
+    settings.push_back(lag2);
+    Setting gentle{"braking_distance shipped, acceleration model 7 x v_max", a.config};
+    gentle.config.nominal.acceleration_per_velocity = 7.0;
+    settings.push_back(gentle);
     for (double c : {1.0, 2.0}) {
-      Setting d{"drift_cap c = " + std::to_string(static_cast<int>(c)), base};
+      Setting d{"drift_cap c = " + std::to_string(static_cast<int>(c)) + (c == 1.0 ? " (session 10)" : ""), base};
       d.config.nominal.reach_rule = safety::ReachRule::drift_cap;
       d.config.nominal.drift_reach_factor = c;
       settings.push_back(d);

@@ -24,7 +24,7 @@ target_link_libraries(airhockey-pretrain PRIVATE airhockey::hitting_pretrain air
 # The scripted striker over the evaluation starts (speed and success through the action path).
 find_package(CLI11 REQUIRED)
 add_executable(scripted_striker apps/striker_main.cpp)
-target_link_libraries(scripted_striker PRIVATE airhockey::hitting_task CLI11::CLI11 airhockey_warnings)
+target_link_libraries(scripted_striker PRIVATE airhockey::hitting_task airhockey::sac CLI11::CLI11 airhockey_warnings)
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(hitting_task_test SOURCES test/hitting_task_test.cpp
@@ -34,4 +34,8 @@ if(AIRHOCKEY_BUILD_TESTS)
     LIBS airhockey::hitting_pretrain
     LABELS integration slow TIMEOUT 600)
   add_dependencies(pretrain_test airhockey-pretrain)
+  find_package(yaml-cpp REQUIRED)
+  airhockey_add_test(shipped_policy_test SOURCES test/shipped_policy_test.cpp
+    LIBS airhockey::hitting_task airhockey::sac yaml-cpp LABELS unit TIMEOUT 300)
+  target_compile_definitions(shipped_policy_test PRIVATE AIRHOCKEY_SOURCE_DIR="${AIRHOCKEY_REPO_ROOT}")
 endif()

@@ -2,7 +2,9 @@
 # The physics, driver, camera and PA10 numbers are in this folder's other files.
 profile: nominal          # nominal | real_world: <config_dir>/<profile>.yaml
 config_dir: .             # folder of the profile, driver.yaml, camera.yaml, pa10.yaml (relative to this file)
-constraints_file: ../atacom/airhockey_constraints.yaml   # its striker block places the model's universal joint
+# constraints_file: the constraints file whose striker block places the model's universal joint
+#   (relative to this file); left out: the source tree's configs/atacom/airhockey_constraints.yaml,
+#   the file the safety service reads.
 clock:
   mode: real_time         # real_time | scaled | lock_step
   time_scale: 1.0         # scaled: simulated seconds per wall second (2.0 twice as fast, 0.5 half)

@@ -1,13 +1,17 @@
 // scripted_striker: the scripted striker (hitting_task::ScriptedStriker) over the hitting task's
 // evaluation starts, through the safety action path. Prints the success rate, the mallet speed at
-// the first hit, the puck speed after it and the safety figures.
+// the first hit, the puck speed after it and the safety figures. With --policy FILE the same for
+// an exported SAC policy (deterministic), e.g. the shipped one on the real-world profile.
 //   scripted_striker [--task configs/hitting_task/task.yaml] [--profile nominal|real_world]
 //                    [--episodes 100] [--seed 1000] [--reach-rule braking_distance|drift_cap]
 //                    [--no-acceleration-aware] [--drift-reach-factor 1] [--csv FILE]
+//                    [--policy configs/policy/pretrained_nominal.pt]
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <array>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -18,6 +22,7 @@
 #include "hitting_task/hitting_env.hpp"
 #include "hitting_task/scripted_striker.hpp"
 #include "hitting_task/task_config.hpp"
+#include "sac/policy.hpp"
 
 using namespace airhockey::hitting_task;
 
@@ -50,6 +55,8 @@ int main(int argc, char** argv) {
   app.add_flag("--limit-weighted", weighted, "least squares weighted by the velocity limits");
   app.add_option("--setup-distance", setup, "run-up behind the contact point [m]");
   app.add_option("--csv", csv, "per-episode CSV");
+  std::string policy_file;
+  app.add_option("--policy", policy_file, "evaluate this exported policy instead of the scripted striker");
   CLI11_PARSE(app, argc, argv);
   try {
     HittingTaskConfig cfg = load_task_config(task);
@@ -63,6 +70,20 @@ int main(int argc, char** argv) {
     if (setup > 0.0) sc.setup_distance_m = setup;
     sc.limit_weighted = weighted;
     ScriptedStriker striker(sc);
+    std::unique_ptr<airhockey::sac::Policy> policy;
+    if (!policy_file.empty())
+      policy = std::make_unique<airhockey::sac::Policy>(airhockey::sac::Policy::load(policy_file));
+    std::array<float, kObservationSize> obs{};
+    std::array<float, kActionSize> act{};
+    auto agent = [&]() {
+      if (!policy) return striker.act(env);
+      const Observation& o = env.observation();
+      for (std::size_t i = 0; i < obs.size(); ++i) obs[i] = static_cast<float>(o[i]);
+      policy->act(obs.data(), act.data());
+      Action a{};
+      for (std::size_t i = 0; i < a.size(); ++i) a[i] = act[i];
+      return a;
+    };
     std::mt19937_64 rng(seed);
     std::ofstream out;
     if (!csv.empty()) {
@@ -82,7 +103,7 @@ int main(int argc, char** argv) {
       double saturation = -1.0;  // largest |command_i| / v_max,i in the period of the first hit
       while (!env.done()) {
         const int hits_before = env.episode_stats().mallet_hits;
-        env.step(striker.act(env));
+        env.step(agent());
         if (hits_before == 0 && env.episode_stats().mallet_hits > 0)
           for (std::size_t i = 0; i < 7; ++i)
             saturation = std::max(saturation, std::abs(env.last_command()[i]) / env.action_gain()[i]);
@@ -109,7 +130,8 @@ int main(int argc, char** argv) {
             << st.puck_speed_after_hit << ',' << st.max_constraint << ',' << st.max_constraint_row << ','
             << st.violation_events << ',' << st.braking_periods << ',' << st.acceleration_scaled << '\n';
     }
-    std::printf("scripted_striker: profile %s, reach rule %s%s, %d episodes\n", cfg.profile.c_str(),
+    std::printf("%s: profile %s, reach rule %s%s, %d episodes\n",
+                policy ? ("policy " + policy_file).c_str() : "scripted striker", cfg.profile.c_str(),
                 cfg.reach_rule.c_str(), cfg.acceleration_aware ? "" : " (step 4 off)", episodes);
     std::printf("  success %.3f (%d of %d), hit the puck in %d\n", successes / static_cast<double>(episodes),
                 successes, episodes, hits);

@@ -1,0 +1,59 @@
+// The shipped pre-trained policy (configs/policy/pretrained_nominal.pt, provenance in
+// configs/policy/pretrained_nominal.yaml) loads with its observation scaling and scores on
+// nominal evaluation starts in process, through the safety action path, within the bounds.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <random>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "hitting_task/hitting_env.hpp"
+#include "hitting_task/task_config.hpp"
+#include "sac/policy.hpp"
+
+namespace ht = airhockey::hitting_task;
+
+namespace {
+std::string policy_dir() { return std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/policy"; }
+}  // namespace
+
+TEST(ShippedPolicy, ScoresOnNominalEvaluationStarts) {
+  const YAML::Node provenance = YAML::LoadFile(policy_dir() + "/pretrained_nominal.yaml");
+  const int episodes = 50;
+  // The bound is the provenance's own evaluation figure less a margin for these 50 starts.
+  const double expected = provenance["evaluation"]["nominal_success"].as<double>();
+  const airhockey::sac::Policy policy = airhockey::sac::Policy::load(policy_dir() + "/pretrained_nominal.pt");
+  ASSERT_EQ(policy.obs_dim(), static_cast<std::int64_t>(ht::kObservationSize));
+  ASSERT_EQ(policy.act_dim(), static_cast<std::int64_t>(ht::kActionSize));
+  ht::HittingEnv env(ht::load_task_config(ht::default_config_dir() + "/task.yaml"));
+  std::mt19937_64 rng(1000);  // the pre-training evaluation's starts
+  std::array<float, ht::kObservationSize> obs{};
+  std::array<float, ht::kActionSize> act{};
+  int successes = 0, hits = 0;
+  double worst = -1e9;
+  for (int e = 0; e < episodes; ++e) {
+    const auto start = env.sample_start(rng);
+    ht::Observation o = env.reset(start[0], start[1]);
+    while (!env.done()) {
+      for (std::size_t i = 0; i < obs.size(); ++i) obs[i] = static_cast<float>(o[i]);
+      policy.act(obs.data(), act.data());
+      ht::Action a{};
+      for (std::size_t i = 0; i < a.size(); ++i) a[i] = act[i];
+      o = env.step(a).observation;
+    }
+    successes += env.episode_stats().success ? 1 : 0;
+    hits += env.episode_stats().mallet_hits > 0 ? 1 : 0;
+    worst = std::max(worst, env.episode_stats().max_constraint);
+  }
+  const double rate = static_cast<double>(successes) / episodes;
+  std::printf("shipped policy: success %.2f over %d nominal starts (provenance: %.2f over 100), %d hits, largest "
+              "constraint %+.3e\n",
+              rate, episodes, expected, hits, worst);
+  EXPECT_GE(rate, expected - 0.15);
+  EXPECT_GE(rate, 0.3);  // it scores: the untrained policy and the session-10 path scored 0
+  EXPECT_LT(worst, 2e-3);
+}
