@@ -1,4 +1,9 @@
 # Integration tests: real service processes talking over DDS on this machine.
+#
+# Each test process takes a DDS domain of its own (tests/support/test_env.hpp: a lock file per
+# domain id under /tmp, held for the process's life), so tests running at once cannot cross-talk.
+# A test that measures a rate or a wall-clock timing, or checks /dev/shm before and after, is
+# RUN_SERIAL: under `ctest -j` nothing else of the suite runs beside it and loads the 2 cores.
 
 # A test peer that publishes / receives the sample messages of any topic.
 add_executable(airhockey-dds-peer support/dds_peer_main.cpp)
@@ -9,9 +14,14 @@ add_library(airhockey_test_support INTERFACE)
 target_include_directories(airhockey_test_support INTERFACE support)
 target_link_libraries(airhockey_test_support INTERFACE airhockey::launcher)
 
+# The harness itself: missing RESULT keys fail, domain reservations exclude each other.
+airhockey_add_test(test_env_test SOURCES support/test_env_test.cpp LIBS airhockey_test_support LABELS "unit")
+
 airhockey_add_test(dds_exchange_test SOURCES integration/dds_exchange_test.cpp
-  LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 600)
+  LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 900)
 add_dependencies(dds_exchange_test airhockey-dds-peer)
+# It measures a 1 kHz stream's rate: nothing else may run beside it.
+set_tests_properties(dds_exchange_test PROPERTIES RUN_SERIAL TRUE)
 
 airhockey_add_test(launch_integration_test SOURCES integration/launch_test.cpp
   LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
@@ -50,6 +60,9 @@ if(TARGET airhockey-safety)
   airhockey_add_test(safety_guard_test SOURCES integration/safety_guard_test.cpp
     LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
   add_dependencies(safety_guard_test airhockey-safety airhockey-safety-client)
+  # Its guards count actions later than 30 ms and joint states older than their period: timing
+  # on the wall clock, so nothing else may run beside it.
+  set_tests_properties(safety_guard_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # The closed loop through DDS against the simulator (issue 6): 200 random-action episodes.
@@ -58,4 +71,7 @@ if(TARGET airhockey-safety AND TARGET airhockey-simulator)
     LIBS airhockey_test_support LABELS "integration;slow" TIMEOUT 1800)
   add_dependencies(safety_closed_loop_test airhockey-safety airhockey-safety-client airhockey-test-agent
     airhockey-simulator)
+  # Its homing runs the simulator in real time too, with a tolerance set for the DDS loop's
+  # timing: nothing else may run beside it.
+  set_tests_properties(safety_closed_loop_test PROPERTIES RUN_SERIAL TRUE)
 endif()

@@ -43,7 +43,7 @@ class SafetyGuards : public ::testing::Test {
     const std::string out = service.output();
     EXPECT_NE(out.find("LATENCY"), std::string::npos) << out;
     const std::string result = client.output();
-    std::printf("%s: %s", scenario.c_str(), result.substr(result.find("RESULT")).c_str());
+    std::printf("%s: %s", scenario.c_str(), testing::result_line(result).c_str());
     // Whatever the scenario: commands came, every one finite and within the limits.
     EXPECT_GT(result_value(result, "commands"), 10.0) << result;
     EXPECT_EQ(result_value(result, "nonfinite"), 0.0) << result;

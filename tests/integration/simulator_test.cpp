@@ -60,7 +60,7 @@ struct SimulatorRun {
     const auto exit = p.process.wait_for(90s);
     EXPECT_TRUE(exit.has_value() && exit->success()) << p.output();
     const std::string out = p.output();
-    std::cout << out.substr(out.find("RESULT") == std::string::npos ? 0 : out.find("RESULT")) << std::flush;
+    std::cout << testing::result_line(out) << std::flush;
     return out;
   }
 

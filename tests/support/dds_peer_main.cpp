@@ -2,12 +2,21 @@
 // topic over DDS with the shipped QoS profiles, and reports what it saw.
 //
 //   airhockey-dds-peer --role pub --topic NAME --count N [--rate-hz R] [--wait-readers K] [--linger-s S]
+//                      [--ack-every W] [--ack-timeout-s A]
 //   airhockey-dds-peer --role sub --topic NAME --count N [--timeout-s T] [--latest-only]
 //
 // The subscriber checks that every sample equals the one the publisher built for its sequence
 // number, counts lost and malformed ones, measures the receive rate, prints one line
 //   RESULT received=<n> valid=<n> invalid=<n> lost=<n> duplicates=<n> rate_hz=<r> first_seq=<s> last_seq=<s>
 // and exits 0 if it received `count` valid samples (or, with --latest-only, exactly the last).
+//
+// The publisher prints
+//   PUBLISHED count=<n> written=<n> failed=<n> first_failed=<k> ack_timeouts=<n> seconds=<s>
+// and exits 0 if every write was accepted. With --ack-every W it waits, after every W writes,
+// until the readers acknowledged them (at most --ack-timeout-s): a window of W samples in flight,
+// so that a reliable keep-all writer's history (command: 2000 samples) never fills and no write
+// has to wait out max_blocking_time because the reader was not scheduled. A write refused by DDS
+// is reported on stderr with its index and the writer's matched readers.
 #include <unistd.h>
 
 #include <cstdio>
@@ -37,6 +46,8 @@ struct Args {
   double linger_s = 0.0;
   double timeout_s = 20.0;
   bool latest_only = false;
+  std::uint64_t ack_every = 0;
+  double ack_timeout_s = 60.0;
 };
 
 template <typename Msg>
@@ -50,11 +61,24 @@ int publish(dds::Participant& participant, const dds::TopicSpec<Msg>& spec, cons
   // Matching is seen by the writer first; give the reader a moment to match back.
   if (args.wait_readers > 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::int64_t period_ns = args.rate_hz > 0 ? static_cast<std::int64_t>(1e9 / args.rate_hz) : 0;
-  std::int64_t next = runtime::monotonic_ns();
-  std::uint64_t failed = 0;
+  const auto ack_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(args.ack_timeout_s * 1000));
+  const std::int64_t start_ns = runtime::monotonic_ns();
+  std::int64_t next = start_ns;
+  std::uint64_t written = 0, failed = 0, first_failed = 0, ack_timeouts = 0;
   for (std::uint64_t k = 0; k < args.count && !shutdown.requested(); ++k) {
     Msg msg = dds::testing::make_sample<Msg>(k);
-    if (!writer->write(msg)) ++failed;
+    ++written;
+    if (!writer->write(msg)) {
+      if (failed == 0) {
+        first_failed = k;
+        std::cerr << "write " << k << " refused by DDS (" << writer->matched_readers() << " matched readers)\n";
+      }
+      ++failed;
+    }
+    if (args.ack_every > 0 && (k + 1) % args.ack_every == 0 && !writer->wait_for_acknowledgments(ack_timeout)) {
+      ++ack_timeouts;
+      std::cerr << "samples up to " << k << " not acknowledged within " << args.ack_timeout_s << " s\n";
+    }
     if (period_ns > 0) {
       next += period_ns;
       // Sleep most of the way, then spin: a steady rate on a loaded machine.
@@ -65,10 +89,12 @@ int publish(dds::Participant& participant, const dds::TopicSpec<Msg>& spec, cons
       }
     }
   }
-  writer->wait_for_acknowledgments(std::chrono::seconds(10));
-  std::cout << "PUBLISHED count=" << args.count << " failed=" << failed << std::endl;
+  if (!writer->wait_for_acknowledgments(ack_timeout)) ++ack_timeouts;
+  std::cout << "PUBLISHED count=" << args.count << " written=" << written << " failed=" << failed
+            << " first_failed=" << first_failed << " ack_timeouts=" << ack_timeouts
+            << " seconds=" << runtime::ns_to_s(runtime::monotonic_ns() - start_ns) << std::endl;
   if (args.linger_s > 0) shutdown.wait_for(std::chrono::milliseconds(static_cast<int>(args.linger_s * 1000)));
-  return failed == 0 ? 0 : 1;
+  return failed == 0 && written == args.count ? 0 : 1;
 }
 
 template <typename Msg>
@@ -141,6 +167,8 @@ int peer_main(int argc, char** argv) {
   app.add_option("--linger-s", args.linger_s);
   app.add_option("--timeout-s", args.timeout_s);
   app.add_flag("--latest-only", args.latest_only);
+  app.add_option("--ack-every", args.ack_every);
+  app.add_option("--ack-timeout-s", args.ack_timeout_s);
   CLI11_PARSE(app, argc, argv);
 
   dds::ParticipantOptions participant_options;

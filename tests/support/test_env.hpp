@@ -1,14 +1,22 @@
 #pragma once
 // Helpers for integration tests that start real service processes over DDS.
-//  - unique_domain(): a DDS domain of the test's own ($AIRHOCKEY_TEST_DOMAIN, else derived from
-//    the pid), so that parallel test runs do not cross-talk;
+//  - unique_domain(): a DDS domain of the test process's own ($AIRHOCKEY_TEST_DOMAIN, else the first
+//    free id of 1..200 reserved with a lock file under /tmp), so that tests running at the same
+//    time, of one ctest run or of several, cannot share a domain;
+//  - result_value(): a key of a peer's RESULT line; a missing or unreadable key fails the test;
 //  - ProcessLog: a started process whose output goes to a temporary log file we can read;
 //  - shm_files(): Fast DDS files in /dev/shm, to check that nothing is left behind.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <regex>
 #include <set>
@@ -19,9 +27,42 @@
 
 namespace airhockey::testing {
 
+/// A domain id reserved by a lock on /tmp/airhockey_test_domain_<id>.lock (see unique_domain()).
+struct DomainLock {
+  int id = -1;  // -1: every id of the range was taken
+  int fd = -1;  // the locked descriptor; closing it frees the id
+};
+
+/// Locks the first free id of [first, first + count), trying from first + start % count on.
+/// flock() locks belong to the open file description: another process, or another call here,
+/// cannot lock the same id until this descriptor (and every copy a child inherited) is closed.
+inline DomainLock reserve_domain(int start, int first = 1, int count = 200) {
+  for (int i = 0; i < count; ++i) {
+    const int id = first + (start + i) % count;
+    const std::string path = "/tmp/airhockey_test_domain_" + std::to_string(id) + ".lock";
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CREAT, 0666);
+    if (fd < 0) continue;
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return {id, fd};
+    ::close(fd);
+  }
+  return {};
+}
+
+/// The DDS domain of this test process, the same for every call.
+///
+/// $AIRHOCKEY_TEST_DOMAIN, if set, is used as given. Otherwise the process reserves the first free
+/// id of 1..200 (starting at one derived from the pid, to spread the search) with
+/// reserve_domain(). The descriptor is never closed: the lock is held until this process and every
+/// child that inherited the descriptor have exited (the kernel drops it then, after a crash or
+/// SIGKILL too), so two test processes alive at the same time never get the same domain, whichever
+/// ctest run or checkout they belong to. If all 200 are taken the test fails rather than share one.
 inline int unique_domain() {
-  if (const char* env = std::getenv("AIRHOCKEY_TEST_DOMAIN"); env && *env) return std::atoi(env);
-  return 1 + static_cast<int>(static_cast<unsigned>(getpid()) % 200u);
+  static const int domain = [] {
+    if (const char* env = std::getenv("AIRHOCKEY_TEST_DOMAIN"); env && *env) return std::atoi(env);
+    return reserve_domain(static_cast<int>(static_cast<unsigned>(getpid()) % 200u)).id;
+  }();
+  if (domain < 0) ADD_FAILURE() << "no free test domain: all of /tmp/airhockey_test_domain_{1..200}.lock are locked";
+  return domain;
 }
 
 inline std::string bin(const std::string& name) {
@@ -62,12 +103,52 @@ inline ProcessLog start_logged(const std::vector<std::string>& argv, const std::
   return p;
 }
 
-/// The value of `key=` in the RESULT line of a peer's output, or -1.
-inline double result_value(const std::string& output, const std::string& key) {
-  const std::regex re("RESULT.* " + key + "=([0-9.]+)");
+/// The value of `key=` in the first line that starts with `tag` and has that key. A key that is
+/// missing, or whose value is not a number, fails the test (naming the key) and reads as NaN, so
+/// that every comparison with it fails as well: no bound can pass without its data.
+inline double line_value(const std::string& output, const std::string& tag, const std::string& key) {
+  const std::regex re(tag + "[^\\n]* " + key + "=([^ \\n]*)");
   std::smatch m;
-  if (!std::regex_search(output, m, re)) return -1.0;
-  return std::stod(m[1].str());
+  if (!std::regex_search(output, m, re)) {
+    ADD_FAILURE() << "no " << key << "= in a " << tag << " line of the output:\n" << output;
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const std::string text = m[1].str();
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size()) {
+    ADD_FAILURE() << key << "=" << text << " in the " << tag << " line is not a number";
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return value;
+}
+
+/// The value of `key=` in the RESULT line of a peer's output; a missing key fails the test (NaN).
+inline double result_value(const std::string& output, const std::string& key) {
+  return line_value(output, "RESULT", key);
+}
+
+/// A signed RESULT value printed as a magnitude `key=` and a sign `key_sign=` (1: positive;
+/// 0 or -1: not positive, as the test clients print it). Either key missing, or any other sign,
+/// fails the test and reads as NaN.
+inline double signed_result_value(const std::string& output, const std::string& key) {
+  const double magnitude = result_value(output, key);
+  const double sign = result_value(output, key + "_sign");
+  if (std::isnan(magnitude) || std::isnan(sign)) return std::numeric_limits<double>::quiet_NaN();
+  if (sign != 1.0 && sign != 0.0 && sign != -1.0) {
+    ADD_FAILURE() << key << "_sign=" << sign << " is none of 1, 0, -1";
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return sign == 1.0 ? magnitude : -magnitude;
+}
+
+/// The RESULT line of an output (for printing beside the figures), or a note that there is none;
+/// never throws.
+inline std::string result_line(const std::string& output) {
+  const auto at = output.find("RESULT");
+  if (at == std::string::npos) return "(no RESULT line in the output)\n";
+  const auto end = output.find('\n', at);
+  return output.substr(at, end == std::string::npos ? std::string::npos : end - at + 1);
 }
 
 /// Fast DDS shared-memory files now present.
