@@ -66,12 +66,17 @@ TEST(Process, StartsWritesLogAndReportsExit) {
 }
 
 TEST(Process, StopEscalatesToSigkillForAChildThatIgnoresSigterm) {
-  Process p = Process::start({"/bin/sh", "-c", "trap '' TERM; while true; do sleep 0.05; done"});
-  std::this_thread::sleep_for(100ms);
+  // The child says when its trap is set (a fixed wait raced the shell's start on a loaded machine).
+  const std::string dir = temp_dir();
+  const std::string ready = dir + "/trapped";
+  Process p = Process::start({"/bin/sh", "-c", "trap '' TERM; touch " + ready + "; while true; do sleep 0.05; done"});
+  for (int i = 0; i < 1000 && !fs::exists(ready); ++i) std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE(fs::exists(ready)) << "the child did not set its trap within 10 s";
   ASSERT_TRUE(p.running());
   const ExitStatus e = p.stop(300ms);
   EXPECT_EQ(e.signal, SIGKILL);
   EXPECT_FALSE(alive(p.pid()));
+  fs::remove_all(dir);
 }
 
 TEST(Process, StopEndsTheWholeProcessGroup) {
@@ -131,7 +136,53 @@ TEST(Supervisor, GivesUpAfterTheRestartBudget) {
   fs::remove_all(dir);
 }
 
-TEST(Supervisor, NeverPolicyAndCleanExitAreNotRestarted) {
+/// Polls for `window` (well past the restart delay) and returns whether the service stayed down
+/// with no restart.
+bool stays_down(Supervisor& s, std::chrono::milliseconds window) {
+  const auto deadline = std::chrono::steady_clock::now() + window;
+  while (std::chrono::steady_clock::now() < deadline) {
+    s.poll();
+    const auto st = s.status().at(0);
+    if (st.running || st.restarts != 0) return false;
+    std::this_thread::sleep_for(10ms);
+  }
+  return true;
+}
+
+TEST(Supervisor, NeverPolicyDoesNotRestartAFailedOrKilledService) {
+  const std::string dir = temp_dir();
+  {
+    // Killed: a failure that on-failure restarts (RestartsAKilledServiceOnFailurePolicy).
+    Supervisor s(sleeper_manifest(dir, "never"), SupervisorOptions{"host", "", {}, {}});
+    s.start_all();
+    const pid_t first = s.status().at(0).pid;
+    ASSERT_TRUE(alive(first));
+    kill(first, SIGKILL);
+    ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+    EXPECT_TRUE(stays_down(s, 500ms)) << "restart delay 50 ms";
+    const auto st = s.status().at(0);
+    EXPECT_EQ(st.restarts, 0);
+    ASSERT_TRUE(st.last_exit.has_value());
+    EXPECT_EQ(st.last_exit->signal, SIGKILL);
+  }
+  {
+    // A non-zero exit code.
+    Manifest m = sleeper_manifest(dir, "never");
+    m.services[0].executable = "/bin/false";
+    m.services[0].args.clear();
+    Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+    s.start_all();
+    ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+    EXPECT_TRUE(stays_down(s, 500ms));
+    const auto st = s.status().at(0);
+    EXPECT_EQ(st.restarts, 0);
+    ASSERT_TRUE(st.last_exit.has_value());
+    EXPECT_FALSE(st.last_exit->success());
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Supervisor, OnFailurePolicyDoesNotRestartACleanExit) {
   const std::string dir = temp_dir();
   Manifest m = sleeper_manifest(dir, "on-failure");
   m.services[0].executable = "/bin/true";
@@ -139,7 +190,23 @@ TEST(Supervisor, NeverPolicyAndCleanExitAreNotRestarted) {
   Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+  EXPECT_TRUE(stays_down(s, 500ms));
   EXPECT_EQ(s.status().at(0).restarts, 0);
+  ASSERT_TRUE(s.status().at(0).last_exit.has_value());
+  EXPECT_TRUE(s.status().at(0).last_exit->success());
+  fs::remove_all(dir);
+}
+
+TEST(Supervisor, AlwaysPolicyRestartsACleanExit) {
+  const std::string dir = temp_dir();
+  Manifest m = sleeper_manifest(dir, "always", 2);
+  m.services[0].executable = "/bin/true";
+  m.services[0].args.clear();
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  s.start_all();
+  ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+  EXPECT_EQ(s.status().at(0).restarts, 2);
+  ASSERT_TRUE(s.status().at(0).last_exit.has_value());
   EXPECT_TRUE(s.status().at(0).last_exit->success());
   fs::remove_all(dir);
 }
