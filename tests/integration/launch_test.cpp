@@ -105,9 +105,7 @@ TEST(Launch, StartsRestartsStopsAndLeavesNothingBehind) {
   EXPECT_NE(testing::read_file(dir + "/logs/health.log").find("dds_peer_pub"), std::string::npos)
       << "the health monitor saw the stream";
 
-  std::set<std::string> left;
-  for (const auto& f : testing::shm_files())
-    if (!shm_before.count(f)) left.insert(f);
+  const std::set<std::string> left = testing::shm_files_left(shm_before);
   std::string names;
   for (const auto& f : left) names += f + " ";
   EXPECT_TRUE(left.empty()) << "left in /dev/shm: " << names;

@@ -75,8 +75,7 @@ struct SimulatorRun {
     // after a stop (launcher/shm_cleanup.hpp); segments and locked ports must be gone already.
     launcher::remove_lockless_ports(std::stoi(domain));
     std::string left;
-    for (const auto& f : testing::shm_files())
-      if (!shm_before.count(f)) left += f + " ";
+    for (const auto& f : testing::shm_files_left(shm_before)) left += f + " ";
     EXPECT_TRUE(left.empty()) << "left in /dev/shm: " << left;
     std::filesystem::remove_all(dir);
   }

@@ -5,7 +5,8 @@
 //    time, of one ctest run or of several, cannot share a domain;
 //  - result_value(): a key of a peer's RESULT line; a missing or unreadable key fails the test;
 //  - ProcessLog: a started process whose output goes to a temporary log file we can read;
-//  - shm_files(): Fast DDS files in /dev/shm, to check that nothing is left behind.
+//  - shm_files(), shm_files_left(): Fast DDS files in /dev/shm, to check that nothing is left
+//    behind (files live processes of other runs use are not counted).
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
@@ -159,6 +160,42 @@ inline std::set<std::string> shm_files() {
     if (name.find("fastrtps") != std::string::npos) out.insert(name);
   }
   return out;
+}
+
+/// Fast DDS files in /dev/shm that a live process has mapped (any process on this machine, of
+/// this test or not: /proc/<pid>/maps).
+inline std::set<std::string> shm_files_in_use() {
+  std::set<std::string> out;
+  for (const auto& p : std::filesystem::directory_iterator("/proc")) {
+    const std::string pid = p.path().filename().string();
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream maps(p.path() / "maps");
+    std::string line;
+    while (std::getline(maps, line)) {
+      const auto at = line.find("/dev/shm/");
+      if (at == std::string::npos) continue;
+      std::string name = line.substr(at + 9);
+      if (const auto sp = name.find(' '); sp != std::string::npos) name.resize(sp);  // " (deleted)"
+      if (name.find("fastrtps") != std::string::npos) out.insert(name);
+    }
+  }
+  return out;
+}
+
+/// Fast DDS files in /dev/shm now that were not there `before` and that no live process uses: what
+/// a test left behind. Files another test run's live participants created meanwhile (its segments,
+/// ports and their _el lock files, semaphores) are not this test's and are not counted; a domain
+/// of the test's own (unique_domain()) keeps their port files apart from this test's.
+inline std::set<std::string> shm_files_left(const std::set<std::string>& before) {
+  const auto in_use = shm_files_in_use();
+  std::set<std::string> left;
+  for (const auto& f : shm_files()) {
+    if (before.count(f) || in_use.count(f)) continue;
+    const std::string base = f.size() > 3 && f.compare(f.size() - 3, 3, "_el") == 0 ? f.substr(0, f.size() - 3) : f;
+    if (in_use.count(base)) continue;
+    left.insert(f);
+  }
+  return left;
 }
 
 }  // namespace airhockey::testing

@@ -5,6 +5,8 @@
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
+#include <sys/mman.h>
+
 #include <cmath>
 
 #include "test_env.hpp"
@@ -87,6 +89,28 @@ TEST(TestEnv, DomainReservationsAliveAtOnceDiffer) {
   EXPECT_EQ(again.id, freed);
   ::close(again.fd);
   for (const auto& h : held) ::close(h.fd);
+}
+
+TEST(TestEnv, ShmFilesALiveProcessMapsAreNotLeftBehind) {
+  const auto before = testing::shm_files();
+  const std::string name = "fastrtps_test_env_" + std::to_string(getpid());
+  const std::string path = "/dev/shm/" + name;
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT, 0600);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::ftruncate(fd, 4096), 0);
+  void* map = ::mmap(nullptr, 4096, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  std::ofstream(path + "_el").put('\0');
+  EXPECT_TRUE(testing::shm_files_in_use().count(name));
+  EXPECT_FALSE(testing::shm_files_left(before).count(name)) << "mapped by this live process";
+  EXPECT_FALSE(testing::shm_files_left(before).count(name + "_el")) << "the lock file of a mapped one";
+  ::munmap(map, 4096);
+  ::close(fd);
+  EXPECT_TRUE(testing::shm_files_left(before).count(name)) << "unmapped: left behind";
+  EXPECT_TRUE(testing::shm_files_left(before).count(name + "_el"));
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + "_el");
+  EXPECT_FALSE(testing::shm_files_left(before).count(name));
 }
 
 }  // namespace
