@@ -111,10 +111,33 @@ TEST(Calibration, APoseThatDoesNotFitIsRefusedWithAClearMessage) {
     EXPECT_NE(what.find("refused"), std::string::npos);
     EXPECT_NE(what.find("exceeds the bound of 1.000 px"), std::string::npos);
   }
-  // Too few markers in view.
-  cv::Mat half = img.clone();
-  half(cv::Rect(0, 0, 640, 480)).setTo(cv::Scalar(128, 128, 128));
-  EXPECT_THROW(calibrate_table_pose_markers({half}, layout_of(cfg), calibration_of(cfg).intrinsics), CalibrationError);
+  // Too few markers in view: markers hidden one by one (a grey box over each one's projected
+  // corners), the rest of the frame untouched. Three of four still give the pose; two are refused
+  // with the count (at least 3 are needed).
+  const MarkerLayout layout = layout_of(cfg);
+  cv::Mat hidden = img.clone();
+  auto hide = [&](std::size_t k) {
+    const auto c3 = layout.corners(layout.markers[k]);
+    const auto px = camera.project({c3.begin(), c3.end()});
+    std::vector<cv::Point> pts;
+    for (const auto& p : px) pts.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+    const cv::Rect box = cv::boundingRect(pts);
+    const cv::Rect grown(box.x - 8, box.y - 8, box.width + 16, box.height + 16);
+    hidden(grown & cv::Rect(0, 0, hidden.cols, hidden.rows)).setTo(cv::Scalar(128, 128, 128));
+  };
+  hide(0);
+  const auto three = calibrate_table_pose_markers({hidden}, layout, calibration_of(cfg).intrinsics, 1.0);
+  EXPECT_EQ(three.marker_ids, (std::vector<int>{layout.markers[1].id, layout.markers[2].id, layout.markers[3].id}));
+  hide(1);
+  try {
+    calibrate_table_pose_markers({hidden}, layout, calibration_of(cfg).intrinsics, 1.0);
+    FAIL() << "two markers of four were accepted";
+  } catch (const CalibrationError& e) {
+    const std::string what = e.what();
+    std::printf("refused: %s\n", what.c_str());
+    EXPECT_NE(what.find("found 2 of the layout's 4 markers"), std::string::npos) << what;
+    EXPECT_NE(what.find("at least 3 are needed"), std::string::npos) << what;
+  }
   // Correspondences that cannot fit one pose.
   std::vector<cv::Point3d> pts{{-0.9, -0.5, 0}, {0.9, -0.5, 0}, {0.9, 0.5, 0}, {-0.9, 0.5, 0}, {0, 0, 0}};
   auto px = camera.project(pts);
