@@ -1,5 +1,6 @@
 // The simulator service (airhockey-simulator) with a client process (airhockey-sim-probe) over
-// DDS: in real time the joint states keep 1 kHz with stamps 1 ms apart and the camera frames come
+// DDS: in real time the joint states keep 1 kHz with stamps 1 ms apart, under 1% lost while
+// the reader keeps up, and the camera frames come
 // at their rate with the right size; the scaled clock runs twice as fast; in lock-step mode each
 // command advances exactly one control period (20 joint states 1 ms apart and one ground truth),
 // the clock holds without commands and ignores bad ones (counted, service DEGRADED), and the
@@ -88,13 +89,19 @@ TEST(Simulator, RealTimeKeepsJointStateRateAndPublishesCameraFrames) {
   run.start("");  // the shipped config: real time, nominal profile, camera on
   const std::string out = run.probe({"--mode", "listen", "--duration-s", "3"}, "listen");
   ASSERT_NE(out.find("RESULT"), std::string::npos) << out;
-  // Joint states: 1 kHz per wall second, stamps exactly 1 ms apart (best effort: a few may be lost).
+  // Joint states: the simulator writes 1 kHz per wall second, stamps exactly 1 ms apart. Best
+  // effort: while this reader keeps up a few may be lost (seen: 1-2 of 3000, single samples), under
+  // 1%; a reader descheduled on a loaded machine also loses what its backlog overflows (seen: 81
+  // of 2920 after an 88 ms stall, which failed the old 1% bound on all losses), bounded at 10% in
+  // all only to catch a stream that mostly fails.
   const double count = value(out, "js_count");
-  EXPECT_GT(value(out, "js_rate_hz"), 950.0);
-  EXPECT_LT(value(out, "js_rate_hz"), 1050.0);
+  EXPECT_GT(value(out, "js_sent_rate_hz"), 950.0);
+  EXPECT_LT(value(out, "js_sent_rate_hz"), 1050.0);
   EXPECT_NEAR(value(out, "time_scale"), 1.0, 0.02);
   EXPECT_DOUBLE_EQ(value(out, "js_step_min_ms"), 1.0);
-  EXPECT_LT(value(out, "js_lost"), 0.01 * count);
+  EXPECT_LT(value(out, "js_lost_on_time"), 0.01 * count) << "lost while the reader was on time";
+  EXPECT_EQ(value(out, "js_lost"), value(out, "js_lost_on_time") + value(out, "js_lost_late"));
+  EXPECT_LT(value(out, "js_lost"), 0.1 * count);
   if (value(out, "js_lost") == 0) {
     EXPECT_DOUBLE_EQ(value(out, "js_step_max_ms"), 1.0);
   }

@@ -10,8 +10,13 @@
 //   RESULT js_count=.. js_rate_hz=.. js_lost=.. js_step_min_ms=.. js_step_max_ms=.. time_scale=..
 //          js_period_median_us=.. js_period_p99_us=.. js_period_max_us=.. frames=.. frame_rate_hz=..
 //          frame_width=.. frame_height=.. frame_bytes=.. frame_bad=.. gt_count=.. gt_rate_hz=..
-//          gt_bad=.. pa10=..
-// (rates per wall second; js_step: spacing of consecutive joint-state stamps; time_scale:
+//          gt_bad=.. pa10=.. js_sent_rate_hz=.. js_lost_on_time=.. js_lost_late=.. js_late_max_ms=..
+// (rates per wall second; js_sent_rate_hz: joint states the simulator wrote (sequence numbers
+// spanned) per wall second, lost ones included; js_lost_late: lost ones next to a sample that
+// arrived more than 10 ms later than the stream's quickest (arrival minus stamp), i.e. while this
+// reader was descheduled, its backlog overflowing the writer's shared-memory segment (camera
+// frames fill 8 MiB in about 70 ms); js_lost_on_time: lost ones with no such lateness (best
+// effort drops a single one now and then); js_late_max_ms: the largest lateness; js_step: spacing of consecutive joint-state stamps; time_scale:
 // simulated seconds per wall second; js_period: wall spacing of arrivals; frame_bad: frames of
 // the wrong size or encoding, or whose stamps are not whole camera periods apart; gt_bad: ground
 // truths not whole control periods apart).
@@ -132,6 +137,22 @@ int listen(dds::ServiceContext& ctx) {
       periods.push_back(static_cast<double>(js[i].arrival - js[i - 1].arrival) * 1e-3);
     }
   }
+  // Lost joint states split by whether this reader was late around them (see the header).
+  double sent_rate = 0.0, late_max_ms = 0.0;
+  std::uint64_t lost_on_time = 0, lost_late = 0;
+  if (js.size() > 1) {
+    sent_rate = static_cast<double>(js.back().seq - js.front().seq) / runtime::ns_to_s(js.back().arrival - js.front().arrival);
+    std::int64_t quickest = js.front().arrival - js.front().stamp;
+    for (const auto& j : js) quickest = std::min(quickest, j.arrival - j.stamp);
+    const auto lateness = [&](const Js& j) { return j.arrival - j.stamp - quickest; };
+    for (const auto& j : js) late_max_ms = std::max(late_max_ms, static_cast<double>(lateness(j)) * 1e-6);
+    for (std::size_t i = 1; i < js.size(); ++i) {
+      const std::uint64_t gap = js[i].seq - js[i - 1].seq - 1;
+      if (gap == 0) continue;
+      if (std::max(lateness(js[i - 1]), lateness(js[i])) > 10 * kMs) lost_late += gap;
+      else lost_on_time += gap;
+    }
+  }
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / camera_rate_hz));
   for (std::size_t i = 1; i < frame_stamps.size(); ++i) {
     const std::int64_t d = frame_stamps[i] - frame_stamps[i - 1];
@@ -144,11 +165,13 @@ int listen(dds::ServiceContext& ctx) {
   }
   std::printf("RESULT js_count=%zu js_rate_hz=%.1f js_lost=%llu js_step_min_ms=%.3f js_step_max_ms=%.3f time_scale=%.4f "
               "js_period_median_us=%.1f js_period_p99_us=%.1f js_period_max_us=%.1f frames=%zu frame_rate_hz=%.1f "
-              "frame_width=%u frame_height=%u frame_bytes=%zu frame_bad=%llu gt_count=%zu gt_rate_hz=%.1f gt_bad=%llu pa10=%llu\n",
+              "frame_width=%u frame_height=%u frame_bytes=%zu frame_bad=%llu gt_count=%zu gt_rate_hz=%.1f gt_bad=%llu pa10=%llu "
+              "js_sent_rate_hz=%.1f js_lost_on_time=%llu js_lost_late=%llu js_late_max_ms=%.1f\n",
               js.size(), js_rate, static_cast<unsigned long long>(lost), step_min, step_max, scale,
               quantile(periods, 0.5), quantile(periods, 0.99), periods.empty() ? 0.0 : *std::max_element(periods.begin(), periods.end()),
               frame_stamps.size(), rate(frame_arrivals), width, height, bytes, static_cast<unsigned long long>(frame_bad),
-              gt_stamps.size(), rate(gt_arrivals), static_cast<unsigned long long>(gt_bad), static_cast<unsigned long long>(pa10));
+              gt_stamps.size(), rate(gt_arrivals), static_cast<unsigned long long>(gt_bad), static_cast<unsigned long long>(pa10),
+              sent_rate, static_cast<unsigned long long>(lost_on_time), static_cast<unsigned long long>(lost_late), late_max_ms);
   std::fflush(stdout);
   return 0;
 }
