@@ -183,15 +183,22 @@ TEST(Runner, LockStepPublishesEveryCameraFrameInOrderAtItsDueTime) {
   Runner runner(sim, lock_step(TimeoutAction::kAdvance), out, &jobs, timing);
   struct Seen { std::uint64_t sequence; std::int64_t stamp, exposure_start, sim_time; std::size_t bytes; };
   std::vector<Seen> seen;
+  std::atomic<std::size_t> delivered{0};
   CameraPublisher camera(sim.camera_config(), jobs, [&](camera_model::CameraFrame& f) {
     seen.push_back({f.sequence, f.stamp_ns, f.exposure_start_ns, runner.stats().sim_time_ns.load(), f.bgr.size()});
+    delivered = seen.size();
     std::this_thread::sleep_for(std::chrono::milliseconds(3));  // a slow publisher
   });
   std::atomic<bool> done{false};
   std::thread t([&] { camera.run(done, runner.stats().sim_time_ns); });
   runner.publish_initial();
   for (int k = 0; k < 10; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
-  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  // The camera thread renders and publishes at its own pace (a fixed 150 ms wait raced it on a
+  // loaded machine): wait for the 24 expected, then 100 ms more for any that should not come.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (delivered.load() < 24 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   done = true;
   t.join();
   // 200 ms at 120 Hz: 24 exposures start before 200 ms; the 24th is due at 195.7 ms.
