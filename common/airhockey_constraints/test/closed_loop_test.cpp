@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -101,32 +102,56 @@ AirHockeyConstraintConfig repo_config() {
   return load(std::string(src ? src : ".") + "/configs/atacom/airhockey_constraints.yaml");
 }
 
-// AIRHOCKEY_CLOSED_LOOP_EPISODES overrides the count for quick local runs.
+// AIRHOCKEY_CLOSED_LOOP_EPISODES overrides the count for quick local runs; the run then says that
+// it proves less than the stated 2000 episodes (printed, and a test property in the XML report).
+constexpr int kStatedEpisodes = 2000;
 const int kEpisodes = [] {
   const char* e = std::getenv("AIRHOCKEY_CLOSED_LOOP_EPISODES");
-  return e ? std::max(1, std::atoi(e)) : 2000;
+  const int n = e ? std::max(1, std::atoi(e)) : kStatedEpisodes;
+  if (n != kStatedEpisodes)
+    std::printf("NOTE: AIRHOCKEY_CLOSED_LOOP_EPISODES=%d: this run checks %d episodes per loop, not the stated %d\n", n,
+                n, kStatedEpisodes);
+  return n;
 }();
+
+void note_episodes() {
+  ::testing::Test::RecordProperty("episodes", kEpisodes);
+  if (kEpisodes != kStatedEpisodes)
+    std::printf("NOTE: %d episodes, not the stated %d (AIRHOCKEY_CLOSED_LOOP_EPISODES)\n", kEpisodes, kStatedEpisodes);
+}
 constexpr int kActions = 25;  // 0.5 s episodes
 
 TEST(ClosedLoop, RandomActionsAt1kHzStaySafe) {
+  note_episodes();
   const LoopStats s = run_loop(repo_config(), kEpisodes, kActions, 1, false, 1);
   report("exact velocity model, ATACOM at 1 kHz", s, kEpisodes);
   EXPECT_LT(s.max_k, 1e-6);
+  EXPECT_EQ(s.non_ok, 0) << "ATACOM steps that did not return ok";
 }
 
 TEST(ClosedLoop, RandomActionsWithDriftClippingOnAndOff) {
+  note_episodes();
+  std::vector<double> largest;
   for (bool clip : {true, false}) {
     AirHockeyConstraintConfig c = repo_config();
     c.atacom.drift_clipping = clip;
     const LoopStats s = run_loop(c, kEpisodes, kActions, 1, true, 2);
     report(clip ? "known drift, clipping on, 1 kHz" : "known drift, clipping off, 1 kHz", s, kEpisodes);
     EXPECT_LT(s.max_k, 1e-6);
+    EXPECT_EQ(s.non_ok, 0) << "ATACOM steps that did not return ok";
+    largest.push_back(s.max_k);
   }
+  // With a drift, the switch is live: the two loops took different paths.
+  EXPECT_NE(largest[0], largest[1]) << "clipping on and off gave the same largest value";
 }
 
 TEST(ClosedLoop, RandomActionsAt50HzWithHeldSafeVelocity) {
   // The safe velocity computed once per 20 ms action and held: the discretisation error of the
-  // nonlinear Cartesian rows is the only source of violation.
+  // nonlinear Cartesian rows is the only source of violation. There is no drift here, so drift
+  // clipping has nothing to clip: on and off must give the same loop to the bit (which is all the
+  // pair shows; RandomActionsWithDriftClippingOnAndOff is where clipping matters).
+  note_episodes();
+  std::vector<LoopStats> runs;
   for (bool clip : {true, false}) {
     AirHockeyConstraintConfig c = repo_config();
     c.atacom.drift_clipping = clip;
@@ -135,7 +160,12 @@ TEST(ClosedLoop, RandomActionsAt50HzWithHeldSafeVelocity) {
            kEpisodes);
     // Bounded, not zero: the held 20 ms velocity misses the curvature of the Cartesian rows.
     EXPECT_LT(s.max_k, 5e-3);
+    EXPECT_EQ(s.non_ok, 0) << "ATACOM steps that did not return ok";
+    runs.push_back(s);
   }
+  EXPECT_EQ(runs[0].max_k, runs[1].max_k) << "without drift, clipping changed the loop";
+  EXPECT_EQ(runs[0].worst_row, runs[1].worst_row);
+  EXPECT_EQ(runs[0].steps, runs[1].steps);
 }
 
 }  // namespace
