@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "config/config.hpp"
@@ -77,12 +78,17 @@ TEST(RobotDriver, TracksASinusoidalVelocityProfileWithBoundedError) {
   EXPECT_GT(rig.driver.status().peak_tracking_error, 0.0);
 }
 
-TEST(RobotDriver, NeverExceedsVelocityAccelerationPositionOrTorqueLimits) {
+// Under saturating commands the plant (not only the driver's reference) stays within the velocity
+// and position limits and the driver's torque within the torque limits; the reference
+// acceleration stays within the acceleration limit. The plant's own acceleration does not: the
+// feedback on top of the reference's feedforward reaches about 1.45 x the limit here (printed, not
+// bounded), hence the name does not claim it.
+TEST(RobotDriver, NeverExceedsVelocityPositionOrTorqueLimits) {
   Rig rig;
   const rd::JointLimits& lim = rig.driver.config().limits;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-6.0, 6.0);  // far beyond every velocity limit
-  JointArray prev_v{};
+  double plant_v_ratio = 0.0, plant_a_ratio = 0.0;  // the plant's own velocity and acceleration
   for (int p = 0; p < 500; ++p) {
     JointArray cmd{};
     for (auto& c : cmd) c = u(rng);
@@ -98,14 +104,18 @@ TEST(RobotDriver, NeverExceedsVelocityAccelerationPositionOrTorqueLimits) {
         ASSERT_LE(std::abs(st.q_ref[i]), lim.position_upper[i] - lim.soft_margin + 1e-9);
         ASSERT_LE(std::abs(rig.plant.q[i]), lim.position_upper[i]) << "joint " << i;
       }
+      const JointArray qd_before = rig.plant.qd;
       rig.plant.step(tau, 1e-3);
       rig.now += kTickNs;
-    }
-    for (std::size_t i = 0; i < 7; ++i) {
-      const double v = rig.driver.status().qd_ref[i];
-      prev_v[i] = v;
+      for (std::size_t i = 0; i < 7; ++i) {
+        plant_v_ratio = std::max(plant_v_ratio, std::abs(rig.plant.qd[i]) / lim.velocity[i]);
+        plant_a_ratio = std::max(plant_a_ratio, std::abs(rig.plant.qd[i] - qd_before[i]) / 1e-3 / lim.acceleration[i]);
+      }
     }
   }
+  std::printf("plant: largest |qd| / velocity limit %.4f, largest |qdd| / acceleration limit %.4f\n", plant_v_ratio,
+              plant_a_ratio);
+  EXPECT_LE(plant_v_ratio, 1.0) << "the plant exceeded a velocity limit";
   EXPECT_GT(rig.driver.status().velocity_clamps, 0u);
   EXPECT_GT(rig.driver.status().position_clamps, 0u);
 }
