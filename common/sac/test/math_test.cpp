@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "fused_step.hpp"
@@ -134,7 +135,9 @@ TEST(EntropySchedule, ConstantAndLinear) {
   EXPECT_DOUBLE_EQ(c.at(-3), -2.0);
 }
 
-// The flat Adam must match torch::optim::Adam step for step (same formula, same rounding).
+// The flat Adam must match torch::optim::Adam step for step: the same formula, to within 1e-6
+// relative after 20 steps (asserted). Whether it is also bit for bit depends on how the compiler
+// fuses the arithmetic (FMA) against LibTorch's own kernels; that is printed, not asserted.
 TEST(FlatAdam, MatchesTorchAdam) {
   torch::manual_seed(9);
   auto p_ref = torch::randn({50}).set_requires_grad(true);
@@ -149,6 +152,9 @@ TEST(FlatAdam, MatchesTorchAdam) {
     adam.step();
     flat.step(p_flat, g);
   }
+  const double largest = (p_ref.detach() - p_flat).abs().max().item<double>();
+  std::printf("flat Adam vs torch::optim::Adam, 20 steps: largest difference %.3e (%s)\n", largest,
+              torch::equal(p_ref.detach(), p_flat) ? "bit for bit" : "not bit for bit");
   EXPECT_TRUE(torch::allclose(p_ref.detach(), p_flat, 1e-6, 1e-7));
   EXPECT_EQ(flat.t, 20);
 }
