@@ -67,30 +67,9 @@ Row run(const Setting& s, const physics::SimulationConfig& sim_config, int episo
     if (pattern == "random") {
       r = loop.random_episode(q0, steps, tolerance);
     } else {
-      // Full-magnitude actions (largest component +-1): held, alternating every period, or
-      // sign flips every 2-25 periods (the in-process test's three patterns).
-      std::uniform_real_distribution<double> u(-1.0, 1.0);
-      auto full = [&]() {
-        std::vector<double> a(7);
-        double m = 0.0;
-        for (double& x : a) {
-          x = u(loop.rng());
-          m = std::max(m, std::abs(x));
-        }
-        for (double& x : a) x /= m;
-        return a;
-      };
-      const std::vector<double> a0 = full(), a1 = full();
-      const int flip = std::uniform_int_distribution<int>(2, 25)(loop.rng());
-      r = loop.scripted_episode(q0, steps, tolerance, [&](int k, std::vector<double>& a) {
-        if (pattern == "held") a = a0;
-        else if (pattern == "alternating") a = k % 2 == 0 ? a0 : a1;
-        else {
-          a = a0;
-          if ((k / flip) % 2 == 1)
-            for (double& x : a) x = -x;
-        }
-      });
+      using Push = safety::testing::SimLoop::Push;
+      const Push kind = pattern == "held" ? Push::held : pattern == "alternating" ? Push::alternating : Push::bang_bang;
+      r = loop.push_episode(q0, steps, tolerance, kind);
     }
     ++row.episodes;
     if (r.violated) ++row.violated;

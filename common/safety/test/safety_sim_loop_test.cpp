@@ -101,36 +101,14 @@ TEST(SafetySimLoop, PersistentPushingPoliciesStaySafe) {
   testing::SimLoop loop(sim_config("nominal"), default_config(), 29);
   const int per_kind = 25, steps = 500;
   const char* kinds[] = {"held", "alternating", "bang-bang"};
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_int_distribution<int> flip(2, 25);
+  const testing::SimLoop::Push pushes[] = {testing::SimLoop::Push::held, testing::SimLoop::Push::alternating,
+                                           testing::SimLoop::Push::bang_bang};
   double overall = -1e9;
   for (int kind = 0; kind < 3; ++kind) {
     int above_violation = 0, faults = 0, row = -1;
     double largest = -1e9;
     for (int e = 0; e < per_kind; ++e) {
-      // Full-magnitude actions: the largest component at +-1.
-      auto full = [&]() {
-        std::vector<double> a(7);
-        double m = 0.0;
-        for (double& x : a) {
-          x = u(loop.rng());
-          m = std::max(m, std::abs(x));
-        }
-        for (double& x : a) x /= m;
-        return a;
-      };
-      const std::vector<double> a0 = full(), a1 = full();
-      const int period = flip(loop.rng());
-      const auto r = loop.scripted_episode(loop.random_start(), steps, kTolerance, [&](int s, std::vector<double>& a) {
-        switch (kind) {
-          case 0: a = a0; break;
-          case 1: a = s % 2 == 0 ? a0 : a1; break;
-          default:
-            a = a0;
-            if ((s / period) % 2 == 1)
-              for (double& x : a) x = -x;
-        }
-      });
+      const auto r = loop.push_episode(loop.random_start(), steps, kTolerance, pushes[kind]);
       if (r.max_true_constraint > kViolation) ++above_violation;
       if (r.fault) ++faults;
       if (r.max_true_constraint > largest) {

@@ -96,6 +96,36 @@ class SimLoop {
     });
   }
 
+  /// Persistent pushes (what a policy settled into): full-magnitude actions (the largest component
+  /// at +-1) held, alternating with a second one every period, or sign-flipped every 2-25 periods.
+  enum class Push { held, alternating, bang_bang };
+  EpisodeResult push_episode(const physics::JointArray& q0, int steps, double tolerance, Push kind) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    auto full = [&]() {
+      std::vector<double> a(7);
+      double m = 0.0;
+      for (double& x : a) {
+        x = u(rng_);
+        m = std::max(m, std::abs(x));
+      }
+      for (double& x : a) x /= m;
+      return a;
+    };
+    const std::vector<double> a0 = full(), a1 = full();
+    const int flip = std::uniform_int_distribution<int>(2, 25)(rng_);
+    return scripted_episode(q0, steps, tolerance, [&](int s, std::vector<double>& a) {
+      switch (kind) {
+        case Push::held: a = a0; break;
+        case Push::alternating: a = s % 2 == 0 ? a0 : a1; break;
+        case Push::bang_bang:
+          a = a0;
+          if ((s / flip) % 2 == 1)
+            for (double& x : a) x = -x;
+          break;
+      }
+    });
+  }
+
   /// An episode whose action at step s (0-based) is policy(s, a): a[i] in [-1, 1] x the nominal
   /// velocity limit of joint i (the learner's units before the safety service's scaling).
   EpisodeResult scripted_episode(const physics::JointArray& q0, int steps, double tolerance,
