@@ -25,3 +25,11 @@ if(TARGET airhockey_hitting_task AND TARGET airhockey_sac)
     airhockey::airhockey_constraints airhockey::atacom CLI11::CLI11 Eigen3::Eigen airhockey_warnings)
   target_compile_definitions(policy_constraint_probe PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# One safety::ActionPath::map_action per rule (Google Benchmark).
+if(TARGET airhockey_safety)
+  find_package(benchmark REQUIRED)
+  add_executable(action_path_bench ${CMAKE_SOURCE_DIR}/bench/safety/action_path_bench.cpp)
+  target_link_libraries(action_path_bench PRIVATE airhockey::safety airhockey::airhockey_constraints
+    benchmark::benchmark airhockey_warnings)
+endif()

@@ -208,13 +208,16 @@ TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
     std::uint64_t acked = 0, got = 0;
     while (got < 3 && read(fds[0], &acked, sizeof acked) == sizeof acked) ++got;
     // Wait (at most 2 s) until the file ends inside a record, i.e. the child is mid-write, plus
-    // a random few microseconds, then kill it.
+    // a random few microseconds, then kill it; and at the latest once 30 records are in: the
+    // buffer holds 33 episodes of L, after which it wraps and the file starts again from the
+    // oldest kept episode (a starved parent on a loaded machine once saw the file from episode 33).
     const std::uint64_t record = 16 + 4 * L * (2 * O + A + 1) + L + (4 - L % 4) % 4 + 4;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
     while (std::chrono::steady_clock::now() < deadline) {
       std::error_code ec;
       const auto size = fs::file_size(path, ec);
       if (!ec && size > 64 && (size - 64) % record != 0) break;
+      if (!ec && size >= 64 + 30 * record) break;
     }
     usleep(std::uniform_int_distribution<unsigned>(0, 200)(rng));
     kill(pid, SIGKILL);
