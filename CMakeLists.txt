@@ -49,6 +49,9 @@ set(AIRHOCKEY_COMPONENTS
   estimator              # puck Kalman filter and world-state assembly
   safety                 # the safety service's logic: guards, modes, ATACOM in the loop
   hitting_task           # the air hockey hitting task environment and in-process pre-training
+  learner                # the episodic SAC learner of a campaign (replay ledger, update batches)
+  campaign               # the campaign coordinator's logic: plan, state on disk, episode records
+  campaign_report        # the campaign report: learning curve, success by region, constraints
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
   add_subdirectory(common/${component})
@@ -63,6 +66,8 @@ set(AIRHOCKEY_SERVICES
   estimator   # detections + joint states -> world state
   safety      # actions -> safe joint velocity commands (ATACOM), and the test agent
   reset       # the PA10 reset sequencer
+  learner     # the episodic SAC learner
+  coordinator # the campaign coordinator, and `airhockey campaign`
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
   add_subdirectory(services/${service})

@@ -5,7 +5,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
 airhockey_add_library(hitting_task
-  SOURCES src/task_config.cpp src/hitting_env.cpp src/scripted_striker.cpp
+  SOURCES src/task_config.cpp src/hitting_env.cpp src/scripted_striker.cpp src/estimated_referee.cpp
   PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
     airhockey::iiwa_kinematics
   PRIVATE_LIBS airhockey::safety airhockey::atacom Eigen3::Eigen)

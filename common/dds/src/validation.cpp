@@ -123,12 +123,13 @@ bool validate(const msgs::EpisodeControl& m, std::string& why) {
   if (!check_header(m.header(), why) || !enum_in_range(m.command(), msgs::EPISODE_CLEAR_FAULT, "command", why) ||
       !enum_in_range(m.kind(), msgs::EPISODE_EVAL, "kind", why))
     return false;
+  if (!enum_in_range(m.termination(), msgs::TERMINATION_PUCK_STOPPED, "termination", why)) return false;
   return finite(m.puck_start_x_m(), "puck_start_x_m", why) && finite(m.puck_start_y_m(), "puck_start_y_m", why);
 }
 
 bool validate(const msgs::EpisodeSummary& m, std::string& why) {
   return check_header(m.header(), why) && enum_in_range(m.kind(), msgs::EPISODE_EVAL, "kind", why) &&
-         enum_in_range(m.termination(), msgs::TERMINATION_FAULT, "termination", why) &&
+         enum_in_range(m.termination(), msgs::TERMINATION_PUCK_STOPPED, "termination", why) &&
          finite(m.episode_return(), "episode_return", why) && finite(m.puck_start_x_m(), "puck_start_x_m", why) &&
          finite(m.puck_start_y_m(), "puck_start_y_m", why) &&
          finite(m.max_puck_speed_m_s(), "max_puck_speed_m_s", why) &&
@@ -171,6 +172,21 @@ bool validate(const msgs::CampaignStatus& m, std::string& why) {
     return fail(why, "episodes_done exceeds episodes_total");
   return finite(m.recent_success_rate(), "recent_success_rate", why) &&
          finite(m.last_eval_success_rate(), "last_eval_success_rate", why);
+}
+
+bool validate(const msgs::LearnerCommand& m, std::string& why) {
+  if (!check_header(m.header(), why)) return false;
+  if (m.steps_per_batch() == 0 || m.steps_per_batch() > 100000) return fail(why, "steps_per_batch outside [1, 100000]");
+  if (m.value_batches_target() > 1000000) return fail(why, "value_batches_target above 1000000");
+  return true;
+}
+
+bool validate(const msgs::LearnerStatus& m, std::string& why) {
+  return check_header(m.header(), why) && enum_in_range(m.state(), msgs::LEARNER_FAULT, "state", why) &&
+         finite(m.alpha(), "alpha", why) && finite(m.target_entropy(), "target_entropy", why) &&
+         finite(m.critic_loss(), "critic_loss", why) && finite(m.last_episode_return(), "last_episode_return", why) &&
+         finite(m.act_latency_median_us(), "act_latency_median_us", why) &&
+         finite(m.act_latency_p99_us(), "act_latency_p99_us", why);
 }
 
 }  // namespace airhockey::dds

@@ -180,6 +180,8 @@ inline msgs::EpisodeControl make_sample(std::uint64_t k) {
   m.horizon_steps(500);
   m.puck_start_x_m(-0.5);
   m.puck_start_y_m(0.1);
+  m.final_step(0);
+  m.termination(msgs::TERMINATION_NONE);
   return m;
 }
 template <>
@@ -198,6 +200,10 @@ inline msgs::EpisodeSummary make_sample(std::uint64_t k) {
   m.max_constraint_value(-0.001);
   m.constraint_violations(0);
   m.duration_ns(6'400'000'000);
+  m.success_truth_known(true);
+  m.success_truth(true);
+  m.replay_transitions(15000);
+  m.critic_steps(30000);
   return m;
 }
 template <>
@@ -281,6 +287,42 @@ inline msgs::CampaignStatus make_sample(std::uint64_t k) {
   m.recent_success_rate(0.3);
   m.last_eval_success_rate(0.25);
   m.detail("fine-tuning");
+  return m;
+}
+template <>
+inline msgs::LearnerCommand make_sample(std::uint64_t k) {
+  msgs::LearnerCommand m;
+  m.header(header(k));
+  m.command_id(k + 1);
+  m.value_batches_target(100);
+  m.steps_per_batch(150);
+  return m;
+}
+template <>
+inline msgs::LearnerStatus make_sample(std::uint64_t k) {
+  msgs::LearnerStatus m;
+  m.header(header(k));
+  m.state(msgs::LEARNER_UPDATING);
+  m.episode_id(k + 7);
+  m.last_stored_episode_id(k + 7);
+  m.last_updated_episode_id(k + 6);
+  m.episodes_stored(107);
+  m.transitions_stored(15000);
+  m.aborted_episodes(2);
+  m.dropped_transitions(88);
+  m.value_batches_done(100);
+  m.critic_steps(30000);
+  m.actor_steps(1000);
+  m.alpha(0.05);
+  m.target_entropy(-2.5);
+  m.critic_loss(1.25);
+  m.last_episode_return(120.5);
+  m.last_episode_transitions(149);
+  m.last_update_wall_ns(180000000);
+  m.act_latency_median_us(90.0);
+  m.act_latency_p99_us(400.0);
+  m.checkpoints_written(7);
+  m.detail("updating after episode 7");
   return m;
 }
 

@@ -47,11 +47,13 @@ RewardTerms HittingReward::step(double puck_x, double puck_y, double puck_vx, do
   r.approach = config_.approach_gain * std::max(min_distance_ - d, 0.0);
   min_distance_ = std::min(min_distance_, d);
   if (puck_x > 0.0) r.velocity = config_.velocity_gain * puck_vx;
-  if (absorbing) {
-    const double dg = std::hypot(puck_x - config_.goal_x, puck_y - config_.goal_y);
-    r.goal = (config_.goal_offset - dg) / (1.0 - config_.gamma);
-  }
+  if (absorbing) r.goal = goal_term(puck_x, puck_y);
   return r;
+}
+
+double HittingReward::goal_term(double puck_x, double puck_y) const {
+  const double dg = std::hypot(puck_x - config_.goal_x, puck_y - config_.goal_y);
+  return (config_.goal_offset - dg) / (1.0 - config_.gamma);
 }
 
 struct HittingEnv::Workspace {
@@ -122,17 +124,11 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
 HittingEnv::~HittingEnv() = default;
 
 std::array<double, 2> HittingEnv::sample_start(std::mt19937_64& rng) const {
-  std::uniform_real_distribution<double> ux(config_.start.x_min, config_.start.x_max);
-  std::uniform_real_distribution<double> uy(-config_.start.y_max, config_.start.y_max);
-  const double x = ux(rng);
-  return {x, uy(rng)};
+  return hitting_task::sample_start(config_.start, rng);
 }
 
 std::array<double, 2> HittingEnv::training_start(std::uint64_t episode) const {
-  std::seed_seq seq{static_cast<std::uint32_t>(config_.seed), static_cast<std::uint32_t>(config_.seed >> 32),
-                    static_cast<std::uint32_t>(episode), static_cast<std::uint32_t>(episode >> 32), 0x7e5u};
-  std::mt19937_64 rng(seq);
-  return sample_start(rng);
+  return hitting_task::training_start(config_.start, config_.seed, episode);
 }
 
 Observation HittingEnv::reset(double puck_x, double puck_y) {

@@ -79,4 +79,25 @@ void validate(const HittingTaskConfig& c) {
   if (!(c.violation_tolerance >= 0.0)) fail("violation_tolerance must be >= 0");
 }
 
+std::array<double, 2> sample_start(const StartRegion& region, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> ux(region.x_min, region.x_max);
+  std::uniform_real_distribution<double> uy(-region.y_max, region.y_max);
+  const double x = ux(rng);
+  return {x, uy(rng)};
+}
+
+std::array<double, 2> training_start(const StartRegion& region, std::uint64_t seed, std::uint64_t episode) {
+  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
+                    static_cast<std::uint32_t>(episode), static_cast<std::uint32_t>(episode >> 32), 0x7e5u};
+  std::mt19937_64 rng(seq);
+  return sample_start(region, rng);
+}
+
+std::vector<std::array<double, 2>> evaluation_starts(const StartRegion& region, std::uint64_t seed, int count) {
+  std::mt19937_64 rng(seed);
+  std::vector<std::array<double, 2>> out;
+  for (int i = 0; i < count; ++i) out.push_back(sample_start(region, rng));
+  return out;
+}
+
 }  // namespace airhockey::hitting_task

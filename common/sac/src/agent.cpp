@@ -335,7 +335,7 @@ double Agent::alpha() const { return std::exp(impl_->log_alpha.item<double>()); 
 double Agent::target_entropy() const { return impl_->target_entropy(); }
 AgentCounters Agent::counters() const { return impl_->counters; }
 
-void Agent::save_checkpoint(const std::string& path) const {
+void Agent::save_checkpoint(const std::string& path, const std::map<std::string, std::int64_t>& extra) const {
   auto& m = *impl_;
   torch::serialize::OutputArchive ar;
   write_meta(ar, m.cfg, kCheckpointFormat);
@@ -360,10 +360,21 @@ void Agent::save_checkpoint(const std::string& path) const {
   ar.write("update_rng", c10::IValue(rng_state(m.update_rng)));
   ar.write("act_rng", c10::IValue(rng_state(m.act_rng)));
   ar.write("replay_total_added", c10::IValue(static_cast<std::int64_t>(m.replay.total_added())));
+  {
+    std::vector<std::int64_t> values;
+    std::string names;
+    for (const auto& [k, v] : extra) {
+      if (k.find('\n') != std::string::npos) throw std::invalid_argument("save_checkpoint: extra name with a newline");
+      names += k + "\n";
+      values.push_back(v);
+    }
+    ar.write("extra_names", c10::IValue(names));
+    ar.write("extra_values", torch::tensor(values, torch::kInt64));
+  }
   atomic_save(ar, path);
 }
 
-void Agent::load_checkpoint(const std::string& path) {
+void Agent::load_checkpoint(const std::string& path, std::map<std::string, std::int64_t>* extra) {
   auto& m = *impl_;
   torch::serialize::InputArchive ar;
   load_archive(ar, path);
@@ -417,8 +428,46 @@ void Agent::load_checkpoint(const std::string& path) {
     set_rng_state(m.update_rng, v.toStringRef());
     ar.read("act_rng", v);
     set_rng_state(m.act_rng, v.toStringRef());
+    if (extra) {
+      extra->clear();
+      c10::IValue names;
+      torch::Tensor values;
+      if (ar.try_read("extra_names", names) && ar.try_read("extra_values", values)) {
+        std::istringstream in(names.toStringRef());
+        std::string name;
+        std::int64_t i = 0;
+        while (std::getline(in, name)) {
+          if (i >= values.numel()) throw std::runtime_error(path + ": extra counters of the wrong size");
+          (*extra)[name] = values[i++].item<std::int64_t>();
+        }
+      }
+    }
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": malformed checkpoint: " + e.what_without_backtrace());
+  }
+}
+
+void Agent::load_policy(const std::string& path) {
+  auto& m = *impl_;
+  torch::serialize::InputArchive ar;
+  load_archive(ar, path);
+  const Meta meta = read_meta(ar, path);
+  if (meta.format != kPolicyFormat)
+    throw std::runtime_error(path + ": not an exported SAC policy (format '" + meta.format + "')");
+  if (meta.obs_dim != m.cfg.obs_dim || meta.act_dim != m.cfg.act_dim || meta.hidden != m.cfg.hidden ||
+      meta.activation != m.cfg.activation || meta.observation_low != m.cfg.observation_low ||
+      meta.observation_high != m.cfg.observation_high || meta.log_std_min != m.cfg.log_std_min ||
+      meta.log_std_max != m.cfg.log_std_max)
+    throw std::runtime_error(path + ": policy was exported for other dimensions, hidden layers, activation, "
+                                    "log-std bounds or observation scaling than this agent's config");
+  try {
+    torch::NoGradGuard no_grad;
+    torch::Tensor t;
+    ar.read("actor_params", t);
+    if (t.sizes() != m.actor_g.data.sizes()) throw std::runtime_error(path + ": 'actor_params' has the wrong size");
+    m.actor_g.data.copy_(t);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": malformed policy: " + e.what_without_backtrace());
   }
 }
 

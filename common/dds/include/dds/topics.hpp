@@ -27,6 +27,8 @@ inline constexpr TopicSpec<msgs::PuckDetection> kPuckDetection{"airhockey/vision
 inline constexpr TopicSpec<msgs::PuckState> kPuckState{"airhockey/estimation/puck_state", QosClass::kSensorStream, 120.0};
 inline constexpr TopicSpec<msgs::WorldState> kWorldState{"airhockey/estimation/world_state", QosClass::kSensorStream, 50.0};
 inline constexpr TopicSpec<msgs::AgentAction> kAgentAction{"airhockey/learning/agent_action", QosClass::kCommand, 50.0};
+inline constexpr TopicSpec<msgs::LearnerCommand> kLearnerCommand{"airhockey/learning/command", QosClass::kEvent, 0.0};
+inline constexpr TopicSpec<msgs::LearnerStatus> kLearnerStatus{"airhockey/learning/status", QosClass::kLatchedState, 1.0};
 inline constexpr TopicSpec<msgs::SafetyStatus> kSafetyStatus{"airhockey/safety/status", QosClass::kSensorStream, 50.0};
 inline constexpr TopicSpec<msgs::EpisodeControl> kEpisodeControl{"airhockey/episode/control", QosClass::kEvent, 0.0};
 inline constexpr TopicSpec<msgs::EpisodeSummary> kEpisodeSummary{"airhockey/episode/summary", QosClass::kEvent, 0.0};
@@ -49,6 +51,8 @@ void for_each_topic(F&& f) {
   f(topics::kPuckState);
   f(topics::kWorldState);
   f(topics::kAgentAction);
+  f(topics::kLearnerCommand);
+  f(topics::kLearnerStatus);
   f(topics::kSafetyStatus);
   f(topics::kEpisodeControl);
   f(topics::kEpisodeSummary);

@@ -31,6 +31,8 @@ bool validate(const msgs::Pa10Command& m, std::string& why);
 bool validate(const msgs::Pa10State& m, std::string& why);
 bool validate(const msgs::Heartbeat& m, std::string& why);
 bool validate(const msgs::CampaignStatus& m, std::string& why);
+bool validate(const msgs::LearnerCommand& m, std::string& why);
+bool validate(const msgs::LearnerStatus& m, std::string& why);
 
 /// The generic checks above, as a Validator.
 template <typename Msg>

@@ -90,6 +90,8 @@ class HittingReward {
   RewardTerms step(double puck_x, double puck_y, double puck_vx, double mallet_x, double mallet_y,
                    bool absorbing);
   double min_distance() const { return min_distance_; }
+  /// r_pg for an episode that ended with the puck at (puck_x, puck_y) [m].
+  double goal_term(double puck_x, double puck_y) const;
   const RewardConfig& config() const { return config_; }
 
  private:

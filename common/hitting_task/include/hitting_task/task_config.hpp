@@ -4,8 +4,11 @@
 // Units: metres, seconds, radians; the table frame (origin at the table centre, x towards the
 // opponent, z up).
 
+#include <array>
 #include <cstdint>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "config/config.hpp"
@@ -80,6 +83,15 @@ std::string default_config_dir();
 /// Loads a task YAML file; relative sim_config_dir and constraints_file are resolved against
 /// the file's folder. Throws config::ConfigError naming the file and key.
 HittingTaskConfig load_task_config(const std::string& path);
+
+/// A puck start drawn uniformly in the region from `rng` (x first, then y) [m, table frame].
+std::array<double, 2> sample_start(const StartRegion& region, std::mt19937_64& rng);
+/// The start of training episode `episode`: from the seed and the index alone, so that a resumed
+/// run or campaign draws the same starts.
+std::array<double, 2> training_start(const StartRegion& region, std::uint64_t seed, std::uint64_t episode);
+/// The fixed evaluation starts: `count` draws of sample_start from mt19937_64(seed) (the
+/// pre-training command's evaluation and the campaign's evaluation blocks use the same ones).
+std::vector<std::array<double, 2>> evaluation_starts(const StartRegion& region, std::uint64_t seed, int count);
 
 /// Throws std::invalid_argument for inconsistent values.
 void validate(const HittingTaskConfig& c);

@@ -17,6 +17,7 @@
 // LibTorch is hidden behind a pimpl: this header does not include torch.
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -86,10 +87,18 @@ class Agent {
   /// Writes networks, targets, optimiser states, log_alpha, counters and RNG states (the replay
   /// buffer has its own file). Written to path + ".tmp" and renamed, so a crash leaves the old
   /// checkpoint intact. LibTorch archive format (zip).
-  void save_checkpoint(const std::string& path) const;
-  /// Restores what save_checkpoint wrote. Throws std::runtime_error if the file is unreadable or
-  /// was written for other dimensions, hidden layers or activation.
-  void load_checkpoint(const std::string& path);
+  /// `extra`: the caller's own counters, saved in the same file (so that they and the networks
+  /// are replaced together, atomically).
+  void save_checkpoint(const std::string& path,
+                       const std::map<std::string, std::int64_t>& extra = {}) const;
+  /// Restores what save_checkpoint wrote (and its extra counters into *extra, when given).
+  /// Throws std::runtime_error if the file is unreadable or was written for other dimensions,
+  /// hidden layers or activation.
+  void load_checkpoint(const std::string& path, std::map<std::string, std::int64_t>* extra = nullptr);
+  /// Replaces the actor's parameters by those of an exported policy (export_policy), e.g. to
+  /// fine-tune a pre-trained policy with fresh critics. Throws std::runtime_error if the file
+  /// is unreadable or was exported for other dimensions, layers, activation or scaling.
+  void load_policy(const std::string& path);
   /// Writes the policy alone (for inference with sac::Policy): dimensions, layers, activation,
   /// actor parameters. Atomic like save_checkpoint.
   void export_policy(const std::string& path) const;

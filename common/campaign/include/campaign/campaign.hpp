@@ -1,0 +1,163 @@
+#pragma once
+// The fine-tuning campaign (ATACOM paper, Sec. VII-E), without DDS: its file, its plan, its state
+// on disk and its records. services/coordinator is the DDS shell around campaign::Coordinator
+// (coordinator.hpp).
+//
+// A campaign file (YAML, configs/campaign/*.yaml) names the phases of the paper:
+//   data collection with the pre-trained policy (collect_episodes), value-function pre-training
+//   (value_batches update batches of value_steps_per_batch gradient steps), fine-tuning
+//   (finetune_episodes) with an evaluation block (eval_episodes, deterministic policy, the fixed
+//   evaluation starts) every eval_every fine-tuning episodes, and one before fine-tuning.
+// Units: metres (table frame), seconds; wall-clock timeouts are named *_wall_s.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "config/config.hpp"
+#include "hitting_task/estimated_referee.hpp"
+#include "hitting_task/task_config.hpp"
+
+namespace airhockey::campaign {
+
+struct CampaignTimeouts {
+  double reset_wall_s = 120.0;        ///< a reset not done by then is requested again
+  double learner_wall_s = 900.0;      ///< the learner not ready (updates, start-up) by then: paused
+  double learner_stale_wall_s = 3.0;  ///< no learner status for this long during an episode: abort
+  double world_state_wall_s = 3.0;    ///< no world state of the running episode for this long: abort
+  double episode_wall_s = 300.0;      ///< an episode running longer than this: abort
+  double record_wall_s = 30.0;        ///< the learner's "stored" for an ended episode
+  double truth_grace_s = 0.5;         ///< ground truth looked at this long (plant time) after STOP
+};
+
+struct CampaignConfig {
+  std::string name = "campaign";
+  /// The simulator's profile (nominal | real_world) and the services to run, for
+  /// `airhockey campaign run` (the coordinator itself does not read them).
+  std::string profile = "nominal";
+  std::string launch;                 ///< launch manifest; empty: configs/launch/campaign.yaml
+  int horizon_steps = 150;            ///< control steps (50 Hz) per episode: the task's horizon
+  std::uint64_t seed = 0;             ///< training starts: plan index i draws from (seed, i)
+  int collect_episodes = 100;         ///< Table VI
+  int value_batches = 100;            ///< Table VI: value-function pre-training
+  int value_steps_per_batch = 150;    ///< gradient steps per value batch (one episode's worth)
+  int finetune_episodes = 3000;
+  int eval_every = 500;               ///< an evaluation block after every this many fine-tuning episodes
+  int eval_episodes = 100;
+  bool eval_before_finetune = true;   ///< evaluation 0: the policy after value pre-training
+  std::uint64_t eval_seed = 1000;     ///< the fixed evaluation starts (pre-training's)
+  hitting_task::StartRegion start;
+  double reset_tolerance_m = 0.03;    ///< the reset sequencer's placement tolerance
+  double violation_tolerance = 1e-4;  ///< a constraint value above this is a violation
+  int max_attempts = 5;               ///< aborts of one episode before the campaign pauses
+  int action_lag_steps = 5;           ///< world states without the learner's action: abort
+  int training_window = 50;           ///< recent success: over this many fine-tuning episodes
+  hitting_task::EstimatedRefereeConfig referee;
+  CampaignTimeouts timeouts;
+};
+void read_config(config::Node& node, CampaignTimeouts& c);
+void read_config(config::Node& node, CampaignConfig& c);
+CampaignConfig load_campaign_config(const std::string& path);
+
+enum class Phase { kCollect, kValuePretrain, kFinetune, kEvaluate };
+const char* to_string(Phase p);  ///< "collect", "value_pretrain", "finetune", "evaluate"
+
+/// One step of the plan: an episode, or the value pre-training.
+struct PlanStep {
+  Phase phase = Phase::kCollect;
+  int index = -1;                  ///< episodes: 0, 1, ... in plan order (-1: value pre-training)
+  int block = 0;                   ///< evaluate: the evaluation number; finetune: episodes so far incl. this
+  double puck_x = 0, puck_y = 0;   ///< start [m]
+};
+/// The whole plan, in order.
+std::vector<PlanStep> make_plan(const CampaignConfig& c);
+/// Number of episodes in the plan.
+int plan_episodes(const std::vector<PlanStep>& plan);
+
+/// One completed episode: a row of episodes.csv (campaign_report reads the same columns).
+struct EpisodeRecord {
+  std::uint64_t episode_id = 0;
+  int index = 0;
+  Phase phase = Phase::kCollect;
+  int block = 0;
+  int attempt = 1;
+  double puck_start_x = 0, puck_start_y = 0;
+  int steps = 0;
+  std::string termination = "none";
+  bool success = false;
+  int success_truth = -1;          ///< 1 / 0 from the simulator's ground truth, -1 unknown
+  double episode_return = 0;
+  double max_puck_speed = 0;
+  double max_constraint = -1e9;
+  int max_constraint_row = -1;
+  int violation_steps = 0;         ///< safety statuses of the episode with a row above the tolerance
+  double max_joint_limits = -1e9, max_mallet_xy = -1e9, max_mallet_z = -1e9, max_links = -1e9;
+  double sim_s = 0, wall_s = 0;
+  std::uint64_t replay_transitions = 0, critic_steps = 0, actor_steps = 0;
+  double alpha = 0, target_entropy = 0, critic_loss = 0;
+};
+extern const char* const kEpisodesHeader;
+extern const char* const kEvaluationsHeader;
+std::string to_csv(const EpisodeRecord& r);
+/// Parses a row (throws std::runtime_error on a malformed one).
+EpisodeRecord episode_from_csv(const std::string& line);
+
+/// One completed evaluation block: a row of evaluations.csv.
+struct EvaluationRecord {
+  int evaluation = 0;
+  int finetune_episodes = 0;
+  int episodes = 0;
+  double success_rate = 0, success_rate_truth = -1, mean_return = 0, mean_puck_speed = 0;
+  double max_constraint = -1e9;
+  int violation_episodes = 0;
+};
+std::string to_csv(const EvaluationRecord& r);
+EvaluationRecord summarize_evaluation(int evaluation, int finetune_episodes, const std::vector<EpisodeRecord>& block,
+                                      double violation_tolerance);
+
+/// What the coordinator keeps on disk between restarts (RUN/state.yaml, replaced atomically).
+struct CampaignState {
+  std::string campaign;              ///< the campaign name (a state of another campaign is refused)
+  int next_index = 0;                ///< the first plan episode not completed
+  bool value_pretrain_done = false;
+  std::uint64_t next_episode_id = 1; ///< ids are never reused, also across restarts and attempts
+  std::uint64_t next_request_id = 1;
+  // The episode in flight (stage none: nothing).
+  std::string stage = "none";        ///< none | reset | running | stopped
+  std::uint64_t episode_id = 0;
+  int attempt = 1;
+  std::uint64_t reset_request_id = 0;
+  EpisodeRecord stopped;             ///< stage stopped: the record as it was at STOP
+};
+void save_state(const std::string& path, const CampaignState& s);
+/// A missing file gives the initial state; a malformed one throws naming the file.
+CampaignState load_state(const std::string& path);
+
+/// The campaign folder's files.
+struct RunFolder {
+  explicit RunFolder(std::string dir);
+  std::string dir;
+  std::string episodes_csv() const;
+  std::string evaluations_csv() const;
+  std::string state_file() const;
+  std::string learner_dir() const;
+  std::string report_dir() const;
+  /// Reads episodes.csv (cutting a torn last line); missing: empty.
+  std::vector<EpisodeRecord> read_episodes() const;
+  /// Appends one row (creating the file with its header), fsync'ed.
+  void append_episode(const EpisodeRecord& r) const;
+  void append_evaluation(const EvaluationRecord& r) const;
+};
+
+/// Appends `line` + newline to `path` (creating it with `header` first) and fdatasyncs it;
+/// a torn last line left by a crash is cut before appending.
+void append_line_durably(const std::string& path, const std::string& header, const std::string& line);
+/// Writes `text` to path + ".tmp", fsyncs, renames over path.
+void write_file_atomically(const std::string& path, const std::string& text);
+
+/// Constraint group of a row of the 21 (0-13 joint limits, 14-16 mallet x/y, 17-18 mallet z,
+/// 19-20 wrist / elbow height).
+enum class ConstraintGroup { kJointLimits, kMalletXy, kMalletZ, kLinks };
+ConstraintGroup group_of_row(int row);
+
+}  // namespace airhockey::campaign

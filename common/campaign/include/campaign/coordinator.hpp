@@ -1,0 +1,192 @@
+#pragma once
+// The campaign coordinator's logic, without DDS: it walks the plan (campaign.hpp), runs every
+// episode's protocol, referees it from the estimated puck, and keeps the campaign folder.
+//
+// Per episode (plan index i, attempt a, a fresh episode id e):
+//   reset:    EPISODE_HOME(e) and a ResetRequest (puck to the planned start); wait RESET_DONE.
+//             A reset fault pauses the campaign with its reason until the operator's
+//             EPISODE_CLEAR_FAULT; a lost request (the sequencer restarted) is sent again.
+//   learner:  wait until the learner is ready and has stored (and, for training, updated) the
+//             previous episode: the updates run while the reset runs.
+//   running:  EPISODE_START(e); on every world state of e the referee (hitting_task::
+//             EstimatedReferee) or the horizon may end it: EPISODE_STOP(e, final step, why).
+//             Aborted (EPISODE_ABORT, the same index again with a new id) when the learner stops
+//             acting (action_lag_steps world states without its action), its status goes stale,
+//             world states stop, the safety service faults, or the episode runs too long.
+//   stopped:  wait for the learner's "stored" (not for evaluation) and truth_grace_s of ground
+//             truth; then the row goes to episodes.csv, the summary out, and the state on.
+// The state is saved (atomically) at every stage change, the row appended (fsync) before the
+// state moves on: after a restart, an episode that was running is aborted and repeated, one that
+// was stopped is recorded once the learner confirms it, and the rows already in episodes.csv
+// are never repeated.
+//
+// Time: every *_wall_ns argument is the caller's monotonic clock; plant time comes from stamps.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "campaign/campaign.hpp"
+
+namespace airhockey::campaign {
+
+enum class ControlCommand { kStart, kStop, kAbort, kHome, kClearFault };
+
+struct ControlOut {
+  ControlCommand command = ControlCommand::kStart;
+  std::uint64_t episode_id = 0;
+  Phase phase = Phase::kCollect;       ///< the episode's kind (collect / finetune = train / evaluate)
+  int horizon_steps = 0;
+  double puck_x = 0, puck_y = 0;
+  std::uint32_t final_step = 0;        ///< STOP
+  hitting_task::Termination termination = hitting_task::Termination::kNone;  ///< STOP
+  bool fault = false;                  ///< ABORT: ended by a fault
+};
+struct ResetOut {
+  std::uint64_t request_id = 0, episode_id = 0;
+  double puck_x = 0, puck_y = 0, tolerance_m = 0;
+};
+struct LearnerCommandOut {
+  std::uint64_t command_id = 0;
+  int value_batches_target = 0;
+  int steps_per_batch = 0;
+};
+
+enum class ProgressPhase { kStarting, kCollect, kValuePretrain, kFinetune, kEvaluate, kPaused, kDone };
+const char* to_string(ProgressPhase p);
+struct Progress {
+  ProgressPhase phase = ProgressPhase::kStarting;
+  int episodes_done = 0, episodes_total = 0;
+  std::uint64_t current_episode_id = 0;
+  double recent_success = 0;           ///< over the last training_window fine-tuning episodes
+  double last_eval_success = -1;       ///< -1: no evaluation yet
+  int evaluations = 0;
+  std::uint64_t aborted = 0;
+  std::string detail;
+};
+
+/// What the coordinator does to the world (the DDS shell implements it; tests record it).
+class CoordinatorIo {
+ public:
+  virtual ~CoordinatorIo() = default;
+  virtual void send_control(const ControlOut& c) = 0;
+  virtual void send_reset(const ResetOut& r) = 0;
+  virtual void send_learner_command(const LearnerCommandOut& c) = 0;
+  virtual void episode_recorded(const EpisodeRecord& r) = 0;
+  virtual void evaluation_recorded(const EvaluationRecord& e) = 0;
+  virtual void log(const std::string& line) = 0;
+};
+
+struct WorldStateIn {
+  std::uint64_t episode_id = 0;
+  std::uint32_t step = 0;
+  std::int64_t stamp_ns = 0;
+  hitting_task::RefereeInput referee;
+};
+struct SafetyIn {
+  enum class Mode { kIdle, kEpisode, kHoming, kFault } mode = Mode::kIdle;
+  std::uint64_t episode_id = 0;
+  double max_constraint = -1e9;        ///< the service's largest value of the episode
+  std::vector<double> values;          ///< the 21 rows now
+  bool homed = false;
+  std::string fault_reason;
+};
+struct ResetIn {
+  enum class Phase { kIdle, kBusy, kDone, kFault } phase = Phase::kIdle;
+  std::uint64_t request_id = 0;
+  std::string fault_reason;
+  bool waiting_for_operator = false;
+  std::string operator_reason;
+};
+struct LearnerIn {
+  enum class State { kStarting, kReady, kActing, kUpdating, kFault } state = State::kStarting;
+  std::uint64_t episode_id = 0, last_stored = 0, last_updated = 0;
+  int value_batches_done = 0;
+  std::uint64_t transitions = 0, critic_steps = 0, actor_steps = 0;
+  double alpha = 0, target_entropy = 0, critic_loss = 0, last_return = 0;
+  std::string detail;
+};
+struct TruthIn {
+  std::int64_t stamp_ns = 0;
+  bool goal_opponent = false;          ///< the simulator's referee: the puck in the opponent's goal
+};
+
+class Coordinator {
+ public:
+  /// Loads the folder's state and episodes.csv (throws on a state of another campaign).
+  Coordinator(CampaignConfig config, RunFolder folder, CoordinatorIo& io);
+
+  void on_world_state(const WorldStateIn& w, std::int64_t wall_ns);
+  void on_action(std::uint64_t episode_id, std::uint32_t step);
+  void on_safety(const SafetyIn& s, std::int64_t wall_ns);
+  void on_reset(const ResetIn& r, std::int64_t wall_ns);
+  void on_learner(const LearnerIn& l, std::int64_t wall_ns);
+  void on_truth(const TruthIn& t);
+  /// EPISODE_CLEAR_FAULT from the operator: a paused campaign goes on.
+  void on_operator_clear(std::int64_t wall_ns);
+  /// Timeouts and progress; call every few milliseconds.
+  void tick(std::int64_t wall_ns);
+
+  bool done() const { return stage_ == Stage::kDone; }
+  bool paused() const { return paused_; }
+  Progress progress() const;
+  const CampaignState& state() const { return state_; }
+  const std::vector<PlanStep>& plan() const { return plan_; }
+
+ private:
+  enum class Stage { kStartup, kValue, kReset, kWaitLearner, kRunning, kStopped, kDone };
+  bool locate();                               // plan_pos_ at the first step not done; false: none
+  void advance(std::int64_t wall_ns);          // to the next plan step from state_
+  void enter_reset(std::int64_t wall_ns, bool new_episode);
+  void send_reset_request(std::int64_t wall_ns);
+  void start_episode(std::int64_t wall_ns);
+  void stop_episode(std::uint32_t final_step, hitting_task::Termination why, std::int64_t wall_ns);
+  void abort_episode(const std::string& why, std::int64_t wall_ns);
+  void try_record(std::int64_t wall_ns);
+  void pause(const std::string& why);
+  void save();
+  const PlanStep& current() const { return plan_[static_cast<std::size_t>(plan_pos_)]; }
+  bool learner_caught_up() const;
+
+  CampaignConfig config_;
+  RunFolder folder_;
+  CoordinatorIo& io_;
+  std::vector<PlanStep> plan_;
+  int episodes_total_ = 0;
+  CampaignState state_;
+  Stage stage_ = Stage::kStartup;
+  int plan_pos_ = 0;
+  bool paused_ = false;
+  std::string pause_reason_;
+  std::uint64_t aborted_ = 0;
+
+  // What the inputs said last.
+  std::optional<LearnerIn> learner_;
+  std::int64_t learner_wall_ns_ = 0;
+  std::optional<SafetyIn> safety_;
+  std::optional<ResetIn> reset_;
+  std::int64_t stage_wall_ns_ = 0;       // when the stage began
+  std::int64_t reset_sent_wall_ns_ = 0;
+  std::int64_t value_sent_wall_ns_ = 0;
+  std::uint64_t learner_command_id_ = 0;
+  std::uint64_t last_stored_needed_ = 0; // the newest completed non-evaluation episode id
+
+  // The running episode.
+  hitting_task::EstimatedReferee referee_;
+  EpisodeRecord record_;
+  std::uint32_t last_world_step_ = 0, last_action_step_ = 0;
+  double row_best_ = -1e9;               // the largest row value seen in a status of the episode
+  std::int64_t last_world_wall_ns_ = 0, first_stamp_ns_ = -1, last_stamp_ns_ = -1, stop_stamp_ns_ = -1;
+  std::int64_t truth_stamp_ns_ = -1;
+  bool truth_seen_ = false, truth_goal_ = false;
+
+  // Figures of the completed episodes.
+  std::vector<EpisodeRecord> finetune_recent_;
+  std::vector<EpisodeRecord> eval_block_;
+  int evaluations_ = 0;
+  double last_eval_success_ = -1;
+  int episodes_done_ = 0;
+};
+
+}  // namespace airhockey::campaign

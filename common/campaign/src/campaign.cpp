@@ -1,0 +1,369 @@
+#include "campaign/campaign.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <yaml-cpp/yaml.h>
+
+namespace airhockey::campaign {
+
+namespace fs = std::filesystem;
+using config::Range;
+
+void read_config(config::Node& n, CampaignTimeouts& c) {
+  n.optional("reset_wall_s", c.reset_wall_s, Range{1.0, 1e5});
+  n.optional("learner_wall_s", c.learner_wall_s, Range{1.0, 1e6});
+  n.optional("learner_stale_wall_s", c.learner_stale_wall_s, Range{0.5, 1e4});
+  n.optional("world_state_wall_s", c.world_state_wall_s, Range{0.1, 1e4});
+  n.optional("episode_wall_s", c.episode_wall_s, Range{1.0, 1e5});
+  n.optional("record_wall_s", c.record_wall_s, Range{0.5, 1e5});
+  n.optional("truth_grace_s", c.truth_grace_s, Range{0.0, 60.0});
+}
+
+void read_config(config::Node& n, CampaignConfig& c) {
+  n.required("name", c.name);
+  n.optional("profile", c.profile, config::OneOf{{"nominal", "real_world"}});
+  n.optional("launch", c.launch);
+  n.optional("horizon_steps", c.horizon_steps, Range{2, 100000});
+  n.optional("seed", c.seed);
+  n.optional("collect_episodes", c.collect_episodes, Range{0, 1000000});
+  n.optional("value_batches", c.value_batches, Range{0, 1000000});
+  n.optional("value_steps_per_batch", c.value_steps_per_batch, Range{1, 100000});
+  n.optional("finetune_episodes", c.finetune_episodes, Range{0, 10000000});
+  n.optional("eval_every", c.eval_every, Range{1, 10000000});
+  n.optional("eval_episodes", c.eval_episodes, Range{0, 100000});
+  n.optional("eval_before_finetune", c.eval_before_finetune);
+  n.optional("eval_seed", c.eval_seed);
+  n.optional("start", c.start);
+  n.optional("reset_tolerance_m", c.reset_tolerance_m, Range{0.001, 0.49});
+  n.optional("violation_tolerance", c.violation_tolerance, Range{0.0, 1.0});
+  n.optional("max_attempts", c.max_attempts, Range{1, 1000});
+  n.optional("action_lag_steps", c.action_lag_steps, Range{1, 1000});
+  n.optional("training_window", c.training_window, Range{1, 100000});
+  n.optional("referee", c.referee);
+  n.optional("timeouts", c.timeouts);
+  for (char ch : c.name)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-'))
+      n.fail("name", "only letters, digits, '_' and '-'");
+  if (c.start.x_min >= c.start.x_max) n.fail("start", "x_min must be below x_max");
+}
+
+CampaignConfig load_campaign_config(const std::string& path) { return config::load_config_file<CampaignConfig>(path); }
+
+const char* to_string(Phase p) {
+  switch (p) {
+    case Phase::kCollect: return "collect";
+    case Phase::kValuePretrain: return "value_pretrain";
+    case Phase::kFinetune: return "finetune";
+    case Phase::kEvaluate: return "evaluate";
+  }
+  return "?";
+}
+
+Phase phase_from_string(const std::string& s) {
+  if (s == "collect") return Phase::kCollect;
+  if (s == "value_pretrain") return Phase::kValuePretrain;
+  if (s == "finetune") return Phase::kFinetune;
+  if (s == "evaluate") return Phase::kEvaluate;
+  throw std::runtime_error("unknown phase '" + s + "'");
+}
+
+std::vector<PlanStep> make_plan(const CampaignConfig& c) {
+  std::vector<PlanStep> plan;
+  int index = 0;
+  const auto episode = [&](Phase phase, int block, std::array<double, 2> start) {
+    PlanStep s;
+    s.phase = phase;
+    s.index = index++;
+    s.block = block;
+    s.puck_x = start[0];
+    s.puck_y = start[1];
+    plan.push_back(s);
+  };
+  const auto evals = hitting_task::evaluation_starts(c.start, c.eval_seed, c.eval_episodes);
+  int evaluation = 0;
+  const auto eval_block = [&]() {
+    for (const auto& s : evals) episode(Phase::kEvaluate, evaluation, s);
+    ++evaluation;
+  };
+  for (int i = 0; i < c.collect_episodes; ++i)
+    episode(Phase::kCollect, 0, hitting_task::training_start(c.start, c.seed, static_cast<std::uint64_t>(index)));
+  if (c.value_batches > 0) {
+    PlanStep v;
+    v.phase = Phase::kValuePretrain;
+    plan.push_back(v);
+  }
+  if (c.eval_before_finetune && c.eval_episodes > 0) eval_block();
+  for (int k = 1; k <= c.finetune_episodes; ++k) {
+    episode(Phase::kFinetune, k, hitting_task::training_start(c.start, c.seed, static_cast<std::uint64_t>(index)));
+    if (k % c.eval_every == 0 && c.eval_episodes > 0) eval_block();
+  }
+  return plan;
+}
+
+int plan_episodes(const std::vector<PlanStep>& plan) {
+  int n = 0;
+  for (const auto& s : plan) n += s.index >= 0 ? 1 : 0;
+  return n;
+}
+
+const char* const kEpisodesHeader =
+    "episode_id,index,phase,block,attempt,puck_start_x,puck_start_y,steps,termination,success,success_truth,"
+    "episode_return,max_puck_speed,max_constraint,max_constraint_row,violation_steps,max_joint_limits,max_mallet_xy,"
+    "max_mallet_z,max_links,sim_s,wall_s,replay_transitions,critic_steps,actor_steps,alpha,target_entropy,critic_loss";
+const char* const kEvaluationsHeader =
+    "evaluation,finetune_episodes,episodes,success_rate,success_rate_truth,mean_return,mean_puck_speed,max_constraint,"
+    "violation_episodes";
+
+namespace {
+std::string num(double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), "%.9g", v);
+  return buf;
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+double to_double(const std::string& s, const char* what) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != s.size() || s.empty()) throw std::runtime_error(std::string("column ") + what + ": not a number '" + s + "'");
+  return v;
+}
+}  // namespace
+
+std::string to_csv(const EpisodeRecord& r) {
+  std::ostringstream o;
+  o << r.episode_id << ',' << r.index << ',' << to_string(r.phase) << ',' << r.block << ',' << r.attempt << ','
+    << num(r.puck_start_x) << ',' << num(r.puck_start_y) << ',' << r.steps << ',' << r.termination << ','
+    << (r.success ? 1 : 0) << ',' << r.success_truth << ',' << num(r.episode_return) << ',' << num(r.max_puck_speed)
+    << ',' << num(r.max_constraint) << ',' << r.max_constraint_row << ',' << r.violation_steps << ','
+    << num(r.max_joint_limits) << ',' << num(r.max_mallet_xy) << ',' << num(r.max_mallet_z) << ','
+    << num(r.max_links) << ',' << num(r.sim_s) << ',' << num(r.wall_s) << ',' << r.replay_transitions << ','
+    << r.critic_steps << ',' << r.actor_steps << ',' << num(r.alpha) << ',' << num(r.target_entropy) << ','
+    << num(r.critic_loss);
+  return o.str();
+}
+
+EpisodeRecord episode_from_csv(const std::string& line) {
+  const auto c = split(line);
+  if (c.size() != 28) throw std::runtime_error("expected 28 columns, found " + std::to_string(c.size()));
+  EpisodeRecord r;
+  std::size_t i = 0;
+  const auto d = [&](const char* what) { return to_double(c[i++], what); };
+  r.episode_id = static_cast<std::uint64_t>(d("episode_id"));
+  r.index = static_cast<int>(d("index"));
+  r.phase = phase_from_string(c[i++]);
+  r.block = static_cast<int>(d("block"));
+  r.attempt = static_cast<int>(d("attempt"));
+  r.puck_start_x = d("puck_start_x");
+  r.puck_start_y = d("puck_start_y");
+  r.steps = static_cast<int>(d("steps"));
+  r.termination = c[i++];
+  r.success = d("success") != 0;
+  r.success_truth = static_cast<int>(d("success_truth"));
+  r.episode_return = d("episode_return");
+  r.max_puck_speed = d("max_puck_speed");
+  r.max_constraint = d("max_constraint");
+  r.max_constraint_row = static_cast<int>(d("max_constraint_row"));
+  r.violation_steps = static_cast<int>(d("violation_steps"));
+  r.max_joint_limits = d("max_joint_limits");
+  r.max_mallet_xy = d("max_mallet_xy");
+  r.max_mallet_z = d("max_mallet_z");
+  r.max_links = d("max_links");
+  r.sim_s = d("sim_s");
+  r.wall_s = d("wall_s");
+  r.replay_transitions = static_cast<std::uint64_t>(d("replay_transitions"));
+  r.critic_steps = static_cast<std::uint64_t>(d("critic_steps"));
+  r.actor_steps = static_cast<std::uint64_t>(d("actor_steps"));
+  r.alpha = d("alpha");
+  r.target_entropy = d("target_entropy");
+  r.critic_loss = d("critic_loss");
+  return r;
+}
+
+std::string to_csv(const EvaluationRecord& r) {
+  std::ostringstream o;
+  o << r.evaluation << ',' << r.finetune_episodes << ',' << r.episodes << ',' << num(r.success_rate) << ','
+    << num(r.success_rate_truth) << ',' << num(r.mean_return) << ',' << num(r.mean_puck_speed) << ','
+    << num(r.max_constraint) << ',' << r.violation_episodes;
+  return o.str();
+}
+
+EvaluationRecord summarize_evaluation(int evaluation, int finetune_episodes, const std::vector<EpisodeRecord>& block,
+                                      double violation_tolerance) {
+  EvaluationRecord e;
+  e.evaluation = evaluation;
+  e.finetune_episodes = finetune_episodes;
+  e.episodes = static_cast<int>(block.size());
+  int truth_known = 0, truth_success = 0, success = 0;
+  double ret = 0, speed = 0;
+  for (const auto& r : block) {
+    success += r.success ? 1 : 0;
+    if (r.success_truth >= 0) {
+      ++truth_known;
+      truth_success += r.success_truth;
+    }
+    ret += r.episode_return;
+    speed += r.max_puck_speed;
+    e.max_constraint = std::max(e.max_constraint, r.max_constraint);
+    e.violation_episodes += r.max_constraint > violation_tolerance ? 1 : 0;
+  }
+  if (!block.empty()) {
+    const double n = static_cast<double>(block.size());
+    e.success_rate = success / n;
+    e.mean_return = ret / n;
+    e.mean_puck_speed = speed / n;
+  }
+  e.success_rate_truth = truth_known > 0 ? static_cast<double>(truth_success) / truth_known : -1.0;
+  return e;
+}
+
+void write_file_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp);
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot write " + path);
+}
+
+void append_line_durably(const std::string& path, const std::string& header, const std::string& line) {
+  std::error_code ec;
+  const bool fresh = !fs::exists(path, ec) || fs::file_size(path, ec) == 0;
+  if (!fresh) {
+    // Cut a torn last line (a crash in the middle of a write).
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    const std::string text = ss.str();
+    if (!text.empty() && text.back() != '\n') {
+      const std::size_t keep = text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1;
+      fs::resize_file(path, keep);
+    }
+  }
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot append to " + path);
+  std::string text = (fresh || fs::file_size(path, ec) == 0 ? header + std::string("\n") : std::string()) + line + "\n";
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && ::fdatasync(fd) == 0;
+  ::close(fd);
+  if (!ok) throw std::runtime_error("cannot append to " + path);
+}
+
+namespace {
+void put_record(YAML::Emitter& e, const EpisodeRecord& r) { e << YAML::Key << "stopped" << YAML::Value << to_csv(r); }
+}  // namespace
+
+void save_state(const std::string& path, const CampaignState& s) {
+  YAML::Emitter e;
+  e << YAML::BeginMap;
+  e << YAML::Key << "campaign" << YAML::Value << s.campaign;
+  e << YAML::Key << "next_index" << YAML::Value << s.next_index;
+  e << YAML::Key << "value_pretrain_done" << YAML::Value << s.value_pretrain_done;
+  e << YAML::Key << "next_episode_id" << YAML::Value << s.next_episode_id;
+  e << YAML::Key << "next_request_id" << YAML::Value << s.next_request_id;
+  e << YAML::Key << "stage" << YAML::Value << s.stage;
+  e << YAML::Key << "episode_id" << YAML::Value << s.episode_id;
+  e << YAML::Key << "attempt" << YAML::Value << s.attempt;
+  e << YAML::Key << "reset_request_id" << YAML::Value << s.reset_request_id;
+  put_record(e, s.stopped);
+  e << YAML::EndMap;
+  write_file_atomically(path, std::string(e.c_str()) + "\n");
+}
+
+CampaignState load_state(const std::string& path) {
+  CampaignState s;
+  if (!fs::exists(path)) return s;
+  try {
+    const YAML::Node n = YAML::LoadFile(path);
+    s.campaign = n["campaign"].as<std::string>();
+    s.next_index = n["next_index"].as<int>();
+    s.value_pretrain_done = n["value_pretrain_done"].as<bool>();
+    s.next_episode_id = n["next_episode_id"].as<std::uint64_t>();
+    s.next_request_id = n["next_request_id"].as<std::uint64_t>();
+    s.stage = n["stage"].as<std::string>();
+    s.episode_id = n["episode_id"].as<std::uint64_t>();
+    s.attempt = n["attempt"].as<int>();
+    s.reset_request_id = n["reset_request_id"].as<std::uint64_t>();
+    s.stopped = episode_from_csv(n["stopped"].as<std::string>());
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": malformed campaign state: " + e.what());
+  }
+  if (s.stage != "none" && s.stage != "reset" && s.stage != "running" && s.stage != "stopped")
+    throw std::runtime_error(path + ": unknown stage '" + s.stage + "'");
+  return s;
+}
+
+RunFolder::RunFolder(std::string d) : dir(std::move(d)) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create the campaign folder " + dir + ": " + ec.message());
+}
+std::string RunFolder::episodes_csv() const { return (fs::path(dir) / "episodes.csv").string(); }
+std::string RunFolder::evaluations_csv() const { return (fs::path(dir) / "evaluations.csv").string(); }
+std::string RunFolder::state_file() const { return (fs::path(dir) / "state.yaml").string(); }
+std::string RunFolder::learner_dir() const { return (fs::path(dir) / "learner").string(); }
+std::string RunFolder::report_dir() const { return (fs::path(dir) / "report").string(); }
+
+std::vector<EpisodeRecord> RunFolder::read_episodes() const {
+  std::vector<EpisodeRecord> out;
+  std::ifstream in(episodes_csv());
+  if (!in) return out;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line_no == 1) {
+      if (line != kEpisodesHeader) throw std::runtime_error(episodes_csv() + ": unexpected header");
+      continue;
+    }
+    if (in.eof() && !line.empty()) {
+      // The last line without its newline: torn by a crash, not a completed episode.
+      std::ifstream check(episodes_csv(), std::ios::binary | std::ios::ate);
+      check.seekg(-1, std::ios::end);
+      char last = 0;
+      check.get(last);
+      if (last != '\n') break;
+    }
+    if (line.empty()) continue;
+    try {
+      out.push_back(episode_from_csv(line));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(episodes_csv() + ":" + std::to_string(line_no) + ": " + e.what());
+    }
+  }
+  return out;
+}
+
+void RunFolder::append_episode(const EpisodeRecord& r) const { append_line_durably(episodes_csv(), kEpisodesHeader, to_csv(r)); }
+void RunFolder::append_evaluation(const EvaluationRecord& r) const {
+  append_line_durably(evaluations_csv(), kEvaluationsHeader, to_csv(r));
+}
+
+ConstraintGroup group_of_row(int row) {
+  if (row < 14) return ConstraintGroup::kJointLimits;
+  if (row < 17) return ConstraintGroup::kMalletXy;
+  if (row < 19) return ConstraintGroup::kMalletZ;
+  return ConstraintGroup::kLinks;
+}
+
+}  // namespace airhockey::campaign

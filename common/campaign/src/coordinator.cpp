@@ -1,0 +1,504 @@
+#include "campaign/coordinator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "airhockey_constraints/airhockey_constraints.hpp"
+
+namespace airhockey::campaign {
+
+using hitting_task::Termination;
+
+const char* to_string(ProgressPhase p) {
+  switch (p) {
+    case ProgressPhase::kStarting: return "starting";
+    case ProgressPhase::kCollect: return "collect";
+    case ProgressPhase::kValuePretrain: return "value_pretrain";
+    case ProgressPhase::kFinetune: return "finetune";
+    case ProgressPhase::kEvaluate: return "evaluate";
+    case ProgressPhase::kPaused: return "paused";
+    case ProgressPhase::kDone: return "done";
+  }
+  return "?";
+}
+
+namespace {
+constexpr std::int64_t kSecond = 1'000'000'000;
+std::int64_t wall(double s) { return static_cast<std::int64_t>(s * 1e9); }
+}  // namespace
+
+Coordinator::Coordinator(CampaignConfig config, RunFolder folder, CoordinatorIo& io)
+    : config_(std::move(config)), folder_(std::move(folder)), io_(io), referee_(config_.referee) {
+  plan_ = make_plan(config_);
+  episodes_total_ = plan_episodes(plan_);
+  state_ = load_state(folder_.state_file());
+  if (state_.campaign.empty()) state_.campaign = config_.name;
+  if (state_.campaign != config_.name)
+    throw std::runtime_error(folder_.state_file() + ": the folder holds campaign '" + state_.campaign + "', not '" +
+                             config_.name + "'");
+  // episodes.csv is the record of what completed: rows beyond the state (a crash between the
+  // row and the state) count, and no row is ever written twice.
+  const auto rows = folder_.read_episodes();
+  for (const auto& r : rows) {
+    state_.next_index = std::max(state_.next_index, r.index + 1);
+    state_.next_episode_id = std::max(state_.next_episode_id, r.episode_id + 1);
+    if (r.phase != Phase::kEvaluate) last_stored_needed_ = std::max(last_stored_needed_, r.episode_id);
+    if (r.phase == Phase::kFinetune) finetune_recent_.push_back(r);
+  }
+  episodes_done_ = static_cast<int>(rows.size());
+  if (finetune_recent_.size() > static_cast<std::size_t>(config_.training_window))
+    finetune_recent_.erase(finetune_recent_.begin(),
+                           finetune_recent_.end() - config_.training_window);
+  // The evaluation block in progress, and the last complete one.
+  if (state_.next_index > 0 && state_.next_index <= static_cast<int>(plan_.size())) {
+    for (const auto& s : plan_) {
+      if (s.index < 0 || s.index >= state_.next_index || s.phase != Phase::kEvaluate) continue;
+      evaluations_ = std::max(evaluations_, s.block + 1);
+    }
+    for (const auto& r : rows)
+      if (r.phase == Phase::kEvaluate && r.block == evaluations_ - 1) eval_block_.push_back(r);
+    // A block is complete when its last planned episode is done.
+    int block_size = 0;
+    for (const auto& s : plan_) block_size += (s.phase == Phase::kEvaluate && s.block == evaluations_ - 1) ? 1 : 0;
+    if (static_cast<int>(eval_block_.size()) == block_size && block_size > 0) {
+      last_eval_success_ = summarize_evaluation(evaluations_ - 1, 0, eval_block_, config_.violation_tolerance).success_rate;
+      eval_block_.clear();
+    } else if (evaluations_ > 0) {
+      --evaluations_;  // in progress
+      if (evaluations_ > 0) {
+        std::vector<EpisodeRecord> prev;
+        for (const auto& r : rows)
+          if (r.phase == Phase::kEvaluate && r.block == evaluations_ - 1) prev.push_back(r);
+        last_eval_success_ = summarize_evaluation(evaluations_ - 1, 0, prev, config_.violation_tolerance).success_rate;
+      }
+    }
+  }
+  if (state_.stage == "stopped" && state_.stopped.index < state_.next_index) state_.stage = "none";
+}
+
+void Coordinator::save() { save_state(folder_.state_file(), state_); }
+
+Progress Coordinator::progress() const {
+  Progress p;
+  p.episodes_done = episodes_done_;
+  p.episodes_total = episodes_total_;
+  p.current_episode_id = state_.episode_id;
+  p.evaluations = evaluations_;
+  p.last_eval_success = last_eval_success_;
+  p.aborted = aborted_;
+  int s = 0;
+  for (const auto& r : finetune_recent_) s += r.success ? 1 : 0;
+  p.recent_success = finetune_recent_.empty() ? 0.0 : static_cast<double>(s) / static_cast<double>(finetune_recent_.size());
+  if (stage_ == Stage::kDone) {
+    p.phase = ProgressPhase::kDone;
+  } else if (paused_) {
+    p.phase = ProgressPhase::kPaused;
+    p.detail = pause_reason_;
+  } else if (stage_ == Stage::kStartup) {
+    p.phase = ProgressPhase::kStarting;
+    p.detail = "waiting for the learner and the safety service";
+  } else {
+    switch (current().phase) {
+      case Phase::kCollect: p.phase = ProgressPhase::kCollect; break;
+      case Phase::kValuePretrain: p.phase = ProgressPhase::kValuePretrain; break;
+      case Phase::kFinetune: p.phase = ProgressPhase::kFinetune; break;
+      case Phase::kEvaluate: p.phase = ProgressPhase::kEvaluate; break;
+    }
+    static const char* names[] = {"starting", "value pre-training", "reset", "waiting for the learner", "running",
+                                  "recording", "done"};
+    p.detail = names[static_cast<int>(stage_)];
+    if (stage_ == Stage::kReset && reset_ && reset_->waiting_for_operator) p.detail += ": waiting for the operator (" + reset_->operator_reason + ")";
+    if (stage_ == Stage::kValue && learner_)
+      p.detail += " " + std::to_string(learner_->value_batches_done) + "/" + std::to_string(config_.value_batches);
+  }
+  return p;
+}
+
+void Coordinator::pause(const std::string& why) {
+  if (!paused_) io_.log("campaign paused: " + why);
+  paused_ = true;
+  pause_reason_ = why;
+}
+
+void Coordinator::on_operator_clear(std::int64_t wall_ns) {
+  if (!paused_) return;
+  io_.log("operator cleared the pause (" + pause_reason_ + ")");
+  paused_ = false;
+  pause_reason_.clear();
+  stage_wall_ns_ = wall_ns;
+  reset_sent_wall_ns_ = wall_ns;
+}
+
+bool Coordinator::learner_caught_up() const {
+  return learner_ && learner_->state == LearnerIn::State::kReady && learner_->last_stored >= last_stored_needed_ &&
+         learner_->last_updated >= last_stored_needed_;
+}
+
+bool Coordinator::locate() {
+  plan_pos_ = 0;
+  while (plan_pos_ < static_cast<int>(plan_.size())) {
+    const PlanStep& s = plan_[static_cast<std::size_t>(plan_pos_)];
+    if (s.index < 0 ? !state_.value_pretrain_done : s.index >= state_.next_index) break;
+    ++plan_pos_;
+  }
+  return plan_pos_ < static_cast<int>(plan_.size());
+}
+
+// The plan position of the first step not done, and the stage it starts in.
+void Coordinator::advance(std::int64_t wall_ns) {
+  stage_wall_ns_ = wall_ns;
+  if (!locate()) {
+    if (stage_ != Stage::kDone) io_.log("campaign done: " + std::to_string(episodes_done_) + " episodes");
+    stage_ = Stage::kDone;
+    state_.stage = "none";
+    save();
+    return;
+  }
+  if (current().index < 0) {
+    stage_ = Stage::kValue;
+    value_sent_wall_ns_ = 0;
+    return;
+  }
+  enter_reset(wall_ns, true);
+}
+
+void Coordinator::enter_reset(std::int64_t wall_ns, bool new_episode) {
+  stage_ = Stage::kReset;
+  stage_wall_ns_ = wall_ns;
+  if (new_episode) {
+    state_.episode_id = state_.next_episode_id++;
+    state_.reset_request_id = 0;
+  }
+  state_.stage = "reset";
+  send_reset_request(wall_ns);
+}
+
+void Coordinator::send_reset_request(std::int64_t wall_ns) {
+  state_.reset_request_id = state_.next_request_id++;
+  save();
+  ControlOut home;
+  home.command = ControlCommand::kHome;
+  home.episode_id = state_.episode_id;
+  io_.send_control(home);
+  const PlanStep& s = current();
+  ResetOut r;
+  r.request_id = state_.reset_request_id;
+  r.episode_id = state_.episode_id;
+  r.puck_x = s.puck_x;
+  r.puck_y = s.puck_y;
+  r.tolerance_m = config_.reset_tolerance_m;
+  io_.send_reset(r);
+  reset_sent_wall_ns_ = wall_ns;
+}
+
+void Coordinator::start_episode(std::int64_t wall_ns) {
+  const PlanStep& s = current();
+  stage_ = Stage::kRunning;
+  stage_wall_ns_ = wall_ns;
+  state_.stage = "running";
+  save();
+  referee_.reset();
+  record_ = EpisodeRecord{};
+  record_.episode_id = state_.episode_id;
+  record_.index = s.index;
+  record_.phase = s.phase;
+  record_.block = s.block;
+  record_.attempt = state_.attempt;
+  record_.puck_start_x = s.puck_x;
+  record_.puck_start_y = s.puck_y;
+  last_world_step_ = last_action_step_ = 0;
+  row_best_ = -1e9;
+  last_world_wall_ns_ = wall_ns;
+  first_stamp_ns_ = last_stamp_ns_ = stop_stamp_ns_ = -1;
+  truth_seen_ = truth_goal_ = false;
+  ControlOut c;
+  c.command = ControlCommand::kStart;
+  c.episode_id = state_.episode_id;
+  c.phase = s.phase;
+  c.horizon_steps = config_.horizon_steps;
+  c.puck_x = s.puck_x;
+  c.puck_y = s.puck_y;
+  io_.send_control(c);
+}
+
+void Coordinator::stop_episode(std::uint32_t final_step, Termination why, std::int64_t wall_ns) {
+  record_.steps = static_cast<int>(final_step);
+  record_.termination = hitting_task::to_string(why);
+  record_.success = why == Termination::kSuccess;
+  record_.sim_s = last_stamp_ns_ > first_stamp_ns_ ? static_cast<double>(last_stamp_ns_ - first_stamp_ns_) * 1e-9 : 0.0;
+  record_.wall_s = static_cast<double>(wall_ns - stage_wall_ns_) * 1e-9;
+  stop_stamp_ns_ = last_stamp_ns_;
+  state_.stage = "stopped";
+  state_.stopped = record_;
+  save();
+  ControlOut c;
+  c.command = ControlCommand::kStop;
+  c.episode_id = state_.episode_id;
+  c.phase = record_.phase;
+  c.final_step = final_step;
+  c.termination = why;
+  io_.send_control(c);
+  stage_ = Stage::kStopped;
+  stage_wall_ns_ = wall_ns;
+}
+
+void Coordinator::abort_episode(const std::string& why, std::int64_t wall_ns) {
+  io_.log("episode " + std::to_string(state_.episode_id) + " (index " + std::to_string(current().index) + ", attempt " +
+          std::to_string(state_.attempt) + ") aborted: " + why);
+  ++aborted_;
+  ControlOut c;
+  c.command = ControlCommand::kAbort;
+  c.episode_id = state_.episode_id;
+  c.phase = current().phase;
+  c.fault = true;
+  io_.send_control(c);
+  ++state_.attempt;
+  if (state_.attempt > config_.max_attempts) {
+    pause("episode index " + std::to_string(current().index) + " aborted " + std::to_string(state_.attempt - 1) +
+          " times, last: " + why);
+    state_.attempt = 1;
+  }
+  enter_reset(wall_ns, true);
+}
+
+void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
+  if (stage_ != Stage::kRunning || w.episode_id != state_.episode_id || w.step <= last_world_step_) return;
+  last_world_step_ = w.step;
+  last_world_wall_ns_ = wall_ns;
+  if (first_stamp_ns_ < 0) first_stamp_ns_ = w.stamp_ns;
+  last_stamp_ns_ = w.stamp_ns;
+  record_.max_puck_speed = std::max(record_.max_puck_speed, std::hypot(w.referee.puck_vx, w.referee.puck_vy));
+  if (static_cast<int>(w.step) - static_cast<int>(last_action_step_) > config_.action_lag_steps) {
+    abort_episode("the learner is not acting (world state " + std::to_string(w.step) + ", last action " +
+                      std::to_string(last_action_step_) + ")",
+                  wall_ns);
+    return;
+  }
+  const Termination t = referee_.update(w.referee);
+  if (t != Termination::kNone) stop_episode(w.step, t, wall_ns);
+  else if (static_cast<int>(w.step) >= config_.horizon_steps) stop_episode(w.step, Termination::kHorizon, wall_ns);
+}
+
+void Coordinator::on_action(std::uint64_t episode_id, std::uint32_t step) {
+  if (stage_ == Stage::kRunning && episode_id == state_.episode_id) last_action_step_ = std::max(last_action_step_, step);
+}
+
+void Coordinator::on_safety(const SafetyIn& s, std::int64_t wall_ns) {
+  safety_ = s;
+  if (stage_ == Stage::kRunning && s.mode == SafetyIn::Mode::kFault) {
+    abort_episode("safety fault: " + s.fault_reason, wall_ns);
+    return;
+  }
+  if ((stage_ != Stage::kRunning && stage_ != Stage::kStopped) || s.episode_id != state_.episode_id ||
+      s.mode != SafetyIn::Mode::kEpisode)
+    return;
+  // The service's largest value of the episode (from every joint state), and per status the
+  // 21 rows: the groups' largest values, the row of the largest, the statuses with a violation.
+  record_.max_constraint = std::max(record_.max_constraint, s.max_constraint);
+  bool violating = false;
+  for (std::size_t i = 0; i < s.values.size(); ++i) {
+    const double v = s.values[i];
+    const int row = static_cast<int>(i);
+    double* group = &record_.max_links;
+    switch (group_of_row(row)) {
+      case ConstraintGroup::kJointLimits: group = &record_.max_joint_limits; break;
+      case ConstraintGroup::kMalletXy: group = &record_.max_mallet_xy; break;
+      case ConstraintGroup::kMalletZ: group = &record_.max_mallet_z; break;
+      case ConstraintGroup::kLinks: group = &record_.max_links; break;
+    }
+    *group = std::max(*group, v);
+    if (record_.max_constraint_row < 0 || v > row_best_) {
+      row_best_ = v;
+      record_.max_constraint_row = row;
+    }
+    violating = violating || v > config_.violation_tolerance;
+  }
+  if (violating) ++record_.violation_steps;
+}
+
+void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
+  reset_ = r;
+  if (stage_ != Stage::kReset || r.request_id != state_.reset_request_id) return;
+  if (r.phase == ResetIn::Phase::kDone) {
+    stage_ = Stage::kWaitLearner;
+    stage_wall_ns_ = wall_ns;
+    if (paused_) {
+      paused_ = false;
+      pause_reason_.clear();
+    }
+  } else if (r.phase == ResetIn::Phase::kFault) {
+    pause("reset fault: " + r.fault_reason);
+  }
+}
+
+void Coordinator::on_learner(const LearnerIn& l, std::int64_t wall_ns) {
+  learner_ = l;
+  learner_wall_ns_ = wall_ns;
+}
+
+void Coordinator::on_truth(const TruthIn& t) {
+  if (stage_ != Stage::kRunning && stage_ != Stage::kStopped) return;
+  truth_seen_ = true;
+  truth_stamp_ns_ = std::max(truth_stamp_ns_, t.stamp_ns);
+  truth_goal_ = truth_goal_ || t.goal_opponent;
+}
+
+void Coordinator::try_record(std::int64_t wall_ns) {
+  const bool eval = record_.phase == Phase::kEvaluate;
+  const bool stored = eval || (learner_ && learner_->last_stored >= record_.episode_id);
+  const bool truth_done = !truth_seen_ || stop_stamp_ns_ < 0 ||
+                          truth_stamp_ns_ >= stop_stamp_ns_ + wall(config_.timeouts.truth_grace_s) ||
+                          wall_ns - stage_wall_ns_ > 2 * kSecond;
+  if (!stored) {
+    if (wall_ns - stage_wall_ns_ > wall(config_.timeouts.record_wall_s)) {
+      io_.log("episode " + std::to_string(record_.episode_id) + ": the learner did not store it; repeating");
+      ++aborted_;
+      ++state_.attempt;
+      enter_reset(wall_ns, true);
+    }
+    return;
+  }
+  if (!truth_done) return;
+  record_.success_truth = truth_seen_ ? (truth_goal_ ? 1 : 0) : -1;
+  if (learner_) {
+    record_.replay_transitions = learner_->transitions;
+    record_.critic_steps = learner_->critic_steps;
+    record_.actor_steps = learner_->actor_steps;
+    record_.alpha = learner_->alpha;
+    record_.target_entropy = learner_->target_entropy;
+    record_.critic_loss = learner_->critic_loss;
+    if (!eval || learner_->episode_id == record_.episode_id) record_.episode_return = learner_->last_return;
+  }
+  folder_.append_episode(record_);
+  ++episodes_done_;
+  if (!eval) last_stored_needed_ = std::max(last_stored_needed_, record_.episode_id);
+  if (record_.phase == Phase::kFinetune) {
+    finetune_recent_.push_back(record_);
+    if (finetune_recent_.size() > static_cast<std::size_t>(config_.training_window))
+      finetune_recent_.erase(finetune_recent_.begin());
+  }
+  io_.episode_recorded(record_);
+  state_.next_index = record_.index + 1;
+  state_.attempt = 1;
+  state_.stage = "none";
+  save();
+  if (eval) {
+    eval_block_.push_back(record_);
+    const bool last_of_block = state_.next_index >= static_cast<int>(plan_.size()) ||
+                               [&] {
+                                 for (const auto& s : plan_)
+                                   if (s.index == state_.next_index) return s.phase != Phase::kEvaluate || s.block != record_.block;
+                                 return true;
+                               }();
+    if (last_of_block) {
+      int finetune_done = 0;
+      for (const auto& s : plan_)
+        if (s.phase == Phase::kFinetune && s.index < state_.next_index) finetune_done = std::max(finetune_done, s.block);
+      const EvaluationRecord e = summarize_evaluation(record_.block, finetune_done, eval_block_, config_.violation_tolerance);
+      folder_.append_evaluation(e);
+      last_eval_success_ = e.success_rate;
+      evaluations_ = record_.block + 1;
+      eval_block_.clear();
+      io_.evaluation_recorded(e);
+    }
+  }
+  advance(wall_ns);
+}
+
+void Coordinator::tick(std::int64_t wall_ns) {
+  const auto& t = config_.timeouts;
+  switch (stage_) {
+    case Stage::kStartup: {
+      if (!learner_ || !safety_) return;
+      if (state_.stage != "none" && !locate()) {
+        advance(wall_ns);
+        return;
+      }
+      if (state_.stage == "running" && current().index >= 0) {
+        // Interrupted by a restart: abort it (whoever still runs it) and repeat the index.
+        io_.log("episode " + std::to_string(state_.episode_id) + " was running when the coordinator stopped");
+        stage_ = Stage::kRunning;
+        abort_episode("interrupted by a coordinator restart", wall_ns);
+        return;
+      }
+      if (state_.stage == "stopped" && current().index == state_.stopped.index) {
+        // Stopped before the restart: recorded once the learner confirms it.
+        record_ = state_.stopped;
+        stage_ = Stage::kStopped;
+        stage_wall_ns_ = wall_ns;
+        truth_seen_ = false;
+        stop_stamp_ns_ = -1;
+        return;
+      }
+      if (state_.stage == "reset" && current().index >= 0 && state_.reset_request_id != 0) {
+        // The request sent before the restart may still run (or be done): adopt it.
+        stage_ = Stage::kReset;
+        stage_wall_ns_ = reset_sent_wall_ns_ = wall_ns;
+        if (reset_) on_reset(*reset_, wall_ns);
+        return;
+      }
+      advance(wall_ns);
+      return;
+    }
+    case Stage::kValue: {
+      if (learner_ && learner_->value_batches_done >= config_.value_batches) {
+        io_.log("value-function pre-training done: " + std::to_string(learner_->value_batches_done) + " batches");
+        state_.value_pretrain_done = true;
+        save();
+        advance(wall_ns);
+        return;
+      }
+      if (wall_ns - value_sent_wall_ns_ >= kSecond) {
+        LearnerCommandOut c;
+        c.command_id = ++learner_command_id_;
+        c.value_batches_target = config_.value_batches;
+        c.steps_per_batch = config_.value_steps_per_batch;
+        io_.send_learner_command(c);
+        value_sent_wall_ns_ = wall_ns;
+      }
+      return;
+    }
+    case Stage::kReset: {
+      if (paused_) return;
+      const bool lost = reset_ && reset_->request_id != state_.reset_request_id && wall_ns - reset_sent_wall_ns_ > 3 * kSecond &&
+                        (reset_->phase == ResetIn::Phase::kIdle || reset_->phase == ResetIn::Phase::kDone);
+      if (lost || wall_ns - reset_sent_wall_ns_ > wall(t.reset_wall_s)) {
+        io_.log(lost ? "the reset sequencer does not hold our request (restarted?): sending it again"
+                     : "reset timed out: sending it again");
+        send_reset_request(wall_ns);
+      }
+      return;
+    }
+    case Stage::kWaitLearner: {
+      if (learner_caught_up()) {
+        if (paused_ && pause_reason_.rfind("learner", 0) == 0) {
+          paused_ = false;
+          pause_reason_.clear();
+        }
+        start_episode(wall_ns);
+      } else if (!paused_ && wall_ns - stage_wall_ns_ > wall(t.learner_wall_s)) {
+        pause("learner not ready after " + std::to_string(t.learner_wall_s) + " s");
+      }
+      return;
+    }
+    case Stage::kRunning: {
+      if (wall_ns - learner_wall_ns_ > wall(t.learner_stale_wall_s))
+        abort_episode("no learner status for " + std::to_string(t.learner_stale_wall_s) + " s", wall_ns);
+      else if (learner_ && learner_->state == LearnerIn::State::kFault)
+        abort_episode("learner fault: " + learner_->detail, wall_ns);
+      else if (wall_ns - last_world_wall_ns_ > wall(t.world_state_wall_s))
+        abort_episode("no world state for " + std::to_string(t.world_state_wall_s) + " s", wall_ns);
+      else if (wall_ns - stage_wall_ns_ > wall(t.episode_wall_s))
+        abort_episode("episode ran longer than " + std::to_string(t.episode_wall_s) + " s", wall_ns);
+      return;
+    }
+    case Stage::kStopped:
+      try_record(wall_ns);
+      return;
+    case Stage::kDone:
+      return;
+  }
+}
+
+}  // namespace airhockey::campaign

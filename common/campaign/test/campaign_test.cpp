@@ -1,0 +1,263 @@
+// The campaign file, plan, records and state on disk; the referee of the estimated puck.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "campaign/campaign.hpp"
+
+namespace airhockey::campaign {
+namespace {
+
+namespace fs = std::filesystem;
+using hitting_task::Termination;
+
+std::string temp_dir() {
+  std::string t = (fs::temp_directory_path() / "campaign_test_XXXXXX").string();
+  if (!mkdtemp(t.data())) throw std::runtime_error("mkdtemp");
+  return t;
+}
+
+CampaignConfig small() {
+  CampaignConfig c;
+  c.name = "small";
+  c.collect_episodes = 3;
+  c.value_batches = 2;
+  c.finetune_episodes = 5;
+  c.eval_every = 2;
+  c.eval_episodes = 4;
+  return c;
+}
+
+TEST(CampaignPlan, PhasesInThePapersOrderWithFixedEvaluationStarts) {
+  const CampaignConfig c = small();
+  const auto plan = make_plan(c);
+  // collect x3, value, eval 0 (4), ft1, ft2, eval 1 (4), ft3, ft4, eval 2 (4), ft5.
+  std::vector<std::string> phases;
+  for (const auto& s : plan) phases.push_back(to_string(s.phase));
+  ASSERT_EQ(plan.size(), 3u + 1u + 4u + 2u + 4u + 2u + 4u + 1u);
+  EXPECT_EQ(plan_episodes(plan), 3 + 4 * 3 + 5);
+  EXPECT_EQ(phases[3], "value_pretrain");
+  EXPECT_EQ(plan[3].index, -1);
+  for (int i = 4; i < 8; ++i) EXPECT_EQ(phases[static_cast<std::size_t>(i)], "evaluate");
+  EXPECT_EQ(plan[8].phase, Phase::kFinetune);
+  EXPECT_EQ(plan[8].block, 1);
+  EXPECT_EQ(plan[9].block, 2);
+  EXPECT_EQ(plan[10].phase, Phase::kEvaluate);
+  EXPECT_EQ(plan[10].block, 1);
+  EXPECT_EQ(plan.back().phase, Phase::kFinetune);
+  EXPECT_EQ(plan.back().block, 5);
+  int index = 0;
+  for (const auto& s : plan)
+    if (s.index >= 0) {
+      EXPECT_EQ(s.index, index++);
+    }
+  // Every evaluation block has the same starts; training starts come from (seed, index).
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(plan[static_cast<std::size_t>(4 + k)].puck_x, plan[static_cast<std::size_t>(10 + k)].puck_x);
+    EXPECT_EQ(plan[static_cast<std::size_t>(4 + k)].puck_y, plan[static_cast<std::size_t>(16 + k)].puck_y);
+  }
+  const auto expected = hitting_task::training_start(c.start, c.seed, static_cast<std::uint64_t>(plan[8].index));
+  EXPECT_EQ(plan[8].puck_x, expected[0]);
+  EXPECT_EQ(plan[8].puck_y, expected[1]);
+  for (const auto& s : plan) {
+    if (s.index < 0) continue;
+    EXPECT_GE(s.puck_x, c.start.x_min);
+    EXPECT_LE(s.puck_x, c.start.x_max);
+    EXPECT_LE(std::abs(s.puck_y), c.start.y_max);
+  }
+  CampaignConfig other = c;
+  other.seed = 7;
+  EXPECT_NE(make_plan(other)[0].puck_x, plan[0].puck_x);
+}
+
+TEST(CampaignFile, TheShippedFilesLoadAndErrorsNameTheFileAndKey) {
+  for (const char* f : {"short.yaml", "paper.yaml", "real_world_long.yaml"}) {
+    const CampaignConfig c = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/" + f);
+    EXPECT_FALSE(make_plan(c).empty()) << f;
+  }
+  const CampaignConfig paper = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/paper.yaml");
+  EXPECT_EQ(paper.collect_episodes, 100);
+  EXPECT_EQ(paper.value_batches, 100);
+  EXPECT_EQ(paper.finetune_episodes, 3000);
+  EXPECT_EQ(paper.eval_every, 500);
+  EXPECT_EQ(paper.eval_episodes, 100);
+  const std::string dir = temp_dir();
+  std::ofstream(dir + "/bad.yaml") << "name: x\nhorizon_steps: 1\n";
+  try {
+    load_campaign_config(dir + "/bad.yaml");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("horizon_steps"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir + "/name.yaml") << "name: 'a b'\n";
+  EXPECT_THROW(load_campaign_config(dir + "/name.yaml"), config::ConfigError);
+  std::ofstream(dir + "/unknown.yaml") << "name: x\nfinetune: 3\n";
+  EXPECT_THROW(load_campaign_config(dir + "/unknown.yaml"), config::ConfigError);
+}
+
+TEST(CampaignRecords, RowsRoundTripAndATornLastLineIsNotAnEpisode) {
+  const std::string dir = temp_dir();
+  RunFolder folder(dir);
+  EpisodeRecord r;
+  r.episode_id = 12;
+  r.index = 4;
+  r.phase = Phase::kEvaluate;
+  r.block = 1;
+  r.attempt = 2;
+  r.puck_start_x = -0.45;
+  r.puck_start_y = 0.125;
+  r.steps = 77;
+  r.termination = "success";
+  r.success = true;
+  r.success_truth = 1;
+  r.episode_return = 231.5;
+  r.max_constraint = -3.25e-4;
+  r.max_constraint_row = 18;
+  r.critic_steps = 123456789012ULL;
+  folder.append_episode(r);
+  r.index = 5;
+  r.episode_id = 13;
+  folder.append_episode(r);
+  {
+    std::ifstream in(folder.episodes_csv());
+    std::string header;
+    std::getline(in, header);
+    EXPECT_EQ(header, kEpisodesHeader);
+  }
+  auto rows = folder.read_episodes();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].episode_id, 12u);
+  EXPECT_EQ(rows[0].phase, Phase::kEvaluate);
+  EXPECT_EQ(rows[0].termination, "success");
+  EXPECT_EQ(rows[0].max_constraint, -3.25e-4);
+  EXPECT_EQ(rows[0].critic_steps, 123456789012ULL);
+  EXPECT_EQ(to_csv(rows[1]), to_csv(r));
+  // A crash in the middle of a row.
+  std::ofstream(folder.episodes_csv(), std::ios::app) << "14,6,finetune,1";
+  EXPECT_EQ(folder.read_episodes().size(), 2u);
+  r.index = 6;
+  r.episode_id = 15;
+  folder.append_episode(r);  // cuts the torn line first
+  rows = folder.read_episodes();
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[2].episode_id, 15u);
+  // A malformed complete row names the file and line.
+  std::ofstream(folder.episodes_csv(), std::ios::app) << "16,7,nonsense,1,1,0,0,1,horizon,0,-1,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
+  try {
+    folder.read_episodes();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("episodes.csv:5"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CampaignState, SavedAndLoadedAtomicallyMalformedNamesTheFile) {
+  const std::string dir = temp_dir();
+  RunFolder folder(dir);
+  CampaignState s;
+  s.campaign = "c1";
+  s.next_index = 17;
+  s.value_pretrain_done = true;
+  s.next_episode_id = 40;
+  s.next_request_id = 51;
+  s.stage = "stopped";
+  s.episode_id = 39;
+  s.attempt = 2;
+  s.reset_request_id = 50;
+  s.stopped.episode_id = 39;
+  s.stopped.index = 17;
+  s.stopped.termination = "horizon";
+  save_state(folder.state_file(), s);
+  EXPECT_FALSE(fs::exists(folder.state_file() + ".tmp"));
+  const CampaignState l = load_state(folder.state_file());
+  EXPECT_EQ(l.campaign, "c1");
+  EXPECT_EQ(l.next_index, 17);
+  EXPECT_TRUE(l.value_pretrain_done);
+  EXPECT_EQ(l.next_episode_id, 40u);
+  EXPECT_EQ(l.stage, "stopped");
+  EXPECT_EQ(l.stopped.index, 17);
+  EXPECT_EQ(l.stopped.termination, "horizon");
+  EXPECT_EQ(load_state(dir + "/none.yaml").next_index, 0);
+  std::ofstream(folder.state_file()) << "campaign: c1\nnext_index: [\n";
+  try {
+    load_state(folder.state_file());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("state.yaml"), std::string::npos);
+  }
+}
+
+TEST(CampaignRecords, EvaluationSummary) {
+  std::vector<EpisodeRecord> block(4);
+  for (int i = 0; i < 4; ++i) {
+    block[static_cast<std::size_t>(i)].success = i < 3;
+    block[static_cast<std::size_t>(i)].success_truth = i < 2 ? 1 : 0;
+    block[static_cast<std::size_t>(i)].episode_return = 10.0 * i;
+    block[static_cast<std::size_t>(i)].max_puck_speed = 1.0;
+    block[static_cast<std::size_t>(i)].max_constraint = i == 3 ? 2e-4 : -1e-3;
+  }
+  const EvaluationRecord e = summarize_evaluation(2, 500, block, 1e-4);
+  EXPECT_EQ(e.episodes, 4);
+  EXPECT_DOUBLE_EQ(e.success_rate, 0.75);
+  EXPECT_DOUBLE_EQ(e.success_rate_truth, 0.5);
+  EXPECT_DOUBLE_EQ(e.mean_return, 15.0);
+  EXPECT_DOUBLE_EQ(e.max_constraint, 2e-4);
+  EXPECT_EQ(e.violation_episodes, 1);
+  EXPECT_EQ(group_of_row(0), ConstraintGroup::kJointLimits);
+  EXPECT_EQ(group_of_row(13), ConstraintGroup::kJointLimits);
+  EXPECT_EQ(group_of_row(16), ConstraintGroup::kMalletXy);
+  EXPECT_EQ(group_of_row(17), ConstraintGroup::kMalletZ);
+  EXPECT_EQ(group_of_row(20), ConstraintGroup::kLinks);
+}
+
+// The referee of the estimated puck, rule by rule.
+hitting_task::RefereeInput at(double x, double y, double vx, double vy = 0) {
+  hitting_task::RefereeInput in;
+  in.puck_x = x;
+  in.puck_y = y;
+  in.puck_vx = vx;
+  in.puck_vy = vy;
+  in.mallet_x = -0.9;
+  in.mallet_y = 0.0;
+  return in;
+}
+
+TEST(EstimatedReferee, EveryRule) {
+  hitting_task::EstimatedReferee r;
+  EXPECT_EQ(r.update(at(-0.5, 0, 0)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.5, 0.0, 2.0)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.98, 0.1, 2.0)), Termination::kSuccess);
+  EXPECT_EQ(r.update(at(0.0, 0.0, -3.0)), Termination::kSuccess) << "absorbing";
+  r.reset();
+  EXPECT_EQ(r.update(at(0.98, 0.2, 2.0)), Termination::kNone) << "beside the mouth: the rim";
+  EXPECT_EQ(r.update(at(0.9, 0.2, -1.0)), Termination::kPuckReturned);
+  r.reset();
+  EXPECT_EQ(r.update(at(-0.98, -0.1, -1.0)), Termination::kOwnGoal);
+  r.reset();
+  EXPECT_EQ(r.update(at(0.0, 0.6, 0.0)), Termination::kOffTable);
+  // Lost in front of the far goal, heading in: a goal; elsewhere: off the table.
+  r.reset();
+  r.update(at(0.9, 0.05, 2.0));
+  auto lost = at(0, 0, 0);
+  lost.puck_lost = true;
+  EXPECT_EQ(r.update(lost), Termination::kSuccess);
+  r.reset();
+  r.update(at(0.2, 0.05, 2.0));
+  EXPECT_EQ(r.update(lost), Termination::kOffTable);
+  // Stopped: only after a hit, hit_confirm_steps later, on the robot's half, slow.
+  r.reset();
+  for (int i = 0; i < 30; ++i) EXPECT_EQ(r.update(at(-0.5, 0.0, 0.0)), Termination::kNone) << "never hit";
+  auto hit = at(-0.5, 0.0, 0.0);
+  hit.mallet_x = -0.55;
+  EXPECT_EQ(r.update(hit), Termination::kNone);
+  EXPECT_TRUE(r.hit());
+  for (int i = 0; i < r.config().hit_confirm_steps - 1; ++i) EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kNone) << i;
+  EXPECT_EQ(r.update(at(-0.5, 0.0, 0.3)), Termination::kNone) << "moving";
+  EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kPuckStopped);
+}
+
+}  // namespace
+}  // namespace airhockey::campaign

@@ -1,0 +1,501 @@
+// campaign::Coordinator against recorded outputs: the episode protocol, the referee's STOP, every
+// abort, pauses, value pre-training, evaluation rows, and restarts from the folder.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "campaign/coordinator.hpp"
+
+namespace airhockey::campaign {
+namespace {
+
+namespace fs = std::filesystem;
+using hitting_task::Termination;
+constexpr std::int64_t kMs = 1'000'000;
+
+std::string temp_dir() {
+  std::string t = (fs::temp_directory_path() / "coordinator_test_XXXXXX").string();
+  if (!mkdtemp(t.data())) throw std::runtime_error("mkdtemp");
+  return t;
+}
+
+struct FakeIo : CoordinatorIo {
+  std::vector<ControlOut> controls;
+  std::vector<ResetOut> resets;
+  std::vector<LearnerCommandOut> learner;
+  std::vector<EpisodeRecord> episodes;
+  std::vector<EvaluationRecord> evaluations;
+  std::vector<std::string> logs;
+  void send_control(const ControlOut& c) override { controls.push_back(c); }
+  void send_reset(const ResetOut& r) override { resets.push_back(r); }
+  void send_learner_command(const LearnerCommandOut& c) override { learner.push_back(c); }
+  void episode_recorded(const EpisodeRecord& r) override { episodes.push_back(r); }
+  void evaluation_recorded(const EvaluationRecord& e) override { evaluations.push_back(e); }
+  void log(const std::string& l) override { logs.push_back(l); }
+  const ControlOut* last(ControlCommand c) const {
+    for (auto it = controls.rbegin(); it != controls.rend(); ++it)
+      if (it->command == c) return &*it;
+    return nullptr;
+  }
+  int count(ControlCommand c) const {
+    int n = 0;
+    for (const auto& x : controls) n += x.command == c ? 1 : 0;
+    return n;
+  }
+};
+
+CampaignConfig tiny() {
+  CampaignConfig c;
+  c.name = "tiny";
+  c.collect_episodes = 2;
+  c.value_batches = 2;
+  c.finetune_episodes = 2;
+  c.eval_every = 2;
+  c.eval_episodes = 2;
+  c.horizon_steps = 20;
+  return c;
+}
+
+// The other services, as the coordinator sees them: a learner that stores and updates what the
+// coordinator ends, a reset sequencer that finishes every request, the safety service idle.
+struct World {
+  World(Coordinator& coordinator, FakeIo& fake) : c(coordinator), io(fake) {}
+  Coordinator& c;
+  FakeIo& io;
+  std::int64_t now = 1000 * kMs;
+  LearnerIn learner;
+  void ready() {
+    learner.state = LearnerIn::State::kReady;
+    c.on_learner(learner, now);
+    SafetyIn s;
+    s.homed = true;
+    c.on_safety(s, now);
+  }
+  void tick(std::int64_t ms = 10) {
+    now += ms * kMs;
+    c.on_learner(learner, now);  // its 1 Hz status, more often here
+    c.tick(now);
+  }
+  void finish_reset() {
+    ASSERT_FALSE(io.resets.empty());
+    ResetIn r;
+    r.phase = ResetIn::Phase::kDone;
+    r.request_id = io.resets.back().request_id;
+    c.on_reset(r, now);
+  }
+  // Plays world states 1..steps of the started episode with the learner acting; the puck crosses
+  // the goal line at step `goal_at` (0: never).
+  void play(int steps, int goal_at, bool act = true) {
+    const ControlOut* start = io.last(ControlCommand::kStart);
+    ASSERT_NE(start, nullptr);
+    const std::uint64_t id = start->episode_id;
+    for (int k = 1; k <= steps; ++k) {
+      WorldStateIn w;
+      w.episode_id = id;
+      w.step = static_cast<std::uint32_t>(k);
+      w.stamp_ns = (100 + k) * 20 * kMs;
+      w.referee.puck_x = goal_at > 0 && k >= goal_at ? 1.0 : -0.4;
+      w.referee.puck_vx = goal_at > 0 && k >= goal_at ? 2.0 : 0.0;
+      w.referee.mallet_x = -0.9;
+      c.on_world_state(w, now);
+      if (act) c.on_action(id, w.step);
+      tick(1);
+    }
+  }
+  // The learner stores (and updates) the episode that just ended.
+  void learner_takes(std::uint64_t id, bool eval) {
+    if (!eval) {
+      learner.last_stored = id;
+      learner.last_updated = id;
+      learner.transitions += 19;
+    }
+    learner.episode_id = id;
+    learner.last_return = 42.0;
+  }
+  // One whole episode: reset, learner, start, play, stop, record.
+  std::uint64_t episode(int goal_at) {
+    tick();
+    finish_reset();
+    tick();
+    const ControlOut* start = io.last(ControlCommand::kStart);
+    EXPECT_NE(start, nullptr);
+    const std::uint64_t id = start->episode_id;
+    const bool eval = start->phase == Phase::kEvaluate;
+    play(30, goal_at);
+    learner_takes(id, eval);
+    tick();
+    tick();
+    return id;
+  }
+};
+
+TEST(Coordinator, ASmallCampaignEveryPhaseInOrderEveryEpisodeOnce) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.tick();
+  EXPECT_TRUE(io.resets.empty()) << "nothing before the learner and the safety service are seen";
+  w.ready();
+  w.tick();
+  // Collection: HOME + reset request, then START once the reset is done and the learner ready.
+  ASSERT_EQ(io.resets.size(), 1u);
+  EXPECT_EQ(io.count(ControlCommand::kHome), 1);
+  EXPECT_EQ(io.resets[0].episode_id, 1u);
+  EXPECT_NEAR(io.resets[0].puck_x, c.plan()[0].puck_x, 0);
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), 0) << "not before the reset is done";
+  w.finish_reset();
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), 1);
+  EXPECT_EQ(io.last(ControlCommand::kStart)->phase, Phase::kCollect);
+  EXPECT_EQ(io.last(ControlCommand::kStart)->horizon_steps, 20);
+  w.play(30, 0);
+  // The horizon: STOP at step 20, later world states ignored.
+  ASSERT_EQ(io.count(ControlCommand::kStop), 1);
+  EXPECT_EQ(io.last(ControlCommand::kStop)->final_step, 20u);
+  EXPECT_EQ(io.last(ControlCommand::kStop)->termination, Termination::kHorizon);
+  w.tick();
+  EXPECT_TRUE(io.episodes.empty()) << "recorded only once the learner has stored it";
+  w.learner_takes(1, false);
+  w.tick();
+  ASSERT_EQ(io.episodes.size(), 1u);
+  EXPECT_EQ(io.episodes[0].termination, "horizon");
+  EXPECT_EQ(io.episodes[0].steps, 20);
+  EXPECT_EQ(io.episodes[0].episode_return, 42.0);
+  // Second collection episode: a goal at step 8.
+  w.episode(8);
+  ASSERT_EQ(io.episodes.size(), 2u);
+  EXPECT_TRUE(io.episodes[1].success);
+  EXPECT_EQ(io.episodes[1].steps, 8);
+  EXPECT_EQ(io.last(ControlCommand::kStop)->termination, Termination::kSuccess);
+  // Value pre-training: the command repeats each second until the learner reports the target.
+  w.tick(1000);
+  w.tick(1000);
+  ASSERT_GE(io.learner.size(), 2u);
+  EXPECT_EQ(io.learner.back().value_batches_target, 2);
+  EXPECT_EQ(io.learner.back().steps_per_batch, 150);
+  EXPECT_EQ(c.progress().phase, ProgressPhase::kValuePretrain);
+  const std::size_t resets = io.resets.size();
+  w.learner.value_batches_done = 2;
+  w.tick();
+  w.tick();
+  EXPECT_EQ(io.resets.size(), resets + 1) << "evaluation 0 begins";
+  // Evaluation 0 (2 episodes), fine-tuning (2), evaluation 1 (2).
+  w.episode(5);
+  w.episode(0);
+  ASSERT_EQ(io.evaluations.size(), 1u);
+  EXPECT_EQ(io.evaluations[0].evaluation, 0);
+  EXPECT_DOUBLE_EQ(io.evaluations[0].success_rate, 0.5);
+  EXPECT_EQ(io.evaluations[0].finetune_episodes, 0);
+  w.episode(6);
+  EXPECT_EQ(io.controls[io.controls.size() - 2].phase, Phase::kFinetune);
+  w.episode(0);
+  w.episode(7);
+  w.episode(7);
+  ASSERT_EQ(io.evaluations.size(), 2u);
+  EXPECT_DOUBLE_EQ(io.evaluations[1].success_rate, 1.0);
+  EXPECT_EQ(io.evaluations[1].finetune_episodes, 2);
+  EXPECT_TRUE(c.done());
+  EXPECT_EQ(c.progress().phase, ProgressPhase::kDone);
+  EXPECT_DOUBLE_EQ(c.progress().recent_success, 0.5);
+  // episodes.csv: every plan index exactly once, in order, with unique episode ids.
+  const auto rows = RunFolder(dir).read_episodes();
+  ASSERT_EQ(rows.size(), 8u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].index, static_cast<int>(i));
+    EXPECT_EQ(rows[i].attempt, 1);
+    if (i > 0) {
+      EXPECT_GT(rows[i].episode_id, rows[i - 1].episode_id);
+    }
+  }
+  std::ifstream ev(dir + "/evaluations.csv");
+  std::string line;
+  int n = 0;
+  while (std::getline(ev, line)) ++n;
+  EXPECT_EQ(n, 3) << "header + 2 evaluations";
+}
+
+TEST(Coordinator, EveryAbortRepeatsTheIndexWithANewEpisode) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  CampaignConfig cfg = tiny();
+  cfg.max_attempts = 10;
+  Coordinator c(cfg, RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  w.finish_reset();
+  w.tick();
+  // 1. The learner stops acting: world states without actions.
+  w.play(10, 0, false);
+  ASSERT_EQ(io.count(ControlCommand::kAbort), 1);
+  EXPECT_EQ(io.last(ControlCommand::kAbort)->episode_id, 1u);
+  EXPECT_EQ(io.resets.back().episode_id, 2u) << "a new episode id, the same plan index";
+  EXPECT_EQ(io.resets.back().puck_x, c.plan()[0].puck_x);
+  EXPECT_EQ(c.state().attempt, 2);
+  // 2. World states stop.
+  w.finish_reset();
+  w.tick();
+  w.play(3, 0);
+  w.tick(3100);
+  EXPECT_EQ(io.count(ControlCommand::kAbort), 2);
+  // 3. The safety service faults.
+  w.finish_reset();
+  w.tick();
+  SafetyIn fault;
+  fault.mode = SafetyIn::Mode::kFault;
+  fault.fault_reason = "constraint violation";
+  c.on_safety(fault, w.now);
+  EXPECT_EQ(io.count(ControlCommand::kAbort), 3);
+  c.on_safety(SafetyIn{}, w.now);
+  // 4. The learner's status goes stale (the learner process died).
+  w.finish_reset();
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), 4);
+  w.now += 3500 * kMs;
+  c.tick(w.now);
+  EXPECT_EQ(io.count(ControlCommand::kAbort), 4);
+  EXPECT_NE(io.logs.back().find("learner status"), std::string::npos) << io.logs.back();
+  // Then it completes, as attempt 5, and the row says so.
+  w.episode(0);
+  const auto rows = RunFolder(dir).read_episodes();
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].index, 0);
+  EXPECT_EQ(rows[0].attempt, 5);
+  EXPECT_EQ(rows[0].episode_id, 5u);
+  EXPECT_EQ(c.progress().aborted, 4u);
+}
+
+TEST(Coordinator, TooManyAbortsPauseTheCampaignWithItsReason) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  CampaignConfig cfg = tiny();
+  cfg.max_attempts = 2;
+  Coordinator c(cfg, RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  for (int i = 0; i < 2; ++i) {
+    w.tick();
+    w.finish_reset();
+    w.tick();
+    w.play(10, 0, false);
+  }
+  EXPECT_TRUE(c.paused());
+  EXPECT_EQ(c.progress().phase, ProgressPhase::kPaused);
+  EXPECT_NE(c.progress().detail.find("aborted 2 times"), std::string::npos) << c.progress().detail;
+}
+
+TEST(Coordinator, AResetFaultPausesUntilTheOperatorClearsIt) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  ResetIn r;
+  r.phase = ResetIn::Phase::kFault;
+  r.request_id = io.resets.back().request_id;
+  r.fault_reason = "pick_failed: 3 picks failed (puck_not_found)";
+  c.on_reset(r, w.now);
+  w.tick();
+  EXPECT_TRUE(c.paused());
+  EXPECT_NE(c.progress().detail.find("pick_failed"), std::string::npos);
+  const std::size_t resets = io.resets.size();
+  w.tick(200000);
+  EXPECT_EQ(io.resets.size(), resets) << "a paused campaign sends nothing";
+  EXPECT_EQ(io.count(ControlCommand::kStart), 0);
+  c.on_operator_clear(w.now);
+  EXPECT_FALSE(c.paused());
+  // The sequencer restarts the same request after the clear and finishes it.
+  w.finish_reset();
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), 1);
+}
+
+TEST(Coordinator, ALostResetRequestIsSentAgain) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  ASSERT_EQ(io.resets.size(), 1u);
+  // The sequencer restarted: its latched status is IDLE with no request of ours.
+  ResetIn idle;
+  idle.phase = ResetIn::Phase::kIdle;
+  idle.request_id = 0;
+  c.on_reset(idle, w.now);
+  w.tick(1000);
+  EXPECT_EQ(io.resets.size(), 1u) << "not at once";
+  w.tick(2500);
+  ASSERT_EQ(io.resets.size(), 2u);
+  EXPECT_GT(io.resets[1].request_id, io.resets[0].request_id);
+  EXPECT_EQ(io.resets[1].episode_id, io.resets[0].episode_id);
+}
+
+TEST(Coordinator, ARestartAbortsTheRunningEpisodeAndRecordsAStoppedOneOnce) {
+  const std::string dir = temp_dir();
+  std::uint64_t running_id = 0;
+  {
+    FakeIo io;
+    Coordinator c(tiny(), RunFolder(dir), io);
+    World w(c, io);
+    w.ready();
+    w.episode(0);
+    w.tick();
+    w.finish_reset();
+    w.tick();
+    w.play(5, 0);
+    running_id = io.last(ControlCommand::kStart)->episode_id;
+    // The coordinator is killed here, mid-episode.
+  }
+  {
+    FakeIo io;
+    Coordinator c(tiny(), RunFolder(dir), io);
+    World w(c, io);
+    w.learner.last_stored = w.learner.last_updated = 1;
+    w.ready();
+    w.tick();
+    ASSERT_EQ(io.count(ControlCommand::kAbort), 1);
+    EXPECT_EQ(io.last(ControlCommand::kAbort)->episode_id, running_id);
+    EXPECT_EQ(io.resets.back().puck_x, c.plan()[1].puck_x) << "the same index again";
+    EXPECT_GT(io.resets.back().episode_id, running_id);
+    // Stopped, and killed before the learner confirmed.
+    w.finish_reset();
+    w.tick();
+    w.play(25, 0);
+    EXPECT_EQ(io.count(ControlCommand::kStop), 1);
+    running_id = io.last(ControlCommand::kStop)->episode_id;
+  }
+  {
+    FakeIo io;
+    Coordinator c(tiny(), RunFolder(dir), io);
+    World w(c, io);
+    w.learner.last_stored = w.learner.last_updated = 1;
+    w.ready();
+    w.tick();
+    EXPECT_TRUE(io.episodes.empty());
+    EXPECT_EQ(io.count(ControlCommand::kAbort), 0) << "a stopped episode is not aborted";
+    w.learner_takes(running_id, false);
+    w.tick();
+    ASSERT_EQ(io.episodes.size(), 1u);
+    EXPECT_EQ(io.episodes[0].episode_id, running_id);
+    EXPECT_EQ(io.episodes[0].index, 1);
+    EXPECT_EQ(io.episodes[0].steps, 20);
+  }
+  // A crash after the row but before the state: the row is not written again.
+  CampaignState s = load_state(RunFolder(dir).state_file());
+  s.stage = "stopped";
+  s.next_index = 1;
+  s.stopped.index = 1;
+  save_state(RunFolder(dir).state_file(), s);
+  {
+    FakeIo io;
+    Coordinator c(tiny(), RunFolder(dir), io);
+    World w(c, io);
+    w.learner.last_stored = w.learner.last_updated = running_id;
+    w.ready();
+    w.tick();
+    w.tick();
+    EXPECT_TRUE(io.episodes.empty());
+    EXPECT_EQ(c.state().next_index, 2);
+  }
+  const auto rows = RunFolder(dir).read_episodes();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].index, 0);
+  EXPECT_EQ(rows[1].index, 1);
+  // A folder of another campaign is refused.
+  FakeIo io;
+  CampaignConfig other = tiny();
+  other.name = "other";
+  EXPECT_THROW(Coordinator(other, RunFolder(dir), io), std::runtime_error);
+}
+
+TEST(Coordinator, WaitsForTheLearnersUpdateBeforeTheNextStart) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.episode(0);
+  // The learner has stored episode 2's predecessor but is still updating: no START.
+  w.learner.state = LearnerIn::State::kUpdating;
+  w.tick();
+  w.finish_reset();
+  w.tick();
+  const int starts = io.count(ControlCommand::kStart);
+  w.tick(500);
+  EXPECT_EQ(io.count(ControlCommand::kStart), starts);
+  w.learner.state = LearnerIn::State::kReady;
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), starts + 1);
+}
+
+TEST(Coordinator, ConstraintFiguresFromTheSafetyStatus) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  w.finish_reset();
+  w.tick();
+  const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
+  SafetyIn s;
+  s.mode = SafetyIn::Mode::kEpisode;
+  s.episode_id = id;
+  s.values.assign(21, -0.1);
+  s.values[18] = 3e-4;  // mallet_z_max
+  s.values[3] = -0.02;  // joint_upper[3]
+  s.values[20] = -0.05;
+  s.max_constraint = 4e-4;
+  c.on_safety(s, w.now);
+  s.values[18] = -1e-3;
+  s.values[15] = 5e-5;
+  c.on_safety(s, w.now);
+  SafetyIn other = s;
+  other.episode_id = id + 100;
+  other.values.assign(21, 1.0);
+  c.on_safety(other, w.now);  // another episode's status counts for nothing
+  w.play(25, 0);
+  w.learner_takes(id, false);
+  w.tick();
+  ASSERT_EQ(io.episodes.size(), 1u);
+  const EpisodeRecord& r = io.episodes[0];
+  EXPECT_DOUBLE_EQ(r.max_constraint, 4e-4);
+  EXPECT_EQ(r.max_constraint_row, 18);
+  EXPECT_EQ(r.violation_steps, 1);
+  EXPECT_DOUBLE_EQ(r.max_mallet_z, 3e-4);
+  EXPECT_DOUBLE_EQ(r.max_mallet_xy, 5e-5);
+  EXPECT_DOUBLE_EQ(r.max_joint_limits, -0.02);
+  EXPECT_DOUBLE_EQ(r.max_links, -0.05);
+}
+
+TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  w.finish_reset();
+  w.tick();
+  const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
+  c.on_truth({2000 * kMs, false});
+  w.play(25, 0);  // the referee says horizon
+  c.on_truth({(121 + 10) * 20 * kMs, true});  // the simulator saw it go in, inside the grace
+  w.learner_takes(id, false);
+  w.tick();
+  EXPECT_TRUE(io.episodes.empty()) << "waits for truth_grace_s of plant time";
+  c.on_truth({(121 + 40) * 20 * kMs, true});
+  w.tick();
+  ASSERT_EQ(io.episodes.size(), 1u);
+  EXPECT_FALSE(io.episodes[0].success);
+  EXPECT_EQ(io.episodes[0].success_truth, 1);
+}
+
+}  // namespace
+}  // namespace airhockey::campaign

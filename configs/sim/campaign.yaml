@@ -1,0 +1,31 @@
+# airhockey-simulator for a campaign (configs/launch/campaign.yaml): lock-step, camera on.
+# `airhockey campaign run` replaces profile by the campaign file's. Otherwise as configs/sim/service.yaml.
+profile: nominal          # nominal | real_world: <config_dir>/<profile>.yaml
+config_dir: .             # folder of the profile, driver.yaml, camera.yaml, pa10.yaml (relative to this file)
+# constraints_file: the constraints file whose striker block places the model's universal joint
+#   (relative to this file); left out: the source tree's configs/atacom/airhockey_constraints.yaml,
+#   the file the safety service reads.
+clock:
+  mode: lock_step         # real_time | scaled | lock_step (a campaign: as fast as the services answer, reproducible)
+  time_scale: 1.0         # scaled: simulated seconds per wall second (2.0 twice as fast, 0.5 half)
+  lock_step_timeout_s: 0.2         # lock_step: no command for this long (wall) ...
+  lock_step_on_timeout: advance    # ... advance one control period anyway | hold
+  lock_step_republish_s: 0.25      # lock_step: repeat the newest state while waiting (late joiners)
+  max_lag_s: 0.05         # real_time/scaled: further behind than this -> new time base, no burst
+  realtime_priority: 10   # real_time: SCHED_FIFO priority of the physics thread; 0: normal scheduling.
+                          # Without CAP_SYS_NICE a warning is logged and it runs normally.
+camera:
+  enabled: true
+  camera_id: sim_camera
+  queue_depth: 2          # frames waiting for the publisher thread (real time drops the oldest)
+pa10:
+  state_period_s: 0.05    # PA10 state every 50 ms (simulated) and on every change
+  home_position: [0.0, 0.9, 0.45]   # emulated gripper home beside the table, table frame [m]
+  transit_height: 0.15
+  grip_height: 0.01
+operator:                 # the lab's operator: puts back a puck the PA10 cannot reach when the
+  enabled: true           # reset sequencer's status says it waits for the operator
+  delay_s: 3.0            # that long after it asked (simulated time) [s]
+  place: [-0.5, 0.0]      # where the operator puts it, at rest, table frame [m]
+initial_puck: [-0.5, 0.0] # puck at rest here at start, table frame [m]
+report_period_s: 10.0     # timing statistics in the log this often
