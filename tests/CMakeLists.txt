@@ -85,3 +85,13 @@ if(TARGET airhockey-reset AND TARGET airhockey-simulator AND TARGET airhockey-vi
   add_dependencies(reset_integration_test airhockey-reset airhockey-simulator airhockey-vision airhockey-estimator
     airhockey-safety)
 endif()
+
+# The fine-tuning campaign over DDS (issue 13): every service a process under `airhockey campaign
+# run`; a small campaign completes with every episode once, and faults (SIGKILL of the learner,
+# coordinator, reset sequencer, estimator) lose nothing.
+if(TARGET airhockey-campaign AND TARGET airhockey-learner AND TARGET airhockey-coordinator)
+  airhockey_add_test(campaign_integration_test SOURCES integration/campaign_test.cpp
+    LIBS airhockey_test_support airhockey::dds airhockey::campaign airhockey::sac LABELS "integration;slow" TIMEOUT 1500)
+  add_dependencies(campaign_integration_test airhockey-campaign airhockey-learner airhockey-coordinator airhockey-reset
+    airhockey-simulator airhockey-vision airhockey-estimator airhockey-safety)
+endif()

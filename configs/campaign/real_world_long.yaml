@@ -14,6 +14,8 @@ eval_episodes: 100
 eval_before_finetune: true
 eval_seed: 1000
 start: {x_min: -0.7, x_max: -0.2, y_max: 0.39105}
-reset_tolerance_m: 0.03
+reset_tolerance_m: 0.06     # the real-world air flow drifts a placed puck (docs/campaign.md)
 violation_tolerance: 1.0e-4
 max_attempts: 5
+operator_clear_after_s: 5.0  # against the simulator: the coordinator clears a reset fault as the lab's operator would
+operator_max_clears: 3       # ... at most 3 times in a row (then it waits for a person)

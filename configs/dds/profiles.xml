@@ -45,6 +45,27 @@
       </rtps>
     </participant>
 
+    <!-- UDP only (loopback and LAN), for the services that exchange no large samples (all but the
+         simulator and the vision: camera frames). A service SIGKILLed and restarted at once takes
+         its predecessor's participant id, and with it the shared-memory port files the dead process
+         left behind; Fast DDS 2.9 was seen to reopen such a port in a state where nothing it
+         received reached the new participant (a restarted reset sequencer stayed undiscovered for
+         10 minutes). Without the shared-memory transport a restart is a fresh UDP socket. -->
+    <participant profile_name="airhockey.participant.udp">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- sensor_stream: the newest sample matters, a lost one is replaced by the next. -->
     <data_writer profile_name="sensor_stream.writer">
       <topic>

@@ -20,30 +20,35 @@ services:
     restart_delay_s: 1.0
   - name: estimator
     executable: airhockey-estimator
+    args: [--dds-participant, airhockey.participant.udp]   # small samples only: UDP (configs/dds/profiles.xml)
     config: configs/estimator/estimator.yaml
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
   - name: safety
     executable: airhockey-safety
+    args: [--dds-participant, airhockey.participant.udp]   # small samples only: UDP (configs/dds/profiles.xml)
     config: configs/safety/safety.yaml
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
   - name: reset
     executable: airhockey-reset
+    args: [--dds-participant, airhockey.participant.udp]   # small samples only: UDP (configs/dds/profiles.xml)
     config: configs/reset/reset.yaml
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
   - name: learner
     executable: airhockey-learner
+    args: [--dds-participant, airhockey.participant.udp]   # small samples only: UDP (configs/dds/profiles.xml)
     config: configs/learner/learner.yaml
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0
   - name: coordinator
     executable: airhockey-coordinator
+    args: [--dds-participant, airhockey.participant.udp]   # small samples only: UDP (configs/dds/profiles.xml)
     config: configs/campaign/coordinator.yaml
     restart: on-failure
     max_restarts: 5

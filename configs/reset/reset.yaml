@@ -13,6 +13,8 @@ sequencer:
   max_attempts: 3              # pick-and-place commands per request (failed picks, slides)
   rest_speed_m_s: 0.02         # at rest: estimated speed below this ...
   rest_hold_s: 0.25            # ... for this long
+  verify_speed_m_s: 0.06       # the placed puck: in place within the tolerance and slower than this
+                               # (the real-world profile's air flow never lets a puck rest on its +y half)
   puck_stale_s: 0.25           # an older puck estimate is not a sighting
   state_stale_s: 0.5           # older safety / PA10 states are not trusted (interlock: not homed)
   reach_half_length: 0.9       # the PA10 reaches |x| <= 0.9, |y| <= 0.45 (its place region)

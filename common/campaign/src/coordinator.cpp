@@ -87,6 +87,7 @@ Progress Coordinator::progress() const {
   p.evaluations = evaluations_;
   p.last_eval_success = last_eval_success_;
   p.aborted = aborted_;
+  p.operator_clears = operator_clears_;
   int s = 0;
   for (const auto& r : finetune_recent_) s += r.success ? 1 : 0;
   p.recent_success = finetune_recent_.empty() ? 0.0 : static_cast<double>(s) / static_cast<double>(finetune_recent_.size());
@@ -118,6 +119,8 @@ Progress Coordinator::progress() const {
 void Coordinator::pause(const std::string& why) {
   if (!paused_) io_.log("campaign paused: " + why);
   paused_ = true;
+  paused_by_reset_ = false;
+  pause_wall_ns_ = last_tick_wall_ns_;
   pause_reason_ = why;
 }
 
@@ -165,6 +168,7 @@ void Coordinator::advance(std::int64_t wall_ns) {
 
 void Coordinator::enter_reset(std::int64_t wall_ns, bool new_episode) {
   stage_ = Stage::kReset;
+  have_reset_puck_ = false;
   stage_wall_ns_ = wall_ns;
   if (new_episode) {
     state_.episode_id = state_.next_episode_id++;
@@ -205,8 +209,9 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   record_.phase = s.phase;
   record_.block = s.block;
   record_.attempt = state_.attempt;
-  record_.puck_start_x = s.puck_x;
-  record_.puck_start_y = s.puck_y;
+  record_.puck_start_x = have_reset_puck_ ? reset_puck_x_ : s.puck_x;
+  record_.puck_start_y = have_reset_puck_ ? reset_puck_y_ : s.puck_y;
+  have_reset_puck_ = false;
   last_world_step_ = last_action_step_ = 0;
   row_best_ = -1e9;
   last_world_wall_ns_ = wall_ns;
@@ -321,6 +326,10 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
   reset_ = r;
   if (stage_ != Stage::kReset || r.request_id != state_.reset_request_id) return;
   if (r.phase == ResetIn::Phase::kDone) {
+    operator_clears_in_a_row_ = 0;
+    have_reset_puck_ = r.have_puck;
+    reset_puck_x_ = r.puck_x;
+    reset_puck_y_ = r.puck_y;
     stage_ = Stage::kWaitLearner;
     stage_wall_ns_ = wall_ns;
     if (paused_) {
@@ -328,7 +337,11 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
       pause_reason_.clear();
     }
   } else if (r.phase == ResetIn::Phase::kFault) {
-    pause("reset fault: " + r.fault_reason);
+    if (!paused_) {
+      pause("reset fault: " + r.fault_reason);
+      paused_by_reset_ = true;
+      pause_wall_ns_ = wall_ns;
+    }
   }
 }
 
@@ -407,6 +420,7 @@ void Coordinator::try_record(std::int64_t wall_ns) {
 }
 
 void Coordinator::tick(std::int64_t wall_ns) {
+  last_tick_wall_ns_ = wall_ns;
   const auto& t = config_.timeouts;
   switch (stage_) {
     case Stage::kStartup: {
@@ -460,6 +474,22 @@ void Coordinator::tick(std::int64_t wall_ns) {
       return;
     }
     case Stage::kReset: {
+      if (paused_ && paused_by_reset_ && config_.operator_clear_after_s > 0 &&
+          operator_clears_in_a_row_ < config_.operator_max_clears &&
+          wall_ns - pause_wall_ns_ >= wall(config_.operator_clear_after_s)) {
+        // The simulated lab's operator: clears the reset fault; the sequencer restarts the request.
+        ++operator_clears_in_a_row_;
+        ++operator_clears_;
+        io_.log("operator (simulated) clears the reset fault: " + pause_reason_);
+        ControlOut c;
+        c.command = ControlCommand::kClearFault;
+        c.episode_id = state_.episode_id;
+        io_.send_control(c);
+        paused_ = false;
+        paused_by_reset_ = false;
+        pause_reason_.clear();
+        reset_sent_wall_ns_ = wall_ns;
+      }
       if (paused_) return;
       const bool lost = reset_ && reset_->request_id != state_.reset_request_id && wall_ns - reset_sent_wall_ns_ > 3 * kSecond &&
                         (reset_->phase == ResetIn::Phase::kIdle || reset_->phase == ResetIn::Phase::kDone);

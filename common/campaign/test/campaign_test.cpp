@@ -247,6 +247,14 @@ TEST(EstimatedReferee, EveryRule) {
   r.reset();
   r.update(at(0.2, 0.05, 2.0));
   EXPECT_EQ(r.update(lost), Termination::kOffTable);
+  // The estimator's prediction bouncing a puck that went into the goal mouth (stale: no fresh
+  // detection) is not a return; the track then lost heading in is a goal.
+  r.reset();
+  EXPECT_EQ(r.update(at(0.9, 0.05, 2.0)), Termination::kNone);
+  auto bounced = at(0.92, 0.05, -1.5);
+  bounced.puck_stale = true;
+  EXPECT_EQ(r.update(bounced), Termination::kNone);
+  EXPECT_EQ(r.update(lost), Termination::kSuccess);
   // Stopped: only after a hit, hit_confirm_steps later, on the robot's half, slow.
   r.reset();
   for (int i = 0; i < 30; ++i) EXPECT_EQ(r.update(at(-0.5, 0.0, 0.0)), Termination::kNone) << "never hit";

@@ -315,6 +315,38 @@ TEST(Coordinator, AResetFaultPausesUntilTheOperatorClearsIt) {
   EXPECT_EQ(io.count(ControlCommand::kStart), 1);
 }
 
+TEST(Coordinator, AgainstTheSimulatorTheCoordinatorClearsAResetFaultAsTheOperator) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  CampaignConfig cfg = tiny();
+  cfg.operator_clear_after_s = 5.0;
+  cfg.operator_max_clears = 2;
+  Coordinator c(cfg, RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  ResetIn r;
+  r.phase = ResetIn::Phase::kFault;
+  r.request_id = io.resets.back().request_id;
+  r.fault_reason = "verify_timeout";
+  for (int k = 1; k <= 3; ++k) {
+    c.on_reset(r, w.now);
+    w.tick();
+    EXPECT_TRUE(c.paused());
+    w.tick(4000);
+    EXPECT_EQ(io.count(ControlCommand::kClearFault), std::min(k - 1, 2)) << "not before 5 s";
+    w.tick(1100);
+    EXPECT_EQ(io.count(ControlCommand::kClearFault), std::min(k, 2));
+    EXPECT_EQ(c.paused(), k > 2) << "at most operator_max_clears in a row, then a person decides";
+  }
+  EXPECT_EQ(c.progress().operator_clears, 2u);
+  // A done reset starts the count again.
+  c.on_operator_clear(w.now);
+  w.finish_reset();
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), 1);
+}
+
 TEST(Coordinator, ALostResetRequestIsSentAgain) {
   const std::string dir = temp_dir();
   FakeIo io;

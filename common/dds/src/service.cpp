@@ -49,11 +49,12 @@ int run_service_impl(const std::string& default_name, int argc, char** argv, boo
     ParticipantOptions participant_options;
     participant_options.domain_id = domain_id;
     participant_options.profiles_file = runtime::resolve_dds_profiles(options);
+    participant_options.participant_profile = options.dds_participant_profile;
     participant_options.service_name = name;
     Participant participant(participant_options);
     HeartbeatPublisher heartbeat(participant, runtime::host_name());
-    spdlog::info("{} started on domain {} (pid {}, profiles {})", name, domain_id, getpid(),
-                 participant_options.profiles_file);
+    spdlog::info("{} started on domain {} (pid {}, profiles {}, participant {})", name, domain_id, getpid(),
+                 participant_options.profiles_file, participant_options.participant_profile);
     ServiceContext ctx{shutdown, options, participant, heartbeat, name, domain_id};
     const int code = body(ctx);
     spdlog::info("{} stopped (exit code {})", name, code);

@@ -25,6 +25,7 @@ void read_config(config::Node& n, ResetConfig& c) {
   c.max_attempts = static_cast<int>(attempts);
   n.optional("rest_speed_m_s", c.rest_speed_m_s, Range{1e-4, 1.0});
   n.optional("rest_hold_s", c.rest_hold_s, Range{0.0, 60.0});
+  n.optional("verify_speed_m_s", c.verify_speed_m_s, Range{0.0, 1.0});
   n.optional("puck_stale_s", c.puck_stale_s, Range{0.001, 60.0});
   n.optional("state_stale_s", c.state_stale_s, Range{0.001, 60.0});
   n.optional("reach_half_length", c.reach_half_length, Range{0.0, 1.0});
@@ -195,9 +196,9 @@ Pa10Order ResetSequencer::next_command(Pa10CommandKind kind) {
   return o;
 }
 
-bool ResetSequencer::at_rest(const Observations& obs) {
+bool ResetSequencer::at_rest(const Observations& obs, double speed_m_s) {
   const auto& p = obs.puck;
-  if (!puck_fresh(obs) || std::hypot(p.vx, p.vy) >= config_.rest_speed_m_s || p.stamp_ns < phase_start_ns_) {
+  if (!puck_fresh(obs) || std::hypot(p.vx, p.vy) >= speed_m_s || p.stamp_ns < phase_start_ns_) {
     rest_since_ns_ = -1;
     return false;
   }
@@ -326,6 +327,30 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
     }
 
     case Phase::waiting_puck_rest: {
+      // The PA10 still holds the puck (a sequence interrupted: this service restarted, or the
+      // PA10 sent back holding it): place it, straight from the gripper.
+      if (obs.pa10.valid && obs.pa10.holding_puck) {
+        if (!homed_ok(obs) || !pa10_ready(obs)) {
+          if (!homed_ok(obs)) ++status_.counters.interlock_waits;
+          enter(Phase::homing_robot);
+          out.status_changed = true;
+        } else if (status_.attempts >= static_cast<std::uint32_t>(config_.max_attempts)) {
+          fault(FaultKind::pick_failed, "no attempts left", out);
+        } else {
+          Pa10Order o = next_command(Pa10CommandKind::pick_and_place);
+          o.pick_x = o.place_x = active_.x;
+          o.pick_y = o.place_y = active_.y;
+          out.command = o;
+          command_id_ = o.command_id;
+          command_ns_ = now_;
+          acked_ = false;
+          saw_holding_ = false;
+          ++status_.attempts;
+          enter(Phase::picking);
+          out.status_changed = true;
+        }
+        break;
+      }
       const bool seen = puck_fresh(obs);
       const bool reach = seen && reachable(obs.puck.x, obs.puck.y);
       if (!reach) {
@@ -357,7 +382,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         }
         break;
       }
-      if (reach && at_rest(obs)) {
+      if (reach && at_rest(obs, config_.rest_speed_m_s)) {
         const double d = std::hypot(obs.puck.x - active_.x, obs.puck.y - active_.y);
         if (config_.skip_if_in_place && d <= active_.tolerance) {
           enter(Phase::verifying);
@@ -472,7 +497,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
       } else {
         unreachable_since_ns_ = -1;
       }
-      if (at_rest(obs)) {
+      if (at_rest(obs, std::max(config_.rest_speed_m_s, config_.verify_speed_m_s))) {
         const double d = std::hypot(obs.puck.x - active_.x, obs.puck.y - active_.y);
         if (d <= active_.tolerance) {
           ++status_.counters.done;

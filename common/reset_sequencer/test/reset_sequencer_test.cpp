@@ -515,6 +515,53 @@ TEST_F(ResetTest, APuckThatKeepsSlidingFaultsAfterTheBudget) {
   EXPECT_NE(st().fault_reason.find("40.0 mm"), std::string::npos) << st().fault_reason;
 }
 
+TEST_F(ResetTest, APuckStillInTheGripperAfterARestartIsPlacedFromIt) {
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::placing, 30.0)) << st().fault_reason;
+  ASSERT_TRUE(plant_->held);
+  // This service is killed while the PA10 carries the puck; the PA10 is sent back holding it ...
+  Pa10Order retract;
+  retract.kind = Pa10CommandKind::retract;
+  retract.command_id = 999;
+  plant_->apply(retract);
+  for (int i = 0; i < 100000 && (plant_->arm.state().phase != pa10::Phase::kIdle || plant_->arm.state().in_table_workspace); ++i)
+    plant_->step();
+  ASSERT_TRUE(plant_->held) << "idle outside, the puck in the gripper";
+  // ... and the service restarts with a new request.
+  seq_ = std::make_unique<ResetSequencer>(cfg_, 500);
+  sent_.clear();
+  request(-0.45, -0.15, 0.01, 2);
+  ASSERT_TRUE(run_until_phase(Phase::done, 40.0)) << st().fault_reason;
+  EXPECT_FALSE(plant_->held);
+  EXPECT_NEAR(plant_->puck_x, -0.45, 1e-9);
+  EXPECT_NEAR(plant_->puck_y, -0.15, 1e-9);
+  EXPECT_EQ(count(Pa10CommandKind::pick_and_place), 1);
+  EXPECT_EQ(st().attempts, 1u);
+}
+
+TEST_F(ResetTest, ADriftingPlacedPuckIsInPlaceOnlyBelowTheVerifySpeed) {
+  // The real-world table's air flow: the placed puck keeps moving at 4 cm/s.
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::verifying, 30.0)) << st().fault_reason;
+  plant_->puck_vx = 0.04;
+  ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
+  EXPECT_EQ(st().fault, FaultKind::verify_timeout) << "never at rest with the default (rest_speed_m_s)";
+  ResetConfig c;
+  c.verify_speed_m_s = 0.06;
+  make(c);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::verifying, 30.0)) << st().fault_reason;
+  plant_->puck_vx = 0.04;
+  ASSERT_TRUE(run_until_phase(Phase::done, 10.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 1u);
+  make(c);
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::verifying, 30.0)) << st().fault_reason;
+  plant_->puck_vx = 0.08;
+  ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
+  EXPECT_EQ(st().fault, FaultKind::verify_timeout) << "faster than verify_speed_m_s";
+}
+
 // ---- the unreachable puck and the operator ----
 
 TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {

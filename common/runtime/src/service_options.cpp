@@ -23,6 +23,8 @@ void add_service_options(CLI::App& app, ServiceOptions& options, bool config_req
   app.add_option("--dds-profiles", options.dds_profiles_file,
                  "Fast DDS XML profiles (default: $AIRHOCKEY_DDS_PROFILES, then configs/dds/profiles.xml)")
       ->check(CLI::ExistingFile);
+  app.add_option("--dds-participant", options.dds_participant_profile,
+                 "participant profile of the XML file (airhockey.participant | airhockey.participant.udp)");
   app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--name", options.name, "instance name shown by `airhockey status`");

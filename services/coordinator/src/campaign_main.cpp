@@ -34,6 +34,22 @@ namespace fs = std::filesystem;
 
 void say(const std::string& line) { std::cout << "[campaign] " << line << std::endl; }
 
+// Resident set size of a process [KiB] (/proc/<pid>/status VmRSS); -1 if unknown.
+long rss_kib(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "VmRSS:") {
+      long v = -1;
+      in >> v;
+      return v;
+    }
+    std::string rest;
+    std::getline(in, rest);
+  }
+  return -1;
+}
+
 fs::path from_root(const std::string& p) {
   const fs::path path(p);
   return path.is_relative() ? fs::path(runtime::source_dir()) / path : path;
@@ -56,7 +72,7 @@ std::string write_simulator_config(const fs::path& original, const std::string& 
 }
 
 int run_campaign(const std::string& campaign_file, std::string run_dir, std::optional<int> domain, std::string launch,
-                 double timeout_s) {
+                 double timeout_s, double memory_period_s) {
   runtime::ShutdownSignal shutdown;
   campaign::CampaignConfig cfg;
   launcher::Manifest manifest;
@@ -120,9 +136,27 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
   const std::int64_t start = runtime::monotonic_ns();
   int exit_code = 0;
   bool done = false;
+  // Every service's resident memory, every memory_period_s: RUN/memory.csv (is it flat?).
+  const std::string memory_csv = (run / "memory.csv").string();
+  std::vector<std::string> names;
+  for (const auto& s : supervisor.status()) names.push_back(s.name);
+  if (!fs::exists(memory_csv)) {
+    std::ofstream m(memory_csv);
+    m << "wall_s";
+    for (const auto& n : names) m << "," << n << "_rss_kib";
+    m << "\n";
+  }
+  std::int64_t next_memory = start;
   while (!shutdown.wait_for(std::chrono::milliseconds(200))) {
     supervisor.poll();
     follow();
+    if (runtime::monotonic_ns() >= next_memory) {
+      next_memory += runtime::s_to_ns(memory_period_s);
+      std::ofstream m(memory_csv, std::ios::app);
+      m << runtime::ns_to_s(runtime::monotonic_ns() - start);
+      for (const auto& s : supervisor.status()) m << "," << (s.running ? rss_kib(s.pid) : -1);
+      m << "\n";
+    }
     for (const auto& s : supervisor.status())
       if (s.name == "coordinator" && !s.running && s.last_exit && s.last_exit->success() && s.gave_up) done = true;
     if (done) break;
@@ -147,7 +181,10 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
     domain_id = runtime::resolve_domain_id(resolved);
   } catch (const std::exception&) {
   }
-  launcher::clean_shared_memory(domain_id);
+  // Only what is safe beside other hosts' campaigns and tests on this machine: the domain's port
+  // files without a lock (`fastdds shm clean` was seen to take live participants' lock files).
+  // The services that may be SIGKILLed run UDP-only (configs/launch/campaign.yaml).
+  launcher::remove_lockless_ports(domain_id);
   if (done) {
     say("campaign done in " + std::to_string(static_cast<int>(runtime::ns_to_s(runtime::monotonic_ns() - start))) +
         " s; report: " + (run / "report" / "report.md").string());
@@ -178,7 +215,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::string campaign_file, run_dir, launch, report_dir;
   std::optional<int> domain;
-  double timeout_s = 0;
+  double timeout_s = 0, memory_period_s = 30.0;
   bool no_plot = false;
   auto* run = app.add_subcommand("run", "run (or resume) a campaign against the services of its launch manifest");
   run->add_option("campaign", campaign_file, "campaign file (YAML)")->required()->check(CLI::ExistingFile);
@@ -186,10 +223,12 @@ int main(int argc, char** argv) {
   run->add_option("-d,--domain", domain, "DDS domain id for every service")->check(CLI::Range(0, 232));
   run->add_option("--launch", launch, "launch manifest (default: the campaign file's, else configs/launch/campaign.yaml)");
   run->add_option("--timeout-s", timeout_s, "stop after this long (0: until done); the folder resumes");
+  run->add_option("--memory-period-s", memory_period_s, "every service's resident memory into RUN/memory.csv this often")
+      ->check(CLI::Range(0.5, 3600.0));
   auto* rep = app.add_subcommand("report", "write RUN/report from the campaign folder's CSV files");
   rep->add_option("run", report_dir, "campaign folder")->required()->check(CLI::ExistingDirectory);
   rep->add_flag("--no-plot", no_plot, "data and gnuplot scripts only, no PNG");
   CLI11_PARSE(app, argc, argv);
-  if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s);
+  if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s, memory_period_s);
   return report(report_dir, !no_plot);
 }

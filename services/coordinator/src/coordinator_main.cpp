@@ -305,6 +305,9 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
     r.fault_reason = m.fault_reason().to_string();
     r.waiting_for_operator = m.waiting_for_operator();
     r.operator_reason = m.operator_reason().to_string();
+    r.have_puck = true;
+    r.puck_x = m.puck_x_m();
+    r.puck_y = m.puck_y_m();
     std::lock_guard<std::mutex> lock(mutex);
     coordinator.on_reset(r, now());
   });
@@ -343,6 +346,8 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
   });
 
   shell.wait_for_services(ctx.shutdown);
+  const std::int64_t wall_start = now();
+  std::int64_t plant_start = -1;
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, "campaign " + campaign.name);
   const auto tick = std::chrono::microseconds(static_cast<int>(cfg.tick_period_s * 1e6));
   std::int64_t next_status = 0;
@@ -350,6 +355,7 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
   bool last_paused = false;
   while (!ctx.shutdown.wait_for(tick)) {
     std::lock_guard<std::mutex> lock(mutex);
+    if (plant_start < 0 && shell.newest_stamp_ > 0) plant_start = shell.newest_stamp_;
     coordinator.tick(now());
     const auto p = coordinator.progress();
     if (now() >= next_status || p.phase != last_phase || coordinator.paused() != last_paused) {
@@ -369,8 +375,16 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
     shell.publish_status();
     shell.write_report();
   }
-  std::printf("[campaign %s] done: %d episodes, report in %s/report/report.md\n", campaign.name.c_str(),
-              coordinator.progress().episodes_done, g_run_dir.c_str());
+  // The whole pipeline's speed: plant time (the simulator's stamps) per wall second, from the
+  // first world state on.
+  const double plant_s = plant_start < 0 ? 0.0 : static_cast<double>(shell.newest_stamp_ - plant_start) * 1e-9;
+  const double wall_s = static_cast<double>(now() - wall_start) * 1e-9;
+  std::printf("[campaign %s] done: %d episodes, %llu aborted and repeated, %llu reset faults cleared; %.0f s of plant time "
+              "in %.0f s: %.2f x real time; report in %s/report/report.md\n",
+              campaign.name.c_str(), coordinator.progress().episodes_done,
+              static_cast<unsigned long long>(coordinator.progress().aborted),
+              static_cast<unsigned long long>(coordinator.progress().operator_clears), plant_s, wall_s,
+              wall_s > 0 ? plant_s / wall_s : 0.0, g_run_dir.c_str());
   std::fflush(stdout);
   // Leave the latched DONE status a moment for late readers.
   ctx.shutdown.wait_for(std::chrono::milliseconds(500));

@@ -15,6 +15,7 @@
 //  - At start-up: the state folder's checkpoint (or the initial policy), the replay file, and the
 //    update batches a crash left undone, before it reports READY.
 #include <algorithm>
+#include <cstdio>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
@@ -89,6 +90,19 @@ class LearnerService {
     std::lock_guard<std::mutex> lock(mutex_);
     publish_status_locked(state_, detail_);
   }
+  /// World state arrival to action write over the recent window, for the log.
+  std::string latency_summary() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (latency_us_.empty()) return "no actions";
+    std::vector<double> v(latency_us_.begin(), latency_us_.end());
+    std::sort(v.begin(), v.end());
+    const auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))]; };
+    char buf[200];
+    std::snprintf(buf, sizeof(buf), "world state arrival to action write over the last %zu actions: median %.1f us, p99 %.1f us, max %.1f us",
+                  v.size(), at(0.5), at(0.99), v.back());
+    return buf;
+  }
+
   std::string heartbeat_detail() {
     std::lock_guard<std::mutex> lock(mutex_);
     return detail_ + "; episodes stored " + std::to_string(learner_->episodes_stored()) + ", transitions " +
@@ -254,6 +268,7 @@ int run(dds::ServiceContext& ctx, ServiceConfig cfg) {
     service.publish_periodic();
     ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, service.heartbeat_detail());
   }
+  spdlog::info("{}", service.latency_summary());
   return 0;
 }
 

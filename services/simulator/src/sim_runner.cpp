@@ -280,7 +280,18 @@ void Runner::take_exposure(bool wait) {
 }
 
 void Runner::advance_period() {
-  for (int k = 0; k < ticks_per_period_ && !stop_; ++k) step_and_publish(true);
+  // One control period of the PUBLISHED clock: until the joint state the services see (delayed by
+  // the profile's joint_state_latency_s) reaches the next period boundary. Without latency that is
+  // ticks_per_period_ ticks; with it the first period runs the latency longer, and the services'
+  // command at the boundary then acts that much later in plant time, as on the lab's robot. (A
+  // fixed tick count left the boundary's joint state unpublished until the next period: the
+  // services waited for it and the loop advanced only on the lock-step timeout.)
+  const std::int64_t target = (sim_.joint_state().stamp_ns / control_period_ns_ + 1) * control_period_ns_;
+  int ticks = 0;
+  while (!stop_ && (sim_.joint_state().stamp_ns < target || ticks == 0) && ticks < 2 * ticks_per_period_ + 1000) {
+    step_and_publish(true);
+    ++ticks;
+  }
 }
 
 bool Runner::lock_step_cycle(std::int64_t timeout_ns) {

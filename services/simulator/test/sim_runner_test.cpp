@@ -163,7 +163,9 @@ TEST(Runner, LockStepRunsAreReproducible) {
     return out.joints;
   };
   const auto a = once(), b = once();
-  ASSERT_EQ(a.size(), 601u);
+  // The initial state, 30 periods of 20 ticks, and the profile's 2 ticks of joint-state latency
+  // (a lock-step period ends when the PUBLISHED state reaches the boundary).
+  ASSERT_EQ(a.size(), 603u);
   ASSERT_EQ(b.size(), a.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     ASSERT_EQ(a[i].stamp_ns, b[i].stamp_ns);

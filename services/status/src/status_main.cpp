@@ -5,11 +5,15 @@
 //
 // It listens long enough for two heartbeats (rates need two), prints the table and exits; with
 // --watch it refreshes every second until Ctrl-C. Exit code 0; 3 if a service named with
-// --expect is not alive.
+// --expect is not alive. When a campaign runs (the coordinator's latched campaign status), a
+// CAMPAIGN line shows its phase, episodes, current episode, recent and last evaluation success.
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <iostream>
 #include <mutex>
+#include <optional>
 
 #include "dds/service.hpp"
 #include "heartbeat_adapter.hpp"
@@ -40,12 +44,31 @@ int run(dds::ServiceContext& ctx, const StatusConfig& cfg) {
         std::lock_guard<std::mutex> lock(mutex);
         monitor.on_heartbeat(to_info(hb), runtime::monotonic_ns());
       });
+  std::optional<msgs::CampaignStatus> campaign;
+  auto campaign_reader = ctx.participant.create_reader(dds::topics::kCampaignStatus, [&](const msgs::CampaignStatus& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    campaign = m;
+  });
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, "status client");
   const auto print = [&] {
     std::lock_guard<std::mutex> lock(mutex);
     const std::int64_t now = runtime::monotonic_ns();
     monitor.update(now);
-    std::cout << "domain " << ctx.domain_id << "\n" << monitor.format(now) << std::flush;
+    std::cout << "domain " << ctx.domain_id << "\n" << monitor.format(now);
+    if (campaign) {
+      static const char* phases[] = {"starting", "collect", "value_pretrain", "finetune", "evaluate", "paused", "done", "fault"};
+      const auto& c = *campaign;
+      char line[512];
+      std::snprintf(line, sizeof(line),
+                    "\nCAMPAIGN %s: %s, episodes %llu/%llu, episode %llu, recent success %.2f, last evaluation %s%s%s\n",
+                    c.campaign_id().c_str(), phases[std::min<int>(7, static_cast<int>(c.phase()))],
+                    static_cast<unsigned long long>(c.episodes_done()), static_cast<unsigned long long>(c.episodes_total()),
+                    static_cast<unsigned long long>(c.current_episode_id()), c.recent_success_rate(),
+                    c.last_eval_success_rate() < 0 ? "-" : std::to_string(c.last_eval_success_rate()).substr(0, 4).c_str(),
+                    c.detail().size() ? " | " : "", c.detail().c_str());
+      std::cout << line;
+    }
+    std::cout << std::flush;
     int missing = 0;
     for (const auto& name : expected) {
       bool alive = false;

@@ -52,6 +52,11 @@ struct CampaignConfig {
   int max_attempts = 5;               ///< aborts of one episode before the campaign pauses
   int action_lag_steps = 5;           ///< world states without the learner's action: abort
   int training_window = 50;           ///< recent success: over this many fine-tuning episodes
+  /// A reset fault pauses the campaign until the operator's EPISODE_CLEAR_FAULT. Against the
+  /// simulator nobody watches: > 0 makes the coordinator play the lab's operator and clear it after
+  /// this long [wall s], at most operator_max_clears times in a row (0: wait for a person).
+  double operator_clear_after_s = 0.0;
+  int operator_max_clears = 3;
   hitting_task::EstimatedRefereeConfig referee;
   CampaignTimeouts timeouts;
 };

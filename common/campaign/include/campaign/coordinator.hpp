@@ -3,7 +3,8 @@
 // episode's protocol, referees it from the estimated puck, and keeps the campaign folder.
 //
 // Per episode (plan index i, attempt a, a fresh episode id e):
-//   reset:    EPISODE_HOME(e) and a ResetRequest (puck to the planned start); wait RESET_DONE.
+//   reset:    EPISODE_HOME(e) and a ResetRequest (puck to the planned start); wait RESET_DONE
+//             (the puck where the sequencer verified it is the episode's recorded start).
 //             A reset fault pauses the campaign with its reason until the operator's
 //             EPISODE_CLEAR_FAULT; a lost request (the sequencer restarted) is sent again.
 //   learner:  wait until the learner is ready and has stored (and, for training, updated) the
@@ -63,6 +64,7 @@ struct Progress {
   double last_eval_success = -1;       ///< -1: no evaluation yet
   int evaluations = 0;
   std::uint64_t aborted = 0;
+  std::uint64_t operator_clears = 0;   ///< reset faults the coordinator cleared as the operator
   std::string detail;
 };
 
@@ -98,6 +100,8 @@ struct ResetIn {
   std::string fault_reason;
   bool waiting_for_operator = false;
   std::string operator_reason;
+  bool have_puck = false;              ///< the sequencer's last estimate of the puck (verified at DONE)
+  double puck_x = 0, puck_y = 0;
 };
 struct LearnerIn {
   enum class State { kStarting, kReady, kActing, kUpdating, kFault } state = State::kStarting;
@@ -158,6 +162,10 @@ class Coordinator {
   Stage stage_ = Stage::kStartup;
   int plan_pos_ = 0;
   bool paused_ = false;
+  bool paused_by_reset_ = false;         // a reset fault: the (simulated) operator may clear it
+  std::int64_t pause_wall_ns_ = 0;
+  int operator_clears_in_a_row_ = 0;
+  std::uint64_t operator_clears_ = 0;
   std::string pause_reason_;
   std::uint64_t aborted_ = 0;
 
@@ -167,6 +175,7 @@ class Coordinator {
   std::optional<SafetyIn> safety_;
   std::optional<ResetIn> reset_;
   std::int64_t stage_wall_ns_ = 0;       // when the stage began
+  std::int64_t last_tick_wall_ns_ = 0;
   std::int64_t reset_sent_wall_ns_ = 0;
   std::int64_t value_sent_wall_ns_ = 0;
   std::uint64_t learner_command_id_ = 0;
@@ -176,7 +185,9 @@ class Coordinator {
   hitting_task::EstimatedReferee referee_;
   EpisodeRecord record_;
   std::uint32_t last_world_step_ = 0, last_action_step_ = 0;
-  double row_best_ = -1e9;               // the largest row value seen in a status of the episode
+  double row_best_ = -1e9;
+  bool have_reset_puck_ = false;         // where RESET_DONE saw the puck: the episode's recorded start
+  double reset_puck_x_ = 0, reset_puck_y_ = 0;               // the largest row value seen in a status of the episode
   std::int64_t last_world_wall_ns_ = 0, first_stamp_ns_ = -1, last_stamp_ns_ = -1, stop_stamp_ns_ = -1;
   std::int64_t truth_stamp_ns_ = -1;
   bool truth_seen_ = false, truth_goal_ = false;

@@ -60,6 +60,11 @@ struct ResetConfig {
   // The puck estimate.
   double rest_speed_m_s = 0.02;        ///< at rest: estimated speed below this
   double rest_hold_s = 0.25;           ///< ... continuously for this long
+  /// VERIFYING: the placed puck counts as in place within the tolerance and slower than this
+  /// (for rest_hold_s); 0: rest_speed_m_s. On a table whose air flow drifts the puck faster than
+  /// its friction holds it (the simulator's real-world profile, +y half) a placed puck never
+  /// comes to rest: the episode starts on a slow drift, as in the lab.
+  double verify_speed_m_s = 0.0;
   double puck_stale_s = 0.25;          ///< an estimate older than this (vs now) is not a sighting
   double state_stale_s = 0.5;          ///< safety / PA10 states older than this are not trusted
   /// The PA10's reach, where it can pick and place: |x| <= half_length, |y| <= half_width [m]
@@ -210,7 +215,7 @@ class ResetSequencer {
   void set_operator(bool waiting, const std::string& reason, Output& out);
   Pa10Order next_command(Pa10CommandKind kind);
   /// Tracks the puck's rest; true when at rest for rest_hold_s.
-  bool at_rest(const Observations& obs);
+  bool at_rest(const Observations& obs, double speed_m_s);
   void step_phase(const Observations& obs, Output& out);
 
   ResetConfig config_;

@@ -19,6 +19,9 @@ struct ServiceOptions {
   std::string config_file;
   std::optional<int> domain_id;
   std::string dds_profiles_file;
+  /// The participant profile of the XML file: "airhockey.participant" (shared memory and UDP) or
+  /// "airhockey.participant.udp" (UDP only: services that exchange no large samples).
+  std::string dds_participant_profile = "airhockey.participant";
   std::string log_level = "info";
   std::string name;  ///< instance name; defaults to the service's own name
 };

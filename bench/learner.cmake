@@ -1,0 +1,8 @@
+# The learner service's costs on its own code path: act latency and the update batch after a
+# 500-step episode. Run: build/bin/learner_bench
+if(TARGET airhockey::learner)
+  find_package(CLI11 REQUIRED)
+  add_executable(learner_bench ${CMAKE_CURRENT_LIST_DIR}/learner/learner_bench.cpp)
+  target_link_libraries(learner_bench PRIVATE airhockey::learner CLI11::CLI11 airhockey_warnings)
+  target_compile_definitions(learner_bench PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

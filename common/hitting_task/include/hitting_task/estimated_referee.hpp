@@ -1,0 +1,68 @@
+#pragma once
+// The referee of the real table: decides from the ESTIMATED puck (the estimator's world state),
+// the way the lab's referee must, when a hitting episode ends and why. The campaign coordinator
+// runs it on every world state; the in-process environment's referee (hitting_task::classify)
+// reads the simulator's contact events instead, which a real table does not have.
+//
+// Rules, in this order, every one absorbing (table frame, metres, seconds):
+//  - goal:        the estimate crosses x >= goal_line_x within |y| <= goal_half_width; or the
+//                 track is lost while the last tracked estimate was within lost_goal_margin of
+//                 that line, inside the mouth, moving towards it -> success (own goal: the same
+//                 at x <= -goal_line_x);
+//  - off table:   the estimate outside the table by more than off_table_margin, or the track
+//                 lost anywhere else;
+//  - returned:    on the far half (x > 0) moving back faster than return_speed, from a fresh
+//                 detection (a stale estimate on the far half is a prediction: the estimator's rim
+//                 model bounces a puck that went into the goal mouth; it decides nothing);
+//  - stopped:     hit_confirm_steps after the first hit (puck-mallet centre distance below
+//                 hit_distance), on the robot's half (x < 0) slower than stopped_speed.
+// The horizon is the caller's business. Pure logic, no I/O.
+#include <cstdint>
+
+#include "config/config.hpp"
+#include "hitting_task/hitting_env.hpp"
+
+namespace airhockey::hitting_task {
+
+struct EstimatedRefereeConfig {
+  double goal_line_x = 0.974;        ///< the rim faces at |x| [m]
+  double goal_half_width = 0.125;    ///< the goal mouth |y| [m]
+  double table_half_width = 0.519;   ///< the side rims at |y| [m]
+  double off_table_margin = 0.05;    ///< [m]
+  double lost_goal_margin = 0.15;    ///< [m]
+  double return_speed = 0.05;        ///< [m/s]
+  double stopped_speed = 0.05;       ///< [m/s]
+  double hit_distance = 0.0998;      ///< puck radius + mallet radius + 2 cm [m]
+  int hit_confirm_steps = 10;        ///< control steps after the first hit before "stopped" applies
+};
+void read_config(config::Node& node, EstimatedRefereeConfig& c);
+
+/// What the referee sees at one control step.
+struct RefereeInput {
+  double puck_x = 0, puck_y = 0, puck_vx = 0, puck_vy = 0;  ///< the estimate [m, m/s]
+  bool puck_lost = false;   ///< the estimator lost the track
+  bool puck_stale = false;  ///< no fresh detection (the estimate is a prediction)
+  double mallet_x = 0, mallet_y = 0;  ///< universal joint centre [m]
+};
+
+class EstimatedReferee {
+ public:
+  explicit EstimatedReferee(const EstimatedRefereeConfig& config = {}) : config_(config) {}
+  /// Starts an episode.
+  void reset();
+  /// The verdict after one more step; once not kNone it stays.
+  Termination update(const RefereeInput& in);
+  Termination verdict() const { return verdict_; }
+  bool hit() const { return hit_step_ >= 0; }
+  const EstimatedRefereeConfig& config() const { return config_; }
+
+ private:
+  EstimatedRefereeConfig config_;
+  Termination verdict_ = Termination::kNone;
+  int step_ = 0;
+  int hit_step_ = -1;
+  bool have_tracked_ = false;
+  RefereeInput last_tracked_;
+};
+
+}  // namespace airhockey::hitting_task

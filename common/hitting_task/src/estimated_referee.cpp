@@ -1,0 +1,61 @@
+#include "hitting_task/estimated_referee.hpp"
+
+#include <cmath>
+
+namespace airhockey::hitting_task {
+
+void read_config(config::Node& n, EstimatedRefereeConfig& c) {
+  using config::Range;
+  n.optional("goal_line_x", c.goal_line_x, Range{0.1, 5.0});
+  n.optional("goal_half_width", c.goal_half_width, Range{0.01, 1.0});
+  n.optional("table_half_width", c.table_half_width, Range{0.1, 5.0});
+  n.optional("off_table_margin", c.off_table_margin, Range{0.0, 1.0});
+  n.optional("lost_goal_margin", c.lost_goal_margin, Range{0.0, 1.0});
+  n.optional("return_speed", c.return_speed, Range{0.0, 10.0});
+  n.optional("stopped_speed", c.stopped_speed, Range{0.0, 10.0});
+  n.optional("hit_distance", c.hit_distance, Range{0.01, 1.0});
+  n.optional("hit_confirm_steps", c.hit_confirm_steps, Range{0, 10000});
+}
+
+void EstimatedReferee::reset() {
+  verdict_ = Termination::kNone;
+  step_ = 0;
+  hit_step_ = -1;
+  have_tracked_ = false;
+}
+
+Termination EstimatedReferee::update(const RefereeInput& in) {
+  if (verdict_ != Termination::kNone) return verdict_;
+  ++step_;
+  const auto& c = config_;
+  if (in.puck_lost) {
+    // Lost: into a goal if it was last seen heading into one, else off the table.
+    const RefereeInput& p = last_tracked_;
+    const bool in_mouth = have_tracked_ && std::abs(p.puck_y) <= c.goal_half_width;
+    if (in_mouth && p.puck_x >= c.goal_line_x - c.lost_goal_margin && p.puck_vx > 0) return verdict_ = Termination::kSuccess;
+    if (in_mouth && p.puck_x <= -c.goal_line_x + c.lost_goal_margin && p.puck_vx < 0) return verdict_ = Termination::kOwnGoal;
+    return verdict_ = Termination::kOffTable;
+  }
+  // A prediction without a fresh detection (puck_stale) says nothing about the far rim: the
+  // estimator's rim model bounces a puck that went into the goal mouth. It neither returns the
+  // puck nor replaces the last measured state.
+  if (in.puck_stale) {
+    if (have_tracked_ && last_tracked_.puck_x > 0.0) return verdict_;
+  } else {
+    last_tracked_ = in;
+    have_tracked_ = true;
+  }
+  const bool in_mouth = std::abs(in.puck_y) <= c.goal_half_width;
+  if (in.puck_x >= c.goal_line_x && in_mouth) return verdict_ = Termination::kSuccess;
+  if (in.puck_x <= -c.goal_line_x && in_mouth) return verdict_ = Termination::kOwnGoal;
+  if (std::abs(in.puck_x) > c.goal_line_x + c.off_table_margin || std::abs(in.puck_y) > c.table_half_width + c.off_table_margin)
+    return verdict_ = Termination::kOffTable;
+  if (in.puck_x > 0.0 && in.puck_vx < -c.return_speed) return verdict_ = Termination::kPuckReturned;
+  if (hit_step_ < 0 && std::hypot(in.puck_x - in.mallet_x, in.puck_y - in.mallet_y) < c.hit_distance) hit_step_ = step_;
+  if (hit_step_ >= 0 && step_ - hit_step_ >= c.hit_confirm_steps && in.puck_x < 0.0 &&
+      std::hypot(in.puck_vx, in.puck_vy) < c.stopped_speed)
+    return verdict_ = Termination::kPuckStopped;
+  return verdict_;
+}
+
+}  // namespace airhockey::hitting_task
