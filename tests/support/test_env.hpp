@@ -186,11 +186,24 @@ inline std::set<std::string> shm_files_in_use() {
 /// a test left behind. Files another test run's live participants created meanwhile (its segments,
 /// ports and their _el lock files, semaphores) are not this test's and are not counted; a domain
 /// of the test's own (unique_domain()) keeps their port files apart from this test's.
-inline std::set<std::string> shm_files_left(const std::set<std::string>& before) {
+/// The RTPS port of a Fast DDS port file ("fastrtps_port<P>", "..._el", "sem.fastrtps_port<P>_mutex");
+/// -1 for other files (participant segments).
+inline int shm_port_of(const std::string& f) {
+  const auto at = f.find("fastrtps_port");
+  if (at == std::string::npos) return -1;
+  const std::string digits = f.substr(at + 13, f.find_first_not_of("0123456789", at + 13) - at - 13);
+  return digits.empty() ? -1 : std::stoi(digits);
+}
+
+/// Port files of another DDS domain than `domain` (RTPS ports 7400 + 250 d ...) belong to another
+/// run on this machine (a campaign, another checkout's suite), never to this test; -1: count all.
+inline std::set<std::string> shm_files_left(const std::set<std::string>& before, int domain = unique_domain()) {
   const auto in_use = shm_files_in_use();
   std::set<std::string> left;
   for (const auto& f : shm_files()) {
     if (before.count(f) || in_use.count(f)) continue;
+    const int port = shm_port_of(f);
+    if (domain >= 0 && port >= 7400 && (port - 7400) / 250 != domain) continue;
     const std::string base = f.size() > 3 && f.compare(f.size() - 3, 3, "_el") == 0 ? f.substr(0, f.size() - 3) : f;
     if (in_use.count(base)) continue;
     left.insert(f);

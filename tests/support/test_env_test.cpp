@@ -113,5 +113,23 @@ TEST(TestEnv, ShmFilesALiveProcessMapsAreNotLeftBehind) {
   EXPECT_FALSE(testing::shm_files_left(before).count(name));
 }
 
+TEST(TestEnv, PortFilesOfAnotherDomainAreNotThisTestsLeftovers) {
+  const int domain = testing::unique_domain();
+  const int other = domain == 201 ? 202 : 201;  // outside the test range 1..200: another run's
+  const auto before = testing::shm_files();
+  const std::string mine = "sem.fastrtps_port" + std::to_string(7400 + 250 * domain + 10) + "_mutex";
+  const std::string theirs = "sem.fastrtps_port" + std::to_string(7400 + 250 * other + 10) + "_mutex";
+  std::ofstream("/dev/shm/" + mine).put('\0');
+  std::ofstream("/dev/shm/" + theirs).put('\0');
+  EXPECT_EQ(testing::shm_port_of(mine), 7400 + 250 * domain + 10);
+  EXPECT_EQ(testing::shm_port_of("fastrtps_1ef66dbb18a32f3d"), -1);
+  const auto left = testing::shm_files_left(before);
+  EXPECT_TRUE(left.count(mine)) << "a port file of this test's domain, nobody's: left behind";
+  EXPECT_FALSE(left.count(theirs)) << "another domain's port file belongs to another run";
+  EXPECT_TRUE(testing::shm_files_left(before, -1).count(theirs)) << "-1 counts every file";
+  std::filesystem::remove("/dev/shm/" + mine);
+  std::filesystem::remove("/dev/shm/" + theirs);
+}
+
 }  // namespace
 }  // namespace airhockey

@@ -262,8 +262,9 @@ TEST(EstimatedReferee, EveryRule) {
   hit.mallet_x = -0.55;
   EXPECT_EQ(r.update(hit), Termination::kNone);
   EXPECT_TRUE(r.hit());
-  for (int i = 0; i < r.config().hit_confirm_steps - 1; ++i) EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kNone) << i;
-  EXPECT_EQ(r.update(at(-0.5, 0.0, 0.3)), Termination::kNone) << "moving";
+  for (int i = 0; i < 3 * r.config().hit_confirm_steps; ++i)
+    EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kNone) << "a close pass that never moved the puck: " << i;
+  EXPECT_EQ(r.update(at(-0.5, 0.0, 0.3)), Termination::kNone) << "moving: it was hit";
   EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kPuckStopped);
 }
 

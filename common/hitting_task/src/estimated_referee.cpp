@@ -15,12 +15,14 @@ void read_config(config::Node& n, EstimatedRefereeConfig& c) {
   n.optional("stopped_speed", c.stopped_speed, Range{0.0, 10.0});
   n.optional("hit_distance", c.hit_distance, Range{0.01, 1.0});
   n.optional("hit_confirm_steps", c.hit_confirm_steps, Range{0, 10000});
+  n.optional("hit_speed", c.hit_speed, Range{0.0, 10.0});
 }
 
 void EstimatedReferee::reset() {
   verdict_ = Termination::kNone;
   step_ = 0;
   hit_step_ = -1;
+  moved_after_hit_ = false;
   have_tracked_ = false;
 }
 
@@ -52,8 +54,9 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
     return verdict_ = Termination::kOffTable;
   if (in.puck_x > 0.0 && in.puck_vx < -c.return_speed) return verdict_ = Termination::kPuckReturned;
   if (hit_step_ < 0 && std::hypot(in.puck_x - in.mallet_x, in.puck_y - in.mallet_y) < c.hit_distance) hit_step_ = step_;
-  if (hit_step_ >= 0 && step_ - hit_step_ >= c.hit_confirm_steps && in.puck_x < 0.0 &&
-      std::hypot(in.puck_vx, in.puck_vy) < c.stopped_speed)
+  const double speed = std::hypot(in.puck_vx, in.puck_vy);
+  if (hit_step_ >= 0 && speed >= c.hit_speed) moved_after_hit_ = true;
+  if (moved_after_hit_ && step_ - hit_step_ >= c.hit_confirm_steps && in.puck_x < 0.0 && speed < c.stopped_speed)
     return verdict_ = Termination::kPuckStopped;
   return verdict_;
 }

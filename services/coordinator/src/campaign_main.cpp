@@ -121,7 +121,13 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
   }
   // Follow the coordinator's log: its progress lines are the operator's view.
   const std::string coordinator_log = supervisor.log_file("coordinator");
+  // From its end now: a resumed campaign's log already holds the earlier lines.
   std::streamoff offset = 0;
+  {
+    std::error_code ec;
+    const auto size = fs::file_size(coordinator_log, ec);
+    if (!ec) offset = static_cast<std::streamoff>(size);
+  }
   const auto follow = [&] {
     std::ifstream in(coordinator_log);
     if (!in) return;

@@ -14,8 +14,9 @@
 //  - returned:    on the far half (x > 0) moving back faster than return_speed, from a fresh
 //                 detection (a stale estimate on the far half is a prediction: the estimator's rim
 //                 model bounces a puck that went into the goal mouth; it decides nothing);
-//  - stopped:     hit_confirm_steps after the first hit (puck-mallet centre distance below
-//                 hit_distance), on the robot's half (x < 0) slower than stopped_speed.
+//  - stopped:     after a hit (the puck-mallet centre distance below hit_distance, and the puck
+//                 faster than hit_speed since: a mallet passing close by is no hit),
+//                 hit_confirm_steps later, on the robot's half (x < 0) slower than stopped_speed.
 // The horizon is the caller's business. Pure logic, no I/O.
 #include <cstdint>
 
@@ -34,6 +35,7 @@ struct EstimatedRefereeConfig {
   double stopped_speed = 0.05;       ///< [m/s]
   double hit_distance = 0.0998;      ///< puck radius + mallet radius + 2 cm [m]
   int hit_confirm_steps = 10;        ///< control steps after the first hit before "stopped" applies
+  double hit_speed = 0.2;            ///< the puck moved this fast after a close pass: it was hit [m/s]
 };
 void read_config(config::Node& node, EstimatedRefereeConfig& c);
 
@@ -61,6 +63,7 @@ class EstimatedReferee {
   Termination verdict_ = Termination::kNone;
   int step_ = 0;
   int hit_step_ = -1;
+  bool moved_after_hit_ = false;
   bool have_tracked_ = false;
   RefereeInput last_tracked_;
 };
