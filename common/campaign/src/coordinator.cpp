@@ -185,6 +185,7 @@ void Coordinator::send_reset_request(std::int64_t wall_ns) {
   home.command = ControlCommand::kHome;
   home.episode_id = state_.episode_id;
   io_.send_control(home);
+  home_sent_wall_ns_ = wall_ns;
   const PlanStep& s = current();
   ResetOut r;
   r.request_id = state_.reset_request_id;
@@ -491,6 +492,17 @@ void Coordinator::tick(std::int64_t wall_ns) {
         reset_sent_wall_ns_ = wall_ns;
       }
       if (paused_) return;
+      // The iiwa idle away from home (a homing that faulted and was cleared, a HOME lost): the
+      // sequencer waits for it homed, so ask again.
+      if (safety_ && safety_->mode == SafetyIn::Mode::kIdle && !safety_->homed &&
+          wall_ns - home_sent_wall_ns_ > 5 * kSecond) {
+        io_.log("the iiwa is idle away from home: HOME again");
+        ControlOut home;
+        home.command = ControlCommand::kHome;
+        home.episode_id = state_.episode_id;
+        io_.send_control(home);
+        home_sent_wall_ns_ = wall_ns;
+      }
       const bool lost = reset_ && reset_->request_id != state_.reset_request_id && wall_ns - reset_sent_wall_ns_ > 3 * kSecond &&
                         (reset_->phase == ResetIn::Phase::kIdle || reset_->phase == ResetIn::Phase::kDone);
       if (lost || wall_ns - reset_sent_wall_ns_ > wall(t.reset_wall_s)) {

@@ -347,6 +347,29 @@ TEST(Coordinator, AgainstTheSimulatorTheCoordinatorClearsAResetFaultAsTheOperato
   EXPECT_EQ(io.count(ControlCommand::kStart), 1);
 }
 
+TEST(Coordinator, AnIiwaIdleAwayFromHomeDuringTheResetIsSentHomeAgain) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kHome), 1);
+  // Its homing faulted and the fault was cleared: idle, not at home.
+  SafetyIn away;
+  away.homed = false;
+  c.on_safety(away, w.now);
+  w.tick(3000);
+  EXPECT_EQ(io.count(ControlCommand::kHome), 1) << "not at once";
+  w.tick(2500);
+  EXPECT_EQ(io.count(ControlCommand::kHome), 2);
+  SafetyIn home;
+  home.homed = true;
+  c.on_safety(home, w.now);
+  w.tick(10000);
+  EXPECT_EQ(io.count(ControlCommand::kHome), 2) << "homed: nothing more";
+}
+
 TEST(Coordinator, ALostResetRequestIsSentAgain) {
   const std::string dir = temp_dir();
   FakeIo io;

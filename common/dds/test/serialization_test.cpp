@@ -36,7 +36,7 @@ TEST(Serialization, EveryTopicTypeRoundTrips) {
     round_trip(spec);
     ++count;
   });
-  EXPECT_EQ(count, 17);
+  EXPECT_EQ(count, 19);
 }
 
 TEST(Serialization, CameraFrameOf640x480x3Bytes) {

@@ -177,6 +177,7 @@ class Coordinator {
   std::int64_t stage_wall_ns_ = 0;       // when the stage began
   std::int64_t last_tick_wall_ns_ = 0;
   std::int64_t reset_sent_wall_ns_ = 0;
+  std::int64_t home_sent_wall_ns_ = 0;
   std::int64_t value_sent_wall_ns_ = 0;
   std::uint64_t learner_command_id_ = 0;
   std::uint64_t last_stored_needed_ = 0; // the newest completed non-evaluation episode id
