@@ -55,7 +55,22 @@ void Supervisor::poll() {
     if (child.restart_pending) {
       if (now >= child.restart_at) {
         ++child.restarts;
-        launch(child);
+        try {
+          launch(child);
+        } catch (const std::exception& e) {
+          // A restart that cannot start (the executable being replaced by a build, say) spends
+          // one of the budget's restarts and is tried again after the delay; it never takes the
+          // supervisor, and with it every other service, down.
+          if (child.restarts >= child.entry.max_restarts) {
+            child.restart_pending = false;
+            child.gave_up = true;
+            log_(child.entry.name + ": cannot restart (" + e.what() + "); restart budget spent, giving up");
+          } else {
+            child.restart_at = now + std::chrono::milliseconds(static_cast<int>(child.entry.restart_delay_s * 1000));
+            log_(child.entry.name + ": cannot restart (" + e.what() + "); trying again in " +
+                 std::to_string(child.entry.restart_delay_s) + " s");
+          }
+        }
       }
       continue;
     }

@@ -136,6 +136,35 @@ TEST(Supervisor, GivesUpAfterTheRestartBudget) {
   fs::remove_all(dir);
 }
 
+TEST(Supervisor, AnExecutableGoneAtARestartSpendsTheBudgetWithoutThrowing) {
+  // The executable is replaced (a build) or removed while its service is down: the restart fails,
+  // is tried again, and the supervisor keeps running its other services.
+  const std::string dir = temp_dir();
+  const std::string exe = dir + "/failing";
+  std::ofstream(exe) << "#!/bin/sh\nexit 1\n";
+  fs::permissions(exe, fs::perms::owner_all);
+  Manifest m = sleeper_manifest(dir, "always", 3);
+  m.services[0].executable = exe;
+  m.services[0].args.clear();
+  ServiceEntry other = m.services[0];
+  other.name = "other";
+  other.executable = "/bin/sleep";
+  other.args = {"60"};
+  m.services.push_back(other);
+  std::vector<std::string> log;
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}}, [&](const std::string& l) { log.push_back(l); });
+  s.start_all();
+  fs::remove(exe);
+  ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
+  EXPECT_EQ(s.status().at(0).restarts, 3);
+  EXPECT_TRUE(s.status().at(1).running) << "the other service is untouched";
+  int cannot = 0;
+  for (const auto& l : log) cannot += l.find("cannot restart") != std::string::npos ? 1 : 0;
+  EXPECT_EQ(cannot, 3) << "every failed restart is logged";
+  s.stop_all();
+  fs::remove_all(dir);
+}
+
 /// Polls for `window` (well past the restart delay) and returns whether the service stayed down
 /// with no restart.
 bool stays_down(Supervisor& s, std::chrono::milliseconds window) {
