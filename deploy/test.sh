@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 deploy/install-deps.sh
 deploy/build.sh
 build_dir="${BUILD_DIR:-build}"
-# Stale Fast DDS shared-memory files of an earlier crashed run would slow discovery down.
-fastdds shm clean >/dev/null 2>&1 || true
+# No `fastdds shm clean` here: beside live services (a campaign on the same lab machine) it takes
+# their shared-memory lock files and breaks them. The tests run on domains of their own and count
+# only their own domain's files (tests/support/test_env.hpp).
 ctest --test-dir "$build_dir" --output-on-failure -j "${JOBS:-$(nproc)}" "$@"
