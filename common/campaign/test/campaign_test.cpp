@@ -255,6 +255,15 @@ TEST(EstimatedReferee, EveryRule) {
   bounced.puck_stale = true;
   EXPECT_EQ(r.update(bounced), Termination::kNone);
   EXPECT_EQ(r.update(lost), Termination::kSuccess);
+  // The same turn-around from a fresh detection in front of the mouth decides nothing either; once
+  // the puck is back out of that region it has returned.
+  r.reset();
+  EXPECT_EQ(r.update(at(0.9, 0.05, 2.0)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.93, 0.05, -1.5)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.85, 0.05, -1.5)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.80, 0.05, -1.5)), Termination::kPuckReturned);
+  r.reset();
+  EXPECT_EQ(r.update(at(0.93, 0.3, -1.5)), Termination::kPuckReturned) << "off the rim beside the mouth";
   // Stopped: only after a hit, hit_confirm_steps later, on the robot's half, slow.
   r.reset();
   for (int i = 0; i < 30; ++i) EXPECT_EQ(r.update(at(-0.5, 0.0, 0.0)), Termination::kNone) << "never hit";

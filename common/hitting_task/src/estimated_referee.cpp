@@ -52,7 +52,10 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
   if (in.puck_x <= -c.goal_line_x && in_mouth) return verdict_ = Termination::kOwnGoal;
   if (std::abs(in.puck_x) > c.goal_line_x + c.off_table_margin || std::abs(in.puck_y) > c.table_half_width + c.off_table_margin)
     return verdict_ = Termination::kOffTable;
-  if (in.puck_x > 0.0 && in.puck_vx < -c.return_speed) return verdict_ = Termination::kPuckReturned;
+  // Returned: moving back on the far half, but not yet while in front of the goal mouth, where the
+  // estimator's rim model turns a puck entering the goal around before the track is lost.
+  const bool at_mouth = in_mouth && in.puck_x > c.goal_line_x - c.lost_goal_margin;
+  if (in.puck_x > 0.0 && in.puck_vx < -c.return_speed && !at_mouth) return verdict_ = Termination::kPuckReturned;
   if (hit_step_ < 0 && std::hypot(in.puck_x - in.mallet_x, in.puck_y - in.mallet_y) < c.hit_distance) hit_step_ = step_;
   const double speed = std::hypot(in.puck_vx, in.puck_vy);
   if (hit_step_ >= 0 && speed >= c.hit_speed) moved_after_hit_ = true;

@@ -12,8 +12,9 @@
 //  - off table:   the estimate outside the table by more than off_table_margin, or the track
 //                 lost anywhere else;
 //  - returned:    on the far half (x > 0) moving back faster than return_speed, from a fresh
-//                 detection (a stale estimate on the far half is a prediction: the estimator's rim
-//                 model bounces a puck that went into the goal mouth; it decides nothing);
+//                 detection, and not within lost_goal_margin of the goal mouth (the estimator's rim
+//                 model turns a puck entering the goal around: in the first real-world campaign 30
+//                 of 105 "returned" verdicts were goals; a stale estimate there decides nothing);
 //  - stopped:     after a hit (the puck-mallet centre distance below hit_distance, and the puck
 //                 faster than hit_speed since: a mallet passing close by is no hit),
 //                 hit_confirm_steps later, on the robot's half (x < 0) slower than stopped_speed.
