@@ -13,8 +13,9 @@ target_entropy: {type: linear, start: -2.0, end: -7.0, steps: 3000, unit: episod
 initial_replay_size: 4096
 warmup_transitions: 4096
 replay_capacity: 150000
-# The temperature the pre-training ended with (configs/policy/pretrained_nominal.yaml's run: alpha
-# 0.0204 at 600 000 steps). The exported policy does not carry it; the default 1.0 made the entropy
-# term 50 x the pre-training's and the first real-world campaign's policy collapsed within 3
-# fine-tuning episodes (docs/campaign.md). Set in session 12, not yet validated by a campaign.
+# The temperature when the learner starts from an exported policy alone (initial_policy): the
+# pre-training's end (0.019). The shipped learner starts from the whole pre-trained agent
+# (initial_agent), whose checkpoint carries its own temperature, so this value is not used there.
+# With the default 1.0 the first real-world campaign's policy collapsed within 3 fine-tuning
+# episodes; with 0.02 and fresh critics it held 14 (docs/campaign.md).
 initial_alpha: 0.02

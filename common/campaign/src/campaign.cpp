@@ -361,6 +361,26 @@ void RunFolder::append_evaluation(const EvaluationRecord& r) const {
   append_line_durably(evaluations_csv(), kEvaluationsHeader, to_csv(r));
 }
 
+std::string RunFolder::write_referee_trace(std::uint64_t episode_id, const std::vector<RefereeTraceRow>& rows) const {
+  const fs::path folder = fs::path(dir) / "referee";
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec) throw std::runtime_error("cannot create " + folder.string() + ": " + ec.message());
+  std::ostringstream o;
+  o << "kind,step,stamp_ns,puck_x,puck_y,puck_vx,puck_vy,puck_lost,puck_stale,mallet_x,mallet_y,verdict,"
+       "truth_valid,truth_x,truth_y,truth_vx,truth_vy,truth_on_table,truth_event\n";
+  for (const RefereeTraceRow& r : rows) {
+    o << r.kind << ',' << r.step << ',' << r.stamp_ns << ',' << num(r.in.puck_x) << ',' << num(r.in.puck_y) << ','
+      << num(r.in.puck_vx) << ',' << num(r.in.puck_vy) << ',' << (r.in.puck_lost ? 1 : 0) << ','
+      << (r.in.puck_stale ? 1 : 0) << ',' << num(r.in.mallet_x) << ',' << num(r.in.mallet_y) << ',' << r.verdict << ','
+      << (r.truth_valid ? 1 : 0) << ',' << num(r.truth_x) << ',' << num(r.truth_y) << ',' << num(r.truth_vx) << ','
+      << num(r.truth_vy) << ',' << (r.truth_on_table ? 1 : 0) << ',' << r.truth_event << '\n';
+  }
+  const std::string path = (folder / ("episode_" + std::to_string(episode_id) + ".csv")).string();
+  write_file_atomically(path, o.str());
+  return path;
+}
+
 ConstraintGroup group_of_row(int row) {
   if (row < 14) return ConstraintGroup::kJointLimits;
   if (row < 17) return ConstraintGroup::kMalletXy;

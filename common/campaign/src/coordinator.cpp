@@ -218,6 +218,10 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   last_world_wall_ns_ = wall_ns;
   first_stamp_ns_ = last_stamp_ns_ = stop_stamp_ns_ = -1;
   truth_seen_ = truth_goal_ = false;
+  trace_.clear();
+  trace_.reserve(static_cast<std::size_t>(config_.horizon_steps) + 64);
+  have_truth_sample_ = false;
+  last_truth_row_ns_ = -1;
   ControlOut c;
   c.command = ControlCommand::kStart;
   c.episode_id = state_.episode_id;
@@ -281,9 +285,19 @@ void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
                   wall_ns);
     return;
   }
-  const Termination t = referee_.update(w.referee);
+  Termination t = referee_.update(w.referee);
+  if (t == Termination::kNone && static_cast<int>(w.step) >= config_.horizon_steps) t = Termination::kHorizon;
+  {
+    RefereeTraceRow row;
+    row.kind = "world";
+    row.step = w.step;
+    row.stamp_ns = w.stamp_ns;
+    row.in = w.referee;
+    row.verdict = hitting_task::to_string(t);
+    fill_truth(row);
+    trace_.push_back(std::move(row));
+  }
   if (t != Termination::kNone) stop_episode(w.step, t, wall_ns);
-  else if (static_cast<int>(w.step) >= config_.horizon_steps) stop_episode(w.step, Termination::kHorizon, wall_ns);
 }
 
 void Coordinator::on_action(std::uint64_t episode_id, std::uint32_t step) {
@@ -356,6 +370,30 @@ void Coordinator::on_truth(const TruthIn& t) {
   truth_seen_ = true;
   truth_stamp_ns_ = std::max(truth_stamp_ns_, t.stamp_ns);
   truth_goal_ = truth_goal_ || t.goal_opponent;
+  last_truth_ = t;
+  have_truth_sample_ = true;
+  // After the STOP the trace goes on with the ground truth alone (one row per 20 ms of plant
+  // time), so that a goal the referee missed shows where the puck went.
+  if (stage_ == Stage::kStopped && (last_truth_row_ns_ < 0 || t.stamp_ns - last_truth_row_ns_ >= 20'000'000)) {
+    RefereeTraceRow row;
+    row.kind = "truth";
+    row.stamp_ns = t.stamp_ns;
+    row.verdict = record_.termination;
+    fill_truth(row);
+    trace_.push_back(std::move(row));
+    last_truth_row_ns_ = t.stamp_ns;
+  }
+}
+
+void Coordinator::fill_truth(RefereeTraceRow& row) const {
+  row.truth_valid = have_truth_sample_;
+  if (!have_truth_sample_) return;
+  row.truth_x = last_truth_.puck_x;
+  row.truth_y = last_truth_.puck_y;
+  row.truth_vx = last_truth_.puck_vx;
+  row.truth_vy = last_truth_.puck_vy;
+  row.truth_on_table = last_truth_.puck_on_table;
+  row.truth_event = last_truth_.event;
 }
 
 void Coordinator::try_record(std::int64_t wall_ns) {
@@ -375,6 +413,16 @@ void Coordinator::try_record(std::int64_t wall_ns) {
   }
   if (!truth_done) return;
   record_.success_truth = truth_seen_ ? (truth_goal_ ? 1 : 0) : -1;
+  if (record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0)) {
+    ++referee_disagreements_;
+    try {
+      const std::string path = folder_.write_referee_trace(record_.episode_id, trace_);
+      io_.log("episode " + std::to_string(record_.episode_id) + ": referee '" + record_.termination +
+              "' disagrees with the ground truth (" + (record_.success_truth ? "goal" : "no goal") + "); trace " + path);
+    } catch (const std::exception& e) {
+      io_.log(std::string("referee trace not written: ") + e.what());
+    }
+  }
   if (learner_) {
     record_.replay_transitions = learner_->transitions;
     record_.critic_steps = learner_->critic_steps;

@@ -550,6 +550,46 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
   ASSERT_EQ(io.episodes.size(), 1u);
   EXPECT_FALSE(io.episodes[0].success);
   EXPECT_EQ(io.episodes[0].success_truth, 1);
+
+  // The disagreement leaves the episode's referee trace: a row per world state the referee judged
+  // (the estimate beside the simulator's puck) and ground-truth rows after the STOP.
+  EXPECT_EQ(c.referee_disagreements(), 1);
+  std::ifstream trace(dir + "/referee/episode_" + std::to_string(id) + ".csv");
+  ASSERT_TRUE(trace) << "no trace file";
+  std::string line;
+  std::getline(trace, line);
+  EXPECT_EQ(line.rfind("kind,step,stamp_ns,puck_x,puck_y", 0), 0u) << line;
+  int world_rows = 0, truth_rows = 0;
+  std::string last_world;
+  while (std::getline(trace, line)) {
+    if (line.rfind("world,", 0) == 0) {
+      ++world_rows;
+      last_world = line;
+    } else if (line.rfind("truth,", 0) == 0) {
+      ++truth_rows;
+      EXPECT_NE(line.find(",horizon,"), std::string::npos) << "truth rows carry the verdict: " << line;
+    }
+  }
+  EXPECT_EQ(world_rows, tiny().horizon_steps);
+  EXPECT_EQ(truth_rows, 2) << "the two ground-truth samples after the STOP, 20 ms apart or more";
+  EXPECT_NE(last_world.find(",horizon,"), std::string::npos) << last_world;
+
+  // An episode whose verdict agrees with the ground truth leaves no trace.
+  w.tick(1000);
+  w.finish_reset();
+  w.tick();
+  const std::uint64_t id2 = io.last(ControlCommand::kStart)->episode_id;
+  ASSERT_NE(id2, id);
+  c.on_truth({5000 * kMs, false});
+  w.play(25, 0);
+  c.on_truth({(121 + 40) * 20 * kMs + 10000 * kMs, false});
+  w.learner_takes(id2, false);
+  w.tick();
+  w.tick(3000);
+  ASSERT_EQ(io.episodes.size(), 2u);
+  EXPECT_EQ(io.episodes[1].success_truth, 0);
+  EXPECT_EQ(c.referee_disagreements(), 1);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/referee/episode_" + std::to_string(id2) + ".csv"));
 }
 
 }  // namespace

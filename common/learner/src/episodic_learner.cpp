@@ -22,6 +22,7 @@ void read_config(config::Node& n, LearnerConfig& c) {
   };
   n.required("task_file", c.task_file);
   n.required("sac_file", c.sac_file);
+  n.optional("initial_agent", c.initial_agent);
   n.optional("initial_policy", c.initial_policy);
   n.optional("state_dir", c.state_dir);
   n.optional("fsync", c.fsync);
@@ -29,10 +30,14 @@ void read_config(config::Node& n, LearnerConfig& c) {
   n.optional("seed", c.seed);
   resolve(c.task_file);
   resolve(c.sac_file);
+  resolve(c.initial_agent);
   resolve(c.initial_policy);
   if (!fs::exists(c.task_file)) n.fail("task_file", "no such file: " + c.task_file);
   if (!fs::exists(c.sac_file)) n.fail("sac_file", "no such file: " + c.sac_file);
+  if (!c.initial_agent.empty() && !fs::exists(c.initial_agent)) n.fail("initial_agent", "no such file: " + c.initial_agent);
   if (!c.initial_policy.empty() && !fs::exists(c.initial_policy)) n.fail("initial_policy", "no such file: " + c.initial_policy);
+  if (!c.initial_agent.empty() && !c.initial_policy.empty())
+    n.fail("initial_policy", "give at most one of initial_agent and initial_policy");
   if (c.state_dir.empty()) n.fail("state_dir", "must not be empty");
 }
 
@@ -85,6 +90,8 @@ EpisodicLearner::EpisodicLearner(const LearnerConfig& config) : config_(config) 
     agent_->load_checkpoint(checkpoint_path(), &extra);
     processed_seq_ = extra.count("processed_seq") ? extra["processed_seq"] : 0;
     value_batches_done_ = extra.count("value_batches_done") ? extra["value_batches_done"] : 0;
+  } else if (!config.initial_agent.empty()) {
+    agent_->load_networks(config.initial_agent);
   } else if (!config.initial_policy.empty()) {
     agent_->load_policy(config.initial_policy);
   }

@@ -2,12 +2,16 @@
 // stored and what is not, and the crash-safety of the state folder (ledger, replay, checkpoint).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
 
+#include <yaml-cpp/yaml.h>
+
 #include "learner/episodic_learner.hpp"
+#include "sac/config.hpp"
 #include "sac/policy.hpp"
 
 namespace airhockey::learner {
@@ -250,6 +254,46 @@ TEST(EpisodicLearner, ValueBatchesTrainOnlyTheCriticsAndSurviveARestart) {
   EXPECT_EQ(critic, l.agent().parameters(sac::Agent::Net::Critic1));
 }
 
+// The shipped learner configuration starts from the pre-training's whole agent: the policy it acts
+// with is the shipped policy file bit for bit, the critics and the temperature are the checkpoint's.
+TEST(EpisodicLearner, ShippedAgentIsTheShippedPolicy) {
+  const std::string dir = temp_dir();
+  const YAML::Node shipped = YAML::LoadFile(kSource + "/configs/learner/learner.yaml");
+  ASSERT_TRUE(shipped["initial_agent"]) << "the service starts from the whole agent";
+  EXPECT_FALSE(shipped["initial_policy"]);
+  LearnerConfig c = make_config(dir);
+  c.initial_policy.clear();
+  c.initial_agent = (fs::path(kSource) / "configs/learner" / shipped["initial_agent"].as<std::string>()).lexically_normal().string();
+  EpisodicLearner l(c);
+  const sac::Policy policy = sac::Policy::load(kSource + "/configs/policy/pretrained_nominal.pt");
+  std::mt19937_64 rng(5);
+  l.start_episode(1, EpisodeKind::kEval);
+  for (std::uint32_t k = 1; k <= 20; ++k) {
+    const WorldInput w = world(k, rng);
+    std::array<double, 7> a{}, t{};
+    ASSERT_TRUE(l.act(w, a, t));
+    std::vector<float> obs(w.observation.begin(), w.observation.end());
+    const auto expected = policy.act(obs);
+    for (std::size_t i = 0; i < 7; ++i) EXPECT_EQ(static_cast<float>(a[i]), expected[i]) << "step " << k << " joint " << i;
+  }
+  l.end_episode(20, false);
+  // Critics and temperature: those of the checkpoint, loaded whole by a plain agent.
+  sac::SacConfig sc = config::load_config_file<sac::SacConfig>(c.sac_file);
+  sc.obs_dim = static_cast<std::int64_t>(hitting_task::kObservationSize);
+  sc.act_dim = static_cast<std::int64_t>(hitting_task::kActionSize);
+  hitting_task::HittingEnv env(hitting_task::load_task_config(c.task_file));
+  env.observation_bounds(sc.observation_low, sc.observation_high);
+  sac::Agent whole(sc);
+  whole.load_checkpoint(c.initial_agent);
+  for (auto n : {sac::Agent::Net::Critic1, sac::Agent::Net::Critic2, sac::Agent::Net::Target2})
+    EXPECT_EQ(whole.parameters(n), l.agent().parameters(n)) << "net " << static_cast<int>(n);
+  EXPECT_DOUBLE_EQ(whole.alpha(), l.agent().alpha());
+  std::printf("shipped agent: temperature %.4f, %lld critic steps in pre-training\n", whole.alpha(),
+              static_cast<long long>(whole.counters().critic_steps));
+  EXPECT_LT(l.agent().alpha(), 0.1) << "the pre-training's temperature, not the SAC file's initial_alpha";
+  EXPECT_EQ(l.agent().counters().critic_steps, 0) << "a new run: its own counters";
+}
+
 TEST(EpisodicLearner, ConfigErrorsNameTheFileAndKey) {
   const std::string dir = temp_dir();
   std::ofstream(dir + "/bad.yaml") << "task_file: nowhere.yaml\nsac_file: " << kSource << "/configs/sac/finetune.yaml\n";
@@ -259,6 +303,16 @@ TEST(EpisodicLearner, ConfigErrorsNameTheFileAndKey) {
   } catch (const config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("task_file"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir + "/both.yaml") << "task_file: " << kSource << "/configs/hitting_task/task.yaml\nsac_file: " << kSource
+                                   << "/configs/sac/finetune.yaml\ninitial_agent: " << kSource
+                                   << "/configs/policy/pretrained_nominal_agent.ckpt\ninitial_policy: " << kSource
+                                   << "/configs/policy/pretrained_nominal.pt\n";
+  try {
+    load_learner_config(dir + "/both.yaml");
+    FAIL() << "no error for two starting points";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("initial_policy"), std::string::npos) << e.what();
   }
   std::ofstream(dir + "/missing.yaml") << "sac_file: x.yaml\n";
   EXPECT_THROW(load_learner_config(dir + "/missing.yaml"), config::ConfigError);

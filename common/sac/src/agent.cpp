@@ -471,6 +471,42 @@ void Agent::load_policy(const std::string& path) {
   }
 }
 
+void Agent::load_networks(const std::string& path) {
+  auto& m = *impl_;
+  torch::serialize::InputArchive ar;
+  load_archive(ar, path);
+  const Meta meta = read_meta(ar, path);
+  if (meta.format != kCheckpointFormat)
+    throw std::runtime_error(path + ": not a SAC checkpoint (format '" + meta.format + "')");
+  if (meta.obs_dim != m.cfg.obs_dim || meta.act_dim != m.cfg.act_dim || meta.hidden != m.cfg.hidden ||
+      meta.activation != m.cfg.activation || meta.observation_low != m.cfg.observation_low ||
+      meta.observation_high != m.cfg.observation_high || meta.log_std_min != m.cfg.log_std_min ||
+      meta.log_std_max != m.cfg.log_std_max)
+    throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden layers, activation, "
+                                    "log-std bounds or observation scaling than this agent's config");
+  try {
+    torch::NoGradGuard no_grad;
+    // Read all four first, so that a malformed file changes nothing.
+    torch::Tensor actor, critic, target, log_alpha;
+    ar.read("actor_params", actor);
+    ar.read("critic_params", critic);
+    ar.read("target_params", target);
+    ar.read("log_alpha", log_alpha);
+    if (actor.sizes() != m.actor_g.data.sizes() || critic.sizes() != m.critic_g.data.sizes() ||
+        target.sizes() != m.target_g.data.sizes() || log_alpha.sizes() != m.log_alpha.sizes())
+      throw std::runtime_error(path + ": network parameters of the wrong size");
+    if (!torch::isfinite(actor).all().item<bool>() || !torch::isfinite(critic).all().item<bool>() ||
+        !torch::isfinite(target).all().item<bool>() || !torch::isfinite(log_alpha).all().item<bool>())
+      throw std::runtime_error(path + ": non-finite network parameters");
+    m.actor_g.data.copy_(actor);
+    m.critic_g.data.copy_(critic);
+    m.target_g.data.copy_(target);
+    m.log_alpha.copy_(log_alpha);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": malformed checkpoint: " + e.what_without_backtrace());
+  }
+}
+
 void Agent::export_policy(const std::string& path) const {
   torch::serialize::OutputArchive ar;
   write_meta(ar, impl_->cfg, kPolicyFormat);

@@ -226,6 +226,50 @@ TEST(Agent, CheckpointErrors) {
   EXPECT_THROW(a.load_checkpoint(dir.file("policy.pt")), std::runtime_error);
 }
 
+// A new agent that starts from a trained agent's networks: every network and the temperature are
+// the trained one's, counters and optimiser states are its own (fresh), and a file of other
+// dimensions, a policy file or junk is refused without changing the agent.
+TEST(Agent, LoadNetworksTakesNetworksAndTemperatureOnly) {
+  TempDir dir;
+  auto c = small_config();
+  c.initial_alpha = 0.5;
+  Agent trained(c);
+  for (std::uint64_t e = 0; e < 6; ++e) trained.add_episode(random_episode(c, 50, 300 + e));
+  trained.update(80);
+  ASSERT_NE(trained.alpha(), 0.5) << "the temperature moved in training";
+  trained.save_checkpoint(dir.file("trained.pt"));
+
+  auto fine = c;
+  fine.initial_alpha = 1.0;
+  fine.seed = 7;
+  Agent b(fine);
+  const auto actor_before = b.parameters(Net::Actor);
+  b.load_networks(dir.file("trained.pt"));
+  for (Net n : {Net::Actor, Net::Critic1, Net::Critic2, Net::Target1, Net::Target2})
+    EXPECT_TRUE(same(trained.parameters(n), b.parameters(n))) << "net " << static_cast<int>(n);
+  EXPECT_FALSE(same(actor_before, b.parameters(Net::Actor)));
+  EXPECT_DOUBLE_EQ(b.alpha(), trained.alpha());
+  EXPECT_EQ(b.counters().critic_steps, 0);
+  EXPECT_EQ(b.counters().actor_steps, 0);
+  EXPECT_EQ(b.counters().env_steps, 0);
+  EXPECT_EQ(b.replay().size(), 0u);
+
+  // Refusals leave the agent as it was.
+  auto other = c;
+  other.hidden = {16, 16};
+  Agent small(other);
+  small.save_checkpoint(dir.file("other.pt"));
+  const auto critic = b.parameters(Net::Critic1);
+  EXPECT_THROW(b.load_networks(dir.file("other.pt")), std::runtime_error);
+  trained.export_policy(dir.file("policy.pt"));
+  EXPECT_THROW(b.load_networks(dir.file("policy.pt")), std::runtime_error);
+  std::ofstream(dir.file("junk.pt")) << "not a checkpoint";
+  EXPECT_THROW(b.load_networks(dir.file("junk.pt")), std::runtime_error);
+  EXPECT_THROW(b.load_networks(dir.file("missing.pt")), std::runtime_error);
+  EXPECT_TRUE(same(critic, b.parameters(Net::Critic1)));
+  EXPECT_DOUBLE_EQ(b.alpha(), trained.alpha());
+}
+
 TEST(Policy, ExportedPolicyActsLikeTheAgent) {
   TempDir dir;
   const auto c = small_config();

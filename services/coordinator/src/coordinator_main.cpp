@@ -23,6 +23,17 @@ namespace airhockey::coordinator_service {
 using config::Range;
 namespace cp = campaign;
 
+const char* referee_event_name(msgs::RefereeEvent e) {
+  switch (e) {
+    case msgs::REFEREE_NONE: return "none";
+    case msgs::REFEREE_GOAL_OPPONENT: return "goal_opponent";
+    case msgs::REFEREE_GOAL_OWN: return "goal_own";
+    case msgs::REFEREE_PUCK_OFF_TABLE: return "off_table";
+    case msgs::REFEREE_PUCK_RETURNED: return "returned";
+  }
+  return "unknown";
+}
+
 struct ServiceConfig {
   std::optional<int> domain_id;
   double status_period_s = 1.0;     ///< campaign status at least this often [wall s]
@@ -336,8 +347,17 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
     coordinator.on_learner(l, now());
   });
   auto truth = ctx.participant.create_reader(dds::topics::kGroundTruth, [&](const msgs::GroundTruth& m) {
+    cp::TruthIn t;
+    t.stamp_ns = m.header().stamp_ns();
+    t.goal_opponent = m.event() == msgs::REFEREE_GOAL_OPPONENT;
+    t.puck_x = m.puck().x_m();
+    t.puck_y = m.puck().y_m();
+    t.puck_vx = m.puck().vx_m_s();
+    t.puck_vy = m.puck().vy_m_s();
+    t.puck_on_table = m.puck_on_table();
+    t.event = referee_event_name(m.event());
     std::lock_guard<std::mutex> lock(mutex);
-    coordinator.on_truth({m.header().stamp_ns(), m.event() == msgs::REFEREE_GOAL_OPPONENT});
+    coordinator.on_truth(t);
   });
   auto control = ctx.participant.create_reader(dds::topics::kEpisodeControl, [&](const msgs::EpisodeControl& m) {
     if (m.command() != msgs::EPISODE_CLEAR_FAULT || m.header().source().to_string() == own_source) return;

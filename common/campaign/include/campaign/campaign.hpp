@@ -138,6 +138,20 @@ void save_state(const std::string& path, const CampaignState& s);
 /// A missing file gives the initial state; a malformed one throws naming the file.
 CampaignState load_state(const std::string& path);
 
+/// One row of an episode's referee trace: what the referee saw at a world state (or, after the
+/// STOP, a ground-truth sample alone), with the simulator's puck beside it.
+struct RefereeTraceRow {
+  std::string kind;                 ///< "world" (a world state) or "truth" (after the STOP)
+  std::uint32_t step = 0;           ///< the world state's step (0 for truth rows)
+  std::int64_t stamp_ns = 0;        ///< world state or truth stamp [plant ns]
+  hitting_task::RefereeInput in;    ///< the estimate the referee judged (world rows)
+  std::string verdict;              ///< the referee's verdict after this row ("none" while running)
+  bool truth_valid = false;         ///< a ground-truth sample had arrived
+  double truth_x = 0, truth_y = 0, truth_vx = 0, truth_vy = 0;  ///< the simulator's puck [m, m/s]
+  bool truth_on_table = true;
+  std::string truth_event;          ///< the simulator's referee event ("none", "goal_opponent", ...)
+};
+
 /// The campaign folder's files.
 struct RunFolder {
   explicit RunFolder(std::string dir);
@@ -152,6 +166,9 @@ struct RunFolder {
   /// Appends one row (creating the file with its header), fsync'ed.
   void append_episode(const EpisodeRecord& r) const;
   void append_evaluation(const EvaluationRecord& r) const;
+  /// RUN/referee/episode_<id>.csv: the trace of an episode whose referee verdict (on the estimated
+  /// puck) disagreed with the simulator's ground truth. Returns the file's path.
+  std::string write_referee_trace(std::uint64_t episode_id, const std::vector<RefereeTraceRow>& rows) const;
 };
 
 /// Appends `line` + newline to `path` (creating it with `header` first) and fdatasyncs it;

@@ -114,6 +114,9 @@ struct LearnerIn {
 struct TruthIn {
   std::int64_t stamp_ns = 0;
   bool goal_opponent = false;          ///< the simulator's referee: the puck in the opponent's goal
+  double puck_x = 0, puck_y = 0, puck_vx = 0, puck_vy = 0;  ///< the simulator's puck [m, m/s]
+  bool puck_on_table = true;
+  std::string event = "none";          ///< the simulator's referee event, for the trace
 };
 
 class Coordinator {
@@ -137,6 +140,9 @@ class Coordinator {
   Progress progress() const;
   const CampaignState& state() const { return state_; }
   const std::vector<PlanStep>& plan() const { return plan_; }
+  /// Episodes of this process whose referee verdict disagreed with the ground truth (each one's
+  /// trace is in RUN/referee/).
+  int referee_disagreements() const { return referee_disagreements_; }
 
  private:
   enum class Stage { kStartup, kValue, kReset, kWaitLearner, kRunning, kStopped, kDone };
@@ -152,6 +158,7 @@ class Coordinator {
   void save();
   const PlanStep& current() const { return plan_[static_cast<std::size_t>(plan_pos_)]; }
   bool learner_caught_up() const;
+  void fill_truth(RefereeTraceRow& row) const;
 
   CampaignConfig config_;
   RunFolder folder_;
@@ -191,6 +198,12 @@ class Coordinator {
   double reset_puck_x_ = 0, reset_puck_y_ = 0;               // the largest row value seen in a status of the episode
   std::int64_t last_world_wall_ns_ = 0, first_stamp_ns_ = -1, last_stamp_ns_ = -1, stop_stamp_ns_ = -1;
   std::int64_t truth_stamp_ns_ = -1;
+  // The running episode's referee trace (written when the verdict and the ground truth disagree).
+  std::vector<RefereeTraceRow> trace_;
+  TruthIn last_truth_;
+  bool have_truth_sample_ = false;
+  std::int64_t last_truth_row_ns_ = -1;
+  int referee_disagreements_ = 0;
   bool truth_seen_ = false, truth_goal_ = false;
 
   // Figures of the completed episodes.

@@ -42,7 +42,11 @@ struct LearnerConfig {
   std::string task_file;
   /// SAC settings, configs/sac/finetune.yaml (the paper's Table VI).
   std::string sac_file;
-  /// Exported policy to start from when the state folder has no checkpoint.
+  /// Pre-training checkpoint to start from when the state folder has no checkpoint: its actor,
+  /// critics, target critics and temperature (sac::Agent::load_networks), so that the value
+  /// function the fine-tuning adapts is the one that goes with the policy (the paper's scheme).
+  std::string initial_agent;
+  /// Or an exported policy alone (fresh critics, the SAC file's initial_alpha). At most one of the two.
   std::string initial_policy;
   /// Where the replay file, the ledger and the checkpoint live.
   std::string state_dir = "learner_state";

@@ -99,6 +99,13 @@ class Agent {
   /// fine-tune a pre-trained policy with fresh critics. Throws std::runtime_error if the file
   /// is unreadable or was exported for other dimensions, layers, activation or scaling.
   void load_policy(const std::string& path);
+  /// Replaces actor, critics, target critics and the temperature by those of a checkpoint
+  /// (save_checkpoint), e.g. to fine-tune a pre-trained agent whose value function goes with its
+  /// policy. Optimiser states, counters, RNG states and the replay buffer stay this agent's own
+  /// (a new run that starts from the pre-trained networks, with this agent's learning rates).
+  /// Throws std::runtime_error if the file is unreadable or was written for other dimensions,
+  /// layers, activation or scaling.
+  void load_networks(const std::string& checkpoint_path);
   /// Writes the policy alone (for inference with sac::Policy): dimensions, layers, activation,
   /// actor parameters. Atomic like save_checkpoint.
   void export_policy(const std::string& path) const;
