@@ -367,6 +367,11 @@ void Coordinator::on_learner(const LearnerIn& l, std::int64_t wall_ns) {
 
 void Coordinator::on_truth(const TruthIn& t) {
   if (stage_ != Stage::kRunning && stage_ != Stage::kStopped) return;
+  // Only samples of this episode: the simulator's referee event stays latched from the last
+  // episode until it starts this one, and such a sample can arrive after the START (a goal of the
+  // previous episode was counted for the next one until session 13). The episode begins with its
+  // first world state.
+  if (first_stamp_ns_ < 0 || t.stamp_ns < first_stamp_ns_) return;
   truth_seen_ = true;
   truth_stamp_ns_ = std::max(truth_stamp_ns_, t.stamp_ns);
   truth_goal_ = truth_goal_ || t.goal_opponent;

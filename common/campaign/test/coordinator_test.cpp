@@ -574,13 +574,17 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
   EXPECT_EQ(truth_rows, 2) << "the two ground-truth samples after the STOP, 20 ms apart or more";
   EXPECT_NE(last_world.find(",horizon,"), std::string::npos) << last_world;
 
-  // An episode whose verdict agrees with the ground truth leaves no trace.
+  // The next episode: the previous one's latched goal arrives after the START, before the first
+  // world state, and is not this episode's (it was counted until session 13); one stamped before
+  // the first world state neither. Its verdict agrees with the ground truth: no trace.
   w.tick(1000);
   w.finish_reset();
   w.tick();
   const std::uint64_t id2 = io.last(ControlCommand::kStart)->episode_id;
   ASSERT_NE(id2, id);
-  c.on_truth({5000 * kMs, false});
+  c.on_truth({5000 * kMs, true});
+  w.play(1, 0);
+  c.on_truth({2000 * kMs, true});
   w.play(25, 0);
   c.on_truth({(121 + 40) * 20 * kMs + 10000 * kMs, false});
   w.learner_takes(id2, false);
