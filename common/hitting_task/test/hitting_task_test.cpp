@@ -314,7 +314,9 @@ TEST(HittingEnv, AtacomKeepsThe21ConstraintsUnderRandomActions) {
               airhockey::airhockey_constraints::row_name(worst_row).c_str(),
               static_cast<long long>(violation_ticks), not_ok, saturated);
   EXPECT_EQ(not_ok, 0);
-  EXPECT_LT(worst, 5e-3);  // see docs/sac.md: the 50 Hz hold and the tracking error
+  // The bound the same action path is held to in safety_sim_loop_test (random episodes through
+  // physics::Simulation): 2 mm. Printed in session 13: +8.6e-4 (mallet_z_max).
+  EXPECT_LT(worst, 2e-3);
 }
 
 // Pre-training must run the action path the safety service runs: the repository's task config

@@ -110,6 +110,31 @@ std::vector<std::vector<float>> replay_rewards(const std::string& path) {
   return out;
 }
 
+// Every episode of a replay file, whole: observations, actions, rewards, next observations,
+// terminal flags.
+std::vector<airhockey::sac::Episode> replay_episodes(const std::string& path) {
+  std::vector<airhockey::sac::Episode> out;
+  airhockey::sac::ReplayBuffer::read_file(path, [&](const airhockey::sac::Episode& e) { out.push_back(e); });
+  return out;
+}
+
+// The episodes completed before a kill are in the file after the restart, first and unchanged in
+// every number (the same floats, compared exactly) and every terminal flag.
+void expect_same_first_episodes(const std::vector<airhockey::sac::Episode>& before,
+                                const std::vector<airhockey::sac::Episode>& after) {
+  ASSERT_GE(after.size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    const auto& b = before[i];
+    const auto& a = after[i];
+    ASSERT_EQ(a.size(), b.size()) << "episode " << i;
+    EXPECT_EQ(a.obs, b.obs) << "episode " << i;
+    EXPECT_EQ(a.actions, b.actions) << "episode " << i;
+    EXPECT_EQ(a.rewards, b.rewards) << "episode " << i;
+    EXPECT_EQ(a.next_obs, b.next_obs) << "episode " << i;
+    EXPECT_EQ(a.terminals, b.terminals) << "episode " << i;
+  }
+}
+
 // Final checks shared by both tests: one metrics row per replay episode, in order, steps adding up.
 void check_finished_run(const std::string& run, int total_steps) {
   const auto rewards = replay_rewards(run + "/replay.bin");
@@ -145,7 +170,7 @@ TEST(Pretrain, KilledMidRunResumesFromTheCheckpointLosingNoCompletedEpisode) {
   ASSERT_TRUE(wait_rows(run + "/metrics.csv", 8, std::chrono::seconds(120))) << read_text(dir + "/first.log");
   kill(first, SIGKILL);
   EXPECT_EQ(wait_exit(first, std::chrono::seconds(10)), 128 + SIGKILL);
-  const auto before = replay_rewards(run + "/replay.bin");
+  const auto before = replay_episodes(run + "/replay.bin");
   ASSERT_GE(before.size(), 7u);
   std::printf("killed after %zu completed episodes (%zu metrics rows)\n", before.size(),
               csv_rows(run + "/metrics.csv").size());
@@ -159,9 +184,9 @@ TEST(Pretrain, KilledMidRunResumesFromTheCheckpointLosingNoCompletedEpisode) {
   EXPECT_NE(log.find("done at"), std::string::npos);
 
   // Every episode completed before the kill is still there, bit for bit.
-  const auto after = replay_rewards(run + "/replay.bin");
+  const auto after = replay_episodes(run + "/replay.bin");
   ASSERT_GT(after.size(), before.size());
-  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]) << "episode " << i;
+  expect_same_first_episodes(before, after);
   check_finished_run(run, total);
   fs::remove_all(dir);
 }
@@ -180,7 +205,7 @@ TEST(Pretrain, InterruptedWithCtrlCCheckpointsAndResumes) {
   ASSERT_EQ(wait_exit(first, std::chrono::seconds(60)), 0) << read_text(dir + "/first.log");
   EXPECT_NE(read_text(dir + "/first.log").find("run the same command again to resume"), std::string::npos);
   // A clean stop: the checkpoint includes every episode of the replay.
-  const auto before = replay_rewards(run + "/replay.bin");
+  const auto before = replay_episodes(run + "/replay.bin");
   const std::string progress = read_text(run + "/progress.yaml");
   EXPECT_NE(progress.find("episodes: " + std::to_string(before.size()) + "\n"), std::string::npos) << progress;
 
@@ -191,8 +216,8 @@ TEST(Pretrain, InterruptedWithCtrlCCheckpointsAndResumes) {
       << log;
   EXPECT_NE(log.find("checkpoint at episode " + std::to_string(before.size())), std::string::npos) << log;
   EXPECT_EQ(log.find("gradient steps owed"), std::string::npos) << "nothing owed after a clean stop";
-  const auto after = replay_rewards(run + "/replay.bin");
-  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]) << "episode " << i;
+  const auto after = replay_episodes(run + "/replay.bin");
+  expect_same_first_episodes(before, after);
   check_finished_run(run, total);
   fs::remove_all(dir);
 }
