@@ -471,7 +471,7 @@ void Agent::load_policy(const std::string& path) {
   }
 }
 
-void Agent::load_networks(const std::string& path) {
+void Agent::load_networks(const std::string& path, bool optimiser_states) {
   auto& m = *impl_;
   torch::serialize::InputArchive ar;
   load_archive(ar, path);
@@ -498,6 +498,34 @@ void Agent::load_networks(const std::string& path) {
     if (!torch::isfinite(actor).all().item<bool>() || !torch::isfinite(critic).all().item<bool>() ||
         !torch::isfinite(target).all().item<bool>() || !torch::isfinite(log_alpha).all().item<bool>())
       throw std::runtime_error(path + ": non-finite network parameters");
+    struct AdamState {
+      torch::Tensor m, v;
+      std::int64_t t = 0;
+    };
+    std::vector<std::pair<detail::FlatAdam*, AdamState>> adam;
+    if (optimiser_states) {
+      const std::pair<const char*, detail::FlatAdam*> opts[] = {
+          {"actor_adam", &m.actor_adam}, {"critic_adam", &m.critic_adam}, {"alpha_adam", &m.alpha_adam}};
+      for (const auto& [name, opt] : opts) {
+        torch::serialize::InputArchive sub;
+        ar.read(name, sub);
+        AdamState st;
+        sub.read("m", st.m);
+        sub.read("v", st.v);
+        c10::IValue t;
+        sub.read("t", t);
+        st.t = t.toInt();
+        if (st.m.sizes() != opt->m.sizes() || st.v.sizes() != opt->v.sizes() || st.t < 0 ||
+            !torch::isfinite(st.m).all().item<bool>() || !torch::isfinite(st.v).all().item<bool>())
+          throw std::runtime_error(path + ": optimiser state '" + name + "' of the wrong size or not finite");
+        adam.emplace_back(opt, std::move(st));
+      }
+    }
+    for (auto& [opt, st] : adam) {
+      opt->m.copy_(st.m);
+      opt->v.copy_(st.v);
+      opt->t = st.t;
+    }
     m.actor_g.data.copy_(actor);
     m.critic_g.data.copy_(critic);
     m.target_g.data.copy_(target);

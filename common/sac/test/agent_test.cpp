@@ -6,6 +6,8 @@
 #include <fstream>
 #include <random>
 
+#include <torch/torch.h>
+
 #include "sac/agent.hpp"
 #include "sac/policy.hpp"
 #include "test_util.hpp"
@@ -268,6 +270,37 @@ TEST(Agent, LoadNetworksTakesNetworksAndTemperatureOnly) {
   EXPECT_THROW(b.load_networks(dir.file("missing.pt")), std::runtime_error);
   EXPECT_TRUE(same(critic, b.parameters(Net::Critic1)));
   EXPECT_DOUBLE_EQ(b.alpha(), trained.alpha());
+
+  // The optimiser states: fresh by default, the checkpoint's when asked for (read back from each
+  // agent's own checkpoint file).
+  const auto adam = [](const std::string& file, const char* name) {
+    torch::serialize::InputArchive ar, sub;
+    ar.load_from(file);
+    ar.read(name, sub);
+    torch::Tensor m, v;
+    c10::IValue t;
+    sub.read("m", m);
+    sub.read("v", v);
+    sub.read("t", t);
+    return std::make_tuple(m, v, t.toInt());
+  };
+  b.save_checkpoint(dir.file("b_fresh.pt"));
+  Agent d(fine);
+  d.load_networks(dir.file("trained.pt"), true);
+  d.save_checkpoint(dir.file("d_adam.pt"));
+  for (const char* name : {"actor_adam", "critic_adam", "alpha_adam"}) {
+    const auto [tm, tv, tt] = adam(dir.file("trained.pt"), name);
+    const auto [bm, bv, bt] = adam(dir.file("b_fresh.pt"), name);
+    const auto [dm, dv, dt] = adam(dir.file("d_adam.pt"), name);
+    EXPECT_GT(tt, 0) << name;
+    EXPECT_EQ(bt, 0) << name << ": fresh";
+    EXPECT_EQ(bv.abs().max().item<float>(), 0.0f) << name << ": fresh";
+    EXPECT_EQ(dt, tt) << name;
+    EXPECT_TRUE(torch::equal(dm, tm)) << name;
+    EXPECT_TRUE(torch::equal(dv, tv)) << name;
+  }
+  for (Net n : {Net::Actor, Net::Critic1, Net::Target2})
+    EXPECT_TRUE(same(trained.parameters(n), d.parameters(n))) << "net " << static_cast<int>(n);
 }
 
 TEST(Policy, ExportedPolicyActsLikeTheAgent) {

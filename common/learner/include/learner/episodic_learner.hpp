@@ -46,6 +46,8 @@ struct LearnerConfig {
   /// critics, target critics and temperature (sac::Agent::load_networks), so that the value
   /// function the fine-tuning adapts is the one that goes with the policy (the paper's scheme).
   std::string initial_agent;
+  /// With initial_agent: also its Adam states (moments, step counts), not fresh ones.
+  bool initial_agent_optimiser_states = false;
   /// Or an exported policy alone (fresh critics, the SAC file's initial_alpha). At most one of the two.
   std::string initial_policy;
   /// Where the replay file, the ledger and the checkpoint live.

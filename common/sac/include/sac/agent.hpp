@@ -101,11 +101,12 @@ class Agent {
   void load_policy(const std::string& path);
   /// Replaces actor, critics, target critics and the temperature by those of a checkpoint
   /// (save_checkpoint), e.g. to fine-tune a pre-trained agent whose value function goes with its
-  /// policy. Optimiser states, counters, RNG states and the replay buffer stay this agent's own
-  /// (a new run that starts from the pre-trained networks, with this agent's learning rates).
-  /// Throws std::runtime_error if the file is unreadable or was written for other dimensions,
-  /// layers, activation or scaling.
-  void load_networks(const std::string& checkpoint_path);
+  /// policy. With `optimiser_states` also the three Adam states (moments and step counts), so that
+  /// the first steps are scaled by the pre-training's gradient statistics rather than Adam's
+  /// sign-like first steps. Counters, RNG states and the replay buffer stay this agent's own (a new
+  /// run, with this agent's learning rates). Throws std::runtime_error if the file is unreadable
+  /// or was written for other dimensions, layers, activation or scaling; then nothing changed.
+  void load_networks(const std::string& checkpoint_path, bool optimiser_states = false);
   /// Writes the policy alone (for inference with sac::Policy): dimensions, layers, activation,
   /// actor parameters. Atomic like save_checkpoint.
   void export_policy(const std::string& path) const;
