@@ -13,6 +13,12 @@ endif()
 option(AIRHOCKEY_WERROR "Treat compiler warnings as errors" OFF)
 option(AIRHOCKEY_BUILD_TESTS "Build the tests" ON)
 option(AIRHOCKEY_BUILD_BENCH "Build the benchmarks" ON)
+# Sanitizers for every project target, e.g. "address,undefined" (deploy/sanitize.sh) or "thread".
+set(AIRHOCKEY_SANITIZE "" CACHE STRING "Compiler sanitizers for every target (-fsanitize=<value>), empty: none")
+if(AIRHOCKEY_SANITIZE)
+  add_compile_options(-fsanitize=${AIRHOCKEY_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${AIRHOCKEY_SANITIZE})
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AirhockeyHelpers)
