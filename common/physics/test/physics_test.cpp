@@ -236,7 +236,9 @@ TEST(Puck, DriftFieldMovesARestingPuckAsConfigured) {
     core.reset();
     core.set_puck_state({0.0, y0, 0.0, 0.0, 0.0, 0.0});
     for (int i = 0; i < 2000; ++i) core.tick(JointArray{});
-    const double a = ph::drift_acceleration(p.drift, 0.0, y0)[1];
+    // The configured acceleration of that half (accel_left on +y, accel_right on -y), not the
+    // function under test: at 4 blend widths and more from y = 0 the blend adds under 0.1 %.
+    const double a = y0 > 0 ? p.drift.accel_left[1] : p.drift.accel_right[1];
     // x(t) = a/k (t - (1 - e^{-kt}) / k) under constant acceleration a and damping rate k.
     const double expected = a / k * (t - (1.0 - std::exp(-k * t)) / k);
     EXPECT_NEAR(core.puck_state().y - y0, expected, 0.03 * expected) << "y0 " << y0;
