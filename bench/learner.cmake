@@ -6,3 +6,11 @@ if(TARGET airhockey::learner)
   target_link_libraries(learner_bench PRIVATE airhockey::learner CLI11::CLI11 airhockey_warnings)
   target_compile_definitions(learner_bench PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# The campaign's fine-tuning scheme in process (EpisodicLearner + HittingEnv), for fast studies of
+# the learning settings. Run: build/bin/finetune_probe --help
+if(TARGET airhockey::learner)
+  add_executable(finetune_probe ${CMAKE_CURRENT_LIST_DIR}/learner/finetune_probe.cpp)
+  target_link_libraries(finetune_probe PRIVATE airhockey::learner CLI11::CLI11 airhockey_warnings)
+  target_compile_definitions(finetune_probe PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
