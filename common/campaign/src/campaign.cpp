@@ -288,6 +288,9 @@ void save_state(const std::string& path, const CampaignState& s) {
   e << YAML::Key << "attempt" << YAML::Value << s.attempt;
   e << YAML::Key << "reset_request_id" << YAML::Value << s.reset_request_id;
   put_record(e, s.stopped);
+  e << YAML::Key << "aborted" << YAML::Value << s.aborted;
+  e << YAML::Key << "operator_clears" << YAML::Value << s.operator_clears;
+  e << YAML::Key << "referee_disagreements" << YAML::Value << s.referee_disagreements;
   e << YAML::EndMap;
   write_file_atomically(path, std::string(e.c_str()) + "\n");
 }
@@ -307,6 +310,9 @@ CampaignState load_state(const std::string& path) {
     s.attempt = n["attempt"].as<int>();
     s.reset_request_id = n["reset_request_id"].as<std::uint64_t>();
     s.stopped = episode_from_csv(n["stopped"].as<std::string>());
+    if (n["aborted"]) s.aborted = n["aborted"].as<std::uint64_t>();
+    if (n["operator_clears"]) s.operator_clears = n["operator_clears"].as<std::uint64_t>();
+    if (n["referee_disagreements"]) s.referee_disagreements = n["referee_disagreements"].as<std::uint64_t>();
   } catch (const std::exception& e) {
     throw std::runtime_error(path + ": malformed campaign state: " + e.what());
   }

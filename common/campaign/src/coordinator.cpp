@@ -86,8 +86,8 @@ Progress Coordinator::progress() const {
   p.current_episode_id = state_.episode_id;
   p.evaluations = evaluations_;
   p.last_eval_success = last_eval_success_;
-  p.aborted = aborted_;
-  p.operator_clears = operator_clears_;
+  p.aborted = state_.aborted;
+  p.operator_clears = state_.operator_clears;
   int s = 0;
   for (const auto& r : finetune_recent_) s += r.success ? 1 : 0;
   p.recent_success = finetune_recent_.empty() ? 0.0 : static_cast<double>(s) / static_cast<double>(finetune_recent_.size());
@@ -256,7 +256,7 @@ void Coordinator::stop_episode(std::uint32_t final_step, Termination why, std::i
 void Coordinator::abort_episode(const std::string& why, std::int64_t wall_ns) {
   io_.log("episode " + std::to_string(state_.episode_id) + " (index " + std::to_string(current().index) + ", attempt " +
           std::to_string(state_.attempt) + ") aborted: " + why);
-  ++aborted_;
+  ++state_.aborted;
   ControlOut c;
   c.command = ControlCommand::kAbort;
   c.episode_id = state_.episode_id;
@@ -410,7 +410,7 @@ void Coordinator::try_record(std::int64_t wall_ns) {
   if (!stored) {
     if (wall_ns - stage_wall_ns_ > wall(config_.timeouts.record_wall_s)) {
       io_.log("episode " + std::to_string(record_.episode_id) + ": the learner did not store it; repeating");
-      ++aborted_;
+      ++state_.aborted;
       ++state_.attempt;
       enter_reset(wall_ns, true);
     }
@@ -419,7 +419,7 @@ void Coordinator::try_record(std::int64_t wall_ns) {
   if (!truth_done) return;
   record_.success_truth = truth_seen_ ? (truth_goal_ ? 1 : 0) : -1;
   if (record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0)) {
-    ++referee_disagreements_;
+    ++state_.referee_disagreements;
     try {
       const std::string path = folder_.write_referee_trace(record_.episode_id, trace_);
       io_.log("episode " + std::to_string(record_.episode_id) + ": referee '" + record_.termination +
@@ -533,7 +533,7 @@ void Coordinator::tick(std::int64_t wall_ns) {
           wall_ns - pause_wall_ns_ >= wall(config_.operator_clear_after_s)) {
         // The simulated lab's operator: clears the reset fault; the sequencer restarts the request.
         ++operator_clears_in_a_row_;
-        ++operator_clears_;
+        ++state_.operator_clears;
         io_.log("operator (simulated) clears the reset fault: " + pause_reason_);
         ControlOut c;
         c.command = ControlCommand::kClearFault;

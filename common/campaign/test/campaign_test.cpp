@@ -170,6 +170,9 @@ TEST(CampaignState, SavedAndLoadedAtomicallyMalformedNamesTheFile) {
   s.stopped.episode_id = 39;
   s.stopped.index = 17;
   s.stopped.termination = "horizon";
+  s.aborted = 3;
+  s.operator_clears = 4;
+  s.referee_disagreements = 5;
   save_state(folder.state_file(), s);
   EXPECT_FALSE(fs::exists(folder.state_file() + ".tmp"));
   const CampaignState l = load_state(folder.state_file());
@@ -180,6 +183,10 @@ TEST(CampaignState, SavedAndLoadedAtomicallyMalformedNamesTheFile) {
   EXPECT_EQ(l.stage, "stopped");
   EXPECT_EQ(l.stopped.index, 17);
   EXPECT_EQ(l.stopped.termination, "horizon");
+  // The campaign's counts survive restarts.
+  EXPECT_EQ(l.aborted, 3u);
+  EXPECT_EQ(l.operator_clears, 4u);
+  EXPECT_EQ(l.referee_disagreements, 5u);
   EXPECT_EQ(load_state(dir + "/none.yaml").next_index, 0);
   std::ofstream(folder.state_file()) << "campaign: c1\nnext_index: [\n";
   try {

@@ -434,6 +434,7 @@ TEST(Coordinator, ARestartAbortsTheRunningEpisodeAndRecordsAStoppedOneOnce) {
     w.tick();
     EXPECT_TRUE(io.episodes.empty());
     EXPECT_EQ(io.count(ControlCommand::kAbort), 0) << "a stopped episode is not aborted";
+    EXPECT_EQ(c.progress().aborted, 1u) << "the second process's abort, counted across the restart";
     w.learner_takes(running_id, false);
     w.tick();
     ASSERT_EQ(io.episodes.size(), 1u);

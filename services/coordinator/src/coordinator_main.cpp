@@ -399,11 +399,13 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
   // first world state on.
   const double plant_s = plant_start < 0 ? 0.0 : static_cast<double>(shell.newest_stamp_ - plant_start) * 1e-9;
   const double wall_s = static_cast<double>(now() - wall_start) * 1e-9;
-  std::printf("[campaign %s] done: %d episodes, %llu aborted and repeated, %llu reset faults cleared; %.0f s of plant time "
-              "in %.0f s: %.2f x real time; report in %s/report/report.md\n",
+  std::printf("[campaign %s] done: %d episodes, %llu aborted and repeated, %llu reset faults cleared, %llu referee "
+              "verdicts against the ground truth (RUN/referee/); %.0f s of plant time in %.0f s: %.2f x real time; "
+              "report in %s/report/report.md\n",
               campaign.name.c_str(), coordinator.progress().episodes_done,
               static_cast<unsigned long long>(coordinator.progress().aborted),
-              static_cast<unsigned long long>(coordinator.progress().operator_clears), plant_s, wall_s,
+              static_cast<unsigned long long>(coordinator.progress().operator_clears),
+              static_cast<unsigned long long>(coordinator.referee_disagreements()), plant_s, wall_s,
               wall_s > 0 ? plant_s / wall_s : 0.0, g_run_dir.c_str());
   std::fflush(stdout);
   // Leave the latched DONE status a moment for late readers.

@@ -140,9 +140,9 @@ class Coordinator {
   Progress progress() const;
   const CampaignState& state() const { return state_; }
   const std::vector<PlanStep>& plan() const { return plan_; }
-  /// Episodes of this process whose referee verdict disagreed with the ground truth (each one's
+  /// Episodes of the campaign whose referee verdict disagreed with the ground truth (each one's
   /// trace is in RUN/referee/).
-  int referee_disagreements() const { return referee_disagreements_; }
+  std::uint64_t referee_disagreements() const { return state_.referee_disagreements; }
 
  private:
   enum class Stage { kStartup, kValue, kReset, kWaitLearner, kRunning, kStopped, kDone };
@@ -172,9 +172,7 @@ class Coordinator {
   bool paused_by_reset_ = false;         // a reset fault: the (simulated) operator may clear it
   std::int64_t pause_wall_ns_ = 0;
   int operator_clears_in_a_row_ = 0;
-  std::uint64_t operator_clears_ = 0;
   std::string pause_reason_;
-  std::uint64_t aborted_ = 0;
 
   // What the inputs said last.
   std::optional<LearnerIn> learner_;
@@ -203,7 +201,6 @@ class Coordinator {
   TruthIn last_truth_;
   bool have_truth_sample_ = false;
   std::int64_t last_truth_row_ns_ = -1;
-  int referee_disagreements_ = 0;
   bool truth_seen_ = false, truth_goal_ = false;
 
   // Figures of the completed episodes.
