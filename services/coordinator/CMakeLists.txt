@@ -8,3 +8,5 @@ find_package(CLI11 REQUIRED)
 add_executable(airhockey-campaign src/campaign_main.cpp)
 target_link_libraries(airhockey-campaign PRIVATE airhockey::campaign airhockey::campaign_report airhockey::launcher
   airhockey::runtime yaml-cpp CLI11::CLI11 airhockey_warnings)
+add_executable(airhockey-operator src/operator_main.cpp)
+target_link_libraries(airhockey-operator PRIVATE airhockey::dds airhockey::runtime airhockey_warnings)

@@ -131,6 +131,7 @@ void Coordinator::on_operator_clear(std::int64_t wall_ns) {
   pause_reason_.clear();
   stage_wall_ns_ = wall_ns;
   reset_sent_wall_ns_ = wall_ns;
+  clear_sent_wall_ns_ = wall_ns;
 }
 
 bool Coordinator::learner_caught_up() const {
@@ -339,7 +340,21 @@ void Coordinator::on_safety(const SafetyIn& s, std::int64_t wall_ns) {
 
 void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
   reset_ = r;
-  if (stage_ != Stage::kReset || r.request_id != state_.reset_request_id) return;
+  if (stage_ != Stage::kReset) return;
+  // A latched fault blocks the sequencer whichever request it was working on (it refuses new ones
+  // until cleared): pause for it, also when it is an earlier request's. Until session 13 only our
+  // own request's fault paused, and a fault of a request sent before a resend deadlocked the
+  // campaign (resending every reset_wall_s, forever). Statuses within 2 s of a clear may still
+  // be the cleared fault's.
+  if (r.phase == ResetIn::Phase::kFault) {
+    if (!paused_ && wall_ns - clear_sent_wall_ns_ > 2 * kSecond) {
+      pause("reset fault: " + r.fault_reason);
+      paused_by_reset_ = true;
+      pause_wall_ns_ = wall_ns;
+    }
+    return;
+  }
+  if (r.request_id != state_.reset_request_id) return;
   if (r.phase == ResetIn::Phase::kDone) {
     operator_clears_in_a_row_ = 0;
     have_reset_puck_ = r.have_puck;
@@ -350,12 +365,6 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
     if (paused_) {
       paused_ = false;
       pause_reason_.clear();
-    }
-  } else if (r.phase == ResetIn::Phase::kFault) {
-    if (!paused_) {
-      pause("reset fault: " + r.fault_reason);
-      paused_by_reset_ = true;
-      pause_wall_ns_ = wall_ns;
     }
   }
 }
@@ -543,6 +552,7 @@ void Coordinator::tick(std::int64_t wall_ns) {
         paused_by_reset_ = false;
         pause_reason_.clear();
         reset_sent_wall_ns_ = wall_ns;
+        clear_sent_wall_ns_ = wall_ns;
       }
       if (paused_) return;
       // The iiwa idle away from home (a homing that faulted and was cleared, a HOME lost): the

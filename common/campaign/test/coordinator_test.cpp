@@ -330,6 +330,7 @@ TEST(Coordinator, AgainstTheSimulatorTheCoordinatorClearsAResetFaultAsTheOperato
   r.request_id = io.resets.back().request_id;
   r.fault_reason = "verify_timeout";
   for (int k = 1; k <= 3; ++k) {
+    if (k > 1) w.tick(2100);  // the next fault, after the restarted request ran a while
     c.on_reset(r, w.now);
     w.tick();
     EXPECT_TRUE(c.paused());
@@ -389,6 +390,49 @@ TEST(Coordinator, ALostResetRequestIsSentAgain) {
   ASSERT_EQ(io.resets.size(), 2u);
   EXPECT_GT(io.resets[1].request_id, io.resets[0].request_id);
   EXPECT_EQ(io.resets[1].episode_id, io.resets[0].episode_id);
+}
+
+// The sequencer latched a fault on the request before a resend (seen in session 13: a homing
+// timeout on request 16 while the coordinator had resent as 17): it refuses every request until
+// cleared, so the campaign pauses with its reason rather than resending forever, and the
+// operator's clear lets it go on.
+TEST(Coordinator, AFaultOfAnEarlierRequestPausesTheCampaign) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  ResetIn idle;
+  idle.phase = ResetIn::Phase::kIdle;
+  c.on_reset(idle, w.now);
+  w.tick(3500);
+  ASSERT_EQ(io.resets.size(), 2u) << "resent";
+  ResetIn r;
+  r.phase = ResetIn::Phase::kFault;
+  r.request_id = io.resets[0].request_id;  // the earlier one
+  r.fault_reason = "homing_timeout: the safety service did not report the iiwa homed and holding within 30.0 s";
+  c.on_reset(r, w.now);
+  w.tick();
+  EXPECT_TRUE(c.paused());
+  EXPECT_NE(c.progress().detail.find("homing_timeout"), std::string::npos) << c.progress().detail;
+  const std::size_t resets = io.resets.size();
+  w.tick(300000);
+  EXPECT_EQ(io.resets.size(), resets) << "paused: no resend loop";
+  c.on_operator_clear(w.now);
+  EXPECT_FALSE(c.paused());
+  c.on_reset(r, w.now + 500 * kMs);  // the cleared fault's last status, just after the clear
+  EXPECT_FALSE(c.paused()) << "a status within 2 s of the clear is still the cleared fault's";
+  w.tick(3500);
+  ResetIn done_old;
+  done_old.phase = ResetIn::Phase::kDone;
+  done_old.request_id = io.resets[0].request_id;
+  c.on_reset(done_old, w.now);
+  w.tick(3500);
+  EXPECT_GT(io.resets.size(), resets) << "the sequencer finished the old request: ours is sent again";
+  w.finish_reset();
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), 1);
 }
 
 TEST(Coordinator, ARestartAbortsTheRunningEpisodeAndRecordsAStoppedOneOnce) {

@@ -171,6 +171,7 @@ class Coordinator {
   bool paused_ = false;
   bool paused_by_reset_ = false;         // a reset fault: the (simulated) operator may clear it
   std::int64_t pause_wall_ns_ = 0;
+  std::int64_t clear_sent_wall_ns_ = -1'000'000'000'000;  // the last EPISODE_CLEAR_FAULT sent [wall ns]
   int operator_clears_in_a_row_ = 0;
   std::string pause_reason_;
 
