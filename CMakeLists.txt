@@ -16,7 +16,10 @@ option(AIRHOCKEY_BUILD_BENCH "Build the benchmarks" ON)
 # Sanitizers for every project target, e.g. "address,undefined" (deploy/sanitize.sh) or "thread".
 set(AIRHOCKEY_SANITIZE "" CACHE STRING "Compiler sanitizers for every target (-fsanitize=<value>), empty: none")
 if(AIRHOCKEY_SANITIZE)
-  add_compile_options(-fsanitize=${AIRHOCKEY_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # GCC 12 reports -Wmaybe-uninitialized inside libstdc++ (std::regex, std::function) under the
+  # sanitizers' instrumentation, false positives that -Werror would turn into errors.
+  add_compile_options(-fsanitize=${AIRHOCKEY_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all
+                      -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=${AIRHOCKEY_SANITIZE})
 endif()
 
