@@ -21,6 +21,8 @@ packages=(
   gnuplot-nox
   # process tools used by the launcher tests
   procps psmisc
+  # network namespaces, veth pairs and bridges of the multi-host test (ip, ss; unshare is in util-linux)
+  iproute2 util-linux
 )
 
 SUDO=""

@@ -95,3 +95,21 @@ if(TARGET airhockey-campaign AND TARGET airhockey-learner AND TARGET airhockey-c
   add_dependencies(campaign_integration_test airhockey-campaign airhockey-learner airhockey-coordinator airhockey-reset
     airhockey-simulator airhockey-vision airhockey-estimator airhockey-safety)
 endif()
+
+# The lab across hosts (issue 17): network namespaces as the robot, vision, learner hosts and an
+# operator console, the lab manifest (configs/launch/lab.yaml) with its discovery servers, the
+# topics between hosts, `airhockey status` from the console, the safety loop with the learner's
+# link down for 2 s, the discovery servers killed and restarted. Needs root (skips, saying why,
+# without); about a minute and a half.
+add_executable(airhockey-multihost-probe support/multihost_probe_main.cpp)
+target_link_libraries(airhockey-multihost-probe PRIVATE airhockey::dds airhockey::runtime airhockey_warnings)
+if(TARGET airhockey-simulator AND TARGET airhockey-safety AND TARGET airhockey-vision AND TARGET airhockey-estimator
+   AND TARGET airhockey-reset)
+  airhockey_add_test(multihost_integration_test SOURCES integration/multihost_test.cpp
+    LIBS airhockey_test_support LABELS "integration;multihost;slow" TIMEOUT 400)
+  add_dependencies(multihost_integration_test airhockey airhockey-launch airhockey-status airhockey-health
+    airhockey-multihost-probe airhockey-safety-client airhockey-test-agent airhockey-simulator airhockey-safety
+    airhockey-reset airhockey-vision airhockey-estimator)
+  # It measures rates and a guard time, and checks /dev/shm: nothing else may run beside it.
+  set_tests_properties(multihost_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()

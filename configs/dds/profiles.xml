@@ -26,6 +26,24 @@
         <transport_id>airhockey_udp</transport_id>
         <type>UDPv4</type>
       </transport_descriptor>
+      <!-- The lab network (docs/deployment.md): UDP on the lab's interfaces only. The allow-list
+           names every lab host's address; a host keeps the one it has, so one list serves all
+           hosts, and loopback and every other interface are left out. Camera frames are 900 KiB:
+           larger socket buffers, so that a frame's 15 fragments are not dropped. Add a host's
+           address here when you add a host. -->
+      <transport_descriptor>
+        <transport_id>airhockey_lab_udp</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+        <maxInitialPeersRange>16</maxInitialPeersRange>
+        <interfaceWhiteList>
+          <address>10.217.0.1</address>  <!-- robot PC -->
+          <address>10.217.0.2</address>  <!-- vision PC -->
+          <address>10.217.0.3</address>  <!-- learner PC -->
+          <address>10.217.0.4</address>  <!-- operator console -->
+        </interfaceWhiteList>
+      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="airhockey.participant" is_default_profile="true">
@@ -62,6 +80,131 @@
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
           </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Several hosts, SIMPLE discovery without multicast: UDP on the lab interfaces only
+         (airhockey_lab_udp), no multicast locator at all (metatraffic and user data unicast), and
+         the participant announcements sent to the lab hosts listed as initial peers (16
+         participant ids per host). No server needed, but every host must be listed here. -->
+    <participant profile_name="airhockey.participant.lan">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_lab_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+          <!-- A unicast metatraffic locator without address: Fast DDS fills in the allowed
+               interfaces; with it, no multicast metatraffic locator is created. -->
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4/></locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator><udpv4><address>10.217.0.1</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.2</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.3</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.4</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Several hosts, discovery through the lab's discovery servers (the normal lab set-up,
+         configs/launch/lab.yaml): a CLIENT of the primary server on the robot PC and of the backup
+         on the learner PC (both `fastdds discovery`, managed by the launcher). Clients talk to no
+         one but the servers for discovery (no multicast, no announcements to peers), then send
+         user data directly to each other, unicast UDP on the lab interfaces only. Either server
+         alone suffices; a client keeps pinging a lost one and reconnects when it returns. -->
+    <participant profile_name="airhockey.participant.lab">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_lab_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>10.217.0.1</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+              <RemoteServer prefix="44.53.01.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>10.217.0.3</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <!-- How often a client pings a server it has not (or no longer) connected to. -->
+            <clientAnnouncementPeriod><sec>0</sec><nanosec>500000000</nanosec></clientAnnouncementPeriod>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- The lab's discovery servers (run by the launcher: `fastdds discovery -x PROFILE@FILE`).
+         The GUID prefixes are the ones `fastdds discovery -i 0` / `-i 1` would take. UDP on the
+         lab interface only (no shared memory, so a killed server leaves nothing in /dev/shm).
+         Each server is also a client of the other, so that they share what they know. -->
+    <participant profile_name="airhockey.discovery.primary">
+      <rtps>
+        <prefix>44.53.00.5f.45.50.52.4f.53.49.4d.41</prefix>
+        <userTransports>
+          <transport_id>airhockey_lab_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>SERVER</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.01.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>10.217.0.3</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <clientAnnouncementPeriod><sec>0</sec><nanosec>500000000</nanosec></clientAnnouncementPeriod>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>10.217.0.1</address><port>11811</port></udpv4></locator>
+          </metatrafficUnicastLocatorList>
+        </builtin>
+      </rtps>
+    </participant>
+    <participant profile_name="airhockey.discovery.backup">
+      <rtps>
+        <prefix>44.53.01.5f.45.50.52.4f.53.49.4d.41</prefix>
+        <userTransports>
+          <transport_id>airhockey_lab_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>SERVER</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>10.217.0.1</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <clientAnnouncementPeriod><sec>0</sec><nanosec>500000000</nanosec></clientAnnouncementPeriod>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>10.217.0.3</address><port>11811</port></udpv4></locator>
+          </metatrafficUnicastLocatorList>
         </builtin>
       </rtps>
     </participant>

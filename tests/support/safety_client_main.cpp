@@ -82,11 +82,12 @@ struct CampaignArgs {
 };
 
 int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions,
-        const CampaignArgs& campaign = {}) {
+        const CampaignArgs& campaign = {}, const std::string& participant_profile = "airhockey.participant") {
   runtime::ShutdownSignal shutdown;
   dds::ParticipantOptions po;
   po.domain_id = domain;
   po.profiles_file = profiles;
+  po.participant_profile = participant_profile;
   po.service_name = "safety_client";
   dds::Participant participant(po);
   Observed obs;
@@ -400,12 +401,13 @@ int main(int argc, char** argv) {
   CLI::App app{"test client of airhockey-safety"};
   std::string scenario = "normal";
   int domain = 0, bench_actions = 2000;
-  std::string profiles;
+  std::string profiles, participant = "airhockey.participant";
   app.add_option("--scenario", scenario)->check(CLI::IsMember({"normal", "late", "malformed", "unknown_episode", "out_of_order",
                                                                "stale_joint_state", "malformed_joint_state",
                                                                "constraint_violation", "bench", "campaign"}));
   app.add_option("--domain", domain);
   app.add_option("--dds-profiles", profiles);
+  app.add_option("--dds-participant", participant);
   app.add_option("--bench-actions", bench_actions);
   airhockey::CampaignArgs campaign;
   app.add_option("--episodes", campaign.episodes);
@@ -415,5 +417,5 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   airhockey::runtime::ServiceOptions options;
   options.dds_profiles_file = profiles;
-  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions, campaign);
+  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions, campaign, participant);
 }

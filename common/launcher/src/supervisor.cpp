@@ -1,7 +1,9 @@
 #include "launcher/supervisor.hpp"
 
 #include <csignal>
+#include <algorithm>
 #include <filesystem>
+#include <stdexcept>
 
 namespace airhockey::launcher {
 
@@ -20,21 +22,59 @@ std::string Supervisor::log_file(const std::string& service) const {
   return (fs::path(manifest_.log_dir) / (service + ".log")).string();
 }
 
+namespace {
+std::string from_root(const std::string& root, const std::string& path) {
+  fs::path p(path);
+  if (p.is_relative() && !root.empty()) p = fs::path(root) / p;
+  return p.string();
+}
+
+void replace_all(std::string& s, const std::string& what, const std::string& with) {
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + with.size()))
+    s.replace(at, what.size(), with);
+}
+}  // namespace
+
+std::string Supervisor::dds_profiles() const {
+  const std::string& file = options_.dds_profiles.empty() ? manifest_.dds_profiles : options_.dds_profiles;
+  return file.empty() ? std::string() : from_root(options_.config_root, file);
+}
+
+std::vector<std::string> Supervisor::child_env() const {
+  std::vector<std::string> env = options_.extra_env;
+  if (const std::string profiles = dds_profiles(); !profiles.empty()) env.push_back("AIRHOCKEY_DDS_PROFILES=" + profiles);
+  return env;
+}
+
 std::vector<std::string> Supervisor::command_line(const ServiceEntry& entry) const {
   std::vector<std::string> argv{find_executable(entry.executable)};
   if (!entry.config.empty()) {
-    fs::path config(entry.config);
-    if (config.is_relative() && !options_.config_root.empty()) config = fs::path(options_.config_root) / config;
     argv.push_back("--config");
-    argv.push_back(config.string());
+    argv.push_back(from_root(options_.config_root, entry.config));
   }
-  argv.insert(argv.end(), entry.args.begin(), entry.args.end());
+  const std::string root = options_.config_root.empty() ? std::string(".") : options_.config_root;
+  const std::string profiles = dds_profiles();
+  for (std::string arg : entry.args) {
+    replace_all(arg, "{root}", root);
+    if (arg.find("{dds_profiles}") != std::string::npos) {
+      if (profiles.empty())
+        throw std::runtime_error("service '" + entry.name + "' uses {dds_profiles} but the manifest names no dds_profiles");
+      replace_all(arg, "{dds_profiles}", profiles);
+    }
+    argv.push_back(arg);
+  }
+  if (!entry.service_options) return argv;
+  const bool own_participant = std::find(entry.args.begin(), entry.args.end(), "--dds-participant") != entry.args.end();
+  if (!manifest_.dds_participant.empty() && !own_participant) {
+    argv.push_back("--dds-participant");
+    argv.push_back(manifest_.dds_participant);
+  }
   argv.insert(argv.end(), options_.extra_args.begin(), options_.extra_args.end());
   return argv;
 }
 
 void Supervisor::launch(Child& child) {
-  child.process = Process::start(command_line(child.entry), log_file(child.entry.name), options_.extra_env);
+  child.process = Process::start(command_line(child.entry), log_file(child.entry.name), child_env());
   child.restart_pending = false;
   log_("started " + child.entry.name + " (pid " + std::to_string(child.process.pid()) + ")");
 }
@@ -122,6 +162,7 @@ std::vector<ServiceStatus> Supervisor::status() const {
     s.running = child.process.pid() > 0 && !child.process.exit_status() && !child.restart_pending;
     s.restarts = child.restarts;
     s.gave_up = child.gave_up;
+    s.service_options = child.entry.service_options;
     s.last_exit = child.last_exit;
     out.push_back(s);
   }

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include "launcher/supervisor.hpp"
@@ -105,7 +106,7 @@ TEST(Process, MissingExecutableIsAClearError) {
 
 TEST(Supervisor, RestartsAKilledServiceOnFailurePolicy) {
   const std::string dir = temp_dir();
-  Supervisor s(sleeper_manifest(dir, "on-failure"), SupervisorOptions{"host", "", {}, {}});
+  Supervisor s(sleeper_manifest(dir, "on-failure"), SupervisorOptions{"host", "", {}, {}, {}});
   s.start_all();
   const pid_t first = s.status().at(0).pid;
   ASSERT_TRUE(alive(first));
@@ -129,7 +130,7 @@ TEST(Supervisor, GivesUpAfterTheRestartBudget) {
   Manifest m = sleeper_manifest(dir, "always", 2);
   m.services[0].executable = "/bin/false";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_EQ(s.status().at(0).restarts, 2);
@@ -152,7 +153,7 @@ TEST(Supervisor, AnExecutableGoneAtARestartSpendsTheBudgetWithoutThrowing) {
   other.args = {"60"};
   m.services.push_back(other);
   std::vector<std::string> log;
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}}, [&](const std::string& l) { log.push_back(l); });
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}}, [&](const std::string& l) { log.push_back(l); });
   s.start_all();
   fs::remove(exe);
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
@@ -182,7 +183,7 @@ TEST(Supervisor, NeverPolicyDoesNotRestartAFailedOrKilledService) {
   const std::string dir = temp_dir();
   {
     // Killed: a failure that on-failure restarts (RestartsAKilledServiceOnFailurePolicy).
-    Supervisor s(sleeper_manifest(dir, "never"), SupervisorOptions{"host", "", {}, {}});
+    Supervisor s(sleeper_manifest(dir, "never"), SupervisorOptions{"host", "", {}, {}, {}});
     s.start_all();
     const pid_t first = s.status().at(0).pid;
     ASSERT_TRUE(alive(first));
@@ -199,7 +200,7 @@ TEST(Supervisor, NeverPolicyDoesNotRestartAFailedOrKilledService) {
     Manifest m = sleeper_manifest(dir, "never");
     m.services[0].executable = "/bin/false";
     m.services[0].args.clear();
-    Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+    Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
     s.start_all();
     ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
     EXPECT_TRUE(stays_down(s, 500ms));
@@ -216,7 +217,7 @@ TEST(Supervisor, OnFailurePolicyDoesNotRestartACleanExit) {
   Manifest m = sleeper_manifest(dir, "on-failure");
   m.services[0].executable = "/bin/true";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_TRUE(stays_down(s, 500ms));
@@ -231,7 +232,7 @@ TEST(Supervisor, AlwaysPolicyRestartsACleanExit) {
   Manifest m = sleeper_manifest(dir, "always", 2);
   m.services[0].executable = "/bin/true";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_EQ(s.status().at(0).restarts, 2);
@@ -249,7 +250,7 @@ TEST(Supervisor, OnlyEntriesForThisHostStartAndArgsAreAppended) {
   here.hosts = {"this-host"};
   here.config = "configs/x.yaml";
   m.services.push_back(here);
-  Supervisor s(m, SupervisorOptions{"this-host", "/repo", {"--domain", "9"}, {}});
+  Supervisor s(m, SupervisorOptions{"this-host", "/repo", {"--domain", "9"}, {}, {}});
   ASSERT_EQ(s.status().size(), 1u);
   EXPECT_EQ(s.status()[0].name, "here");
   const auto argv = s.command_line(here);
@@ -279,6 +280,139 @@ TEST(Manifest, ValidationErrorsNameTheKey) {
     FAIL();
   } catch (const config::ConfigError& e) {
     EXPECT_EQ(e.key(), "services[0].executable");
+  }
+}
+
+// The lab manifest (configs/launch/lab.yaml): each host starts its own part, and together the
+// three parts start every entry exactly once.
+std::string source_dir() {
+  const char* src = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  return src ? src : ".";
+}
+
+std::vector<std::string> names_of(const std::vector<ServiceEntry>& entries) {
+  std::vector<std::string> out;
+  for (const auto& e : entries) out.push_back(e.name);
+  return out;
+}
+
+TEST(LabManifest, EachHostStartsItsOwnPartAndTogetherEveryEntryOnce) {
+  const Manifest m = load_manifest(source_dir() + "/configs/launch/lab.yaml");
+  EXPECT_EQ(m.hosts, (std::vector<std::string>{"robot", "vision", "learner"}));
+  EXPECT_EQ(names_of(m.services_on("robot")),
+            (std::vector<std::string>{"discovery_primary", "simulator", "safety", "reset"}));
+  EXPECT_EQ(names_of(m.services_on("vision")), (std::vector<std::string>{"vision", "estimator"}));
+  EXPECT_EQ(names_of(m.services_on("learner")),
+            (std::vector<std::string>{"discovery_backup", "learner", "coordinator", "health"}));
+  std::map<std::string, int> started;
+  for (const auto& host : m.hosts)
+    for (const auto& e : m.services_on(host)) ++started[e.name];
+  ASSERT_EQ(started.size(), m.services.size());
+  for (const auto& e : m.services) {
+    EXPECT_EQ(started[e.name], 1) << e.name << " must run on exactly one host";
+    EXPECT_FALSE(e.hosts.empty()) << e.name << " names no host: it would start on every machine";
+  }
+  EXPECT_EQ(m.dds_participant, "airhockey.participant.lab");
+  EXPECT_FALSE(m.clean_shared_memory) << "UDP only: the lab manifest must not run fastdds shm clean";
+}
+
+TEST(LabManifest, CommandLinesGiveServicesTheLabProfileAndTheServersNoServiceOptions) {
+  const Manifest m = load_manifest(source_dir() + "/configs/launch/lab.yaml");
+  SupervisorOptions options;
+  options.host = "robot";
+  options.config_root = "/repo";
+  options.extra_args = {"--domain", "9"};
+  Supervisor s(m, options);
+  EXPECT_EQ(s.dds_profiles(), "/repo/configs/dds/profiles.xml");
+  const auto env = s.child_env();
+  EXPECT_NE(std::find(env.begin(), env.end(), "AIRHOCKEY_DDS_PROFILES=/repo/configs/dds/profiles.xml"), env.end());
+  for (const auto& e : m.services) {
+    if (e.name == "discovery_primary") {
+      ServiceEntry server = e;
+      server.executable = "/bin/sleep";  // fastdds need not be installed for this
+      const auto argv = s.command_line(server);
+      const std::vector<std::string> expected{"/bin/sleep", "discovery", "-x",
+                                              "airhockey.discovery.primary@/repo/configs/dds/profiles.xml"};
+      EXPECT_EQ(argv, expected);
+    }
+    if (e.name == "safety") {
+      ServiceEntry safety = e;
+      safety.executable = "/bin/sleep";
+      const auto argv = s.command_line(safety);
+      const std::vector<std::string> expected{"/bin/sleep", "--config", "/repo/configs/safety/safety.yaml",
+                                              "--dds-participant", "airhockey.participant.lab", "--domain", "9"};
+      EXPECT_EQ(argv, expected);
+    }
+    if (e.name == "coordinator") {
+      ServiceEntry coordinator = e;
+      coordinator.executable = "/bin/sleep";
+      const auto argv = s.command_line(coordinator);
+      ASSERT_GE(argv.size(), 5u);
+      EXPECT_NE(std::find(argv.begin(), argv.end(), "/repo/configs/campaign/short.yaml"), argv.end()) << "{root} expanded";
+    }
+  }
+}
+
+TEST(LabManifest, AnEntrysOwnParticipantWinsAndAnOverrideReplacesTheProfiles) {
+  Manifest m;
+  m.name = "t";
+  m.dds_profiles = "configs/dds/profiles.xml";
+  m.dds_participant = "airhockey.participant.lab";
+  ServiceEntry e;
+  e.name = "a";
+  e.executable = "/bin/sleep";
+  e.args = {"--dds-participant", "airhockey.participant.udp"};
+  m.services.push_back(e);
+  SupervisorOptions options;
+  options.config_root = "/repo";
+  options.dds_profiles = "/etc/airhockey/secure.xml";
+  Supervisor s(m, options);
+  EXPECT_EQ(s.command_line(e), (std::vector<std::string>{"/bin/sleep", "--dds-participant", "airhockey.participant.udp"}));
+  EXPECT_EQ(s.dds_profiles(), "/etc/airhockey/secure.xml");
+  ServiceEntry placeholder = e;
+  placeholder.args = {"{dds_profiles}"};
+  m.dds_profiles.clear();
+  Supervisor without(m, SupervisorOptions{});
+  EXPECT_THROW(without.command_line(placeholder), std::runtime_error) << "{dds_profiles} with no profiles named";
+}
+
+TEST(LabManifest, AnUnknownHostIsAnErrorNamingTheHosts) {
+  const Manifest m = load_manifest(source_dir() + "/configs/launch/lab.yaml");
+  EXPECT_NO_THROW(check_host(m, "vision"));
+  try {
+    check_host(m, "robto");
+    FAIL() << "a typo in --host must not start nothing silently";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("robto"), std::string::npos) << what;
+    EXPECT_NE(what.find("robot, vision, learner"), std::string::npos) << what;
+  }
+  Manifest any;  // no hosts list: any name is fine (every entry without hosts runs everywhere)
+  EXPECT_NO_THROW(check_host(any, "whatever"));
+}
+
+TEST(Manifest, HostErrorsNameTheKey) {
+  const auto parse = [](const std::string& text) { return config::load_config_string<Manifest>(text, "m.yaml"); };
+  EXPECT_NO_THROW(parse("name: x\nhosts: [a, b]\nservices:\n  - {name: s, executable: e, hosts: [b]}\n"));
+  try {
+    parse("name: x\nhosts: [a, b]\nservices:\n  - {name: s, executable: e, hosts: [c]}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services");
+    EXPECT_NE(e.problem().find("'c'"), std::string::npos) << e.problem();
+    EXPECT_NE(std::string(e.what()).find("m.yaml"), std::string::npos) << e.what();
+  }
+  try {
+    parse("name: x\nhosts: [a, a]\nservices:\n  - {name: s, executable: e}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "hosts");
+  }
+  try {
+    parse("name: x\nservices:\n  - {name: s, executable: e, service_options: maybe}\n");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services[0].service_options");
   }
 }
 

@@ -5,8 +5,14 @@
 // has stopped: `fastdds shm clean` run beside live participants was seen to take their lock
 // files, after which they leave their port files behind at exit.
 //
-//   airhockey launch MANIFEST [--domain N] [--log-dir DIR] [--host NAME] [--duration-s S]
-//                             [--status-after-s S]
+//   airhockey launch MANIFEST [--domain N] [--log-dir DIR] [--host NAME] [--dds-profiles XML]
+//                             [--duration-s S] [--status-after-s S]
+//
+// On a lab of several hosts every machine runs the same manifest with its own --host (default:
+// the machine's host name): it starts the entries whose `hosts:` name that host (and those with
+// no `hosts:`). A --host the manifest's `hosts:` list does not name is an error (exit 2).
+// A manifest with `clean_shared_memory: false` (UDP-only profiles: nothing in /dev/shm) skips
+// the clean-up.
 #include <unistd.h>
 
 #include <filesystem>
@@ -43,12 +49,15 @@ int main(int argc, char** argv) {
   std::string host = runtime::host_name();
   double duration_s = 0.0;
   double status_after_s = 0.0;
+  std::string dds_profiles;
 
   CLI::App app{"Start and supervise the services of a launch manifest"};
   app.add_option("manifest", manifest_path, "launch manifest (YAML)")->required()->check(CLI::ExistingFile);
   app.add_option("-d,--domain", domain, "DDS domain id passed to every service")->check(CLI::Range(0, 232));
   app.add_option("--log-dir", log_dir, "folder for the services' log files (default: the manifest's)");
   app.add_option("--host", host, "host name that selects the manifest's entries (default: this host)");
+  app.add_option("--dds-profiles", dds_profiles, "Fast DDS profiles for every child (default: the manifest's dds_profiles)")
+      ->check(CLI::ExistingFile);
   app.add_option("--duration-s", duration_s, "stop everything after this long (0: run until Ctrl-C)")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("--status-after-s", status_after_s, "run `airhockey status` once after this long (0: never)")
@@ -63,17 +72,27 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!log_dir.empty()) manifest.log_dir = log_dir;
+  try {
+    launcher::check_host(manifest, host);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "configuration error: " << manifest_path << ": " << e.what() << "\n";
+    return 2;
+  }
 
   launcher::SupervisorOptions options;
   options.host = host;
   options.config_root = runtime::source_dir();
+  options.dds_profiles = dds_profiles;
   if (domain) {
     options.extra_args = {"--domain", std::to_string(*domain)};
     options.extra_env = {"AIRHOCKEY_DOMAIN_ID=" + std::to_string(*domain)};
   }
   launcher::Supervisor supervisor(manifest, options, log_line);
+  std::string names;
+  for (const auto& s : supervisor.status()) names += (names.empty() ? "" : " ") + s.name;
   log_line("manifest '" + manifest.name + "': " + std::to_string(supervisor.status().size()) +
-           " services for host " + host + ", logs in " + fs::absolute(manifest.log_dir).string());
+           " services for host " + host + " (" + names + "), logs in " + fs::absolute(manifest.log_dir).string() +
+           (supervisor.dds_profiles().empty() ? "" : ", DDS profiles " + supervisor.dds_profiles()));
   try {
     supervisor.start_all();
   } catch (const std::exception& e) {
@@ -92,8 +111,11 @@ int main(int argc, char** argv) {
       status_done = true;
       std::vector<std::string> argv_status{launcher::find_executable("airhockey-status")};
       if (domain) argv_status.insert(argv_status.end(), {"--domain", std::to_string(*domain)});
-      for (const auto& s : supervisor.status()) argv_status.insert(argv_status.end(), {"--expect", s.name});
-      launcher::Process status = launcher::Process::start(argv_status);
+      if (!manifest.dds_participant.empty())
+        argv_status.insert(argv_status.end(), {"--dds-participant", manifest.dds_participant});
+      for (const auto& s : supervisor.status())
+        if (s.service_options) argv_status.insert(argv_status.end(), {"--expect", s.name});
+      launcher::Process status = launcher::Process::start(argv_status, "", supervisor.child_env());
       const auto result = status.wait_for(std::chrono::seconds(30));
       if (!result || !result->success()) exit_code = 3;
     }
@@ -108,7 +130,8 @@ int main(int argc, char** argv) {
     domain_id = runtime::resolve_domain_id(resolved);
   } catch (const std::exception&) {
   }
-  for (const auto& name : launcher::clean_shared_memory(domain_id)) log_line("removed stale /dev/shm/" + name);
+  if (manifest.clean_shared_memory)
+    for (const auto& name : launcher::clean_shared_memory(domain_id)) log_line("removed stale /dev/shm/" + name);
   for (const auto& s : supervisor.status())
     if (s.gave_up && s.last_exit && !s.last_exit->success()) exit_code = exit_code ? exit_code : 4;
   log_line("all services stopped");

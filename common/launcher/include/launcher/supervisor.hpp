@@ -14,8 +14,10 @@ namespace airhockey::launcher {
 struct SupervisorOptions {
   std::string host;                      ///< this host's name (which entries to start)
   std::string config_root;               ///< relative config paths are resolved against this
-  std::vector<std::string> extra_args;   ///< appended to every service (e.g. --domain 17)
-  std::vector<std::string> extra_env;    ///< KEY=VALUE for every service
+  std::vector<std::string> extra_args;   ///< appended to every service (e.g. --domain 17), not to
+                                         ///< entries with service_options: false
+  std::vector<std::string> extra_env;    ///< KEY=VALUE for every child
+  std::string dds_profiles;              ///< overrides the manifest's dds_profiles (empty: keep)
 };
 
 struct ServiceStatus {
@@ -24,6 +26,7 @@ struct ServiceStatus {
   bool running = false;
   int restarts = 0;
   bool gave_up = false;                  ///< restart budget spent, or policy says no
+  bool service_options = true;           ///< an airhockey service (publishes a heartbeat)
   std::optional<ExitStatus> last_exit;
 };
 
@@ -46,6 +49,11 @@ class Supervisor {
   std::vector<std::string> command_line(const ServiceEntry& entry) const;
   const Manifest& manifest() const { return manifest_; }
   std::string log_file(const std::string& service) const;
+  /// The Fast DDS profiles file the children get (AIRHOCKEY_DDS_PROFILES), resolved against the
+  /// config root; empty if neither the manifest nor the options name one.
+  std::string dds_profiles() const;
+  /// KEY=VALUE entries every child gets: the options' extra_env, and AIRHOCKEY_DDS_PROFILES.
+  std::vector<std::string> child_env() const;
 
  private:
   struct Child {

@@ -1,0 +1,616 @@
+// The lab across hosts (issue 17), with Linux network namespaces as the hosts: a switch namespace
+// holding a bridge, and one namespace per host joined to it by a veth pair (10.217.0.1 robot,
+// .2 vision, .3 learner, .4 an operator console). Each host namespace has a UTS namespace of its
+// own (its host name is "robot", "vision", ...), so every heartbeat names its host as on real
+// machines. The hosts share /dev/shm, which is why the lab profile has no shared-memory
+// transport: between real hosts it could not work, here it would.
+//
+// The lab manifest (configs/launch/lab.yaml) runs with `airhockey launch lab.yaml --host NAME`
+// in each host namespace: the discovery servers (primary on the robot, backup on the learner),
+// simulator, safety and reset on the robot, vision and estimator on the vision host, health on
+// the learner host. The learner and the coordinator of the manifest are replaced by the test
+// agent (random actions) and the safety test client (episode control) on the learner host: the
+// campaign's learner is the LibTorch build and minutes of campaign, not what this test is
+// about; every other entry runs as the manifest has it (the test writes the manifest it runs,
+// derived from lab.yaml, and fails if lab.yaml lacks an entry it expects).
+//
+// The tests share one lab (set up once, in order):
+//  - DiscoveryGoesOnlyThroughTheServers: no lab process listens on the domain's SIMPLE discovery
+//    port (multicast), and a participant with the one-host profile (SIMPLE, multicast) on the
+//    operator console sees no lab service;
+//  - StatusFromAFourthHostSeesEveryServiceAndItsHost: `airhockey status` on the console lists
+//    every service alive, each on the host the manifest puts it on;
+//  - TopicsFlowBetweenHostsAtTheirRates: a probe on the console receives every topic the running
+//    set publishes, each from the host that writes it, at its rate (generous bounds; figures
+//    printed);
+//  - SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown: the safety client on the
+//    learner host runs 3 episodes and a homing; mid-episode the learner host's link goes down for
+//    2 s: the safety service on the robot holds the arm within its guard time (measured from the
+//    safety status in plant time, printed), holds through the outage, uses actions again after
+//    it, and the episodes complete;
+//  - DiscoveryServersKilledAndRestarted: the primary killed: a new participant still discovers
+//    everyone through the backup; both killed: the running services keep talking (a probe
+//    started before keeps receiving), a participant started while both are down discovers no one,
+//    and after the launcher has restarted them one started then discovers everyone;
+//  - StopsEverythingAndLeavesNothingBehind: every launcher stops cleanly, no process is left in
+//    any namespace, every namespace is removed, and nothing is left in /dev/shm.
+// Without the rights to make namespaces (not root, no CAP_SYS_ADMIN) every test is skipped with
+// the reason printed. The namespaces and processes are removed also when a test fails
+// (TearDownTestSuite, and the Lab destructor); namespaces of an earlier run of this test that was
+// killed (named ah17-mh<pid>-..., pid no longer alive) are removed at the start.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <regex>
+#include <sstream>
+
+#include "launcher/manifest.hpp"
+#include "test_env.hpp"
+
+namespace airhockey {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using testing::bin;
+
+struct HostSpec {
+  std::string name, address;
+};
+const std::vector<HostSpec> kHosts{{"robot", "10.217.0.1"}, {"vision", "10.217.0.2"}, {"learner", "10.217.0.3"},
+                                   {"ops", "10.217.0.4"}};
+const char* kLabParticipant = "airhockey.participant.lab";
+
+std::string source_dir() {
+  const char* src = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  return src ? src : ".";
+}
+
+/// Runs a command to completion; returns its exit code (-1 if it could not start or took > 30 s)
+/// and its output.
+int run_command(const std::vector<std::string>& argv, std::string* output = nullptr) {
+  char name[] = "/tmp/ah17_cmdXXXXXX";
+  const int fd = mkstemp(name);
+  if (fd < 0) return -1;
+  close(fd);
+  int code = -1;
+  try {
+    launcher::Process p = launcher::Process::start(argv, name);
+    const auto st = p.wait_for(30s);
+    if (!st) p.stop(1s);
+    else code = st->signal ? -1 : st->code;
+  } catch (const std::exception& e) {
+    if (output) *output = e.what();
+    fs::remove(name);
+    return -1;
+  }
+  if (output) *output = testing::read_file(name);
+  fs::remove(name);
+  return code;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
+}
+
+/// The namespaces: created in the constructor (throws with the failing command on error),
+/// removed with every process in them by the destructor.
+class Namespaces {
+ public:
+  explicit Namespaces(const std::string& prefix) : prefix_(prefix) {
+    sh({"ip", "netns", "add", sw()});
+    created_.push_back(sw());
+    sh({"ip", "-n", sw(), "link", "set", "lo", "up"});
+    sh({"ip", "-n", sw(), "link", "add", "br0", "type", "bridge"});
+    sh({"ip", "-n", sw(), "link", "set", "br0", "up"});
+    for (const auto& h : kHosts) {
+      sh({"ip", "netns", "add", ns(h.name)});
+      created_.push_back(ns(h.name));
+      sh({"ip", "-n", ns(h.name), "link", "set", "lo", "up"});
+      sh({"ip", "-n", sw(), "link", "add", port(h.name), "type", "veth", "peer", "name", "eth0", "netns", ns(h.name)});
+      sh({"ip", "-n", sw(), "link", "set", port(h.name), "master", "br0"});
+      sh({"ip", "-n", sw(), "link", "set", port(h.name), "up"});
+      sh({"ip", "-n", ns(h.name), "addr", "add", h.address + "/24", "dev", "eth0"});
+      sh({"ip", "-n", ns(h.name), "link", "set", "eth0", "up"});
+    }
+  }
+  ~Namespaces() { remove(); }
+  Namespaces(const Namespaces&) = delete;
+  Namespaces& operator=(const Namespaces&) = delete;
+
+  std::string sw() const { return prefix_ + "-sw"; }
+  std::string ns(const std::string& host) const { return prefix_ + "-" + host; }
+  static std::string port(const std::string& host) { return "p-" + host; }
+
+  /// The argv that runs `argv` on `host`: in its network namespace, with a UTS namespace whose
+  /// host name is the host's.
+  std::vector<std::string> on(const std::string& host, const std::vector<std::string>& argv) const {
+    std::vector<std::string> out{"ip", "netns", "exec", ns(host), "unshare", "--uts", "/bin/sh", "-c",
+                                 "hostname " + host + " && exec \"$0\" \"$@\""};
+    out.insert(out.end(), argv.begin(), argv.end());
+    return out;
+  }
+
+  void set_link(const std::string& host, bool up) {
+    sh({"ip", "-n", sw(), "link", "set", port(host), up ? "up" : "down"});
+  }
+
+  /// The pids of the processes in our namespaces.
+  std::vector<pid_t> pids() const {
+    std::vector<pid_t> out;
+    for (const auto& n : created_) {
+      std::string text;
+      if (run_command({"ip", "netns", "pids", n}, &text) != 0) continue;
+      std::istringstream in(text);
+      long pid = 0;
+      while (in >> pid) out.push_back(static_cast<pid_t>(pid));
+    }
+    return out;
+  }
+
+  /// SIGKILLs whatever still runs in our namespaces, removes them; returns what it had to kill.
+  std::vector<pid_t> remove() {
+    std::vector<pid_t> killed = pids();
+    for (pid_t p : killed) kill(p, SIGKILL);
+    if (!killed.empty()) std::this_thread::sleep_for(300ms);
+    for (auto it = created_.rbegin(); it != created_.rend(); ++it) run_command({"ip", "netns", "del", *it});
+    created_.clear();
+    return killed;
+  }
+
+  /// Our namespaces that still exist.
+  std::vector<std::string> existing() const {
+    std::string text;
+    run_command({"ip", "netns", "list"}, &text);
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind(prefix_ + "-", 0) == 0) out.push_back(line.substr(0, line.find(' ')));
+    return out;
+  }
+
+ private:
+  static void sh(const std::vector<std::string>& argv) {
+    std::string out;
+    if (run_command(argv, &out) != 0) throw std::runtime_error("'" + join(argv) + "' failed: " + out);
+  }
+  std::string prefix_;
+  std::vector<std::string> created_;
+};
+
+/// Removes namespaces left by an earlier run of this test that was killed (its pid is in the name).
+void remove_stale_namespaces() {
+  std::string text;
+  if (run_command({"ip", "netns", "list"}, &text) != 0) return;
+  std::istringstream in(text);
+  std::string line;
+  const std::regex re("^(ah17-mh([0-9]+)-[a-z]+)");
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (!std::regex_search(line, m, re)) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(m[2].str()));
+    if (pid == getpid() || kill(pid, 0) == 0) continue;
+    std::string pids;
+    run_command({"ip", "netns", "pids", m[1].str()}, &pids);
+    std::istringstream p(pids);
+    long q = 0;
+    while (p >> q) kill(static_cast<pid_t>(q), SIGKILL);
+    run_command({"ip", "netns", "del", m[1].str()});
+    std::printf("removed stale namespace %s of an earlier run (pid %d)\n", m[1].str().c_str(), pid);
+  }
+}
+
+std::string yaml_quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+  return out + "\"";
+}
+
+/// The manifest the test runs: lab.yaml with the learner and coordinator replaced (see the top).
+/// The discovery servers restart after 8 s instead of 1 s, so that the test can look at the lab
+/// while both are down.
+std::string write_test_manifest(const launcher::Manifest& lab, const std::string& path) {
+  std::ostringstream y;
+  y << "name: lab_multihost_test\nlog_dir: logs\nstop_timeout_s: " << lab.stop_timeout_s << "\nhosts: [";
+  for (std::size_t i = 0; i < lab.hosts.size(); ++i) y << (i ? ", " : "") << lab.hosts[i];
+  y << "]\ndds_profiles: " << yaml_quote(lab.dds_profiles) << "\ndds_participant: " << lab.dds_participant
+    << "\nclean_shared_memory: " << (lab.clean_shared_memory ? "true" : "false") << "\nservices:\n";
+  const auto entry = [&](launcher::ServiceEntry e) {
+    y << "  - name: " << e.name << "\n    executable: " << e.executable << "\n";
+    if (!e.config.empty()) y << "    config: " << yaml_quote(e.config) << "\n";
+    y << "    args: [";
+    for (std::size_t i = 0; i < e.args.size(); ++i) y << (i ? ", " : "") << yaml_quote(e.args[i]);
+    y << "]\n    restart: " << e.restart << "\n    max_restarts: " << e.max_restarts
+      << "\n    restart_delay_s: " << e.restart_delay_s << "\n    service_options: " << (e.service_options ? "true" : "false")
+      << "\n    hosts: [";
+    for (std::size_t i = 0; i < e.hosts.size(); ++i) y << (i ? ", " : "") << e.hosts[i];
+    y << "]\n";
+  };
+  std::set<std::string> seen;
+  for (auto e : lab.services) {
+    seen.insert(e.name);
+    if (e.name == "learner" || e.name == "coordinator") continue;
+    if (!e.service_options) e.restart_delay_s = 8.0;
+    entry(e);
+  }
+  for (const char* needed : {"discovery_primary", "discovery_backup", "simulator", "safety", "reset", "vision", "estimator",
+                             "health", "learner", "coordinator"})
+    if (!seen.count(needed)) ADD_FAILURE() << "configs/launch/lab.yaml has no entry '" << needed << "'";
+  launcher::ServiceEntry agent;
+  agent.name = "test_agent";
+  agent.executable = "airhockey-test-agent";
+  agent.config = "configs/safety/test_agent.yaml";
+  agent.restart = "on-failure";
+  agent.hosts = {"learner"};
+  entry(agent);
+  std::ofstream(path) << y.str();
+  return path;
+}
+
+/// Which host each running entry belongs to (from the test manifest).
+const std::map<std::string, std::string> kServiceHost{
+    {"simulator", "robot"}, {"safety", "robot"},   {"reset", "robot"},         {"vision", "vision"},
+    {"estimator", "vision"}, {"health", "learner"}, {"test_agent", "learner"}};
+
+struct Lab {
+  std::string dir, domain, manifest;
+  std::unique_ptr<Namespaces> net;
+  std::map<std::string, testing::ProcessLog> launchers;  // by host
+  std::set<std::string> shm_before;
+  double discovery_s = -1;  // launch of the last host to `airhockey status` seeing every service
+
+  std::string logs() const {
+    std::string s;
+    for (const auto& [host, p] : launchers) {
+      s += "---- launcher on " + host + "\n" + p.output();
+      for (const auto& e : fs::directory_iterator(dir + "/" + host))
+        if (e.path().extension() == ".log")
+          s += "---- " + host + "/" + e.path().filename().string() + " (last 1500 bytes)\n" +
+               [](const std::string& t) { return t.size() > 1500 ? t.substr(t.size() - 1500) : t; }(testing::read_file(e.path()));
+    }
+    return s;
+  }
+  /// Runs `argv` on `host` to completion (at most `timeout`); its output.
+  std::string run_on(const std::string& host, const std::vector<std::string>& argv, std::chrono::seconds timeout,
+                     const std::string& name, int* exit_code = nullptr) {
+    auto p = testing::start_logged(net->on(host, argv), dir, name);
+    const auto st = p.process.wait_for(timeout);
+    if (!st) p.process.stop(2s);
+    if (exit_code) *exit_code = st ? (st->signal ? -st->signal : st->code) : -999;
+    return p.output();
+  }
+  std::vector<std::string> lab_args() const {
+    return {"--domain", domain, "--dds-profiles", source_dir() + "/configs/dds/profiles.xml", "--dds-participant",
+            kLabParticipant};
+  }
+  std::string status(const std::string& host, const std::string& name, int* exit_code, const std::vector<std::string>& expect,
+                     double listen_s = 3.0) {
+    std::vector<std::string> argv{bin("airhockey-status"), "--listen-s", std::to_string(listen_s)};
+    for (const auto& a : lab_args()) argv.push_back(a);
+    for (const auto& e : expect) argv.insert(argv.end(), {"--expect", e});
+    return run_on(host, argv, 40s, name, exit_code);
+  }
+  pid_t started_pid(const std::string& host, const std::string& service, int nth = -1) const {
+    const std::string out = launchers.at(host).output();
+    const std::regex re("started " + service + " \\(pid ([0-9]+)\\)");
+    std::vector<pid_t> pids;
+    for (auto it = std::sregex_iterator(out.begin(), out.end(), re); it != std::sregex_iterator(); ++it)
+      pids.push_back(static_cast<pid_t>(std::stol((*it)[1].str())));
+    if (pids.empty()) return -1;
+    return nth < 0 ? pids.back() : pids.at(static_cast<std::size_t>(nth));
+  }
+};
+
+/// A status table row: service -> host, for the services alive.
+std::map<std::string, std::string> alive_hosts(const std::string& table) {
+  std::map<std::string, std::string> out;
+  const std::regex row("^([a-z_]+) +[0-9]+ +([^ ]+) +[a-z]+ +alive ", std::regex::multiline);
+  for (auto it = std::sregex_iterator(table.begin(), table.end(), row); it != std::sregex_iterator(); ++it)
+    out[(*it)[1].str()] = (*it)[2].str();
+  return out;
+}
+
+struct TopicLine {
+  double count = 0, rate = 0;
+  std::string sources;
+};
+std::map<std::string, TopicLine> topic_lines(const std::string& out) {
+  std::map<std::string, TopicLine> m;
+  const std::regex re("TOPIC name=([^ ]+) count=([0-9]+) rate_hz=([0-9.]+) sources=([^ \\n]+)");
+  for (auto it = std::sregex_iterator(out.begin(), out.end(), re); it != std::sregex_iterator(); ++it)
+    m[(*it)[1].str()] = TopicLine{std::stod((*it)[2].str()), std::stod((*it)[3].str()), (*it)[4].str()};
+  return m;
+}
+
+class MultiHost : public ::testing::Test {
+ protected:
+  static inline std::string skip_reason;
+  static inline std::unique_ptr<Lab> lab;
+
+  static void SetUpTestSuite() {
+    if (geteuid() != 0) {
+      skip_reason = "network namespaces need root (CAP_SYS_ADMIN, CAP_NET_ADMIN); running as uid " + std::to_string(geteuid());
+      return;
+    }
+    std::string out;
+    if (run_command({"ip", "-V"}, &out) != 0) {
+      skip_reason = "no 'ip' command (Debian package iproute2): " + out;
+      return;
+    }
+    if (run_command({"unshare", "--uts", "true"}, &out) != 0) {
+      skip_reason = "cannot make a UTS namespace (unshare --uts): " + out;
+      return;
+    }
+    remove_stale_namespaces();
+    auto l = std::make_unique<Lab>();
+    l->shm_before = testing::shm_files();
+    l->dir = testing::make_temp_dir();
+    l->domain = std::to_string(testing::unique_domain());
+    const std::string prefix = "ah17-mh" + std::to_string(getpid());
+    try {
+      l->net = std::make_unique<Namespaces>(prefix);
+    } catch (const std::exception& e) {
+      // The rights to make a namespace but not a bridge or veth pair: skip, saying why.
+      skip_reason = std::string("cannot build the namespace network: ") + e.what();
+      l->net.reset();
+      fs::remove_all(l->dir);
+      return;
+    }
+    const launcher::Manifest m = launcher::load_manifest(source_dir() + "/configs/launch/lab.yaml");
+    l->manifest = write_test_manifest(m, l->dir + "/lab_test.yaml");
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const char* host : {"robot", "vision", "learner"}) {
+      fs::create_directories(l->dir + "/" + host);
+      l->launchers.emplace(host, testing::start_logged(l->net->on(host, {bin("airhockey"), "launch", l->manifest, "--host",
+                                                                         host, "--domain", l->domain, "--log-dir",
+                                                                         l->dir + "/" + host}),
+                                                       l->dir, std::string("launch_") + host));
+    }
+    // Discovery across the hosts: the console's status sees every service (several tries: the
+    // services take a few seconds to start on a loaded machine).
+    std::vector<std::string> expect;
+    for (const auto& [name, host] : kServiceHost) expect.push_back(name);
+    for (int attempt = 0; attempt < 15; ++attempt) {
+      int code = -1;
+      l->status("ops", "status_startup", &code, expect, 1.5);
+      if (code == 0) {
+        l->discovery_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        break;
+      }
+    }
+    lab = std::move(l);
+  }
+
+  static void TearDownTestSuite() {
+    if (!lab) return;
+    for (auto& [host, p] : lab->launchers) p.process.signal(SIGINT);
+    for (auto& [host, p] : lab->launchers) p.process.stop(20s);
+    if (lab->net) lab->net->remove();
+    fs::remove_all(lab->dir);
+    lab.reset();
+  }
+
+  void SetUp() override {
+    if (!skip_reason.empty()) GTEST_SKIP() << skip_reason;
+    ASSERT_TRUE(lab && lab->net) << "the lab was not set up";
+  }
+};
+
+TEST_F(MultiHost, DiscoveryGoesOnlyThroughTheServers) {
+  // SIMPLE discovery's multicast port of the domain (RTPS: 7400 + 250 d); no lab process opens it.
+  const int multicast_port = 7400 + 250 * std::stoi(lab->domain);
+  for (const char* host : {"robot", "vision", "learner"}) {
+    std::string sockets;
+    ASSERT_EQ(run_command({"ip", "netns", "exec", lab->net->ns(host), "ss", "-uanp"}, &sockets), 0) << sockets;
+    EXPECT_EQ(sockets.find(":" + std::to_string(multicast_port) + " "), std::string::npos)
+        << host << ": a socket on the SIMPLE discovery port " << multicast_port << "\n" << sockets;
+    EXPECT_NE(sockets.find("10.217.0."), std::string::npos) << host << ": no socket on the lab address\n" << sockets;
+    EXPECT_EQ(sockets.find("127.0.0.1:"), std::string::npos) << host << ": a socket on loopback (allow-list)\n" << sockets;
+  }
+  ASSERT_GT(lab->discovery_s, 0) << "the console never saw every service\n" << lab->logs();
+  std::printf("discovery across hosts: launchers started to `airhockey status` on the console seeing all %zu services: %.1f s\n",
+              kServiceHost.size(), lab->discovery_s);
+  // The one-host profile (SIMPLE discovery over multicast) on the console: no lab service.
+  int code = -1;
+  const std::string table = lab->run_on(
+      "ops", {bin("airhockey-status"), "--listen-s", "3", "--domain", lab->domain, "--dds-profiles",
+              source_dir() + "/configs/dds/profiles.xml", "--dds-participant", "airhockey.participant.udp"},
+      30s, "status_simple", &code);
+  EXPECT_EQ(code, 0) << table;
+  EXPECT_TRUE(alive_hosts(table).empty()) << "a SIMPLE-discovery participant found lab services:\n" << table;
+  EXPECT_NE(table.find("no service has sent a heartbeat"), std::string::npos) << table;
+}
+
+TEST_F(MultiHost, StatusFromAFourthHostSeesEveryServiceAndItsHost) {
+  int code = -1;
+  std::vector<std::string> expect;
+  for (const auto& [name, host] : kServiceHost) expect.push_back(name);
+  const std::string table = lab->status("ops", "status_ops", &code, expect);
+  std::printf("%s", table.c_str());
+  EXPECT_EQ(code, 0) << table << lab->logs();
+  const auto hosts = alive_hosts(table);
+  for (const auto& [name, host] : kServiceHost) {
+    ASSERT_TRUE(hosts.count(name)) << name << " not alive:\n" << table;
+    EXPECT_EQ(hosts.at(name), host) << name << " on the wrong host:\n" << table;
+  }
+}
+
+TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) {
+  const std::string out = lab->run_on("ops", [&] {
+    std::vector<std::string> a{bin("airhockey-multihost-probe"), "--listen-s", "5"};
+    for (const auto& x : lab->lab_args()) a.push_back(x);
+    return a;
+  }(), 40s, "probe_rates");
+  std::printf("%s", out.c_str());
+  const auto topics = topic_lines(out);
+  // What the running set publishes without an episode (the safety loop below adds the actions and
+  // episode control; the coordinator's and the learner's topics need the campaign): the topic,
+  // its writer, and the least rate accepted here (about half the nominal: a loaded 2-core VM).
+  struct Expect {
+    const char* topic;
+    const char* writer;
+    double least_hz;
+  };
+  const std::vector<Expect> expected{
+      {"airhockey/robot/joint_state", "simulator", 500},       {"airhockey/robot/joint_velocity_command", "safety", 25},
+      {"airhockey/sim/ground_truth", "simulator", 25},         {"airhockey/vision/camera_frame", "simulator", 60},
+      {"airhockey/vision/puck_detection", "vision", 60},        {"airhockey/estimation/puck_state", "estimator", 60},
+      {"airhockey/estimation/world_state", "estimator", 25},    {"airhockey/safety/status", "safety", 25},
+      {"airhockey/pa10/state", "simulator", 10},                {"airhockey/ops/heartbeat", "", 3}};
+  for (const auto& e : expected) {
+    ASSERT_TRUE(topics.count(e.topic)) << "no TOPIC line for " << e.topic << "\n" << out;
+    const TopicLine& t = topics.at(e.topic);
+    EXPECT_GE(t.rate, e.least_hz) << e.topic << "\n" << out;
+    if (*e.writer) EXPECT_NE(t.sources.find(e.writer), std::string::npos) << e.topic << " from " << t.sources;
+  }
+  // The latched reset status reaches a late joiner on another host.
+  ASSERT_TRUE(topics.count("airhockey/reset/status"));
+  EXPECT_GE(topics.at("airhockey/reset/status").count, 1) << out;
+  // Heartbeats from every host's services.
+  for (const auto& [name, host] : kServiceHost)
+    EXPECT_NE(topics.at("airhockey/ops/heartbeat").sources.find(name), std::string::npos) << name << " sends no heartbeat";
+}
+
+TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) {
+  // The probe on the robot host follows the safety status; the client on the learner host plays
+  // the coordinator: 3 episodes of 300 steps (6 s each), then HOME.
+  std::vector<std::string> probe{bin("airhockey-multihost-probe"), "--listen-s", "40", "--guard", "--name", "guard_probe"};
+  for (const auto& x : lab->lab_args()) probe.push_back(x);
+  auto guard = testing::start_logged(lab->net->on("robot", probe), lab->dir, "probe_guard");
+  ASSERT_TRUE(guard.wait_for_output("READY", 20s)) << guard.output();
+  std::vector<std::string> client{bin("airhockey-safety-client"), "--scenario", "campaign", "--episodes", "3", "--steps",
+                                  "300", "--home-every", "3", "--domain", lab->domain, "--dds-profiles",
+                                  source_dir() + "/configs/dds/profiles.xml", "--dds-participant", kLabParticipant};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto loop = testing::start_logged(lab->net->on("learner", client), lab->dir, "safety_client");
+  // Mid-episode: the first episode runs 6 s; the link goes down 2.5 s after the client started
+  // (it starts its first episode at once) and comes back 2 s later.
+  std::this_thread::sleep_for(2500ms);
+  lab->net->set_link("learner", false);
+  const auto down_at = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(2s);
+  lab->net->set_link("learner", true);
+  const double down_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - down_at).count();
+  const auto exit = loop.process.wait_for(120s);
+  const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string out = loop.output();
+  ASSERT_TRUE(exit.has_value()) << "the safety loop did not finish in 120 s\n" << out << lab->logs();
+  EXPECT_TRUE(exit->success()) << out << lab->logs();
+  EXPECT_EQ(testing::result_value(out, "episodes"), 3.0) << out;
+  EXPECT_EQ(testing::result_value(out, "homes_ok"), 1.0) << out;
+  EXPECT_EQ(testing::result_value(out, "nonfinite"), 0.0) << out;
+  EXPECT_EQ(testing::result_value(out, "over_limit"), 0.0) << out;
+  EXPECT_GT(testing::result_value(out, "commands"), 0.0) << out;
+  guard.process.signal(SIGINT);  // it reports what it saw until now and exits
+  ASSERT_TRUE(guard.process.wait_for(30s).has_value()) << guard.output();
+  const std::string g = guard.output();
+  std::printf("safety loop across hosts: %s(%.1f s wall, learner link down %.2f s)\n", testing::result_line(out).c_str(),
+              loop_s, down_s);
+  // The outage: the safety service held within its guard time (action_timeout_s 30 ms of
+  // configs/safety/safety.yaml, plus one 20 ms control period for the status to show it),
+  // through the outage, and used actions again after it.
+  const double guard_ms = testing::line_value(g, "GUARD", "guard_ms");
+  const double outage_ms = testing::line_value(g, "GUARD", "outage_ms");
+  std::printf("learner link down %.2f s: the robot host held the arm %.1f ms (plant time) after the last action it used, "
+              "actions used again %.0f ms after that; %s\n",
+              down_s, guard_ms, outage_ms, g.substr(g.find("GUARD")).c_str());
+  EXPECT_GT(guard_ms, 0.0) << g;
+  EXPECT_LE(guard_ms, 50.0) << g;
+  EXPECT_GE(outage_ms, 1500.0) << "the longest hold should be the 2 s outage\n" << g;
+  EXPECT_LE(outage_ms, 10000.0) << g;
+  EXPECT_EQ(testing::line_value(g, "GUARD", "resumed"), 1.0) << g;
+  EXPECT_GE(testing::line_value(g, "GUARD", "held_statuses"), 50.0) << "about 100 statuses at 50 Hz in 2 s\n" << g;
+}
+
+TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
+  std::vector<std::string> expect;
+  for (const auto& [name, host] : kServiceHost) expect.push_back(name);
+  // 1. The primary killed (its process group: `fastdds` runs fast-discovery-server as a child):
+  //    a newcomer still finds everyone through the backup.
+  const pid_t primary = lab->started_pid("robot", "discovery_primary");
+  ASSERT_GT(primary, 0) << lab->logs();
+  ASSERT_EQ(kill(-primary, SIGKILL), 0);
+  int code = -1;
+  std::string table = lab->status("ops", "status_backup_only", &code, expect);
+  EXPECT_EQ(code, 0) << "with the primary down the backup serves\n" << table;
+
+  // 2. Both killed. A probe started before keeps receiving; a newcomer finds no one.
+  std::vector<std::string> probe{bin("airhockey-multihost-probe"), "--listen-s", "12", "--skip",
+                                 "airhockey/vision/camera_frame", "--name", "running_probe"};
+  for (const auto& x : lab->lab_args()) probe.push_back(x);
+  auto running = testing::start_logged(lab->net->on("ops", probe), lab->dir, "probe_running");
+  ASSERT_TRUE(running.wait_for_output("READY", 20s)) << running.output();
+  std::this_thread::sleep_for(3s);  // it discovers the services (the primary is back by now)
+  ASSERT_TRUE(lab->launchers.at("robot").wait_for_output("restarting", 1s));
+  // Wait for the primary's restart, then kill both at once.
+  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  while (lab->started_pid("robot", "discovery_primary") == primary && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(100ms);
+  const pid_t primary2 = lab->started_pid("robot", "discovery_primary");
+  const pid_t backup = lab->started_pid("learner", "discovery_backup");
+  ASSERT_NE(primary2, primary) << "the launcher did not restart the primary\n" << lab->logs();
+  ASSERT_GT(backup, 0);
+  ASSERT_EQ(kill(-primary2, SIGKILL), 0);
+  ASSERT_EQ(kill(-backup, SIGKILL), 0);
+  const auto killed_at = std::chrono::steady_clock::now();
+  // The launcher restarts them after 8 s (the test manifest's restart delay).
+  table = lab->status("ops", "status_no_server", &code, {}, 2.0);
+  const double newcomer_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed_at).count();
+  EXPECT_LT(newcomer_s, 7.5) << "the newcomer ran into the servers' restart; the check below proves nothing";
+  EXPECT_TRUE(alive_hosts(table).empty()) << "a newcomer discovered services with both servers down:\n" << table;
+  const auto r = running.process.wait_for(30s);
+  ASSERT_TRUE(r.has_value());
+  const std::string kept = running.output();
+  std::printf("a probe running through the servers' loss: %s", kept.c_str());
+  const auto topics = topic_lines(kept);
+  ASSERT_TRUE(topics.count("airhockey/robot/joint_state")) << kept;
+  // 12 s at 1 kHz, of which the servers were down for the last ~6: the stream never stopped.
+  EXPECT_GE(topics.at("airhockey/robot/joint_state").count, 6000.0) << kept;
+  EXPECT_GE(topics.at("airhockey/estimation/world_state").count, 300.0) << kept;
+
+  // 3. Back (restarted by the launcher): a newcomer finds everyone again.
+  const auto back_deadline = std::chrono::steady_clock::now() + 30s;
+  while ((lab->started_pid("robot", "discovery_primary") == primary2 ||
+          lab->started_pid("learner", "discovery_backup") == backup) &&
+         std::chrono::steady_clock::now() < back_deadline)
+    std::this_thread::sleep_for(100ms);
+  ASSERT_NE(lab->started_pid("learner", "discovery_backup"), backup) << lab->logs();
+  const auto back_at = std::chrono::steady_clock::now();
+  bool all = false;
+  for (int attempt = 0; attempt < 10 && !all; ++attempt) {
+    table = lab->status("ops", "status_after_restart", &code, expect, 2.0);
+    all = code == 0;
+  }
+  const double rejoin_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - back_at).count();
+  std::printf("servers restarted: a newcomer saw every service %.1f s after the restart\n%s", rejoin_s, table.c_str());
+  EXPECT_TRUE(all) << "after the servers returned, a newcomer did not find every service\n" << table << lab->logs();
+}
+
+TEST_F(MultiHost, StopsEverythingAndLeavesNothingBehind) {
+  for (auto& [host, p] : lab->launchers) p.process.signal(SIGINT);
+  for (auto& [host, p] : lab->launchers) {
+    const auto st = p.process.wait_for(30s);
+    ASSERT_TRUE(st.has_value()) << host << " launcher did not stop\n" << p.output();
+    EXPECT_TRUE(st->success()) << host << ": " << st->describe() << "\n" << p.output();
+    EXPECT_NE(p.output().find("all services stopped"), std::string::npos) << p.output();
+  }
+  const auto left = lab->net->pids();
+  EXPECT_TRUE(left.empty()) << left.size() << " processes left in the namespaces";
+  const auto killed = lab->net->remove();
+  EXPECT_TRUE(killed.empty());
+  EXPECT_TRUE(lab->net->existing().empty()) << "namespaces left: " << join(lab->net->existing());
+  const auto shm_left = testing::shm_files_left(lab->shm_before);
+  EXPECT_TRUE(shm_left.empty()) << "left in /dev/shm: " << join({shm_left.begin(), shm_left.end()});
+}
+
+}  // namespace
+}  // namespace airhockey
