@@ -72,9 +72,24 @@ std::string source_dir() {
   return src ? src : ".";
 }
 
+/// A system program's path: $PATH, then the sbin folders (ip is in /usr/sbin, which a non-login
+/// PATH may lack); the name itself if none has it (starting it then fails, saying so).
+std::string system_program(const std::string& name) {
+  try {
+    return launcher::find_executable(name);
+  } catch (const std::exception&) {
+  }
+  for (const char* dir : {"/usr/sbin", "/sbin", "/usr/bin", "/bin"}) {
+    const std::string path = std::string(dir) + "/" + name;
+    if (access(path.c_str(), X_OK) == 0) return path;
+  }
+  return name;
+}
+
 /// Runs a command to completion; returns its exit code (-1 if it could not start or took > 30 s)
-/// and its output.
-int run_command(const std::vector<std::string>& argv, std::string* output = nullptr) {
+/// and its output. A bare argv[0] is looked up with system_program().
+int run_command(std::vector<std::string> argv, std::string* output = nullptr) {
+  if (!argv.empty() && argv[0].find('/') == std::string::npos) argv[0] = system_program(argv[0]);
   char name[] = "/tmp/ah17_cmdXXXXXX";
   const int fd = mkstemp(name);
   if (fd < 0) return -1;
@@ -133,7 +148,7 @@ class Namespaces {
   /// The argv that runs `argv` on `host`: in its network namespace, with a UTS namespace whose
   /// host name is the host's.
   std::vector<std::string> on(const std::string& host, const std::vector<std::string>& argv) const {
-    std::vector<std::string> out{"ip", "netns", "exec", ns(host), "unshare", "--uts", "/bin/sh", "-c",
+    std::vector<std::string> out{system_program("ip"), "netns", "exec", ns(host), system_program("unshare"), "--uts", "/bin/sh", "-c",
                                  "hostname " + host + " && exec \"$0\" \"$@\""};
     out.insert(out.end(), argv.begin(), argv.end());
     return out;
@@ -313,10 +328,28 @@ struct Lab {
 /// A status table row: service -> host, for the services alive.
 std::map<std::string, std::string> alive_hosts(const std::string& table) {
   std::map<std::string, std::string> out;
-  const std::regex row("^([a-z_]+) +[0-9]+ +([^ ]+) +[a-z]+ +alive ", std::regex::multiline);
-  for (auto it = std::sregex_iterator(table.begin(), table.end(), row); it != std::sregex_iterator(); ++it)
-    out[(*it)[1].str()] = (*it)[2].str();
+  const std::regex row("^([a-z_]+) +[0-9]+ +([^ ]+) +[a-z]+ +alive ");
+  std::istringstream in(table);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (std::regex_search(line, m, row)) out[m[1].str()] = m[2].str();
+  }
   return out;
+}
+
+/// The per-second counts of a TIMELINE line.
+std::vector<double> timeline(const std::string& out) {
+  std::vector<double> v;
+  std::smatch m;
+  if (!std::regex_search(out, m, std::regex("TIMELINE name=[^ ]+ per_s=([0-9,]+)"))) {
+    ADD_FAILURE() << "no TIMELINE line in\n" << out;
+    return v;
+  }
+  std::istringstream in(m[1].str());
+  std::string item;
+  while (std::getline(in, item, ',')) v.push_back(std::stod(item));
+  return v;
 }
 
 struct TopicLine {
@@ -492,9 +525,9 @@ TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) 
                                   source_dir() + "/configs/dds/profiles.xml", "--dds-participant", kLabParticipant};
   const auto t0 = std::chrono::steady_clock::now();
   auto loop = testing::start_logged(lab->net->on("learner", client), lab->dir, "safety_client");
-  // Mid-episode: the first episode runs 6 s; the link goes down 2.5 s after the client started
-  // (it starts its first episode at once) and comes back 2 s later.
-  std::this_thread::sleep_for(2500ms);
+  // Mid-episode: once the probe has seen step 50 of the first episode (of 300), the learner
+  // host's link goes down, and comes back 2 s later.
+  ASSERT_TRUE(guard.wait_for_output("EPISODE id=1 running", 60s)) << guard.output() << loop.output() << lab->logs();
   lab->net->set_link("learner", false);
   const auto down_at = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(2s);
@@ -545,7 +578,8 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
 
   // 2. Both killed. A probe started before keeps receiving; a newcomer finds no one.
   std::vector<std::string> probe{bin("airhockey-multihost-probe"), "--listen-s", "12", "--skip",
-                                 "airhockey/vision/camera_frame", "--name", "running_probe"};
+                                 "airhockey/vision/camera_frame", "--timeline", "airhockey/robot/joint_state",
+                                 "--name", "running_probe"};
   for (const auto& x : lab->lab_args()) probe.push_back(x);
   auto running = testing::start_logged(lab->net->on("ops", probe), lab->dir, "probe_running");
   ASSERT_TRUE(running.wait_for_output("READY", 20s)) << running.output();
@@ -569,12 +603,18 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   EXPECT_TRUE(alive_hosts(table).empty()) << "a newcomer discovered services with both servers down:\n" << table;
   const auto r = running.process.wait_for(30s);
   ASSERT_TRUE(r.has_value());
+  const auto probe_end = std::chrono::steady_clock::now();
   const std::string kept = running.output();
   std::printf("a probe running through the servers' loss: %s", kept.c_str());
+  const double down_in_window_s = std::chrono::duration<double>(probe_end - killed_at).count();
+  EXPECT_GE(down_in_window_s, 3.0) << "the probe ended too soon after the kill to show anything";
+  // Every second of the probe's 12 had joint states (1 kHz nominal; 100 is a stream that runs),
+  // the seconds after the servers died included.
+  const auto per_s = timeline(kept);
+  EXPECT_EQ(per_s.size(), 12u) << kept;
+  for (std::size_t i = 0; i < per_s.size(); ++i) EXPECT_GE(per_s[i], 100.0) << "second " << i << "\n" << kept;
   const auto topics = topic_lines(kept);
-  ASSERT_TRUE(topics.count("airhockey/robot/joint_state")) << kept;
-  // 12 s at 1 kHz, of which the servers were down for the last ~6: the stream never stopped.
-  EXPECT_GE(topics.at("airhockey/robot/joint_state").count, 6000.0) << kept;
+  ASSERT_TRUE(topics.count("airhockey/estimation/world_state")) << kept;
   EXPECT_GE(topics.at("airhockey/estimation/world_state").count, 300.0) << kept;
 
   // 3. Back (restarted by the launcher): a newcomer finds everyone again.

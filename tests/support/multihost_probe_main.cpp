@@ -15,12 +15,17 @@
 //   GUARD outages=<n> outage_ms=<plant time from the last status that used an action to the next
 //     one that did> guard_ms=<from that last status that used an action to the first that held>
 //     held_statuses=<statuses in the outage> resumed=<1 if actions were used again after it>
-// (plant time: the statuses' header stamps; the safety service steps once per 20 ms).
+// (plant time: the statuses' header stamps; the safety service steps once per 20 ms), and, while
+// listening, "EPISODE id=<n> running" once per episode when its step 50 is seen (so that a test
+// can break something mid-episode).
+// With --timeline TOPIC it prints the samples of that topic in each second of the listening:
+//   TIMELINE name=<topic> per_s=<c0,c1,...>
 #include <algorithm>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -52,6 +57,7 @@ struct Outage {
 struct Guard {
   std::int64_t last_used = -1;
   std::uint64_t last_episode = 0;
+  std::set<std::uint64_t> announced;
   std::optional<Outage> open;
   std::vector<Outage> done;
 
@@ -65,6 +71,10 @@ struct Guard {
     if (s.episode_id() != last_episode) {
       last_episode = s.episode_id();
       last_used = -1;
+    }
+    if (s.step() >= 50 && announced.insert(s.episode_id()).second) {
+      std::printf("EPISODE id=%llu running\n", static_cast<unsigned long long>(s.episode_id()));
+      std::fflush(stdout);
     }
     const std::int64_t stamp = s.header().stamp_ns();
     if (s.fallback() == msgs::FALLBACK_NONE) {
@@ -88,9 +98,11 @@ int run(int argc, char** argv) {
   double listen_s = 5.0;
   std::vector<std::string> skip;
   bool guard_mode = false;
+  std::string timeline_topic;
   app.add_option("--listen-s", listen_s)->check(CLI::Range(0.1, 600.0));
   app.add_option("--skip", skip, "topics not to subscribe to (e.g. the camera frames)");
   app.add_flag("--guard", guard_mode, "follow the safety status through an outage of the actions");
+  app.add_option("--timeline", timeline_topic, "print this topic's samples in each second");
   CLI11_PARSE(app, argc, argv);
 
   runtime::ShutdownSignal shutdown;
@@ -106,6 +118,8 @@ int run(int argc, char** argv) {
   Guard guard;
   std::vector<std::shared_ptr<void>> readers;
   std::vector<std::string> names;
+  std::vector<std::uint64_t> timeline;
+  std::int64_t start_ns = 0;
   dds::for_each_topic([&](const auto& spec) {
     using Msg = typename std::decay_t<decltype(spec)>::Message;
     names.emplace_back(spec.name);
@@ -119,11 +133,20 @@ int run(int argc, char** argv) {
       c.last_ns = now;
       ++c.count;
       c.sources.insert(m.header().source().to_string());
+      if (name == timeline_topic && start_ns > 0) {
+        const auto second = static_cast<std::size_t>((now - start_ns) / 1'000'000'000);
+        if (timeline.size() <= second) timeline.resize(second + 1, 0);
+        ++timeline[second];
+      }
       if constexpr (std::is_same_v<Msg, msgs::SafetyStatus>) {
         if (guard_mode) guard.on_status(m);
       }
     })));
   });
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    start_ns = runtime::monotonic_ns();
+  }
   std::printf("READY listening %.1f s to %zu topics\n", listen_s, readers.size());
   std::fflush(stdout);
   // Ctrl-C / SIGTERM ends the listening early; what arrived until then is reported all the same.
@@ -141,6 +164,12 @@ int run(int argc, char** argv) {
     std::printf("TOPIC name=%s count=%llu rate_hz=%.1f sources=%s\n", name.c_str(),
                 static_cast<unsigned long long>(c.count), rate, sources.empty() ? "-" : sources.c_str());
     if (c.count > 0) ++seen;
+  }
+  if (!timeline_topic.empty()) {
+    timeline.resize(static_cast<std::size_t>(listen_s), 0);  // whole seconds only; missing ones are 0
+    std::string per_s;
+    for (auto c : timeline) per_s += (per_s.empty() ? "" : ",") + std::to_string(c);
+    std::printf("TIMELINE name=%s per_s=%s\n", timeline_topic.c_str(), per_s.c_str());
   }
   if (guard_mode) {
     std::vector<Outage> all = guard.done;
