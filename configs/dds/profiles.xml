@@ -146,6 +146,11 @@
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
           </discovery_config>
+          <!-- Without it Fast DDS 2.9 also opens the SIMPLE multicast locator (239.255.0.1) for a
+               client; a unicast metatraffic locator of our own leaves multicast out. -->
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4/></locator>
+          </metatrafficUnicastLocatorList>
         </builtin>
       </rtps>
     </participant>

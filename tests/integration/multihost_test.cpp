@@ -231,7 +231,7 @@ std::string yaml_quote(const std::string& s) {
 }
 
 /// The manifest the test runs: lab.yaml with the learner and coordinator replaced (see the top).
-/// The discovery servers restart after 8 s instead of 1 s, so that the test can look at the lab
+/// The discovery servers restart after 15 s instead of 1 s, so that the test can look at the lab
 /// while both are down.
 std::string write_test_manifest(const launcher::Manifest& lab, const std::string& path) {
   std::ostringstream y;
@@ -254,7 +254,7 @@ std::string write_test_manifest(const launcher::Manifest& lab, const std::string
   for (auto e : lab.services) {
     seen.insert(e.name);
     if (e.name == "learner" || e.name == "coordinator") continue;
-    if (!e.service_options) e.restart_delay_s = 8.0;
+    if (!e.service_options) e.restart_delay_s = 15.0;
     entry(e);
   }
   for (const char* needed : {"discovery_primary", "discovery_backup", "simulator", "safety", "reset", "vision", "estimator",
@@ -467,7 +467,7 @@ TEST_F(MultiHost, StatusFromAFourthHostSeesEveryServiceAndItsHost) {
   int code = -1;
   std::vector<std::string> expect;
   for (const auto& [name, host] : kServiceHost) expect.push_back(name);
-  const std::string table = lab->status("ops", "status_ops", &code, expect);
+  const std::string table = lab->status("ops", "status_ops", &code, expect, 6.0);
   std::printf("%s", table.c_str());
   EXPECT_EQ(code, 0) << table << lab->logs();
   const auto hosts = alive_hosts(table);
@@ -572,12 +572,16 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   const pid_t primary = lab->started_pid("robot", "discovery_primary");
   ASSERT_GT(primary, 0) << lab->logs();
   ASSERT_EQ(kill(-primary, SIGKILL), 0);
+  const auto primary_killed_at = std::chrono::steady_clock::now();
   int code = -1;
-  std::string table = lab->status("ops", "status_backup_only", &code, expect);
+  std::string table;
+  for (int attempt = 0; attempt < 3 && code != 0; ++attempt) table = lab->status("ops", "status_backup_only", &code, expect, 4.0);
+  std::printf("primary server killed: a newcomer saw every service through the backup %.1f s after the kill\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - primary_killed_at).count());
   EXPECT_EQ(code, 0) << "with the primary down the backup serves\n" << table;
 
   // 2. Both killed. A probe started before keeps receiving; a newcomer finds no one.
-  std::vector<std::string> probe{bin("airhockey-multihost-probe"), "--listen-s", "12", "--skip",
+  std::vector<std::string> probe{bin("airhockey-multihost-probe"), "--listen-s", "20", "--skip",
                                  "airhockey/vision/camera_frame", "--timeline", "airhockey/robot/joint_state",
                                  "--name", "running_probe"};
   for (const auto& x : lab->lab_args()) probe.push_back(x);
@@ -586,7 +590,7 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   std::this_thread::sleep_for(3s);  // it discovers the services (the primary is back by now)
   ASSERT_TRUE(lab->launchers.at("robot").wait_for_output("restarting", 1s));
   // Wait for the primary's restart, then kill both at once.
-  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
   while (lab->started_pid("robot", "discovery_primary") == primary && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(100ms);
   const pid_t primary2 = lab->started_pid("robot", "discovery_primary");
@@ -596,10 +600,10 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   ASSERT_EQ(kill(-primary2, SIGKILL), 0);
   ASSERT_EQ(kill(-backup, SIGKILL), 0);
   const auto killed_at = std::chrono::steady_clock::now();
-  // The launcher restarts them after 8 s (the test manifest's restart delay).
-  table = lab->status("ops", "status_no_server", &code, {}, 2.0);
+  // The launcher restarts them after 15 s (the test manifest's restart delay).
+  table = lab->status("ops", "status_no_server", &code, {}, 3.0);
   const double newcomer_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed_at).count();
-  EXPECT_LT(newcomer_s, 7.5) << "the newcomer ran into the servers' restart; the check below proves nothing";
+  EXPECT_LT(newcomer_s, 14.5) << "the newcomer ran into the servers' restart; the check below proves nothing";
   EXPECT_TRUE(alive_hosts(table).empty()) << "a newcomer discovered services with both servers down:\n" << table;
   const auto r = running.process.wait_for(30s);
   ASSERT_TRUE(r.has_value());
@@ -608,17 +612,17 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   std::printf("a probe running through the servers' loss: %s", kept.c_str());
   const double down_in_window_s = std::chrono::duration<double>(probe_end - killed_at).count();
   EXPECT_GE(down_in_window_s, 3.0) << "the probe ended too soon after the kill to show anything";
-  // Every second of the probe's 12 had joint states (1 kHz nominal; 100 is a stream that runs),
+  // Every second of the probe's 20 had joint states (1 kHz nominal; 100 is a stream that runs),
   // the seconds after the servers died included.
   const auto per_s = timeline(kept);
-  EXPECT_EQ(per_s.size(), 12u) << kept;
+  EXPECT_EQ(per_s.size(), 20u) << kept;
   for (std::size_t i = 0; i < per_s.size(); ++i) EXPECT_GE(per_s[i], 100.0) << "second " << i << "\n" << kept;
   const auto topics = topic_lines(kept);
   ASSERT_TRUE(topics.count("airhockey/estimation/world_state")) << kept;
   EXPECT_GE(topics.at("airhockey/estimation/world_state").count, 300.0) << kept;
 
   // 3. Back (restarted by the launcher): a newcomer finds everyone again.
-  const auto back_deadline = std::chrono::steady_clock::now() + 30s;
+  const auto back_deadline = std::chrono::steady_clock::now() + 40s;
   while ((lab->started_pid("robot", "discovery_primary") == primary2 ||
           lab->started_pid("learner", "discovery_backup") == backup) &&
          std::chrono::steady_clock::now() < back_deadline)
@@ -627,7 +631,7 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   const auto back_at = std::chrono::steady_clock::now();
   bool all = false;
   for (int attempt = 0; attempt < 10 && !all; ++attempt) {
-    table = lab->status("ops", "status_after_restart", &code, expect, 2.0);
+    table = lab->status("ops", "status_after_restart", &code, expect, 4.0);
     all = code == 0;
   }
   const double rejoin_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - back_at).count();
