@@ -503,7 +503,9 @@ TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) {
     ASSERT_TRUE(topics.count(e.topic)) << "no TOPIC line for " << e.topic << "\n" << out;
     const TopicLine& t = topics.at(e.topic);
     EXPECT_GE(t.rate, e.least_hz) << e.topic << "\n" << out;
-    if (*e.writer) EXPECT_NE(t.sources.find(e.writer), std::string::npos) << e.topic << " from " << t.sources;
+    if (*e.writer) {
+      EXPECT_NE(t.sources.find(e.writer), std::string::npos) << e.topic << " from " << t.sources;
+    }
   }
   // The latched reset status reaches a late joiner on another host.
   ASSERT_TRUE(topics.count("airhockey/reset/status"));
@@ -555,7 +557,7 @@ TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) 
   const double outage_ms = testing::line_value(g, "GUARD", "outage_ms");
   std::printf("learner link down %.2f s: the robot host held the arm %.1f ms (plant time) after the last action it used, "
               "actions used again %.0f ms after that; %s\n",
-              down_s, guard_ms, outage_ms, g.substr(g.find("GUARD")).c_str());
+              down_s, guard_ms, outage_ms, g.find("GUARD") == std::string::npos ? "(no GUARD line)" : g.substr(g.find("GUARD")).c_str());
   EXPECT_GT(guard_ms, 0.0) << g;
   EXPECT_LE(guard_ms, 50.0) << g;
   EXPECT_GE(outage_ms, 1500.0) << "the longest hold should be the 2 s outage\n" << g;
