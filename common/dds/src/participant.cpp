@@ -33,10 +33,15 @@ namespace {
 // away from it while this process mutates it:
 //  - every type's TypeObject is registered once, before any participant exists (constructing a
 //    generated PubSubType registers its file's types);
-//  - endpoints announce their XTypes TypeInformation but not the legacy TypeObject
-//    (auto_fill_type_object(false) in topic_for), so a discovery thread never builds a dynamic
-//    type from a remote TypeObject. That build raced with type registration and crashed a
-//    process now and then (seen: SIGSEGV in TypeObjectFactory::build_dynamic_type).
+//  - endpoints announce no legacy TypeObject (auto_fill_type_object(false) in topic_for), so a
+//    discovery thread never builds a dynamic type from a remote TypeObject. That build raced with
+//    type registration and crashed a process now and then (seen: SIGSEGV in
+//    TypeObjectFactory::build_dynamic_type).
+// Endpoints announce no XTypes TypeInformation either (auto_fill_type_information(false)): the
+// one that Fast DDS 2.9 puts in its discovery data (parameter 0x75) carries a type identifier of
+// kind TK_NONE, which other vendors reject as invalid (Cyclone DDS 0.10 drops the whole endpoint:
+// "invalid parameter list ... pid 75 (TYPE_INFORMATION) invalid"). Without it every vendor
+// matches our endpoints by topic name and type name, as DDS 1.4 did (docs/interop.md).
 void register_all_types() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -64,7 +69,8 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
   qos.name(options_.service_name);
-  participant_ = factory->create_participant(options_.domain_id, qos);
+  participant_ = factory->create_participant(options_.domain_id, qos, options_.listener,
+                                             fastdds::dds::StatusMask::none());
   if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(options_.domain_id));
   publisher_ = participant_->create_publisher(fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
@@ -100,6 +106,7 @@ fastdds::dds::Topic* Participant::topic_for(const std::string& topic, const std:
   if (auto* description = participant_->lookup_topicdescription(topic))
     return static_cast<fastdds::dds::Topic*>(description);
   type->auto_fill_type_object(false);
+  type->auto_fill_type_information(false);  // other vendors drop endpoints with Fast DDS 2.9's (see above)
   fastdds::dds::TypeSupport support(type.release());
   if (participant_->find_type(support.get_type_name()) == nullptr &&
       support.register_type(participant_) != ReturnCode_t::RETCODE_OK)
