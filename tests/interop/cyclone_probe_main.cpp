@@ -191,13 +191,15 @@ const char* qos_name(QosClass q) {
 }
 
 /// The QoS of a reader or writer of a class, as configs/dds/profiles.xml sets it.
-dds_qos_t* make_qos(QosClass q, bool writer) {
+/// `depth`: a sensor_stream reader's history (keep last), which must outlast the probe's longest
+/// pause between takes on a loaded machine.
+dds_qos_t* make_qos(QosClass q, bool writer, int32_t depth = 256) {
   dds_qos_t* qos = dds_create_qos();
   switch (q) {
     case QosClass::sensor_stream:
       dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
       dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
-      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, writer ? 4 : 256);
+      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, writer ? 4 : depth);
       break;
     case QosClass::command:
       dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_MSECS(50));
@@ -273,9 +275,10 @@ class AnyReader {
 template <typename T>
 class TypedReader : public AnyReader {
  public:
-  TypedReader(dds_entity_t participant, dds_entity_t topic, QosClass q, std::function<void(const T&)> on_sample)
+  TypedReader(dds_entity_t participant, dds_entity_t topic, QosClass q, std::function<void(const T&)> on_sample,
+              int32_t depth = 256)
       : on_sample_(std::move(on_sample)) {
-    dds_qos_t* qos = make_qos(q, false);
+    dds_qos_t* qos = make_qos(q, false, depth);
     reader_ = dds_create_reader(participant, topic, qos, nullptr);
     dds_delete_qos(qos);
     if (reader_ < 0) throw std::runtime_error(std::string("dds_create_reader: ") + dds_strretcode(reader_));
@@ -541,7 +544,9 @@ int run(const Args& args) {
   auto add = [&](const char* name, auto on_sample) {
     using Msg = typename SampleOf<decltype(&decltype(on_sample)::operator())>::type;
     const TopicEntry* t = find_topic(name);
-    readers[name] = std::make_unique<TypedReader<Msg>>(participant, topics.at(name), t->qos, on_sample);
+    // The 1 kHz joint states: 4 s of history, so that no pause of this process loses any.
+    const int32_t depth = std::string(name) == "airhockey/robot/joint_state" ? 4096 : 256;
+    readers[name] = std::make_unique<TypedReader<Msg>>(participant, topics.at(name), t->qos, on_sample, depth);
   };
   int wanted_actions = args.actions;
   add("airhockey/robot/joint_state", [&](const airhockey_msgs_JointState& m) {
@@ -732,7 +737,8 @@ int run(const Args& args) {
   std::uint64_t frames = 0, frames_invalid = 0;
   {
     TypedReader<airhockey_msgs_CameraFrame> frame_reader(participant, topics.at("airhockey/vision/camera_frame"),
-                                                         QosClass::sensor_stream, [&](const airhockey_msgs_CameraFrame&) { ++frames; });
+                                                         QosClass::sensor_stream, [&](const airhockey_msgs_CameraFrame&) { ++frames; },
+                                                         /*depth=*/4);
     const auto start = Clock::now();
     while (seconds_since(start) < args.frames_window_s) {
       frame_reader.poll();

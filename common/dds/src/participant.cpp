@@ -38,10 +38,10 @@ namespace {
 //    type registration and crashed a process now and then (seen: SIGSEGV in
 //    TypeObjectFactory::build_dynamic_type).
 // Endpoints announce no XTypes TypeInformation either (auto_fill_type_information(false)): the
-// one that Fast DDS 2.9 puts in its discovery data (parameter 0x75) carries a type identifier of
-// kind TK_NONE, which other vendors reject as invalid (Cyclone DDS 0.10 drops the whole endpoint:
-// "invalid parameter list ... pid 75 (TYPE_INFORMATION) invalid"). Without it every vendor
-// matches our endpoints by topic name and type name, as DDS 1.4 did (docs/interop.md).
+// one that Fast DDS 2.9 puts in its discovery data (parameter 0x75) fails Cyclone DDS 0.10's
+// validity check, and Cyclone drops the whole endpoint ("invalid parameter list ... pid 75
+// (TYPE_INFORMATION) invalid"). Without it every vendor matches our endpoints by topic name and
+// type name (docs/interop.md).
 void register_all_types() {
   static std::once_flag once;
   std::call_once(once, [] {
