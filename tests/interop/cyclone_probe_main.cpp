@@ -562,7 +562,10 @@ int run(const Args& args) {
       ++st.js_in_window;
     }
     if (st.episode_started && step < static_cast<std::uint32_t>(wanted_actions)) {
-      if (next_action_stamp < 0) next_action_stamp = m.header.stamp_ns;
+      // The first action 200 ms of joint-state time after the first joint state taken after the
+      // START: the safety service orders actions after the joint state it held at the START,
+      // and this reader's queue may still hold older ones.
+      if (next_action_stamp < 0) next_action_stamp = m.header.stamp_ns + 10 * kControlPeriodNs;
       if (m.header.stamp_ns >= next_action_stamp) {
         send_action(m.header.stamp_ns);
         next_action_stamp += kControlPeriodNs;
