@@ -131,12 +131,6 @@ bool check(const airhockey_msgs_WorldState& m, std::string& why) {
           "non-finite world state");
   return true;
 }
-bool check(const airhockey_msgs_AgentAction& m, std::string& why) {
-  if (!header_ok(m.header, why)) return false;
-  FAIL_IF(m.action._length > 64 || (m.action._length > 0 && !m.action._buffer), "action size");
-  FAIL_IF(!finite_all(m.action._buffer, m.action._length), "non-finite action");
-  return true;
-}
 bool check(const airhockey_msgs_SafetyStatus& m, std::string& why) {
   if (!header_ok(m.header, why)) return false;
   FAIL_IF(static_cast<int>(m.mode) < 0 || m.mode > airhockey_msgs_SAFETY_FAULT, "safety mode out of range");

@@ -38,10 +38,10 @@ std::string text(const T& v) {
 }
 
 /// Discovery into the topic graph (on Fast DDS's threads).
-class DiscoveryListener : public fastdds::dds::DomainParticipantListener {
+class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListener {
  public:
-  void on_participant_discovery(fastdds::dds::DomainParticipant*, fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
-    using S = fastrtps::rtps::ParticipantDiscoveryInfo;
+  void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using S = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
     const std::string guid = text(info.info.m_guid.guidPrefix);
     std::lock_guard<std::mutex> lock(mutex);
     if (info.status == S::REMOVED_PARTICIPANT || info.status == S::DROPPED_PARTICIPANT) {
@@ -52,13 +52,13 @@ class DiscoveryListener : public fastdds::dds::DomainParticipantListener {
     p.guid = guid;
     p.name = info.info.m_participantName.to_string();
     for (const auto& l : info.info.default_locators.unicast)
-      if (l.kind == LOCATOR_KIND_UDPv4 && p.address.empty()) p.address = fastrtps::rtps::IPLocator::toIPv4string(l);
+      if (l.kind == LOCATOR_KIND_UDPv4 && p.address.empty()) p.address = eprosima::fastrtps::rtps::IPLocator::toIPv4string(l);
     for (const auto& l : info.info.metatraffic_locators.unicast)
-      if (l.kind == LOCATOR_KIND_UDPv4 && p.address.empty()) p.address = fastrtps::rtps::IPLocator::toIPv4string(l);
+      if (l.kind == LOCATOR_KIND_UDPv4 && p.address.empty()) p.address = eprosima::fastrtps::rtps::IPLocator::toIPv4string(l);
     graph.add_participant(p);
   }
-  void on_subscriber_discovery(fastdds::dds::DomainParticipant*, fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
-    using S = fastrtps::rtps::ReaderDiscoveryInfo;
+  void on_subscriber_discovery(eprosima::fastdds::dds::DomainParticipant*, eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
+    using S = eprosima::fastrtps::rtps::ReaderDiscoveryInfo;
     const auto& d = info.info;
     std::lock_guard<std::mutex> lock(mutex);
     if (info.status == S::REMOVED_READER) {
@@ -66,11 +66,11 @@ class DiscoveryListener : public fastdds::dds::DomainParticipantListener {
       return;
     }
     graph.add_endpoint({text(d.guid()), text(d.guid().guidPrefix), d.topicName().to_string(), d.typeName().to_string(),
-                        false, d.m_qos.m_reliability.kind == fastdds::dds::RELIABLE_RELIABILITY_QOS,
-                        d.m_qos.m_durability.kind == fastdds::dds::TRANSIENT_LOCAL_DURABILITY_QOS});
+                        false, d.m_qos.m_reliability.kind == eprosima::fastdds::dds::RELIABLE_RELIABILITY_QOS,
+                        d.m_qos.m_durability.kind == eprosima::fastdds::dds::TRANSIENT_LOCAL_DURABILITY_QOS});
   }
-  void on_publisher_discovery(fastdds::dds::DomainParticipant*, fastrtps::rtps::WriterDiscoveryInfo&& info) override {
-    using S = fastrtps::rtps::WriterDiscoveryInfo;
+  void on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant*, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    using S = eprosima::fastrtps::rtps::WriterDiscoveryInfo;
     const auto& d = info.info;
     std::lock_guard<std::mutex> lock(mutex);
     if (info.status == S::REMOVED_WRITER) {
@@ -78,8 +78,8 @@ class DiscoveryListener : public fastdds::dds::DomainParticipantListener {
       return;
     }
     graph.add_endpoint({text(d.guid()), text(d.guid().guidPrefix), d.topicName().to_string(), d.typeName().to_string(),
-                        true, d.m_qos.m_reliability.kind == fastdds::dds::RELIABLE_RELIABILITY_QOS,
-                        d.m_qos.m_durability.kind == fastdds::dds::TRANSIENT_LOCAL_DURABILITY_QOS});
+                        true, d.m_qos.m_reliability.kind == eprosima::fastdds::dds::RELIABLE_RELIABILITY_QOS,
+                        d.m_qos.m_durability.kind == eprosima::fastdds::dds::TRANSIENT_LOCAL_DURABILITY_QOS});
   }
 
   std::mutex mutex;
