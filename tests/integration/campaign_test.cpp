@@ -133,6 +133,7 @@ struct Watch {
   std::vector<msgs::EpisodeControl> controls;
   msgs::ResetStatus reset;
   bool have_reset = false;
+  std::uint64_t picking_request = 0;  // the newest request seen in RESET_PICKING (however briefly)
   std::int64_t last_action_stamp = -1;
   std::uint64_t last_action_episode = 0;
   // After a kill mid-episode: the first safety status of the episode that is not the learner's
@@ -165,6 +166,7 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
     std::lock_guard<std::mutex> lock(w.mutex);
     w.reset = m;
     w.have_reset = true;
+    if (m.phase() == msgs::RESET_PICKING) w.picking_request = std::max(w.picking_request, m.request_id());
   });
   auto actions = participant.create_reader(dds::topics::kAgentAction, [&](const msgs::AgentAction& m) {
     std::lock_guard<std::mutex> lock(w.mutex);
@@ -258,9 +260,9 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
       std::lock_guard<std::mutex> lock(w.mutex);
       request = w.have_reset ? w.reset.request_id() : 0;
     }
-    EXPECT_TRUE(wait([&] { return w.have_reset && w.reset.request_id() > request && w.reset.phase() == msgs::RESET_PICKING; },
-                     300s))
-        << logs();
+    // A PICKING status of a newer request, kept by the reader (a latest-status poll can miss a
+    // short pick between two polls).
+    EXPECT_TRUE(wait([&] { return w.picking_request > request; }, 300s)) << logs();
     {
       std::lock_guard<std::mutex> lock(w.mutex);
       w.watching_hold = true;
