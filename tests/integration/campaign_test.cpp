@@ -218,8 +218,8 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
       if (c.command() == msgs::EPISODE_ABORT && c.episode_id() == id) return true;
     return false;
   };
-  // Kills `exe` 40 actions into the next episode of `kind`; returns the guard time [plant ns].
-  const auto kill_mid_episode = [&](const std::string& exe, msgs::EpisodeKind kind) -> std::int64_t {
+  // Kills `exe` `periods` actions into the next episode of `kind`; returns the guard time [plant ns].
+  const auto kill_mid_episode = [&](const std::string& exe, msgs::EpisodeKind kind, int periods) -> std::int64_t {
     std::size_t n = 0;
     {
       std::lock_guard<std::mutex> lock(w.mutex);
@@ -231,7 +231,7 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
     EXPECT_TRUE(wait([&] {
       if (w.last_action_episode != id) return false;
       if (first_stamp < 0) first_stamp = w.last_action_stamp;
-      return w.last_action_stamp - first_stamp >= 40 * 20'000'000LL;
+      return w.last_action_stamp - first_stamp >= periods * 20'000'000LL;
     }, 60s)) << logs();
     {
       std::lock_guard<std::mutex> lock(w.mutex);
@@ -282,12 +282,15 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
   const double action_timeout_s = 0.03;  // configs/safety/safety.yaml guards.action_timeout_s
   const std::int64_t guard_limit = static_cast<std::int64_t>((action_timeout_s + 0.02) * 1e9);  // + one period
 
-  const std::int64_t learner_guard = kill_mid_episode("airhockey-learner", msgs::EPISODE_COLLECT);
+  // The learner 15 actions in: the coordinator aborts 5 world states without its action later,
+  // well before the pre-trained policy's goal (about 50 steps; at 40 a goal sometimes ended the
+  // episode first, and it was stopped, not aborted).
+  const std::int64_t learner_guard = kill_mid_episode("airhockey-learner", msgs::EPISODE_COLLECT, 15);
   EXPECT_GT(learner_guard, 0);
   EXPECT_LE(learner_guard, guard_limit);
   kill_mid_pick("airhockey-coordinator");
   kill_mid_pick("airhockey-reset");
-  const std::int64_t estimator_guard = kill_mid_episode("airhockey-estimator", msgs::EPISODE_TRAIN);
+  const std::int64_t estimator_guard = kill_mid_episode("airhockey-estimator", msgs::EPISODE_TRAIN, 15);
   EXPECT_GT(estimator_guard, 0);
   EXPECT_LE(estimator_guard, guard_limit);
 
