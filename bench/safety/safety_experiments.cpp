@@ -10,8 +10,8 @@
 //   safety_experiments --study acceleration   the acceleration-aware action path on / off
 //   safety_experiments --study beta | prediction   Cartesian slack rate; ATACOM at q + qd t
 //   safety_experiments --study reach [--pattern random|held|alternating|bang-bang]
-//       step 4's candidates side by side: braking_distance (the default), braking_distance with
-//       a gentler acceleration model, drift_cap (c = 1, 2), no step 4; random actions or the
+//       step 4's candidates side by side: braking_distance (the default) with other braking
+//       models, a gentler acceleration model, drift_cap (c = 1, 2), no step 4; random actions or the
 //       persistent pushes of SafetySimLoop.PersistentPushingPoliciesStaySafe
 //
 // A violation: the TRUE joint state (the plant's, not the published one) puts a constraint above
@@ -162,18 +162,25 @@ int main(int argc, char** argv) {
       settings.push_back(s);
     }
   } else if (study == "reach") {
-    // The shipped config is braking_distance with lag 1 and fraction 0.5 (configs/safety).
-    Setting a{"braking_distance (shipped: lag 1, fraction 0.5)", base};
+    // The shipped config is braking_distance with lag 1, fraction 0.5 and the braking ramp
+    // predicted at 0.75 of the driver's acceleration (configs/safety).
+    Setting a{"braking_distance (shipped: lag 1, fraction 0.5, braking at 0.75 a_max)", base};
     a.config.nominal.reach_rule = safety::ReachRule::braking_distance;
     settings.push_back(a);
-    Setting first{"braking_distance, lag 0, fraction 1 (first cut)", a.config};
+    for (double scale : {1.0, 0.6}) {
+      Setting b{"braking_distance, braking at " + std::to_string(scale).substr(0, 4) + " a_max" +
+                    (scale == 1.0 ? " (session 13)" : ""),
+                a.config};
+      b.config.nominal.braking_acceleration_scale = scale;
+      settings.push_back(b);
+    }
+    Setting first{"braking_distance, lag 0, fraction 1, braking at 1 a_max (first cut)", a.config};
     first.config.nominal.braking_lag_periods = 0.0;
     first.config.nominal.braking_distance_fraction = 1.0;
+    first.config.nominal.braking_acceleration_scale = 1.0;
     settings.push_back(first);
-    Setting lag2{"braking_distance, lag 2, fraction 0.5", a.config};
-    lag2.config.nominal.braking_lag_periods = 2.0;
-    settings.push_back(lag2);
-    Setting gentle{"braking_distance shipped, acceleration model 7 x v_max", a.config};
+    Setting gentle{"braking_distance, braking at 1 a_max, acceleration model 7 x v_max", a.config};
+    gentle.config.nominal.braking_acceleration_scale = 1.0;
     gentle.config.nominal.acceleration_per_velocity = 7.0;
     settings.push_back(gentle);
     for (double c : {1.0, 2.0}) {

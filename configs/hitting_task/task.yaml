@@ -11,6 +11,8 @@ acceleration_aware: true         # the safety service's action path: tangential 
 reach_rule: braking_distance     # the safety service's nominal_model.reach_rule (keep the two equal)
 braking_distance_fraction: 0.5   # the safety service's nominal_model.braking_distance_fraction
 braking_lag_periods: 1.0         # the safety service's nominal_model.braking_lag_periods
+acceleration_per_velocity: 9.5   # the safety service's nominal_model.acceleration_per_velocity [1/s]
+braking_acceleration_scale: 0.75 # the safety service's nominal_model.braking_acceleration_scale
 drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (drift_cap only)
 start:                           # puck starts uniformly here (the robot's half of the table)
   x_min: -0.7

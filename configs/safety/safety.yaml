@@ -24,6 +24,7 @@ nominal_model:
   reach_rule: braking_distance
   braking_distance_fraction: 0.5   # (B) may use this fraction of each row's distance to its bound
   braking_lag_periods: 1.0         # (B): the plant goes on at the command this many periods before braking takes hold
+  braking_acceleration_scale: 0.75 # (B) predicts the braking ramp at this fraction of the driver's acceleration (the reach uses all of it)
   drift_reach_factor: 1.0          # drift_cap only
 
 guards:

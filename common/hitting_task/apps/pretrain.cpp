@@ -38,6 +38,7 @@ void read_config(config::Node& n, PretrainConfig& c) {
   n.optional("success_window", c.success_window, config::Range{1, 1e6});
   n.optional("plot", c.plot);
   n.optional("progress_interval_s", c.progress_interval_s, config::Range{0.01, 3600.0});
+  n.optional("initial_agent", c.initial_agent);
   auto resolve = [&](const std::string& p) {
     fs::path path(p);
     if (path.is_relative()) path = fs::path(n.file()).parent_path() / path;
@@ -45,6 +46,10 @@ void read_config(config::Node& n, PretrainConfig& c) {
   };
   c.task_file = resolve(c.task_file);
   c.sac_file = resolve(c.sac_file);
+  if (!c.initial_agent.empty()) {
+    c.initial_agent = resolve(c.initial_agent);
+    if (!fs::exists(c.initial_agent)) n.fail("initial_agent", "no such file: " + c.initial_agent);
+  }
   if (!fs::exists(c.task_file)) n.fail("task_file", "no such file: " + c.task_file);
   if (!fs::exists(c.sac_file)) n.fail("sac_file", "no such file: " + c.sac_file);
   c.task = load_task_config(c.task_file);
@@ -283,6 +288,10 @@ PretrainResult run_pretrain(const PretrainOptions& options, const std::function<
   }
   if (ckpt_episodes > episode || ckpt_steps > env_steps)
     throw std::runtime_error("pretrain: the checkpoint is newer than the replay file in " + dir.string());
+  if (!result.resumed && !cfg.initial_agent.empty()) {
+    agent.load_networks(cfg.initial_agent);
+    log << "pretrain: a new run from the networks and temperature of " << cfg.initial_agent << "\n";
+  }
 
   // Metrics: keep the rows of the episodes in the replay, rebuild the rolling window from them.
   std::deque<int> window_success;

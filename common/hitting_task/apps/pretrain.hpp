@@ -43,6 +43,11 @@ struct PretrainConfig {
   int success_window = 100;               ///< training episodes in the rolling success rate
   bool plot = true;                       ///< draw curve.png with gnuplot after each evaluation
   double progress_interval_s = 0.5;       ///< progress refresh (a line per 20 x this when not a tty)
+  /// A fresh run starts from this agent checkpoint's networks and temperature
+  /// (sac::Agent::load_networks: counters, replay and Adam states its own) instead of random
+  /// networks; empty: random. For continuing a pre-trained agent after a change of the task or
+  /// the action path. Ignored when the run folder resumes (its own checkpoint wins).
+  std::string initial_agent;
 };
 void read_config(config::Node& node, PretrainConfig& c);
 PretrainConfig load_pretrain_config(const std::string& path);

@@ -95,7 +95,8 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   const kinematics::JointLimits hard = kinematics::iiwa14_limits();
   // The action path of the safety service (common/safety): filter, ATACOM, rank-loss fallback,
   // the acceleration-aware scaling against the driver's reference model, the clamp. The driver's
-  // figures come from the simulation's own driver config.
+  // velocity figures come from the simulation's own driver config; the acceleration the path
+  // plans with is the task's (the safety service's) acceleration_per_velocity x v_max.
   safety::ActionPathConfig pc;
   pc.filter_ratio = config_.action_filter_ratio;
   pc.acceleration_aware = config_.acceleration_aware;
@@ -103,12 +104,13 @@ HittingEnv::HittingEnv(const HittingTaskConfig& config)
   pc.reach_rule = safety::parse_reach_rule(config_.reach_rule);
   pc.braking_distance_fraction = config_.braking_distance_fraction;
   pc.braking_lag_periods = config_.braking_lag_periods;
+  pc.braking_acceleration_scale = config_.braking_acceleration_scale;
   const robot_driver::DriverConfig& d = sim_->config().driver;
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];
     action_gain_[i] = config_.action_scale * velocity_limit_[i];
     pc.velocity_limit[i] = velocity_limit_[i];
-    pc.reference_step[i] = d.reference_limit_scale * d.limits.acceleration[i] * d.control_period_s;
+    pc.reference_step[i] = config_.acceleration_per_velocity * d.limits.velocity[i] * d.control_period_s;
     pc.reference_velocity_limit[i] = d.reference_limit_scale * d.limits.velocity[i];
   }
   path_ = std::make_unique<safety::ActionPath>(airhockey_constraints::make_controller(cc), pc);

@@ -57,6 +57,8 @@ void read_config(config::Node& n, HittingTaskConfig& c) {
   n.optional("reach_rule", c.reach_rule, config::OneOf{{"braking_distance", "drift_cap"}});
   n.optional("braking_distance_fraction", c.braking_distance_fraction, config::Range{1e-3, 1.0});
   n.optional("braking_lag_periods", c.braking_lag_periods, config::Range{0.0, 10.0});
+  n.optional("acceleration_per_velocity", c.acceleration_per_velocity, config::Range{0.1, 1000.0});
+  n.optional("braking_acceleration_scale", c.braking_acceleration_scale, config::Range{0.05, 1.0});
   n.optional("start", c.start);
   n.optional("reward", c.reward);
   n.optional("violation_tolerance", c.violation_tolerance, config::Range{0.0, 1.0});
@@ -77,6 +79,8 @@ void validate(const HittingTaskConfig& c) {
     fail("start region outside the table");
   if (!(c.reward.gamma >= 0.0 && c.reward.gamma < 1.0)) fail("reward.gamma must be in [0, 1)");
   if (!(c.violation_tolerance >= 0.0)) fail("violation_tolerance must be >= 0");
+  if (!(c.acceleration_per_velocity > 0.0) || !std::isfinite(c.acceleration_per_velocity))
+    fail("acceleration_per_velocity must be positive");
 }
 
 std::array<double, 2> sample_start(const StartRegion& region, std::mt19937_64& rng) {

@@ -335,6 +335,10 @@ TEST(TaskConfig, RepositoryActionPathMatchesTheSafetyService) {
   EXPECT_EQ(c.braking_distance_fraction, safety["nominal_model"]["braking_distance_fraction"].as<double>());
   ASSERT_TRUE(safety["nominal_model"]["braking_lag_periods"]);
   EXPECT_EQ(c.braking_lag_periods, safety["nominal_model"]["braking_lag_periods"].as<double>());
+  ASSERT_TRUE(safety["nominal_model"]["acceleration_per_velocity"]);
+  EXPECT_EQ(c.acceleration_per_velocity, safety["nominal_model"]["acceleration_per_velocity"].as<double>());
+  ASSERT_TRUE(safety["nominal_model"]["braking_acceleration_scale"]);
+  EXPECT_EQ(c.braking_acceleration_scale, safety["nominal_model"]["braking_acceleration_scale"].as<double>());
   EXPECT_EQ(c.action_filter_ratio, safety["action_filter_ratio"].as<double>());
 }
 

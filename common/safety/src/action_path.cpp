@@ -42,6 +42,8 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
     throw std::invalid_argument("safety::ActionPath: drift_reach_factor must be at least 1");
   if (!(config_.braking_distance_fraction > 0.0) || !(config_.braking_distance_fraction <= 1.0))
     throw std::invalid_argument("safety::ActionPath: braking_distance_fraction must be in (0, 1]");
+  if (!(config_.braking_acceleration_scale > 0.0) || !(config_.braking_acceleration_scale <= 1.0))
+    throw std::invalid_argument("safety::ActionPath: braking_acceleration_scale must be in (0, 1]");
   a_ = Eigen::VectorXd::Zero(kNumJoints);
   tangent_ = Eigen::VectorXd::Zero(kNumJoints);
   cmd_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -172,10 +174,12 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eig
 
 bool ActionPath::stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const {
   const double period = atacom_->config().period;
-  // Periods of a full braking ramp from u to u_drift.
+  // Periods of a full braking ramp from u to u_drift, at braking_acceleration_scale of the
+  // driver's acceleration.
   double n = 0.0;
   for (int i = 0; i < kNumJoints; ++i)
-    n = std::max(n, std::abs(u[i] - u_drift_[i]) / config_.reference_step[static_cast<std::size_t>(i)]);
+    n = std::max(n, std::abs(u[i] - u_drift_[i]) /
+                        (config_.braking_acceleration_scale * config_.reference_step[static_cast<std::size_t>(i)]));
   const double ramp = 0.5 * (n + 1.0) * period;
   const Eigen::VectorXd& k = atacom_->constraint_values();
   const auto j = atacom_->jacobian_u().leftCols(kNumJoints);

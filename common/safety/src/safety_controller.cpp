@@ -78,6 +78,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
     pc.reach_rule = config_.nominal.reach_rule;
     pc.braking_distance_fraction = config_.nominal.braking_distance_fraction;
     pc.braking_lag_periods = config_.nominal.braking_lag_periods;
+    pc.braking_acceleration_scale = config_.nominal.braking_acceleration_scale;
     for (int i = 0; i < kNumJoints; ++i) {
       const auto u = static_cast<std::size_t>(i);
       pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;

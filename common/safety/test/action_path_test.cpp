@@ -39,6 +39,14 @@ struct Fixture {
     c.reach_rule = rule;
     return ActionPath(airhockey_constraints::make_controller(cfg.nominal.constraints), c);
   }
+  /// The same path with another acceleration model: a_max,i = accel_per_velocity x v_max,i.
+  ActionPath make(bool aware, ReachRule rule, double accel_per_velocity) const {
+    ActionPathConfig c = pc;
+    c.acceleration_aware = aware;
+    c.reach_rule = rule;
+    for (std::size_t u = 0; u < 7; ++u) c.reference_step[u] = accel_per_velocity * limit[u] * cfg.control_period_s;
+    return ActionPath(airhockey_constraints::make_controller(cfg.nominal.constraints), c);
+  }
 };
 
 TEST(ActionPath, FilterIsTheSharedActionFilterAndResetsOnFallback) {
@@ -341,8 +349,8 @@ TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) 
 
 // A held saturating action from rest, away from the bounds: braking_distance ramps the command by
 // one period's reach every period up to ATACOM's command (within the driver's reference velocity
-// limit) and holds it (no stutter); drift_cap
-// with factor 1 alternates between its cap and braking, as measured in issue 12.
+// limit) and holds it (no stutter); drift_cap with factor 1 and the session-10 acceleration model
+// (the driver's own 9.5 x v_max) alternates between its cap and braking, as measured in issue 12.
 TEST(ActionPath, AHeldSaturatingActionGivesASteadyCommand) {
   Fixture f;
   const SafetyController home(f.cfg);
@@ -350,7 +358,7 @@ TEST(ActionPath, AHeldSaturatingActionGivesASteadyCommand) {
   for (int i = 0; i < 7; ++i) q[i] = home.home_position()[static_cast<std::size_t>(i)];
   a[0] = f.limit[0];
   for (ReachRule rule : {ReachRule::braking_distance, ReachRule::drift_cap}) {
-    ActionPath p = f.make(true, rule);
+    ActionPath p = rule == ReachRule::drift_cap ? f.make(true, rule, 9.5) : f.make(true, rule);
     JointArray v{}, previous{};
     int braking = 0, decreasing = 0;
     for (int k = 0; k < 20; ++k) {

@@ -65,6 +65,14 @@ struct HittingTaskConfig {
   std::string reach_rule = "braking_distance";
   double braking_distance_fraction = 0.5;
   double braking_lag_periods = 1.0;  ///< nominal_model.braking_lag_periods
+  /// The driver's reference acceleration the action path plans with, per unit of the driver's
+  /// velocity limit (a_max,i = this x v_max,i) [1/s]: the safety service's
+  /// nominal_model.acceleration_per_velocity (a test keeps them equal). Below the driver's own
+  /// 9.5 the path accelerates and brakes more gently than the driver could.
+  double acceleration_per_velocity = 9.5;
+  /// safety::ActionPathConfig::braking_acceleration_scale, the safety service's
+  /// nominal_model.braking_acceleration_scale (a test keeps them equal).
+  double braking_acceleration_scale = 0.75;
   StartRegion start;
   RewardConfig reward;
   /// A constraint value above this is a violation [rad or m] (the safety service's default).

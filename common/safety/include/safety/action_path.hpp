@@ -93,6 +93,11 @@ struct ActionPathConfig {
   /// braking_distance's (B): periods of the plant's lag behind the driver's reference, during
   /// which the arm goes on at u before the braking ramp takes hold (the PD's tracking error).
   double braking_lag_periods = 1.0;
+  /// braking_distance's (B): the braking ramp is predicted with this fraction of the driver's
+  /// acceleration (reference_step), in (0, 1]; the reach (R) uses the whole of it. Below 1 the
+  /// arm accelerates as fast as the driver allows but starts braking earlier near a bound,
+  /// leaving a margin for the plant's lag behind the reference (docs/safety.md).
+  double braking_acceleration_scale = 1.0;
 };
 
 enum class PathOutcome {

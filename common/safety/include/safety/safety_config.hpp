@@ -57,6 +57,8 @@ struct NominalModelConfig {
   double braking_distance_fraction = 0.5;
   /// ActionPathConfig::braking_lag_periods, >= 0.
   double braking_lag_periods = 1.0;
+  /// ActionPathConfig::braking_acceleration_scale, in (0, 1].
+  double braking_acceleration_scale = 0.75;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.
