@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -219,5 +220,58 @@ TEST(Pretrain, InterruptedWithCtrlCCheckpointsAndResumes) {
   const auto after = replay_episodes(run + "/replay.bin");
   expect_same_first_episodes(before, after);
   check_finished_run(run, total);
+  fs::remove_all(dir);
+}
+
+namespace {
+// The mean return of an evaluation row of eval.csv (column 4), by index.
+double eval_return(const std::string& run, std::size_t row) {
+  const auto rows = csv_rows(run + "/eval.csv");
+  if (rows.size() <= row || rows[row].size() < 5) return std::nan("");
+  return std::stod(rows[row][4]);
+}
+}  // namespace
+
+// initial_agent: a fresh run folder starts from another run's networks, so its evaluation at 0
+// steps is that run's final evaluation (the same deterministic policy on the same fixed starts);
+// without the key the evaluation at 0 is a random network's.
+TEST(Pretrain, InitialAgentStartsFromTheCheckpointsNetworks) {
+  char tmpl[] = "/tmp/airhockey_pretrainXXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string config = write_configs(dir, 600);
+  const std::string first = dir + "/first";
+  ASSERT_EQ(wait_exit(start({bin("airhockey-pretrain"), "--config", config, "--out", first, "--no-progress"},
+                            dir + "/first.log"),
+                      std::chrono::seconds(240)),
+            0)
+      << read_text(dir + "/first.log");
+  const std::size_t last = csv_rows(first + "/eval.csv").size() - 1;
+  ASSERT_GE(last, 1u);
+
+  std::ofstream(dir + "/continue.yaml") << "task_file: task.yaml\nsac_file: sac.yaml\ntotal_steps: 40\n"
+                                        << "eval_every_steps: 600\neval_episodes: 2\nplot: false\ninitial_agent: "
+                                        << first << "/agent.ckpt\n";
+  const std::string second = dir + "/second";
+  ASSERT_EQ(wait_exit(start({bin("airhockey-pretrain"), "--config", dir + "/continue.yaml", "--out", second,
+                             "--no-progress"},
+                            dir + "/second.log"),
+                      std::chrono::seconds(120)),
+            0)
+      << read_text(dir + "/second.log");
+  EXPECT_NE(read_text(dir + "/second.log").find("a new run from the networks and temperature of"), std::string::npos);
+  std::printf("first run's last evaluation return %.4f; the continued run's evaluation at 0 steps %.4f\n",
+              eval_return(first, last), eval_return(second, 0));
+  EXPECT_NEAR(eval_return(second, 0), eval_return(first, last), 1e-3);
+  EXPECT_NE(eval_return(first, 0), eval_return(first, last)) << "the first run learned nothing: the test proves nothing";
+  // A fresh run's replay: only its own episodes.
+  EXPECT_EQ(replay_episodes(second + "/replay.bin").size(), csv_rows(second + "/metrics.csv").size());
+
+  // A missing initial_agent file is a config error naming the key.
+  std::ofstream(dir + "/bad.yaml") << "task_file: task.yaml\nsac_file: sac.yaml\ninitial_agent: nowhere.ckpt\n";
+  const pid_t bad = start({bin("airhockey-pretrain"), "--config", dir + "/bad.yaml", "--out", dir + "/bad",
+                           "--no-progress"},
+                          dir + "/bad.log");
+  EXPECT_NE(wait_exit(bad, std::chrono::seconds(60)), 0);
+  EXPECT_NE(read_text(dir + "/bad.log").find("initial_agent"), std::string::npos) << read_text(dir + "/bad.log");
   fs::remove_all(dir);
 }
