@@ -9,6 +9,8 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   # DDS: Fast DDS 2.9, Fast CDR, the IDL code generator and the fastdds CLI
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools libtinyxml2-dev libasio-dev libssl-dev
+  # another vendor's DDS (Cyclone DDS: C library and idlc), for the interoperability test
+  cyclonedds-dev cyclonedds-tools
   # maths, configuration, logging, command lines
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   # tests and benchmarks

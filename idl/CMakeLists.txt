@@ -4,6 +4,8 @@ find_package(fastrtps 2.9 REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 set(AIRHOCKEY_IDL_FILES common robot vision learning safety reset ops)
+# Other vendors' generators compile the same files (tests/interop: Cyclone DDS's idlc).
+set(AIRHOCKEY_IDL_FILES ${AIRHOCKEY_IDL_FILES} PARENT_SCOPE)
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set(gen_include_dir ${gen_dir})
 set(idl_paths)

@@ -29,6 +29,13 @@ add_dependencies(launch_integration_test airhockey-dds-peer airhockey-launch air
 # It checks /dev/shm before and after, so nothing else may run beside it.
 set_tests_properties(launch_integration_test PROPERTIES RUN_SERIAL TRUE)
 
+# The topic tools (issue 16): `airhockey topics` and `airhockey hz` against airhockey-dds-peer.
+airhockey_add_test(topic_tools_test SOURCES integration/topic_tools_test.cpp
+  LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
+add_dependencies(topic_tools_test airhockey-dds-peer airhockey airhockey-topics airhockey-hz)
+# It measures a 1 kHz stream's rate and checks /dev/shm: nothing else may run beside it.
+set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
+
 # The simulator service with a DDS client process: real-time rate and frames, scaled clock,
 # lock-step exactness, the arm moves as commanded, bad commands counted.
 if(TARGET airhockey-simulator)
@@ -116,3 +123,6 @@ if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-
   # It measures rates and a guard time, and checks /dev/shm: nothing else may run beside it.
   set_tests_properties(multihost_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# Another vendor on the wire (issue 16): a Cyclone DDS program from our IDL against a running set.
+add_subdirectory(interop)

@@ -1,5 +1,7 @@
 #include "dds/participant.hpp"
 
+#include <cstdlib>
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
@@ -33,10 +35,26 @@ namespace {
 // away from it while this process mutates it:
 //  - every type's TypeObject is registered once, before any participant exists (constructing a
 //    generated PubSubType registers its file's types);
-//  - endpoints announce their XTypes TypeInformation but not the legacy TypeObject
-//    (auto_fill_type_object(false) in topic_for), so a discovery thread never builds a dynamic
-//    type from a remote TypeObject. That build raced with type registration and crashed a
-//    process now and then (seen: SIGSEGV in TypeObjectFactory::build_dynamic_type).
+//  - endpoints announce no legacy TypeObject (auto_fill_type_object(false) in topic_for), so a
+//    discovery thread never builds a dynamic type from a remote TypeObject. That build raced with
+//    type registration and crashed a process now and then (seen: SIGSEGV in
+//    TypeObjectFactory::build_dynamic_type).
+// XTypes TypeInformation: Fast DDS 2.9 puts one in its discovery data (parameter 0x75) that fails
+// Cyclone DDS 0.10's validity check, and Cyclone drops the whole endpoint ("invalid parameter list
+// ... pid 75 (TYPE_INFORMATION) invalid"). Without it every vendor matches our endpoints by topic
+// and type name, but Fast DDS 2.9 then fails to match some endpoints between its own processes
+// (measured session 14: simulator + vision started together, vision got no frames or went unseen
+// in 2 of 6 starts; 0 of 12 with type information). So it stays on, and
+// AIRHOCKEY_DDS_TYPE_INFORMATION=off switches it off for a set that another vendor must discover
+// (docs/interop.md).
+bool type_information_enabled() {
+  static const bool enabled = [] {
+    const char* v = std::getenv("AIRHOCKEY_DDS_TYPE_INFORMATION");
+    return v == nullptr || std::string(v) != "off";
+  }();
+  return enabled;
+}
+
 void register_all_types() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -64,7 +82,8 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
   qos.name(options_.service_name);
-  participant_ = factory->create_participant(options_.domain_id, qos);
+  participant_ = factory->create_participant(options_.domain_id, qos, options_.listener,
+                                             fastdds::dds::StatusMask::none());
   if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(options_.domain_id));
   publisher_ = participant_->create_publisher(fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
@@ -100,6 +119,8 @@ fastdds::dds::Topic* Participant::topic_for(const std::string& topic, const std:
   if (auto* description = participant_->lookup_topicdescription(topic))
     return static_cast<fastdds::dds::Topic*>(description);
   type->auto_fill_type_object(false);
+  // Type information only where the environment does not switch it off (see above).
+  if (!type_information_enabled()) type->auto_fill_type_information(false);
   fastdds::dds::TypeSupport support(type.release());
   if (participant_->find_type(support.get_type_name()) == nullptr &&
       support.register_type(participant_) != ReturnCode_t::RETCODE_OK)

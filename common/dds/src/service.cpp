@@ -9,7 +9,8 @@ namespace airhockey::dds {
 int run_service_impl(const std::string& default_name, int argc, char** argv, bool config_required,
                      const std::function<void(CLI::App&)>& add_options,
                      const std::function<std::optional<int>(const std::string& config_file)>& load_config,
-                     const std::function<int(ServiceContext&)>& body) {
+                     const std::function<int(ServiceContext&)>& body,
+                     fastdds::dds::DomainParticipantListener* listener) {
   // Before any thread exists, so that every thread inherits the blocked signals.
   runtime::ShutdownSignal shutdown;
   runtime::ServiceOptions options;
@@ -51,6 +52,7 @@ int run_service_impl(const std::string& default_name, int argc, char** argv, boo
     participant_options.profiles_file = runtime::resolve_dds_profiles(options);
     participant_options.participant_profile = options.dds_participant_profile;
     participant_options.service_name = name;
+    participant_options.listener = listener;
     Participant participant(participant_options);
     HeartbeatPublisher heartbeat(participant, runtime::host_name());
     spdlog::info("{} started on domain {} (pid {}, profiles {}, participant {})", name, domain_id, getpid(),

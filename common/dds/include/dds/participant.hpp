@@ -19,6 +19,7 @@
 
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
@@ -43,6 +44,9 @@ struct ParticipantOptions {
   std::string profiles_file;                    ///< Fast DDS XML; must exist
   std::string participant_profile = "airhockey.participant";
   std::string service_name;                     ///< header.source of everything written
+  /// Discovery callbacks (on_participant_discovery, on_publisher_discovery, ...) from the start:
+  /// a listener set after creation would miss what was discovered before. Not owned.
+  fastdds::dds::DomainParticipantListener* listener = nullptr;
 };
 
 /// Thrown when a DDS entity cannot be created (bad profile, bad domain id, ...).

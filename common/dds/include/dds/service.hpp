@@ -42,12 +42,14 @@ struct ServiceContext {
 int run_service_impl(const std::string& default_name, int argc, char** argv, bool config_required,
                      const std::function<void(CLI::App&)>& add_options,
                      const std::function<std::optional<int>(const std::string& config_file)>& load_config,
-                     const std::function<int(ServiceContext&)>& body);
+                     const std::function<int(ServiceContext&)>& body,
+                     fastdds::dds::DomainParticipantListener* listener = nullptr);
 
 template <typename Config>
 int run_service(const std::string& name, int argc, char** argv,
                 const std::function<int(ServiceContext&, const Config&)>& body,
-                const std::function<void(CLI::App&)>& add_options = {}, bool config_required = true) {
+                const std::function<void(CLI::App&)>& add_options = {}, bool config_required = true,
+                fastdds::dds::DomainParticipantListener* listener = nullptr) {
   Config config{};
   return run_service_impl(
       name, argc, argv, config_required, add_options,
@@ -55,7 +57,7 @@ int run_service(const std::string& name, int argc, char** argv,
         if (!file.empty()) config = config::load_config_file<Config>(file);
         return config.domain_id;
       },
-      [&](ServiceContext& ctx) { return body(ctx, config); });
+      [&](ServiceContext& ctx) { return body(ctx, config); }, listener);
 }
 
 }  // namespace airhockey::dds

@@ -1,0 +1,93 @@
+// The topic tools against running processes (issue 16): a 1 kHz joint-state writer and a reader
+// (airhockey-dds-peer) on a test domain;
+//  - `airhockey topics` lists the topic with its type, QoS class, one writer and one reader, each
+//    with its service and host (from the heartbeats), and the heartbeat topic with both writers;
+//  - `airhockey hz joint_state` measures about 1000 Hz with next to nothing lost (by seq);
+//  - an unknown topic is refused (exit 2).
+// Every process is stopped and /dev/shm is left clean.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <regex>
+
+#include "launcher/shm_cleanup.hpp"
+#include "test_env.hpp"
+
+namespace airhockey {
+namespace {
+
+using namespace std::chrono_literals;
+
+TEST(TopicTools, TopicsListsEndpointsWithHostsAndHzMeasuresTheRate) {
+  const auto shm_before = testing::shm_files();
+  const std::string dir = testing::make_temp_dir();
+  const int domain_id = testing::unique_domain();
+  ASSERT_GE(domain_id, 0);
+  const std::string domain = std::to_string(domain_id);
+  char host[256] = {};
+  ASSERT_EQ(gethostname(host, sizeof host - 1), 0);
+
+  auto pub = testing::start_logged({testing::bin("airhockey-dds-peer"), "--role", "pub", "--topic",
+                                    "airhockey/robot/joint_state", "--count", "100000000", "--rate-hz", "1000",
+                                    "--wait-readers", "0", "--domain", domain},
+                                   dir, "pub");
+  auto sub = testing::start_logged({testing::bin("airhockey-dds-peer"), "--role", "sub", "--topic",
+                                    "airhockey/robot/joint_state", "--count", "100000000", "--timeout-s", "120",
+                                    "--domain", domain},
+                                   dir, "sub");
+  ASSERT_TRUE(sub.wait_for_output("READY", 20s)) << sub.output();
+  std::this_thread::sleep_for(2s);
+
+  auto topics = testing::start_logged({testing::bin("airhockey"), "topics", "--domain", domain, "--listen-s", "3"}, dir,
+                                      "topics");
+  const auto topics_exit = topics.process.wait_for(30s);
+  ASSERT_TRUE(topics_exit.has_value());
+  const std::string table = topics.output();
+  std::cout << table << std::flush;
+  EXPECT_TRUE(topics_exit->success()) << table;
+  EXPECT_TRUE(std::regex_search(table, std::regex("airhockey/robot/joint_state +airhockey::msgs::JointState +sensor_stream +1 +1\n")))
+      << table;
+  EXPECT_NE(table.find("    writer dds_peer_pub@" + std::string(host) + "\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("    reader dds_peer_sub@" + std::string(host) + "\n"), std::string::npos) << table;
+  EXPECT_TRUE(std::regex_search(table, std::regex("airhockey/ops/heartbeat +airhockey::msgs::Heartbeat +latched_state +2 ")))
+      << table;
+  EXPECT_EQ(table.find("topics@"), std::string::npos) << "its own participant is left out";
+
+  auto hz = testing::start_logged({testing::bin("airhockey"), "hz", "joint_state", "--domain", domain, "--duration-s", "4"},
+                                  dir, "hz");
+  const auto hz_exit = hz.process.wait_for(30s);
+  ASSERT_TRUE(hz_exit.has_value());
+  const std::string hz_out = hz.output();
+  std::cout << hz_out << std::flush;
+  EXPECT_TRUE(hz_exit->success()) << hz_out;
+  EXPECT_NE(hz_out.find("rate "), std::string::npos) << "a line per period";
+  EXPECT_NE(hz_out.find("RESULT topic=airhockey/robot/joint_state "), std::string::npos) << hz_out;
+  const double samples = testing::result_value(hz_out, "samples");
+  EXPECT_GE(samples, 2500.0) << "about 4 s of a 1 kHz stream";
+  const double rate = testing::result_value(hz_out, "rate_hz");
+  EXPECT_GT(rate, 900.0);
+  EXPECT_LT(rate, 1100.0);
+  EXPECT_LE(testing::result_value(hz_out, "lost"), 0.02 * samples);
+  EXPECT_EQ(testing::result_value(hz_out, "writers"), 1.0);
+  EXPECT_EQ(testing::result_value(hz_out, "rejected"), 0.0);
+  EXPECT_GT(testing::result_value(hz_out, "jitter_ms"), 0.0) << "a measured spread, not a constant";
+
+  auto bad = testing::start_logged({testing::bin("airhockey"), "hz", "no_such_topic", "--domain", domain}, dir, "bad");
+  const auto bad_exit = bad.process.wait_for(30s);
+  ASSERT_TRUE(bad_exit.has_value());
+  EXPECT_EQ(bad_exit->code, 2) << bad.output();
+  EXPECT_NE(bad.output().find("no topic 'no_such_topic'"), std::string::npos) << bad.output();
+
+  pub.process.stop(5s);
+  sub.process.stop(5s);
+  launcher::remove_lockless_ports(domain_id);
+  const std::set<std::string> left = testing::shm_files_left(shm_before);
+  std::string names;
+  for (const auto& f : left) names += f + " ";
+  EXPECT_TRUE(left.empty()) << "left in /dev/shm: " << names;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace airhockey
