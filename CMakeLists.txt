@@ -61,6 +61,7 @@ set(AIRHOCKEY_COMPONENTS
   learner                # the episodic SAC learner of a campaign (replay ledger, update batches)
   campaign               # the campaign coordinator's logic: plan, state on disk, episode records
   campaign_report        # the campaign report: learning curve, success by region, constraints
+  recording              # recordings of DDS topics in SQLite (airhockey record / replay)
 )
 foreach(component IN LISTS AIRHOCKEY_COMPONENTS)
   add_subdirectory(common/${component})

@@ -11,6 +11,8 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools libtinyxml2-dev libasio-dev libssl-dev
   # another vendor's DDS (Cyclone DDS: C library and idlc), for the interoperability test
   cyclonedds-dev cyclonedds-tools
+  # recordings (airhockey record / replay)
+  libsqlite3-dev
   # maths, configuration, logging, command lines
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   # tests and benchmarks

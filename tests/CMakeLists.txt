@@ -126,3 +126,14 @@ endif()
 
 # Another vendor on the wire (issue 16): a Cyclone DDS program from our IDL against a running set.
 add_subdirectory(interop)
+
+# Recording and replay (issue 16): record a vision + estimator run, replay its camera frames into
+# a fresh pair on another domain; the puck states agree.
+if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
+  airhockey_add_test(record_replay_test SOURCES integration/record_replay_test.cpp
+    LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 300)
+  add_dependencies(record_replay_test airhockey-record airhockey-replay airhockey-simulator airhockey-vision
+    airhockey-estimator)
+  # A real-time camera stream and a /dev/shm check: nothing else may run beside it.
+  set_tests_properties(record_replay_test PROPERTIES RUN_SERIAL TRUE)
+endif()

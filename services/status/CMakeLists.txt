@@ -14,3 +14,20 @@ add_executable(airhockey-hz src/hz_main.cpp)
 target_link_libraries(airhockey-hz PRIVATE airhockey::dds airhockey::health airhockey_warnings)
 add_executable(airhockey-topics src/topics_main.cpp)
 target_link_libraries(airhockey-topics PRIVATE airhockey::dds airhockey::health airhockey_warnings)
+
+# Recording and replay (issue 16): `airhockey record`, `airhockey replay` (common/recording).
+set(idl_sources_cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_sources.cpp)
+set(idl_inputs)
+list(JOIN AIRHOCKEY_IDL_FILES "," idl_names)
+foreach(f IN LISTS AIRHOCKEY_IDL_FILES)
+  list(APPEND idl_inputs ${PROJECT_SOURCE_DIR}/idl/${f}.idl)
+endforeach()
+add_custom_command(OUTPUT ${idl_sources_cpp}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${idl_sources_cpp} -DIDL_DIR=${PROJECT_SOURCE_DIR}/idl
+          -DFILES=${idl_names} -P ${PROJECT_SOURCE_DIR}/cmake/EmbedIdl.cmake
+  DEPENDS ${idl_inputs} ${PROJECT_SOURCE_DIR}/cmake/EmbedIdl.cmake
+  COMMENT "Embedding idl/ into airhockey-record")
+add_executable(airhockey-record src/record_main.cpp ${idl_sources_cpp})
+target_link_libraries(airhockey-record PRIVATE airhockey::dds airhockey::recording airhockey_warnings)
+add_executable(airhockey-replay src/replay_main.cpp)
+target_link_libraries(airhockey-replay PRIVATE airhockey::dds airhockey::recording airhockey_warnings)

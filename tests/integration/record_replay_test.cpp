@@ -1,0 +1,240 @@
+// airhockey record / replay (issue 16). A set (simulator in real time with its camera at 30 Hz, vision,
+// estimator) on one domain; the arm pushes the puck; `airhockey record` takes the camera frames,
+// joint states and puck states. Then a fresh vision + estimator pair on another domain gets the
+// recorded camera frames and joint states from `airhockey replay`: its puck states agree with
+// the recorded ones (matched by the measurement stamp: the frame's exposure), median within 1 mm
+// and RMS within 2 mm away from the mallet contact (printed there, not bounded: see below).
+// Every process is stopped and /dev/shm is left clean.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "dds/participant.hpp"
+#include "test_env.hpp"
+
+namespace airhockey {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct PuckStates {
+  std::mutex mutex;
+  std::map<std::int64_t, msgs::PuckState> by_measurement;  // last_measurement_ns -> state
+};
+
+std::unique_ptr<dds::Participant> make_participant(int domain_id, const std::string& src, const std::string& name) {
+  dds::ParticipantOptions opts;
+  opts.domain_id = domain_id;
+  opts.profiles_file = src + "/configs/dds/profiles.xml";
+  opts.service_name = name;
+  return std::make_unique<dds::Participant>(opts);
+}
+
+void stop(testing::ProcessLog& p) {
+  kill(p.process.pid(), SIGTERM);
+  const auto exit = p.process.wait_for(20s);
+  ASSERT_TRUE(exit.has_value()) << p.output();
+  EXPECT_TRUE(exit->success()) << p.output();
+}
+
+TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
+  const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string src(source);
+  const auto shm_before = testing::shm_files();
+  const std::string dir = testing::make_temp_dir();
+  const int domain_a = testing::unique_domain();
+  // A second domain of this test's own, reserved like the first (the lock is kept for life).
+  const int domain_b = testing::reserve_domain(domain_a).id;
+  ASSERT_GE(domain_a, 0);
+  ASSERT_GE(domain_b, 0);
+  ASSERT_NE(domain_a, domain_b);
+  const std::string recording = dir + "/run.db";
+
+  // The simulator's shipped configs with the camera at 30 frames per second (so that on a loaded
+  // machine the recorder keeps every frame the vision processed, and the replayed vision every
+  // replayed one: the comparison is then of the same measurements), the puck beside the mallet
+  // (home (-0.86, 0)), where turning joint 1 pushes it towards +y (as in vision_estimator_test).
+  std::filesystem::create_directories(dir + "/sim");
+  for (const auto& e : std::filesystem::directory_iterator(src + "/configs/sim"))
+    if (e.path().extension() == ".yaml") std::filesystem::copy_file(e.path(), dir + "/sim/" + e.path().filename().string());
+  {
+    std::string camera = testing::read_file(dir + "/sim/camera.yaml");
+    const auto at = camera.find("rate_hz: 120.0");
+    ASSERT_NE(at, std::string::npos) << "configs/sim/camera.yaml changed: rate_hz";
+    camera.replace(at, 14, "rate_hz: 30.0");
+    std::ofstream(dir + "/sim/camera.yaml") << camera;
+  }
+  {
+    std::istringstream in(testing::read_file(src + "/configs/sim/service.yaml"));
+    std::string line, yaml;
+    while (std::getline(in, line))
+      if (line.rfind("config_dir:", 0) != 0 && line.rfind("constraints_file:", 0) != 0 &&
+          line.rfind("initial_puck:", 0) != 0)
+        yaml += line + "\n";
+    yaml += "config_dir: " + dir + "/sim\n";
+    yaml += "constraints_file: " + src + "/configs/atacom/airhockey_constraints.yaml\n";
+    yaml += "initial_puck: [-0.86, 0.14]\n";
+    std::ofstream(dir + "/service.yaml") << yaml;
+  }
+
+  // --- The recorded run (domain A).
+  PuckStates recorded;
+  std::atomic<std::int64_t> joint_stamp{-1};
+  std::int64_t push_start_ns = 0, push_end_ns = 0;  // joint-state stamps: the mallet moves in between
+  {
+    auto participant = make_participant(domain_a, src, "record_replay_test");
+    auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
+      std::lock_guard<std::mutex> lock(recorded.mutex);
+      recorded.by_measurement[m.last_measurement_ns()] = m;
+    });
+    auto joint_reader = participant->create_reader(dds::topics::kJointState,
+                                                   [&](const msgs::JointState& m) { joint_stamp = m.header().stamp_ns(); });
+    auto command_writer = participant->create_writer(dds::topics::kJointVelocityCommand);
+    const std::string a = std::to_string(domain_a);
+    auto sim = testing::start_logged(
+        {testing::bin("airhockey-simulator"), "--config", dir + "/service.yaml", "--domain", a}, dir, "simulator_a");
+    auto vision = testing::start_logged(
+        {testing::bin("airhockey-vision"), "--config", src + "/configs/vision/vision.yaml", "--domain", a}, dir, "vision_a");
+    auto estimator = testing::start_logged(
+        {testing::bin("airhockey-estimator"), "--config", src + "/configs/estimator/estimator.yaml", "--domain", a}, dir,
+        "estimator_a");
+    ASSERT_TRUE(vision.wait_for_output("table pose from", 30s)) << vision.output() << sim.output();
+    auto recorder = testing::start_logged({testing::bin("airhockey-record"), "--out", recording, "--domain", a, "--topics",
+                                           "camera_frame,joint_state,puck_state", "--duration-s", "8"},
+                                          dir, "record");
+    ASSERT_TRUE(recorder.wait_for_output("first samples after", 20s)) << recorder.output();
+    std::this_thread::sleep_for(1500ms);
+    {
+      std::lock_guard<std::mutex> lock(recorded.mutex);
+      recorded.by_measurement.clear();  // from the recorder's start on
+    }
+    // The push: joint 1 at 0.6 rad/s for 0.5 s, then held (the puck slides off towards +y).
+    msgs::JointVelocityCommand cmd;
+    cmd.period_s(0.02);
+    push_start_ns = joint_stamp.load();
+    for (int k = 0; k < 60; ++k) {
+      if (k == 25) push_end_ns = joint_stamp.load();
+      cmd.header().stamp_ns(joint_stamp.load());
+      cmd.step(static_cast<std::uint32_t>(k));
+      cmd.velocity_rad_s()[0] = k < 25 ? 0.6 : 0.0;
+      command_writer->write(cmd);
+      std::this_thread::sleep_for(20ms);
+    }
+    const auto rec_exit = recorder.process.wait_for(30s);
+    ASSERT_TRUE(rec_exit.has_value()) << recorder.output();
+    EXPECT_TRUE(rec_exit->success()) << recorder.output();
+    const std::string out = recorder.output();
+    std::cout << out.substr(out.find("RESULT")) << std::flush;
+    EXPECT_GT(testing::result_value(out, "vision/camera_frame"), 140.0);  // 30 per second, >= 5 s of the 8
+    EXPECT_GT(testing::result_value(out, "robot/joint_state"), 4000.0);
+    EXPECT_GT(testing::result_value(out, "estimation/puck_state"), 140.0);
+    EXPECT_EQ(testing::result_value(out, "serialize_failures"), 0.0);
+    EXPECT_EQ(testing::result_value(out, "rejected"), 0.0);
+    for (auto* p : {&estimator, &vision, &sim}) stop(*p);
+  }
+  std::map<std::int64_t, msgs::PuckState> original;
+  {
+    std::lock_guard<std::mutex> lock(recorded.mutex);
+    original = recorded.by_measurement;
+  }
+  double top_speed = 0;
+  for (const auto& [t, s] : original) top_speed = std::max(top_speed, std::hypot(s.puck().vx_m_s(), s.puck().vy_m_s()));
+  EXPECT_GT(top_speed, 0.2) << "the puck must move, or agreement proves little";
+
+  // --- The replay into a fresh vision + estimator (domain B).
+  PuckStates replayed;
+  {
+    auto participant = make_participant(domain_b, src, "record_replay_test");
+    auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
+      std::lock_guard<std::mutex> lock(replayed.mutex);
+      replayed.by_measurement[m.last_measurement_ns()] = m;
+    });
+    const std::string b = std::to_string(domain_b);
+    auto vision = testing::start_logged(
+        {testing::bin("airhockey-vision"), "--config", src + "/configs/vision/vision.yaml", "--domain", b}, dir, "vision_b");
+    auto estimator = testing::start_logged(
+        {testing::bin("airhockey-estimator"), "--config", src + "/configs/estimator/estimator.yaml", "--domain", b}, dir,
+        "estimator_b");
+    auto player = testing::start_logged({testing::bin("airhockey-replay"), recording, "--domain", b, "--topics",
+                                         "camera_frame,joint_state", "--wait-readers-s", "30"},
+                                        dir, "replay");
+    const auto play_exit = player.process.wait_for(60s);
+    ASSERT_TRUE(play_exit.has_value()) << player.output();
+    EXPECT_TRUE(play_exit->success()) << player.output();
+    const std::string out = player.output();
+    std::cout << out.substr(out.find("RESULT")) << std::flush;
+    EXPECT_EQ(testing::result_value(out, "failed"), 0.0);
+    EXPECT_GT(testing::result_value(out, "vision/camera_frame"), 140.0);
+    std::this_thread::sleep_for(500ms);
+    for (auto* p : {&estimator, &vision}) stop(*p);
+  }
+
+  // The replayed puck states against the recorded ones, by measurement stamp, from 0.5 s after
+  // the first common one (the fresh filter starts from its first detection).
+  std::map<std::int64_t, msgs::PuckState> again;
+  {
+    std::lock_guard<std::mutex> lock(replayed.mutex);
+    again = replayed.by_measurement;
+  }
+  std::int64_t first_common = -1;
+  for (const auto& [t, s] : again)
+    if (original.count(t)) {
+      first_common = t;
+      break;
+    }
+  ASSERT_GE(first_common, 0) << original.size() << " recorded and " << again.size() << " replayed puck states share no stamp";
+  // While the mallet touches the puck the estimator restarts its track from the newest mallet
+  // state it has (estimator/puck_filter.hpp), which depends on when joint states and detections
+  // arrived, in the recorded run as in the replay: those states are compared and printed, not
+  // bounded. Everywhere else (at rest before the push, sliding free after the arm stopped) the
+  // replay must give the recorded puck states.
+  const std::int64_t contact_from = push_start_ns, contact_to = push_end_ns + 600'000'000;
+  struct Figures {
+    std::size_t compared = 0, expected = 0;
+    double largest_m = 0, sum_sq = 0;
+    std::vector<double> d;
+  } free_puck, contact;
+  for (const auto& [t, s] : original) {
+    if (t < first_common + 500'000'000) continue;
+    Figures& f = (t >= contact_from && t <= contact_to) ? contact : free_puck;
+    ++f.expected;
+    const auto it = again.find(t);
+    if (it == again.end()) continue;
+    const double d = std::hypot(it->second.puck().x_m() - s.puck().x_m(), it->second.puck().y_m() - s.puck().y_m());
+    f.largest_m = std::max(f.largest_m, d);
+    f.sum_sq += d * d;
+    f.d.push_back(d);
+    ++f.compared;
+  }
+  auto print = [](const char* what, Figures& f) {
+    std::sort(f.d.begin(), f.d.end());
+    std::printf("%s: %zu of %zu recorded puck states compared, RMS %.4f mm, p50 %.4f mm, largest %.4f mm\n", what,
+                f.compared, f.expected, f.compared ? 1e3 * std::sqrt(f.sum_sq / static_cast<double>(f.compared)) : 0.0,
+                f.d.empty() ? 0.0 : 1e3 * f.d[f.d.size() / 2], 1e3 * f.largest_m);
+  };
+  std::printf("puck states: %zu recorded (top speed %.2f m/s), %zu replayed\n", original.size(), top_speed, again.size());
+  print("at rest and sliding free (median <= 1 mm, RMS <= 2 mm)", free_puck);
+  print("mallet contact, push start to 0.6 s after it ended (not bounded)", contact);
+  EXPECT_GE(free_puck.compared, free_puck.expected * 9 / 10) << "the replayed frames reached the fresh vision";
+  EXPECT_GT(free_puck.compared, 40u);
+  // The median within issue 16's 1 mm; the RMS within 2 mm (the largest, printed, follows the
+  // contact: the two filters leave it with different restarts and converge while the puck slides).
+  ASSERT_FALSE(free_puck.d.empty());
+  EXPECT_LE(free_puck.d[free_puck.d.size() / 2], 1e-3);
+  EXPECT_LE(std::sqrt(free_puck.sum_sq / static_cast<double>(free_puck.compared)), 2e-3);
+
+  EXPECT_TRUE(testing::shm_files_left(shm_before, domain_a).empty());
+  EXPECT_TRUE(testing::shm_files_left(shm_before, domain_b).empty());
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace airhockey
