@@ -63,6 +63,35 @@
       </rtps>
     </participant>
 
+    <!-- The default participant with Fast DDS's statistics topics (_fastdds_statistics_*: latencies,
+         throughput, RTPS traffic, losses, discovery; read them with eProsima's Fast DDS
+         Monitor or any reader of their types): the option dds-participant airhockey.participant.statistics
+         on every service. The same without a profile: FASTDDS_STATISTICS=<the list below> in the
+         services' environment (docs/monitoring.md). -->
+    <participant profile_name="airhockey.participant.statistics">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_shm</transport_id>
+          <transport_id>airhockey_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <propertiesPolicy>
+          <properties>
+            <property>
+              <name>fastdds.statistics</name>
+              <value>HISTORY_LATENCY_TOPIC;NETWORK_LATENCY_TOPIC;PUBLICATION_THROUGHPUT_TOPIC;SUBSCRIPTION_THROUGHPUT_TOPIC;RTPS_SENT_TOPIC;RTPS_LOST_TOPIC;HEARTBEAT_COUNT_TOPIC;ACKNACK_COUNT_TOPIC;NACKFRAG_COUNT_TOPIC;GAP_COUNT_TOPIC;DATA_COUNT_TOPIC;RESENT_DATAS_TOPIC;SAMPLE_DATAS_TOPIC;PDP_PACKETS_TOPIC;EDP_PACKETS_TOPIC;DISCOVERY_TOPIC;PHYSICAL_DATA_TOPIC</value>
+            </property>
+          </properties>
+        </propertiesPolicy>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- UDP only (loopback and LAN), for the services that exchange no large samples (all but the
          simulator and the vision: camera frames). A service SIGKILLed and restarted at once takes
          its predecessor's participant id, and with it the shared-memory port files the dead process

@@ -89,5 +89,60 @@ TEST(TopicTools, TopicsListsEndpointsWithHostsAndHzMeasuresTheRate) {
   std::filesystem::remove_all(dir);
 }
 
+// The statistics switch (docs/monitoring.md): a service with the participant profile
+// airhockey.participant.statistics publishes Fast DDS's statistics topics, which `airhockey
+// topics` lists with that service's participant; with the default profile it publishes none.
+TEST(TopicTools, TheStatisticsProfilePublishesFastDdsStatisticsTopics) {
+  const auto shm_before = testing::shm_files();
+  const std::string dir = testing::make_temp_dir();
+  const int domain_id = testing::unique_domain();
+  ASSERT_GE(domain_id, 0);
+  const std::string domain = std::to_string(domain_id);
+  auto list_topics = [&](const std::string& name) {
+    auto topics = testing::start_logged({testing::bin("airhockey"), "topics", "--domain", domain, "--listen-s", "3"}, dir,
+                                        name);
+    const auto exit = topics.process.wait_for(30s);
+    EXPECT_TRUE(exit.has_value());
+    return topics.output();
+  };
+  // The health monitor: a light service with the common command line (--name, --dds-participant).
+  const std::string src = std::getenv("AIRHOCKEY_SOURCE_DIR") ? std::getenv("AIRHOCKEY_SOURCE_DIR") : ".";
+  auto start_pub = [&](const std::string& name, const std::vector<std::string>& extra) {
+    std::vector<std::string> args{testing::bin("airhockey-health"), "--config", src + "/configs/health.yaml",
+                                  "--domain", domain, "--name", name};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return testing::start_logged(args, dir, name);
+  };
+  const std::vector<std::string> expected = {"_fastdds_statistics_history2history_latency",
+                                             "_fastdds_statistics_network_latency",
+                                             "_fastdds_statistics_publication_throughput",
+                                             "_fastdds_statistics_rtps_sent",
+                                             "_fastdds_statistics_discovered_entity",
+                                             "_fastdds_statistics_physical_data"};
+  {
+    auto plain = start_pub("plain_pub", {});
+    ASSERT_TRUE(plain.wait_for_output("started on domain", 20s)) << plain.output();
+    const std::string table = list_topics("topics_plain");
+    EXPECT_NE(table.find("    writer plain_pub@"), std::string::npos) << table;
+    EXPECT_EQ(table.find("_fastdds_statistics_"), std::string::npos) << "statistics without the switch:\n" << table;
+    plain.process.stop(5s);
+  }
+  {
+    auto stats = start_pub("stats_pub", {"--dds-participant", "airhockey.participant.statistics"});
+    ASSERT_TRUE(stats.wait_for_output("started on domain", 20s)) << stats.output();
+    const std::string table = list_topics("topics_stats");
+    std::cout << table << std::flush;
+    for (const auto& topic : expected) {
+      const auto at = table.find(topic + " ");
+      ASSERT_NE(at, std::string::npos) << topic << " missing:\n" << table;
+      EXPECT_NE(table.find("    writer stats_pub@", at), std::string::npos) << topic << " has no writer of stats_pub";
+    }
+    stats.process.stop(5s);
+  }
+  launcher::remove_lockless_ports(domain_id);
+  EXPECT_TRUE(testing::shm_files_left(shm_before).empty());
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace airhockey
