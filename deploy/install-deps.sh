@@ -13,6 +13,8 @@ packages=(
   cyclonedds-dev cyclonedds-tools
   # recordings (airhockey record / replay)
   libsqlite3-dev
+  # the health monitor's Prometheus endpoint
+  prometheus-cpp-dev
   # maths, configuration, logging, command lines
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   # tests and benchmarks

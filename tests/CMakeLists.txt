@@ -137,3 +137,12 @@ if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-e
   # A real-time camera stream and a /dev/shm check: nothing else may run beside it.
   set_tests_properties(record_replay_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# The health monitor's Prometheus endpoint scraped on a running set (issue 16).
+if(TARGET airhockey-simulator AND TARGET airhockey-safety)
+  airhockey_add_test(health_metrics_integration_test SOURCES integration/metrics_test.cpp
+    LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 300)
+  add_dependencies(health_metrics_integration_test airhockey-health airhockey-simulator airhockey-safety)
+  # A 1 kHz rate and a /dev/shm check: nothing else may run beside it.
+  set_tests_properties(health_metrics_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()

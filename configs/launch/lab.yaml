@@ -106,7 +106,7 @@ services:
     hosts: [learner]
   - name: health
     executable: airhockey-health
-    config: configs/health.yaml
+    config: configs/health_lab.yaml   # with the Prometheus endpoint on :9464
     restart: on-failure
     max_restarts: 5
     restart_delay_s: 1.0

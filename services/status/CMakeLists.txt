@@ -1,6 +1,7 @@
 # The health monitor service and the operator's status command.
+find_package(prometheus-cpp CONFIG REQUIRED)  # the health monitor's metrics endpoint (pull: its HTTP server)
 add_executable(airhockey-health src/health_main.cpp)
-target_link_libraries(airhockey-health PRIVATE airhockey::dds airhockey::health airhockey_warnings)
+target_link_libraries(airhockey-health PRIVATE airhockey::dds airhockey::health prometheus-cpp::pull airhockey_warnings)
 
 add_executable(airhockey-status src/status_main.cpp)
 target_link_libraries(airhockey-status PRIVATE airhockey::dds airhockey::health airhockey_warnings)
