@@ -32,7 +32,7 @@ set_tests_properties(launch_integration_test PROPERTIES RUN_SERIAL TRUE)
 # The topic tools (issue 16): `airhockey topics` and `airhockey hz` against airhockey-dds-peer.
 airhockey_add_test(topic_tools_test SOURCES integration/topic_tools_test.cpp
   LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
-add_dependencies(topic_tools_test airhockey-dds-peer airhockey airhockey-topics airhockey-hz)
+add_dependencies(topic_tools_test airhockey-dds-peer airhockey airhockey-topics airhockey-hz airhockey-echo airhockey-health)
 # It measures a 1 kHz stream's rate and checks /dev/shm: nothing else may run beside it.
 set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
 

@@ -3,6 +3,8 @@
 //  - `airhockey topics` lists the topic with its type, QoS class, one writer and one reader, each
 //    with its service and host (from the heartbeats), and the heartbeat topic with both writers;
 //  - `airhockey hz joint_state` measures about 1000 Hz with next to nothing lost (by seq);
+//  - `airhockey echo joint_state` prints JSON lines of the chosen fields (seq increasing) and
+//    YAML documents of every field;
 //  - an unknown topic is refused (exit 2).
 // Every process is stopped and /dev/shm is left clean.
 #include <gtest/gtest.h>
@@ -72,6 +74,32 @@ TEST(TopicTools, TopicsListsEndpointsWithHostsAndHzMeasuresTheRate) {
   EXPECT_EQ(testing::result_value(hz_out, "writers"), 1.0);
   EXPECT_EQ(testing::result_value(hz_out, "rejected"), 0.0);
   EXPECT_GT(testing::result_value(hz_out, "jitter_ms"), 0.0) << "a measured spread, not a constant";
+
+  // `airhockey echo`: JSON lines with the chosen fields, then a YAML document of every field.
+  auto echo = testing::start_logged({testing::bin("airhockey"), "echo", "joint_state", "--domain", domain, "--count", "3",
+                                     "--format", "json", "--fields", "header.seq,position_rad,no_such_field"},
+                                    dir, "echo_json");
+  const auto echo_exit = echo.process.wait_for(30s);
+  ASSERT_TRUE(echo_exit.has_value());
+  const std::string echo_out = echo.output();
+  std::cout << echo_out << std::flush;
+  EXPECT_TRUE(echo_exit->success()) << echo_out;
+  const std::regex json_line("\\{\"header\\.seq\":([0-9]+),\"position_rad\":\\[(-?[0-9.e+-]+,){6}-?[0-9.e+-]+\\]\\}\n");
+  std::vector<unsigned long long> seqs;
+  for (auto it = std::sregex_iterator(echo_out.begin(), echo_out.end(), json_line); it != std::sregex_iterator(); ++it)
+    seqs.push_back(std::stoull((*it)[1].str()));
+  ASSERT_EQ(seqs.size(), 3u) << "three JSON lines with the two fields (the unknown one left out):\n" << echo_out;
+  EXPECT_LT(seqs[0], seqs[1]);
+  EXPECT_LT(seqs[1], seqs[2]);
+  auto yaml = testing::start_logged({testing::bin("airhockey"), "echo", "joint_state", "--domain", domain, "--count", "1"},
+                                    dir, "echo_yaml");
+  const auto yaml_exit = yaml.process.wait_for(30s);
+  ASSERT_TRUE(yaml_exit.has_value());
+  const std::string yaml_out = yaml.output();
+  EXPECT_TRUE(yaml_exit->success()) << yaml_out;
+  for (const char* part : {"header:\n  stamp_ns: ", "\n  seq: ", "\n  source: \"dds_peer_pub\"\n", "\nposition_rad: [",
+                           "\nvelocity_rad_s: [", "\n---\n"})
+    EXPECT_NE(yaml_out.find(part), std::string::npos) << "missing " << part << " in\n" << yaml_out;
 
   auto bad = testing::start_logged({testing::bin("airhockey"), "hz", "no_such_topic", "--domain", domain}, dir, "bad");
   const auto bad_exit = bad.process.wait_for(30s);
