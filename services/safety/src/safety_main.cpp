@@ -73,7 +73,9 @@ class SafetyNode {
  public:
   SafetyNode(dds::ServiceContext& ctx, const ServiceConfig& cfg) : ctx_(ctx), controller_(cfg.safety) {
     cfg_timeout_ = cfg.safety.guards.joint_state_timeout_wall_s;
-    for (auto* v : {&latency_ns_, &atacom_ns_, &lock_ns_, &controller_ns_, &write_ns_}) v->reserve(1 << 20);
+    // The latency figures of the last kLatencyWindow actions, in rings allocated (and touched) here,
+    // so that the service's memory stays flat over a campaign of any length.
+    for (auto* v : {&latency_ns_, &atacom_ns_, &lock_ns_, &controller_ns_, &write_ns_}) v->assign(kLatencyWindow, 0);
     command_writer_ = ctx.participant.create_writer(dds::topics::kJointVelocityCommand);
     status_writer_ = ctx.participant.create_writer(dds::topics::kSafetyStatus);
     control_reader_ = ctx.participant.create_reader(dds::topics::kEpisodeControl,
@@ -121,12 +123,13 @@ class SafetyNode {
     const safety::Command c = controller_.on_action(a, arrival);
     const std::int64_t computed = runtime::monotonic_ns();
     std::int64_t published = 0;
-    if (publish(c, &published) && latency_ns_.size() < latency_ns_.capacity()) {
-      latency_ns_.push_back(published - arrival);
-      atacom_ns_.push_back(controller_.status().compute_ns);
-      lock_ns_.push_back(locked - arrival);
-      controller_ns_.push_back(computed - locked);
-      write_ns_.push_back(published - computed);
+    if (publish(c, &published)) {
+      const std::size_t at = latency_count_++ % kLatencyWindow;
+      latency_ns_[at] = published - arrival;
+      atacom_ns_[at] = controller_.status().compute_ns;
+      lock_ns_[at] = locked - arrival;
+      controller_ns_[at] = computed - locked;
+      write_ns_[at] = published - computed;
     }
   }
 
@@ -179,16 +182,21 @@ class SafetyNode {
       std::sort(v.begin(), v.end());
       return static_cast<double>(v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))]) * 1e-3;
     };
-    std::vector<std::int64_t> beyond(latency_ns_.size());
-    for (std::size_t i = 0; i < latency_ns_.size(); ++i) beyond[i] = latency_ns_[i] - atacom_ns_[i];
-    std::vector<std::int64_t> logic(controller_ns_.size());
-    for (std::size_t i = 0; i < controller_ns_.size(); ++i) logic[i] = controller_ns_[i] - atacom_ns_[i];
-    std::printf("LATENCY actions=%zu median_us=%.2f p99_us=%.2f atacom_median_us=%.2f beyond_atacom_median_us=%.2f "
+    // The filled part of the rings: the last min(count, window) actions.
+    const auto n = static_cast<std::ptrdiff_t>(std::min<std::size_t>(latency_count_, kLatencyWindow));
+    const std::vector<std::int64_t> latency(latency_ns_.begin(), latency_ns_.begin() + n),
+        atacom(atacom_ns_.begin(), atacom_ns_.begin() + n), lock_wait(lock_ns_.begin(), lock_ns_.begin() + n),
+        controller(controller_ns_.begin(), controller_ns_.begin() + n), write(write_ns_.begin(), write_ns_.begin() + n);
+    std::vector<std::int64_t> beyond(latency.size());
+    for (std::size_t i = 0; i < latency.size(); ++i) beyond[i] = latency[i] - atacom[i];
+    std::vector<std::int64_t> logic(controller.size());
+    for (std::size_t i = 0; i < controller.size(); ++i) logic[i] = controller[i] - atacom[i];
+    std::printf("LATENCY actions=%zu actions_total=%llu median_us=%.2f p99_us=%.2f atacom_median_us=%.2f beyond_atacom_median_us=%.2f "
                 "beyond_atacom_p99_us=%.2f lock_median_us=%.2f logic_median_us=%.2f logic_p99_us=%.2f "
                 "write_median_us=%.2f write_p99_us=%.2f\n",
-                latency_ns_.size(), pct(latency_ns_, 0.5), pct(latency_ns_, 0.99), pct(atacom_ns_, 0.5),
-                pct(beyond, 0.5), pct(beyond, 0.99), pct(lock_ns_, 0.5), pct(logic, 0.5), pct(logic, 0.99),
-                pct(write_ns_, 0.5), pct(write_ns_, 0.99));
+                latency.size(), static_cast<unsigned long long>(latency_count_), pct(latency, 0.5), pct(latency, 0.99),
+                pct(atacom, 0.5), pct(beyond, 0.5), pct(beyond, 0.99), pct(lock_wait, 0.5), pct(logic, 0.5),
+                pct(logic, 0.99), pct(write, 0.5), pct(write, 0.99));
     const auto& g = controller_.status().guards;
     std::printf("GUARDS");
     for (int i = 0; i < safety::kNumGuards; ++i)
@@ -247,7 +255,9 @@ class SafetyNode {
   safety::SafetyController controller_;
   msgs::JointVelocityCommand cmd_;
   msgs::SafetyStatus status_;
+  static constexpr std::size_t kLatencyWindow = 1 << 16;  ///< actions in the LATENCY figures
   std::vector<std::int64_t> latency_ns_, atacom_ns_, lock_ns_, controller_ns_, write_ns_;
+  std::uint64_t latency_count_ = 0;  ///< actions published since start
   bool fault_logged_ = false;
   double cfg_timeout_ = 0.0;
   std::unique_ptr<dds::Writer<msgs::JointVelocityCommand>> command_writer_;
