@@ -29,6 +29,8 @@ packages=(
   procps psmisc
   # network namespaces, veth pairs and bridges of the multi-host test (ip, ss; unshare is in util-linux)
   iproute2 util-linux
+  # systemd-analyze, for the service units' test (deploy/systemd)
+  systemd
 )
 
 SUDO=""

@@ -146,3 +146,8 @@ if(TARGET airhockey-simulator AND TARGET airhockey-safety)
   # A 1 kHz rate and a /dev/shm check: nothing else may run beside it.
   set_tests_properties(health_metrics_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# The service units of deploy/systemd (issue 17): systemd-analyze verify.
+airhockey_add_test(systemd_units_test SOURCES integration/systemd_units_test.cpp
+  LIBS airhockey_test_support LABELS "unit" TIMEOUT 120)
+add_dependencies(systemd_units_test airhockey)
