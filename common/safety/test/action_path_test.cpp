@@ -32,6 +32,7 @@ struct Fixture {
     pc.velocity_limit = limit;
     pc.reference_step = step;
     pc.reference_velocity_limit = ref_limit;
+    pc.braking_acceleration_scale = cfg.nominal.braking_acceleration_scale;  // the shipped 0.75
   }
   ActionPath make(bool aware, ReachRule rule = ReachRule::drift_cap) const {
     ActionPathConfig c = pc;
@@ -238,7 +239,8 @@ double braking_excess(const atacom::ConstraintSet& set, const Eigen::VectorXd& q
   for (int i = 0; i < 7; ++i) ahead[i] += period * u[static_cast<std::size_t>(i)];
   const Eigen::VectorXd k_ahead = set.values(ahead);
   double n = 0.0;
-  for (std::size_t i = 0; i < 7; ++i) n = std::max(n, std::abs(u[i] - drift[i]) / step[i]);
+  // The braking ramp at braking_acceleration_scale of the driver's acceleration.
+  for (std::size_t i = 0; i < 7; ++i) n = std::max(n, std::abs(u[i] - drift[i]) / (c.braking_acceleration_scale * step[i]));
   double worst = -1e9;
   for (int r = 0; r < k.size(); ++r) {
     double ju = 0.0, jt = 0.0;
