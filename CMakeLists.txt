@@ -78,6 +78,7 @@ set(AIRHOCKEY_SERVICES
   reset       # the PA10 reset sequencer
   learner     # the episodic SAC learner
   coordinator # the campaign coordinator, and `airhockey campaign`
+  security    # `airhockey security`: the DDS Security documents from the access table
 )
 foreach(service IN LISTS AIRHOCKEY_SERVICES)
   add_subdirectory(services/${service})

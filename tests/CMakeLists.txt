@@ -151,3 +151,15 @@ endif()
 airhockey_add_test(systemd_units_test SOURCES integration/systemd_units_test.cpp
   LIBS airhockey_test_support LABELS "unit" TIMEOUT 120)
 add_dependencies(systemd_units_test airhockey)
+
+# DDS Security (issue 17): the lab's PKI (deploy/security/make-pki.sh, openssl), the secured safety
+# loop, and participants without credentials, with the wrong identity, another CA's or an expired
+# certificate.
+if(TARGET airhockey-simulator AND TARGET airhockey-safety)
+  airhockey_add_test(security_integration_test SOURCES integration/security_test.cpp
+    LIBS airhockey_test_support LABELS "integration;security" TIMEOUT 600)
+  add_dependencies(security_integration_test airhockey-security airhockey-simulator airhockey-safety
+    airhockey-safety-client airhockey-dds-peer airhockey-hz)
+  # It measures the joint states' rate: nothing else may run beside it.
+  set_tests_properties(security_integration_test PROPERTIES RUN_SERIAL TRUE)
+endif()

@@ -113,6 +113,57 @@
       </rtps>
     </participant>
 
+    <!-- DDS Security (docs/deployment.md, "DDS Security"): the two participants above with Fast
+         DDS's builtin plugins: PKI-DH authentication, Access-Permissions, AES-GCM-GMAC. The files
+         (CAs, governance, this process's certificate, key and permissions) are not named here: a
+         participant takes them from the lab's security folder (deploy/security/make-pki.sh;
+         AIRHOCKEY_DDS_SECURITY_DIR or dds-security DIR) for its identity (its program's, or
+         dds-identity NAME; common/dds/include/dds/access.hpp). A secured participant sees only
+         secured participants of the same PKI. -->
+    <participant profile_name="airhockey.participant.secure">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_shm</transport_id>
+          <transport_id>airhockey_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <participant profile_name="airhockey.participant.udp.secure">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- Several hosts, SIMPLE discovery without multicast: UDP on the lab interfaces only
          (airhockey_lab_udp), no multicast locator at all (metatraffic and user data unicast), and
          the participant announcements sent to the lab hosts listed as initial peers (16

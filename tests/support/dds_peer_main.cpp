@@ -43,6 +43,7 @@ struct Args {
   std::uint64_t count = 100;
   double rate_hz = 0.0;
   std::size_t wait_readers = 1;
+  double wait_readers_s = 20.0;
   double linger_s = 0.0;
   double timeout_s = 20.0;
   bool latest_only = false;
@@ -54,8 +55,9 @@ template <typename Msg>
 int publish(dds::Participant& participant, const dds::TopicSpec<Msg>& spec, const Args& args,
             runtime::ShutdownSignal& shutdown) {
   auto writer = participant.create_writer(spec);
-  if (args.wait_readers > 0 && !writer->wait_for_readers(args.wait_readers, std::chrono::seconds(20))) {
-    std::cerr << "no reader matched within 20 s\n";
+  if (args.wait_readers > 0 &&
+      !writer->wait_for_readers(args.wait_readers, std::chrono::milliseconds(static_cast<int>(args.wait_readers_s * 1000)))) {
+    std::cerr << "no reader matched within " << args.wait_readers_s << " s\n";
     return 1;
   }
   // Matching is seen by the writer first; give the reader a moment to match back.
@@ -164,6 +166,7 @@ int peer_main(int argc, char** argv) {
   app.add_option("--count", args.count);
   app.add_option("--rate-hz", args.rate_hz);
   app.add_option("--wait-readers", args.wait_readers);
+  app.add_option("--wait-readers-s", args.wait_readers_s, "how long to wait for them (default 20 s)");
   app.add_option("--linger-s", args.linger_s);
   app.add_option("--timeout-s", args.timeout_s);
   app.add_flag("--latest-only", args.latest_only);
@@ -174,7 +177,10 @@ int peer_main(int argc, char** argv) {
   dds::ParticipantOptions participant_options;
   participant_options.domain_id = runtime::resolve_domain_id(options);
   participant_options.profiles_file = runtime::resolve_dds_profiles(options);
+  participant_options.participant_profile = options.dds_participant_profile;
   participant_options.service_name = "dds_peer_" + args.role;
+  participant_options.security_dir = options.dds_security_dir;
+  participant_options.security_identity = options.dds_identity;
   dds::Participant participant(participant_options);
   dds::HeartbeatPublisher heartbeat(participant, runtime::host_name());
   heartbeat.set_state(msgs::SERVICE_RUNNING, args.role + " " + args.topic);

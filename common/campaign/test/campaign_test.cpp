@@ -73,7 +73,7 @@ TEST(CampaignPlan, PhasesInThePapersOrderWithFixedEvaluationStarts) {
 }
 
 TEST(CampaignFile, TheShippedFilesLoadAndErrorsNameTheFileAndKey) {
-  for (const char* f : {"short.yaml", "paper.yaml", "real_world_long.yaml"}) {
+  for (const char* f : {"short.yaml", "paper.yaml", "real_world_long.yaml", "memory_check.yaml"}) {
     const CampaignConfig c = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/" + f);
     EXPECT_FALSE(make_plan(c).empty()) << f;
   }

@@ -1,12 +1,16 @@
 #include "dds/participant.hpp"
 
+#include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "dds/access.hpp"
 
 namespace airhockey::dds {
 
@@ -55,6 +59,51 @@ bool type_information_enabled() {
   return enabled;
 }
 
+std::string from_env(const std::string& given, const char* variable) {
+  if (!given.empty()) return given;
+  const char* v = std::getenv(variable);
+  return v ? std::string(v) : std::string();
+}
+
+// DDS Security: a profile that names the builtin authentication plugin gets the lab's files for
+// this participant's identity (dds/access.hpp has the folder's layout). A security folder with a
+// plain profile is refused too: whoever set it expects a secured participant.
+bool apply_security(fastdds::dds::DomainParticipantQos& qos, const ParticipantOptions& o) {
+  auto& props = qos.properties().properties();
+  const bool secure = std::any_of(props.begin(), props.end(), [](const auto& p) { return p.name() == "dds.sec.auth.plugin"; });
+  const std::string dir = from_env(o.security_dir, "AIRHOCKEY_DDS_SECURITY_DIR");
+  if (!secure) {
+    if (!dir.empty())
+      throw DdsError("a DDS security folder is set (" + dir + ") but participant profile '" + o.participant_profile +
+                     "' does not enable DDS Security: use airhockey.participant.secure or airhockey.participant.udp.secure");
+    return false;
+  }
+  if (dir.empty())
+    throw DdsError("participant profile '" + o.participant_profile +
+                   "' enables DDS Security: name the lab's security folder with --dds-security DIR or "
+                   "AIRHOCKEY_DDS_SECURITY_DIR (deploy/security/make-pki.sh makes one)");
+  std::string identity = from_env(o.security_identity, "AIRHOCKEY_DDS_IDENTITY");
+  if (identity.empty()) {
+    const auto* known = access::identity_of_program(o.service_name);
+    identity = known ? known->name : o.service_name;
+  }
+  const auto files = access::security_files(std::filesystem::absolute(dir).lexically_normal().string(), identity);
+  const std::pair<const char*, const std::string*> entries[] = {
+      {"dds.sec.auth.builtin.PKI-DH.identity_ca", &files.identity_ca},
+      {"dds.sec.auth.builtin.PKI-DH.identity_certificate", &files.certificate},
+      {"dds.sec.auth.builtin.PKI-DH.private_key", &files.private_key},
+      {"dds.sec.access.builtin.Access-Permissions.permissions_ca", &files.permissions_ca},
+      {"dds.sec.access.builtin.Access-Permissions.governance", &files.governance},
+      {"dds.sec.access.builtin.Access-Permissions.permissions", &files.permissions},
+  };
+  for (const auto& [name, path] : entries) {
+    if (!std::filesystem::exists(*path))
+      throw DdsError("DDS Security: identity '" + identity + "' needs " + *path + " (" + name + "), which does not exist");
+    props.emplace_back(name, "file://" + *path);  // Fast DDS 2.9 takes "file://" + the path
+  }
+  return true;
+}
+
 void register_all_types() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -82,9 +131,14 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
   qos.name(options_.service_name);
+  const bool secure = apply_security(qos, options_);
   participant_ = factory->create_participant(options_.domain_id, qos, options_.listener,
                                              fastdds::dds::StatusMask::none());
-  if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(options_.domain_id));
+  if (!participant_)
+    throw DdsError("cannot create a DDS participant on domain " + std::to_string(options_.domain_id) +
+                   (secure ? " (secured: are its certificate, permissions and governance signed by the folder's CAs, "
+                             "its permissions' subject its certificate's, and all of them valid now?)"
+                           : ""));
   publisher_ = participant_->create_publisher(fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) {

@@ -2,7 +2,10 @@
 
 #include <unistd.h>
 
+#include <cstdlib>
 #include <iostream>
+
+#include "dds/access.hpp"
 
 namespace airhockey::dds {
 
@@ -52,6 +55,11 @@ int run_service_impl(const std::string& default_name, int argc, char** argv, boo
     participant_options.profiles_file = runtime::resolve_dds_profiles(options);
     participant_options.participant_profile = options.dds_participant_profile;
     participant_options.service_name = name;
+    participant_options.security_dir = options.dds_security_dir;
+    participant_options.security_identity = options.dds_identity;
+    // An instance name (--name) keeps its program's identity.
+    if (participant_options.security_identity.empty() && std::getenv("AIRHOCKEY_DDS_IDENTITY") == nullptr)
+      if (const auto* id = access::identity_of_program(default_name)) participant_options.security_identity = id->name;
     participant_options.listener = listener;
     Participant participant(participant_options);
     HeartbeatPublisher heartbeat(participant, runtime::host_name());

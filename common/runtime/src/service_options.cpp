@@ -24,7 +24,13 @@ void add_service_options(CLI::App& app, ServiceOptions& options, bool config_req
                  "Fast DDS XML profiles (default: $AIRHOCKEY_DDS_PROFILES, then configs/dds/profiles.xml)")
       ->check(CLI::ExistingFile);
   app.add_option("--dds-participant", options.dds_participant_profile,
-                 "participant profile of the XML file (airhockey.participant | airhockey.participant.udp)");
+                 "participant profile of the XML file (airhockey.participant | airhockey.participant.udp | ....secure)");
+  app.add_option("--dds-security", options.dds_security_dir,
+                 "DDS Security folder (make-pki.sh), with a secure participant profile (default: "
+                 "$AIRHOCKEY_DDS_SECURITY_DIR)")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--dds-identity", options.dds_identity,
+                 "DDS Security identity (default: $AIRHOCKEY_DDS_IDENTITY, then the program's own)");
   app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--name", options.name, "instance name shown by `airhockey status`");

@@ -10,6 +10,8 @@
 // requests, learner commands, one EpisodeSummary per recorded episode and the CampaignStatus
 // (latched, once per second and on every change). Prints a progress line per episode. Exits 0
 // when the campaign is done (after writing the report).
+#include <malloc.h>
+
 #include <cstdio>
 #include <mutex>
 
@@ -201,6 +203,10 @@ class Shell : public cp::CoordinatorIo {
     } catch (const std::exception& e) {
       spdlog::error("report failed: {}", e.what());
     }
+    // The report reads the whole episodes.csv; glibc keeps the freed pages (its trim threshold
+    // grows with large frees), which showed as a step of up to 0.6 MB of resident memory at
+    // every evaluation of the session-14 campaign. Give them back.
+    malloc_trim(0);
   }
 
   void publish_status() {

@@ -44,6 +44,13 @@ struct ParticipantOptions {
   std::string profiles_file;                    ///< Fast DDS XML; must exist
   std::string participant_profile = "airhockey.participant";
   std::string service_name;                     ///< header.source of everything written
+  /// DDS Security (only with a profile that names the builtin plugins, e.g.
+  /// airhockey.participant.secure): the security folder that deploy/security/make-pki.sh made
+  /// (empty: $AIRHOCKEY_DDS_SECURITY_DIR), and the identity whose certificate and permissions
+  /// this participant uses (empty: $AIRHOCKEY_DDS_IDENTITY, else the identity that lists
+  /// service_name in dds/access.hpp, else service_name).
+  std::string security_dir;
+  std::string security_identity;
   /// Discovery callbacks (on_participant_discovery, on_publisher_discovery, ...) from the start:
   /// a listener set after creation would miss what was discovered before. Not owned.
   fastdds::dds::DomainParticipantListener* listener = nullptr;

@@ -1,7 +1,8 @@
 #pragma once
 // The command line every service takes, and the resolution of the DDS settings.
 //
-//   <service> --config FILE [--domain N] [--dds-profiles FILE] [--log-level LEVEL] [--name NAME]
+//   <service> --config FILE [--domain N] [--dds-profiles FILE] [--dds-participant PROFILE]
+//             [--dds-security DIR] [--dds-identity NAME] [--log-level LEVEL] [--name NAME]
 //
 // Domain id: --domain, else the AIRHOCKEY_DOMAIN_ID environment variable, else the config
 // file's value, else 0. Profiles: --dds-profiles, else AIRHOCKEY_DDS_PROFILES, else the
@@ -22,6 +23,10 @@ struct ServiceOptions {
   /// The participant profile of the XML file: "airhockey.participant" (shared memory and UDP) or
   /// "airhockey.participant.udp" (UDP only: services that exchange no large samples).
   std::string dds_participant_profile = "airhockey.participant";
+  /// DDS Security, with a secure participant profile: the lab's security folder and this
+  /// process's identity (empty: the environment, then the program's own; dds/access.hpp).
+  std::string dds_security_dir;
+  std::string dds_identity;
   std::string log_level = "info";
   std::string name;  ///< instance name; defaults to the service's own name
 };
