@@ -35,6 +35,13 @@ void replace_all(std::string& s, const std::string& what, const std::string& wit
 }
 }  // namespace
 
+std::string secure_participant_profile(const std::string& profile) {
+  const std::string base = profile.empty() ? std::string("airhockey.participant") : profile;
+  const std::string suffix = ".secure";
+  const bool already = base.size() >= suffix.size() && base.compare(base.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return already ? base : base + suffix;
+}
+
 std::string Supervisor::dds_profiles() const {
   const std::string& file = options_.dds_profiles.empty() ? manifest_.dds_profiles : options_.dds_profiles;
   return file.empty() ? std::string() : from_root(options_.config_root, file);
@@ -64,10 +71,18 @@ std::vector<std::string> Supervisor::command_line(const ServiceEntry& entry) con
     argv.push_back(arg);
   }
   if (!entry.service_options) return argv;
-  const bool own_participant = std::find(entry.args.begin(), entry.args.end(), "--dds-participant") != entry.args.end();
-  if (!manifest_.dds_participant.empty() && !own_participant) {
+  auto own_participant = std::find(argv.begin(), argv.end(), "--dds-participant");
+  if (own_participant != argv.end() && own_participant + 1 == argv.end())
+    throw std::runtime_error("service '" + entry.name + "': --dds-participant without a profile");
+  if (own_participant == argv.end() && (!manifest_.dds_participant.empty() || !options_.dds_security_dir.empty())) {
     argv.push_back("--dds-participant");
-    argv.push_back(manifest_.dds_participant);
+    argv.push_back(manifest_.dds_participant.empty() ? "airhockey.participant" : manifest_.dds_participant);
+    own_participant = argv.end() - 2;
+  }
+  if (!options_.dds_security_dir.empty()) {
+    *(own_participant + 1) = secure_participant_profile(*(own_participant + 1));
+    argv.push_back("--dds-security");
+    argv.push_back(options_.dds_security_dir);
   }
   argv.insert(argv.end(), options_.extra_args.begin(), options_.extra_args.end());
   return argv;

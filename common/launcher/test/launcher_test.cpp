@@ -106,7 +106,7 @@ TEST(Process, MissingExecutableIsAClearError) {
 
 TEST(Supervisor, RestartsAKilledServiceOnFailurePolicy) {
   const std::string dir = temp_dir();
-  Supervisor s(sleeper_manifest(dir, "on-failure"), SupervisorOptions{"host", "", {}, {}, {}});
+  Supervisor s(sleeper_manifest(dir, "on-failure"), SupervisorOptions{"host", "", {}, {}, {}, {}});
   s.start_all();
   const pid_t first = s.status().at(0).pid;
   ASSERT_TRUE(alive(first));
@@ -130,7 +130,7 @@ TEST(Supervisor, GivesUpAfterTheRestartBudget) {
   Manifest m = sleeper_manifest(dir, "always", 2);
   m.services[0].executable = "/bin/false";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_EQ(s.status().at(0).restarts, 2);
@@ -153,7 +153,7 @@ TEST(Supervisor, AnExecutableGoneAtARestartSpendsTheBudgetWithoutThrowing) {
   other.args = {"60"};
   m.services.push_back(other);
   std::vector<std::string> log;
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}}, [&](const std::string& l) { log.push_back(l); });
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}, {}}, [&](const std::string& l) { log.push_back(l); });
   s.start_all();
   fs::remove(exe);
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
@@ -183,7 +183,7 @@ TEST(Supervisor, NeverPolicyDoesNotRestartAFailedOrKilledService) {
   const std::string dir = temp_dir();
   {
     // Killed: a failure that on-failure restarts (RestartsAKilledServiceOnFailurePolicy).
-    Supervisor s(sleeper_manifest(dir, "never"), SupervisorOptions{"host", "", {}, {}, {}});
+    Supervisor s(sleeper_manifest(dir, "never"), SupervisorOptions{"host", "", {}, {}, {}, {}});
     s.start_all();
     const pid_t first = s.status().at(0).pid;
     ASSERT_TRUE(alive(first));
@@ -200,7 +200,7 @@ TEST(Supervisor, NeverPolicyDoesNotRestartAFailedOrKilledService) {
     Manifest m = sleeper_manifest(dir, "never");
     m.services[0].executable = "/bin/false";
     m.services[0].args.clear();
-    Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
+    Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}, {}});
     s.start_all();
     ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
     EXPECT_TRUE(stays_down(s, 500ms));
@@ -217,7 +217,7 @@ TEST(Supervisor, OnFailurePolicyDoesNotRestartACleanExit) {
   Manifest m = sleeper_manifest(dir, "on-failure");
   m.services[0].executable = "/bin/true";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_TRUE(stays_down(s, 500ms));
@@ -232,7 +232,7 @@ TEST(Supervisor, AlwaysPolicyRestartsACleanExit) {
   Manifest m = sleeper_manifest(dir, "always", 2);
   m.services[0].executable = "/bin/true";
   m.services[0].args.clear();
-  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}});
+  Supervisor s(m, SupervisorOptions{"host", "", {}, {}, {}, {}});
   s.start_all();
   ASSERT_TRUE(poll_until(s, [&] { return s.status().at(0).gave_up; }, 5s));
   EXPECT_EQ(s.status().at(0).restarts, 2);
@@ -250,7 +250,7 @@ TEST(Supervisor, OnlyEntriesForThisHostStartAndArgsAreAppended) {
   here.hosts = {"this-host"};
   here.config = "configs/x.yaml";
   m.services.push_back(here);
-  Supervisor s(m, SupervisorOptions{"this-host", "/repo", {"--domain", "9"}, {}, {}});
+  Supervisor s(m, SupervisorOptions{"this-host", "/repo", {"--domain", "9"}, {}, {}, {}});
   ASSERT_EQ(s.status().size(), 1u);
   EXPECT_EQ(s.status()[0].name, "here");
   const auto argv = s.command_line(here);
@@ -374,6 +374,40 @@ TEST(LabManifest, AnEntrysOwnParticipantWinsAndAnOverrideReplacesTheProfiles) {
   m.dds_profiles.clear();
   Supervisor without(m, SupervisorOptions{});
   EXPECT_THROW(without.command_line(placeholder), std::runtime_error) << "{dds_profiles} with no profiles named";
+}
+
+TEST(Supervisor, ASecurityFolderSecuresEveryServicesOwnProfileAndLeavesOtherEntriesAlone) {
+  Manifest m;
+  m.name = "t";
+  ServiceEntry own;  // its own profile: the UDP one
+  own.name = "own";
+  own.executable = "/bin/sleep";
+  own.args = {"--dds-participant", "airhockey.participant.udp"};
+  ServiceEntry plain = own;  // no profile: the default one
+  plain.name = "plain";
+  plain.args = {};
+  ServiceEntry server = own;  // not an airhockey service
+  server.name = "server";
+  server.args = {"discovery"};
+  server.service_options = false;
+  m.services = {own, plain, server};
+  SupervisorOptions options;
+  options.dds_security_dir = "/etc/airhockey/security";
+  options.extra_args = {"--domain", "9"};
+  Supervisor s(m, options);
+  EXPECT_EQ(s.command_line(own), (std::vector<std::string>{"/bin/sleep", "--dds-participant", "airhockey.participant.udp.secure",
+                                                           "--dds-security", "/etc/airhockey/security", "--domain", "9"}));
+  EXPECT_EQ(s.command_line(plain), (std::vector<std::string>{"/bin/sleep", "--dds-participant", "airhockey.participant.secure",
+                                                             "--dds-security", "/etc/airhockey/security", "--domain", "9"}));
+  EXPECT_EQ(s.command_line(server), (std::vector<std::string>{"/bin/sleep", "discovery"}));
+  // The manifest's profile is secured the same way; a secured one stays as it is.
+  m.dds_participant = "airhockey.participant.udp";
+  EXPECT_EQ(Supervisor(m, options).command_line(plain).at(2), "airhockey.participant.udp.secure");
+  EXPECT_EQ(secure_participant_profile("airhockey.participant.secure"), "airhockey.participant.secure");
+  EXPECT_EQ(secure_participant_profile(""), "airhockey.participant.secure");
+  // Without a folder nothing changes.
+  EXPECT_EQ(Supervisor(m, SupervisorOptions{}).command_line(own),
+            (std::vector<std::string>{"/bin/sleep", "--dds-participant", "airhockey.participant.udp"}));
 }
 
 TEST(LabManifest, AnUnknownHostIsAnErrorNamingTheHosts) {

@@ -1,6 +1,7 @@
 // airhockey-campaign (also `airhockey campaign`): run and inspect fine-tuning campaigns.
 //
 //   airhockey campaign run CAMPAIGN.yaml [--run-dir DIR] [--domain N] [--launch MANIFEST] [--timeout-s S]
+//                          [--dds-security DIR]   (every service secured: docs/deployment.md)
 //       starts every service of the campaign's launch manifest (default configs/launch/campaign.yaml:
 //       simulator in lock-step, vision, estimator, safety, reset, learner, coordinator), each a
 //       separate process under the launcher's supervision (restart on failure), with the simulator
@@ -72,7 +73,7 @@ std::string write_simulator_config(const fs::path& original, const std::string& 
 }
 
 int run_campaign(const std::string& campaign_file, std::string run_dir, std::optional<int> domain, std::string launch,
-                 double timeout_s, double memory_period_s) {
+                 double timeout_s, double memory_period_s, const std::string& dds_security) {
   runtime::ShutdownSignal shutdown;
   campaign::CampaignConfig cfg;
   launcher::Manifest manifest;
@@ -106,6 +107,7 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
   launcher::SupervisorOptions options;
   options.host = runtime::host_name();
   options.config_root = runtime::source_dir();
+  if (!dds_security.empty()) options.dds_security_dir = fs::absolute(dds_security).string();
   if (domain) {
     options.extra_args = {"--domain", std::to_string(*domain)};
     options.extra_env = {"AIRHOCKEY_DOMAIN_ID=" + std::to_string(*domain)};
@@ -222,6 +224,7 @@ int main(int argc, char** argv) {
   std::string campaign_file, run_dir, launch, report_dir;
   std::optional<int> domain;
   double timeout_s = 0, memory_period_s = 30.0;
+  std::string dds_security;
   bool no_plot = false;
   auto* run = app.add_subcommand("run", "run (or resume) a campaign against the services of its launch manifest");
   run->add_option("campaign", campaign_file, "campaign file (YAML)")->required()->check(CLI::ExistingFile);
@@ -229,12 +232,15 @@ int main(int argc, char** argv) {
   run->add_option("-d,--domain", domain, "DDS domain id for every service")->check(CLI::Range(0, 232));
   run->add_option("--launch", launch, "launch manifest (default: the campaign file's, else configs/launch/campaign.yaml)");
   run->add_option("--timeout-s", timeout_s, "stop after this long (0: until done); the folder resumes");
+  run->add_option("--dds-security", dds_security,
+                  "DDS Security folder (deploy/security/make-pki.sh): every service secured")
+      ->check(CLI::ExistingDirectory);
   run->add_option("--memory-period-s", memory_period_s, "every service's resident memory into RUN/memory.csv this often")
       ->check(CLI::Range(0.5, 3600.0));
   auto* rep = app.add_subcommand("report", "write RUN/report from the campaign folder's CSV files");
   rep->add_option("run", report_dir, "campaign folder")->required()->check(CLI::ExistingDirectory);
   rep->add_flag("--no-plot", no_plot, "data and gnuplot scripts only, no PNG");
   CLI11_PARSE(app, argc, argv);
-  if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s, memory_period_s);
+  if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s, memory_period_s, dds_security);
   return report(report_dir, !no_plot);
 }

@@ -6,7 +6,10 @@
 // files, after which they leave their port files behind at exit.
 //
 //   airhockey launch MANIFEST [--domain N] [--log-dir DIR] [--host NAME] [--dds-profiles XML]
-//                             [--duration-s S] [--status-after-s S]
+//                             [--dds-security DIR] [--duration-s S] [--status-after-s S]
+//
+// --dds-security DIR runs every service secured (DDS Security, docs/deployment.md): the lab's
+// security folder for each, and each one's participant profile replaced by its ".secure" twin.
 //
 // On a lab of several hosts every machine runs the same manifest with its own --host (default:
 // the machine's host name): it starts the entries whose `hosts:` name that host (and those with
@@ -50,6 +53,7 @@ int main(int argc, char** argv) {
   double duration_s = 0.0;
   double status_after_s = 0.0;
   std::string dds_profiles;
+  std::string dds_security;
 
   CLI::App app{"Start and supervise the services of a launch manifest"};
   app.add_option("manifest", manifest_path, "launch manifest (YAML)")->required()->check(CLI::ExistingFile);
@@ -58,6 +62,9 @@ int main(int argc, char** argv) {
   app.add_option("--host", host, "host name that selects the manifest's entries (default: this host)");
   app.add_option("--dds-profiles", dds_profiles, "Fast DDS profiles for every child (default: the manifest's dds_profiles)")
       ->check(CLI::ExistingFile);
+  app.add_option("--dds-security", dds_security,
+                 "DDS Security folder (deploy/security/make-pki.sh): every service secured, its profile's .secure twin")
+      ->check(CLI::ExistingDirectory);
   app.add_option("--duration-s", duration_s, "stop everything after this long (0: run until Ctrl-C)")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("--status-after-s", status_after_s, "run `airhockey status` once after this long (0: never)")
@@ -83,6 +90,7 @@ int main(int argc, char** argv) {
   options.host = host;
   options.config_root = runtime::source_dir();
   options.dds_profiles = dds_profiles;
+  options.dds_security_dir = dds_security.empty() ? "" : fs::absolute(dds_security).string();
   if (domain) {
     options.extra_args = {"--domain", std::to_string(*domain)};
     options.extra_env = {"AIRHOCKEY_DOMAIN_ID=" + std::to_string(*domain)};
@@ -111,8 +119,11 @@ int main(int argc, char** argv) {
       status_done = true;
       std::vector<std::string> argv_status{launcher::find_executable("airhockey-status")};
       if (domain) argv_status.insert(argv_status.end(), {"--domain", std::to_string(*domain)});
-      if (!manifest.dds_participant.empty())
-        argv_status.insert(argv_status.end(), {"--dds-participant", manifest.dds_participant});
+      std::string participant = manifest.dds_participant;
+      if (!options.dds_security_dir.empty()) participant = launcher::secure_participant_profile(participant);
+      if (!participant.empty()) argv_status.insert(argv_status.end(), {"--dds-participant", participant});
+      if (!options.dds_security_dir.empty())
+        argv_status.insert(argv_status.end(), {"--dds-security", options.dds_security_dir});
       for (const auto& s : supervisor.status())
         if (s.service_options) argv_status.insert(argv_status.end(), {"--expect", s.name});
       launcher::Process status = launcher::Process::start(argv_status, "", supervisor.child_env());

@@ -18,7 +18,17 @@ struct SupervisorOptions {
                                          ///< entries with service_options: false
   std::vector<std::string> extra_env;    ///< KEY=VALUE for every child
   std::string dds_profiles;              ///< overrides the manifest's dds_profiles (empty: keep)
+  /// DDS Security for every service (empty: none): the lab's security folder
+  /// (deploy/security/make-pki.sh), passed as --dds-security, and every service's participant
+  /// profile (its own, the manifest's, or airhockey.participant) replaced by its secured twin
+  /// "<profile>.secure" (configs/dds/profiles.xml). Entries with service_options: false run as
+  /// they are.
+  std::string dds_security_dir;
 };
+
+/// The secured twin of a participant profile: "<profile>.secure" (unchanged if it is one already;
+/// empty: airhockey.participant's).
+std::string secure_participant_profile(const std::string& profile);
 
 struct ServiceStatus {
   std::string name;
