@@ -94,3 +94,6 @@ if(AIRHOCKEY_BUILD_BENCH)
     include(bench/${bench}.cmake)
   endforeach()
 endif()
+
+# Install rules and the Debian package: cmake/Packaging.cmake (cd build && cpack).
+include(Packaging)

@@ -31,6 +31,10 @@ packages=(
   iproute2 util-linux
   # systemd-analyze, for the service units' test (deploy/systemd)
   systemd
+  # DDS Security: the lab's PKI (deploy/security/make-pki.sh)
+  openssl
+  # the Debian package (cpack -G DEB: dpkg-shlibdeps, dpkg-deb)
+  dpkg-dev
 )
 
 SUDO=""

@@ -163,3 +163,12 @@ if(TARGET airhockey-simulator AND TARGET airhockey-safety)
   # It measures the joint states' rate: nothing else may run beside it.
   set_tests_properties(security_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# The Debian package (issue 17): cpack from this build, its dependencies, contents, and the demo
+# set run from the unpacked package alone.
+airhockey_add_test(package_test SOURCES integration/package_test.cpp
+  LIBS airhockey_test_support LABELS "integration;package;slow" TIMEOUT 900)
+add_dependencies(package_test airhockey airhockey-launch airhockey-status airhockey-simulator airhockey-vision
+  airhockey-estimator airhockey-health)
+# It runs the demo set and checks its status after 12 s: nothing else may run beside it.
+set_tests_properties(package_test PROPERTIES RUN_SERIAL TRUE)

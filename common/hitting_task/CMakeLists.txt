@@ -9,8 +9,6 @@ airhockey_add_library(hitting_task
   PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
     airhockey::iiwa_kinematics
   PRIVATE_LIBS airhockey::safety airhockey::atacom Eigen3::Eigen)
-target_compile_definitions(airhockey_hitting_task PRIVATE
-  AIRHOCKEY_TASK_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/hitting_task")
 
 # The pre-training loop (library, so the tests can reach its pieces) and the command.
 airhockey_add_library(hitting_pretrain

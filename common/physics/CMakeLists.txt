@@ -8,17 +8,11 @@ if(NOT TARGET airhockey_mujoco)
   target_include_directories(airhockey_mujoco SYSTEM INTERFACE ${AIRHOCKEY_MUJOCO_INCLUDE_DIR})
 endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
 airhockey_add_library(physics
   SOURCES src/profile.cpp src/physics_core.cpp src/simulation.cpp
   PUBLIC_LIBS airhockey::robot_driver airhockey::camera_model airhockey::pa10 airhockey::iiwa_kinematics
   PRIVATE_LIBS airhockey_mujoco Eigen3::Eigen airhockey::config airhockey::airhockey_constraints)
-# Default locations of the model and of configs/sim, baked in for tools and tests.
-target_compile_definitions(airhockey_physics PRIVATE
-  AIRHOCKEY_PHYSICS_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models"
-  AIRHOCKEY_SIM_CONFIG_DIR="${AIRHOCKEY_REPO_ROOT}/configs/sim"
-  AIRHOCKEY_CONSTRAINTS_FILE="${AIRHOCKEY_REPO_ROOT}/configs/atacom/airhockey_constraints.yaml")
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(physics_test SOURCES test/physics_test.cpp

@@ -2,7 +2,6 @@
 airhockey_add_library(safety
   SOURCES src/safety_config.cpp src/action_path.cpp src/safety_controller.cpp
   PUBLIC_LIBS airhockey::airhockey_constraints airhockey::atacom airhockey::observation airhockey::config)
-target_compile_definitions(airhockey_safety PRIVATE AIRHOCKEY_SAFETY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(safety_controller_test SOURCES test/safety_controller_test.cpp

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "config/data_root.hpp"
+
 namespace airhockey::hitting_task {
 
 namespace {
@@ -17,7 +19,7 @@ std::string resolve(const config::Node& n, const std::string& p) {
 }
 }  // namespace
 
-std::string default_config_dir() { return AIRHOCKEY_TASK_CONFIG_DIR; }
+std::string default_config_dir() { return config::data_path("configs/hitting_task"); }
 
 void read_config(config::Node& n, StartRegion& c) {
   n.optional("x_min", c.x_min, config::Range{-0.974, 0.974});

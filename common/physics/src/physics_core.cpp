@@ -8,9 +8,8 @@
 
 #include <Eigen/Dense>
 
-#ifndef AIRHOCKEY_PHYSICS_MODEL_DIR
-#define AIRHOCKEY_PHYSICS_MODEL_DIR "common/physics/models"
-#endif
+#include "config/data_root.hpp"
+
 
 namespace airhockey::physics {
 
@@ -25,7 +24,7 @@ const char* to_string(Outcome outcome) {
 }
 
 std::string default_model_path() {
-  return std::string(AIRHOCKEY_PHYSICS_MODEL_DIR) + "/iiwa_airhockey.xml";
+  return config::data_path("common/physics/models/iiwa_airhockey.xml");
 }
 
 namespace {

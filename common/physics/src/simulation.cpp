@@ -5,18 +5,13 @@
 #include <stdexcept>
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
+#include "config/data_root.hpp"
 
-#ifndef AIRHOCKEY_SIM_CONFIG_DIR
-#define AIRHOCKEY_SIM_CONFIG_DIR "configs/sim"
-#endif
-#ifndef AIRHOCKEY_CONSTRAINTS_FILE
-#define AIRHOCKEY_CONSTRAINTS_FILE "configs/atacom/airhockey_constraints.yaml"
-#endif
 
 namespace airhockey::physics {
 
-std::string default_config_dir() { return AIRHOCKEY_SIM_CONFIG_DIR; }
-std::string default_constraints_file() { return AIRHOCKEY_CONSTRAINTS_FILE; }
+std::string default_config_dir() { return config::data_path("configs/sim"); }
+std::string default_constraints_file() { return config::data_path("configs/atacom/airhockey_constraints.yaml"); }
 
 SimulationConfig load_simulation_config(const std::string& profile_yaml, const std::string& driver_yaml,
                                         const std::string& camera_yaml, const std::string& pa10_yaml,

@@ -7,9 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
-#ifndef AIRHOCKEY_SOURCE_DIR_DEFAULT
-#error "AIRHOCKEY_SOURCE_DIR_DEFAULT must be defined by the build"
-#endif
+#include "config/data_root.hpp"
 
 namespace airhockey::runtime {
 
@@ -57,10 +55,7 @@ int resolve_domain_id(const ServiceOptions& options, std::optional<int> from_con
   return domain;
 }
 
-std::string source_dir() {
-  if (const char* env = std::getenv("AIRHOCKEY_SOURCE_DIR"); env && *env) return env;
-  return AIRHOCKEY_SOURCE_DIR_DEFAULT;
-}
+std::string source_dir() { return config::data_root(); }
 
 std::string resolve_dds_profiles(const ServiceOptions& options) {
   if (!options.dds_profiles_file.empty()) return options.dds_profiles_file;

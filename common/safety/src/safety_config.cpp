@@ -3,19 +3,13 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "config/data_root.hpp"
+
 namespace airhockey::safety {
 
-#ifndef AIRHOCKEY_SAFETY_SOURCE_DIR
-#define AIRHOCKEY_SAFETY_SOURCE_DIR "."
-#endif
+std::string default_constraints_path() { return config::data_path("configs/atacom/airhockey_constraints.yaml"); }
 
-std::string default_constraints_path() {
-  return std::string(AIRHOCKEY_SAFETY_SOURCE_DIR) + "/configs/atacom/airhockey_constraints.yaml";
-}
-
-std::string default_config_path() {
-  return std::string(AIRHOCKEY_SAFETY_SOURCE_DIR) + "/configs/safety/safety.yaml";
-}
+std::string default_config_path() { return config::data_path("configs/safety/safety.yaml"); }
 
 SafetyConfig default_config() { return config::load_config_file<SafetyConfig>(default_config_path()); }
 

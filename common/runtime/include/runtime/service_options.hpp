@@ -43,7 +43,8 @@ int resolve_domain_id(const ServiceOptions& options, std::optional<int> from_con
 /// Resolves the XML profiles file as documented above.
 std::string resolve_dds_profiles(const ServiceOptions& options);
 
-/// The repository's root, for default config paths (AIRHOCKEY_SOURCE_DIR overrides).
+/// The repository's root, for default config paths: config::data_root() (AIRHOCKEY_SOURCE_DIR
+/// overrides; an installed package's share/airhockey).
 std::string source_dir();
 
 /// This host's name.
