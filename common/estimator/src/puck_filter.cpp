@@ -74,7 +74,19 @@ PuckFilter::PuckFilter(const PuckFilterConfig& config) : config_(config) { reset
 
 void PuckFilter::set_mallet(std::int64_t stamp_ns, double x, double y, double vx, double vy) {
   if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(vx) || !std::isfinite(vy)) return;
-  mallet_ = {stamp_ns, x, y, vx, vy};
+  mallet_history_[mallet_next_] = {stamp_ns, x, y, vx, vy};
+  mallet_next_ = (mallet_next_ + 1) % kMalletHistory;
+  mallet_count_ = std::min(mallet_count_ + 1, kMalletHistory);
+}
+
+PuckFilter::Mallet PuckFilter::mallet_at(std::int64_t stamp_ns) const {
+  Mallet before, oldest;
+  for (std::size_t i = 0; i < mallet_count_; ++i) {
+    const Mallet& m = mallet_history_[i];
+    if (m.stamp_ns <= stamp_ns && m.stamp_ns > before.stamp_ns) before = m;
+    if (oldest.stamp_ns < 0 || m.stamp_ns < oldest.stamp_ns) oldest = m;
+  }
+  return before.stamp_ns >= 0 ? before : oldest;
 }
 
 void PuckFilter::reset() {
@@ -304,16 +316,16 @@ UpdateResult PuckFilter::update(const PuckMeasurement& m) {
   const double d2 = nu.dot(Spp.inverse() * nu);
   if (!(d2 <= config_.gate_chi2)) {
     // At the mallet: a hit. Restart here with the mallet impact model's velocity.
-    if (mallet_.stamp_ns >= 0) {
-      const double dtm = static_cast<double>(m.stamp_ns - mallet_.stamp_ns) * kNsToS;
-      const double mx = mallet_.x + mallet_.vx * std::clamp(dtm, -0.05, 0.05);
-      const double my = mallet_.y + mallet_.vy * std::clamp(dtm, -0.05, 0.05);
+    if (const Mallet mallet = mallet_at(m.stamp_ns); mallet.stamp_ns >= 0) {
+      const double dtm = static_cast<double>(m.stamp_ns - mallet.stamp_ns) * kNsToS;
+      const double mx = mallet.x + mallet.vx * std::clamp(dtm, -0.05, 0.05);
+      const double my = mallet.y + mallet.vy * std::clamp(dtm, -0.05, 0.05);
       const double dist = std::hypot(m.x - mx, m.y - my);
       if (dist > 1e-6 &&
           dist < config_.table.puck_radius + config_.mallet_radius + config_.mallet_contact_margin) {
         const Eigen::Vector2d n((m.x - mx) / dist, (m.y - my) / dist);  // mallet -> puck
         const Eigen::Vector2d t(-n[1], n[0]);
-        const Eigen::Vector2d vp(s[3], s[4]), vm(mallet_.vx, mallet_.vy);
+        const Eigen::Vector2d vp(s[3], s[4]), vm(mallet.vx, mallet.vy);
         const double e = config_.mallet_restitution;
         // Only when the puck was closing in on the mallet (or the mallet on the puck).
         if ((vp - vm).dot(n) < 0.0) {

@@ -307,6 +307,53 @@ TEST(PuckFilter, MalletHitRestartsWithTheImpactModel) {
   }
 }
 
+// The same hit with the mallet's states at 1 kHz, each detection arriving 12 ms after its stamp:
+// joint states up to 12 ms newer than the detection are in when it is processed. The mallet pulls
+// back 2 ms after the hit (-1 m/s, then +1 m/s): its newest state when the hit's detection
+// arrives is moving away from the puck, its state at the detection's stamp is not. The filter
+// meets the mallet at the detection's stamp, so it sees the hit, and its track equals the one of
+// the other arrival order (each detection before the joint states of its time: the mallet's last
+// state before the stamp, extrapolated), up to rounding.
+TEST(PuckFilter, MalletIsTakenAtTheMeasurementsStampWhateverTheArrivalOrder) {
+  const std::int64_t T = 8'333'333, ms = 1'000'000, lag = 12 * ms;
+  const double contact = 0.03165 + 0.04815, e = 0.8;
+  std::int64_t t_back = -1;  // when the mallet pulls back
+  const auto mallet_v = [&](std::int64_t t) { return t_back >= 0 && t >= t_back ? 1.0 : -1.0; };
+  const auto mallet_x = [&](std::int64_t t) {
+    if (t_back < 0 || t < t_back) return -static_cast<double>(t) * 1e-9;
+    return -static_cast<double>(t_back) * 1e-9 + static_cast<double>(t - t_back) * 1e-9;
+  };
+  // Detections of the puck (truth with the hit), every T.
+  std::vector<PuckMeasurement> detections;
+  double x = -0.4, vx = 1.0;
+  for (int k = 1; k <= 60; ++k) {
+    const std::int64_t t = k * T;
+    x += vx * T * 1e-9;
+    if (t_back < 0 && mallet_x(t) - x < contact) {
+      vx = -e * vx + (1 + e) * -1.0;
+      x = mallet_x(t) - contact - 0.001;
+      t_back = t + 2 * ms;
+    }
+    detections.push_back({t, x, 0.1, 0.0, false});
+  }
+  ASSERT_GE(t_back, 0);
+  // Order A: joint states run `lag` ahead of the detections. Order B: each detection first, then
+  // the joint states up to its stamp.
+  PuckFilter a, b;
+  std::int64_t js_a = 0, js_b = 0;
+  int hits_a = 0, hits_b = 0;
+  for (const auto& d : detections) {
+    for (; js_a <= d.stamp_ns + lag; js_a += ms) a.set_mallet(js_a, mallet_x(js_a), 0.1, mallet_v(js_a), 0.0);
+    if (a.update(d) == UpdateResult::kMalletHit) ++hits_a;
+    if (b.update(d) == UpdateResult::kMalletHit) ++hits_b;
+    for (; js_b <= d.stamp_ns; js_b += ms) b.set_mallet(js_b, mallet_x(js_b), 0.1, mallet_v(js_b), 0.0);
+    ASSERT_LT((a.current().state - b.current().state).cwiseAbs().maxCoeff(), 1e-9) << "at " << d.stamp_ns;
+  }
+  EXPECT_EQ(hits_a, 1);
+  EXPECT_EQ(hits_b, 1);
+  EXPECT_NEAR(a.current().state[3], vx, 0.1);
+}
+
 TEST(PuckFilter, NoRimInTheGoalMouth) {
   PuckFilter f;
   StateVector s;

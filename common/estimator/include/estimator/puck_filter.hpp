@@ -159,7 +159,17 @@ class PuckFilter {
   struct Mallet {
     std::int64_t stamp_ns = -1;
     double x = 0, y = 0, vx = 0, vy = 0;
-  } mallet_;
+  };
+  // The mallet's recent states (the last 256 given: 256 ms of 1 kHz joint states), so that a
+  // measurement meets the mallet where it was at the measurement's stamp, not wherever the newest
+  // joint state had it when the measurement arrived: the filter's output then does not depend on
+  // the arrival order of joint states and detections (a replayed run gives the same states).
+  static constexpr std::size_t kMalletHistory = 256;
+  std::array<Mallet, kMalletHistory> mallet_history_{};
+  std::size_t mallet_next_ = 0, mallet_count_ = 0;
+  /// The newest mallet state at or before `stamp_ns`; the oldest kept if all are later; stamp -1
+  /// if none was given.
+  Mallet mallet_at(std::int64_t stamp_ns) const;
 };
 
 }  // namespace airhockey::estimator
