@@ -9,7 +9,8 @@
 // its header's stamp, seq and source, as the CDR bytes a writer sends; the file also holds the
 // IDL of the types. Samples are validated as the services validate them (rejections counted).
 // Stops at Ctrl-C / SIGTERM or after --duration-s; prints a RESULT line with the samples per
-// topic and the recorder's CPU time.
+// topic and the recorder's CPU time. Without camera frames its participant is UDP only
+// (airhockey.participant.udp, cheaper per sample) unless --dds-participant names another.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -131,8 +132,11 @@ int run(dds::ServiceContext& ctx, const RecordConfig&) {
         std::lock_guard<std::mutex> lock(mutex);
         queue.push_back(std::move(s));
       });
-      auto* raw = r.get();
-      rejected.push_back([raw] { return raw->counters().rejected.load(); });
+      // The counters belong to the participant (they outlive the reader, which is deleted
+      // before the RESULT line is printed): until session 15 this read them through the deleted
+      // reader, and the recorder crashed at its end now and then.
+      const dds::EndpointCounters* counters = &r->counters();
+      rejected.push_back([counters] { return counters->rejected.load(); });
       readers.emplace_back(r.release(), [](void* p) { delete static_cast<dds::Reader<Msg>*>(p); });
     });
   }
@@ -200,8 +204,24 @@ int run(dds::ServiceContext& ctx, const RecordConfig&) {
 
 int main(int argc, char** argv) {
   using namespace airhockey::status;
+  // Without camera frames the recorder takes UDP only (airhockey.participant.udp) unless told
+  // otherwise: measured on a real-time demo set (session 15), 34 us of CPU per sample against
+  // 52 us with the default shared memory + UDP participant (4.4 % of a core against 7.2 %).
+  std::vector<char*> args(argv, argv + argc);
+  bool has_participant = false, frames = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    has_participant = has_participant || a == "--dds-participant" || a.rfind("--dds-participant=", 0) == 0;
+    frames = frames || a == "--camera-frames" || (a == "--topics" && i + 1 < argc &&
+                                                  std::string(argv[i + 1]).find("camera_frame") != std::string::npos);
+  }
+  static char option[] = "--dds-participant", udp[] = "airhockey.participant.udp";
+  if (!has_participant && !frames) {
+    args.push_back(option);
+    args.push_back(udp);
+  }
   return airhockey::dds::run_service<RecordConfig>(
-      "record", argc, argv, run,
+      "record", static_cast<int>(args.size()), args.data(), run,
       [](CLI::App& app) {
         app.add_option("--out", out_path, "the recording to create (never overwritten)")->required();
         app.add_option("--topics", topic_list, "comma-separated topics (full or last part); default: all but camera frames");
