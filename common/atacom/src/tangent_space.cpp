@@ -7,7 +7,10 @@
 namespace airhockey::atacom {
 
 TangentSpaceSolver::TangentSpaceSolver(int m, int n, int basis_dim)
-    : m_(m), n_(n), p_(basis_dim) {
+    // The eigen solver is constructed in place: Eigen leaves its status uninitialised until the
+    // first compute(), and assigning a fresh one copied that indeterminate value (UBSan: "load of
+    // value ... not a valid value for type 'ComputationInfo'", deploy/sanitize.sh, session 15).
+    : m_(m), n_(n), p_(basis_dim), eig_(std::max(basis_dim, 1)) {
   if (m < 0 || basis_dim < 1 || m + basis_dim > n)
     throw std::invalid_argument("TangentSpaceSolver: need m >= 0, basis_dim >= 1 and m + basis_dim <= n");
   jt_.resize(n, m);
@@ -22,7 +25,9 @@ TangentSpaceSolver::TangentSpaceSolver(int m, int n, int basis_dim)
   y_.resize(n);
   gram_.resize(p_, p_);
   inv_sqrt_.resize(p_, p_);
-  eig_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(p_);
+  // One compute on the identity gives the solver a defined status, so that copies of this solver
+  // (AtacomController is copyable) never read an indeterminate one.
+  eig_.compute(Eigen::MatrixXd::Identity(p_, p_));
 }
 
 void TangentSpaceSolver::set_rank_threshold(double threshold) {
