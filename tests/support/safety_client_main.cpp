@@ -17,6 +17,7 @@
 //         (homing_added: the largest value while homing less where the arm rested when HOME went out,
 //         clamped at 0 from below; rest_largest: the largest such resting value)
 //         largest_sign=<0|1>   (a homing that does not reach home ends the campaign)
+//       and one line per homing: HOME episode=<e> reached=<0|1> rest=<k> largest=<k> added=<dk> violations=<n>
 //
 // Every command is checked: finite, and within the iiwa's velocity limits. Prints
 //   RESULT commands=<n> nonfinite=<n> over_limit=<n> max_ratio=<r> late=<n> malformed=<n>
@@ -221,6 +222,12 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
           for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << newest_js.velocity_rad_s()[i];
           std::cerr << ", torque =";
           for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << newest_js.torque_nm()[i];
+          std::lock_guard<std::mutex> lock2(obs.mutex);
+          std::cerr << ", newest command (stamp " << obs.last_command_stamp * 1e-9 << " s, joint state "
+                    << newest_js.header().stamp_ns() * 1e-9 << " s) =";
+          for (std::size_t i = 0; i < 7; ++i) std::cerr << " " << obs.last_velocity[i];
+          std::cerr << ", status fallback " << static_cast<int>(obs.last_status.fallback()) << " constraint values =";
+          for (double k : obs.last_status.constraint_values()) std::cerr << " " << k;
           std::cerr << "\n";
         }
         std::lock_guard<std::mutex> lock(obs.mutex);
@@ -231,6 +238,10 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
         // The status's largest value since HOME.
         homing_largest = std::max(homing_largest, obs.last_status.max_constraint_value());
         homing_added = std::max(homing_added, obs.last_status.max_constraint_value() - std::max(0.0, rest));
+        std::printf("HOME episode=%d reached=%d rest=%+.6f largest=%+.6f added=%+.6f violations=%u\n", e, ok ? 1 : 0, rest,
+                    obs.last_status.max_constraint_value(), obs.last_status.max_constraint_value() - std::max(0.0, rest),
+                    static_cast<unsigned>(obs.last_status.violations_episode()));
+        std::fflush(stdout);
         if (!ok) break;
       }
     }

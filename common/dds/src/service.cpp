@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "dds/access.hpp"
+#include "runtime/realtime.hpp"
 
 namespace airhockey::dds {
 
@@ -47,6 +48,13 @@ int run_service_impl(const std::string& default_name, int argc, char** argv, boo
   } catch (const std::exception& e) {
     spdlog::critical("{}", e.what());
     return 2;
+  }
+
+  // Before the participant, so that Fast DDS's threads inherit it.
+  if (options.realtime_priority > 0) {
+    const std::string refused = runtime::set_realtime_priority(options.realtime_priority);
+    if (refused.empty()) spdlog::info("{}: every thread SCHED_FIFO priority {}", name, options.realtime_priority);
+    else spdlog::warn("{}: {}; running with normal scheduling", name, refused);
   }
 
   try {

@@ -120,6 +120,7 @@ void RobotDriver::plan_segment(std::int64_t now_ns, const JointArray& q, const J
   DriverMode mode = !have_command_ ? DriverMode::kHolding
                     : fresh        ? DriverMode::kTracking
                                    : DriverMode::kStopping;
+  if (have_command_ && !fresh) ++status_.command_timeouts;
 
   // Re-synchronise the reference after a large tracking error (collision, blocked joint).
   double worst = 0.0;

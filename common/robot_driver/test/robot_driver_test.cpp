@@ -127,6 +127,7 @@ TEST(RobotDriver, StopsWithinTheConfiguredTimeWhenCommandsStop) {
   JointArray cmd{1.0, -1.0, 1.2, -1.0, 1.5, 1.5, -1.5};
   for (int p = 0; p < 25; ++p) rig.period(cmd);
   ASSERT_EQ(rig.driver.status().mode, rd::DriverMode::kTracking);
+  EXPECT_EQ(rig.driver.status().command_timeouts, 0u);
   const std::int64_t last_stamp = rig.now - 20 * kTickNs;
   // Bound: detection (timeout, rounded up to a period) + deceleration at the reference
   // acceleration limit + one period of planning granularity.
@@ -145,6 +146,14 @@ TEST(RobotDriver, StopsWithinTheConfiguredTimeWhenCommandsStop) {
   for (double v : rig.driver.status().qd_ref) EXPECT_EQ(v, 0.0);
   for (int p = 0; p < 10; ++p) rig.period(cmd, false);
   for (double v : rig.plant.qd) EXPECT_LT(std::abs(v), 1e-3);
+  // Every segment planned as a stop after the timeout is counted; fresh commands resume tracking
+  // (no latch) and the count stops.
+  const auto timeouts = rig.driver.status().command_timeouts;
+  EXPECT_GT(timeouts, 0u);
+  for (int p = 0; p < 5; ++p) rig.period(cmd);
+  EXPECT_EQ(rig.driver.status().mode, rd::DriverMode::kTracking);
+  EXPECT_EQ(rig.driver.status().command_timeouts, timeouts);
+  EXPECT_GT(std::abs(rig.plant.qd[0]), 0.1);
 }
 
 TEST(RobotDriver, RejectsNonFiniteAndOutOfOrderCommands) {

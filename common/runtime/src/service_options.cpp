@@ -32,6 +32,9 @@ void add_service_options(CLI::App& app, ServiceOptions& options, bool config_req
   app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--name", options.name, "instance name shown by `airhockey status`");
+  app.add_option("--realtime-priority", options.realtime_priority,
+                 "SCHED_FIFO priority of every thread of the service (1..99; 0: normal scheduling)")
+      ->check(CLI::Range(0, 99));
 }
 
 int resolve_domain_id(const ServiceOptions& options, std::optional<int> from_config) {

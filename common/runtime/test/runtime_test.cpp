@@ -1,8 +1,15 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 
+#include <unistd.h>
+
+#include <string>
+#include <thread>
+
+#include "runtime/realtime.hpp"
 #include "runtime/service_options.hpp"
 #include "runtime/shutdown.hpp"
 #include "runtime/time.hpp"
@@ -35,6 +42,37 @@ TEST(DomainId, CommandLineBeatsEnvironmentBeatsConfig) {
   setenv("AIRHOCKEY_DOMAIN_ID", "300", 1);
   EXPECT_THROW(resolve_domain_id(options), std::invalid_argument);
   unsetenv("AIRHOCKEY_DOMAIN_ID");
+}
+
+// In a thread of its own, so that the test process keeps its scheduling: priority 0 changes
+// nothing, 1..99 gives the thread SCHED_FIFO and the threads it creates inherit it (as Fast DDS's
+// do in a service); out of range throws. Without CAP_SYS_NICE the refusal says why.
+TEST(Realtime, FifoIsSetAndInheritedByNewThreads) {
+  EXPECT_THROW(set_realtime_priority(100), std::invalid_argument);
+  EXPECT_THROW(set_realtime_priority(-1), std::invalid_argument);
+  std::string before, after_zero, refused, mine, child;
+  std::thread t([&] {
+    before = current_scheduling();
+    after_zero = (set_realtime_priority(0), current_scheduling());
+    refused = set_realtime_priority(7);
+    mine = current_scheduling();
+    std::thread inner([&] { child = current_scheduling(); });
+    inner.join();
+  });
+  t.join();
+  std::printf("before %s, after priority 0 %s, after priority 7 %s (%s), a thread it created %s\n", before.c_str(),
+              after_zero.c_str(), mine.c_str(), refused.empty() ? "granted" : refused.c_str(), child.c_str());
+  EXPECT_EQ(after_zero, before);
+  if (geteuid() == 0) {
+    EXPECT_EQ(refused, "");  // root: granted (the CI machines)
+  }
+  if (refused.empty()) {
+    EXPECT_EQ(mine, "SCHED_FIFO 7");
+    EXPECT_EQ(child, "SCHED_FIFO 7");
+  } else {
+    EXPECT_NE(refused.find("refused"), std::string::npos) << refused;
+    EXPECT_EQ(mine, before);
+  }
 }
 
 TEST(Shutdown, SigtermIsCaughtAndReported) {

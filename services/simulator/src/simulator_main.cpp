@@ -127,6 +127,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
   std::int64_t last_wall = runtime::monotonic_ns(), last_sim = st.sim_time_ns.load();
   std::int64_t next_report = last_wall + runtime::s_to_ns(cfg.report_period_s);
   TimingReport timing;
+  std::uint64_t last_accepted = 0, last_timeouts = 0;
   while (!ctx.shutdown.wait_for(std::chrono::seconds(1))) {
     const std::int64_t wall = runtime::monotonic_ns(), simt = st.sim_time_ns.load();
     const double scale = static_cast<double>(simt - last_sim) / static_cast<double>(std::max<std::int64_t>(wall - last_wall, 1));
@@ -140,7 +141,7 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     char detail[256];
     std::snprintf(detail, sizeof(detail),
                   "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu/%llu "
-                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu",
+                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu drv %s age %.0f ms tmo %llu",
                   to_string(runner_config.mode), cfg.profile.c_str(), runtime::ns_to_s(simt), scale,
                   static_cast<unsigned long long>(st.commands_accepted.load()),
                   static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(dds_rejected),
@@ -155,8 +156,20 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                   static_cast<unsigned long long>(camera ? camera->published() : 0),
                   static_cast<unsigned long long>(camera_jobs.dropped()),
                   timing.median_us, timing.p99_us, timing.max_us,
-                  static_cast<unsigned long long>(st.deadline_misses.load()));
-    ctx.heartbeat.set_state(rejected ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
+                  static_cast<unsigned long long>(st.deadline_misses.load()),
+                  robot_driver::to_string(sim.driver_status().mode),
+                  sim.driver_status().last_command_stamp_ns < 0
+                      ? -1.0
+                      : static_cast<double>(simt - sim.driver_status().last_command_stamp_ns) * 1e-6,
+                  static_cast<unsigned long long>(sim.driver_status().command_timeouts));
+    // Commands that keep coming but too late for the driver (it stops the arm: "drv stopping|stopped",
+    // their age at "age") are a degraded robot, as rejected ones are: a controller that lags its
+    // joint states, a loaded machine, a clock that is not the simulator's.
+    const std::uint64_t accepted = st.commands_accepted.load(), timeouts = sim.driver_status().command_timeouts;
+    const bool late_commands = accepted > last_accepted && timeouts > last_timeouts;
+    last_accepted = accepted;
+    last_timeouts = timeouts;
+    ctx.heartbeat.set_state(rejected || late_commands ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
     if (wall >= next_report) {
       next_report = wall + runtime::s_to_ns(cfg.report_period_s);
       spdlog::info("{} | resyncs {} | wake lag max {:.0f} us | operator placements {}", detail, st.resyncs.load(),

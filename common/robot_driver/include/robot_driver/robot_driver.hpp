@@ -90,6 +90,9 @@ struct DriverStatus {
   std::uint64_t commands_accepted = 0, commands_rejected = 0;
   std::uint64_t velocity_clamps = 0, acceleration_clamps = 0, position_clamps = 0, torque_clamps = 0;
   std::uint64_t resyncs = 0;
+  /// Segments planned as a stop because the newest command was older than command_timeout_s
+  /// (commands late or missing while the driver had had one).
+  std::uint64_t command_timeouts = 0;
 };
 
 class RobotDriver {

@@ -3,6 +3,7 @@
 //
 //   <service> --config FILE [--domain N] [--dds-profiles FILE] [--dds-participant PROFILE]
 //             [--dds-security DIR] [--dds-identity NAME] [--log-level LEVEL] [--name NAME]
+//             [--realtime-priority P]
 //
 // Domain id: --domain, else the AIRHOCKEY_DOMAIN_ID environment variable, else the config
 // file's value, else 0. Profiles: --dds-profiles, else AIRHOCKEY_DDS_PROFILES, else the
@@ -29,6 +30,9 @@ struct ServiceOptions {
   std::string dds_identity;
   std::string log_level = "info";
   std::string name;  ///< instance name; defaults to the service's own name
+  /// SCHED_FIFO priority for the service's threads (runtime/realtime.hpp), 1..99; 0: normal
+  /// scheduling. The robot PC's services in the lab manifest run with it.
+  int realtime_priority = 0;
 };
 
 /// Adds the common options to `app`. `config_required` makes --config mandatory.
