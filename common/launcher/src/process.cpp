@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -87,6 +88,7 @@ Process Process::start(const std::vector<std::string>& argv, const std::string& 
   for (auto& e : env_strings) env.push_back(e.data());
   env.push_back(nullptr);
 
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
     if (log_fd >= 0) close(log_fd);
@@ -94,6 +96,10 @@ Process Process::start(const std::vector<std::string>& argv, const std::string& 
   }
   if (pid == 0) {
     setpgid(0, 0);
+    // A child never outlives its parent: SIGTERM when the parent (the thread that forked) ends,
+    // also by SIGKILL, and an exit here if it ended before the request was made.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(127);
     // The parent may block these signals (ShutdownSignal); the child starts with none blocked.
     sigset_t none;
     sigemptyset(&none);

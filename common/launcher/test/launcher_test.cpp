@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -96,6 +98,64 @@ TEST(Process, StopEndsTheWholeProcessGroup) {
   for (int i = 0; i < 200 && alive(grandchild); ++i) std::this_thread::sleep_for(10ms);
   EXPECT_FALSE(alive(grandchild));
   fs::remove_all(dir);
+}
+
+// A parent that ends without stopping its child (it exits, or is killed with SIGKILL as ctest
+// kills a test binary at its timeout): the child must get SIGTERM and end. This test process is
+// made the children's subreaper for the test, so the orphan becomes its child and how it ended
+// can be read with waitpid.
+ExitStatus orphan_fate(bool parent_killed) {
+  const std::string dir = temp_dir();
+  const std::string ready = dir + "/ready";
+  EXPECT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
+  int fds[2];
+  EXPECT_EQ(pipe(fds), 0);
+  const pid_t parent = fork();
+  if (parent == 0) {
+    close(fds[0]);
+    Process child = Process::start({"/bin/sh", "-c", "touch " + ready + "; exec sleep 60"});
+    const pid_t pid = child.pid();
+    // The parent ends only once the child runs its program (past the parent-death request).
+    for (int i = 0; i < 1000 && !fs::exists(ready); ++i) std::this_thread::sleep_for(5ms);
+    if (write(fds[1], &pid, sizeof pid) != static_cast<ssize_t>(sizeof pid)) _exit(2);
+    if (parent_killed) raise(SIGKILL);
+    _exit(0);  // no destructor runs: the child is not stopped by its parent
+  }
+  close(fds[1]);
+  pid_t orphan = -1;
+  EXPECT_EQ(read(fds[0], &orphan, sizeof orphan), static_cast<ssize_t>(sizeof orphan));
+  close(fds[0]);
+  int status = 0;
+  EXPECT_EQ(waitpid(parent, &status, 0), parent);
+  EXPECT_EQ(parent_killed, WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+  ExitStatus fate;
+  fate.code = -1;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (orphan > 0 && std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(orphan, &status, WNOHANG) == orphan) {
+      fate.code = WIFEXITED(status) ? WEXITSTATUS(status) : 0;
+      fate.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+      break;
+    }
+    std::this_thread::sleep_for(10ms);
+  }
+  if (fate.code == -1 && orphan > 0) {  // still running after 10 s: end it, the test has failed
+    kill(orphan, SIGKILL);
+    waitpid(orphan, &status, 0);
+  }
+  EXPECT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 0), 0);
+  fs::remove_all(dir);
+  return fate;
+}
+
+TEST(Process, AChildEndsWithItsParentWhenTheParentExits) {
+  const ExitStatus fate = orphan_fate(false);
+  EXPECT_EQ(fate.signal, SIGTERM) << fate.describe();
+}
+
+TEST(Process, AChildEndsWithItsParentWhenTheParentIsKilled) {
+  const ExitStatus fate = orphan_fate(true);
+  EXPECT_EQ(fate.signal, SIGTERM) << fate.describe();
 }
 
 TEST(Process, MissingExecutableIsAClearError) {

@@ -1,6 +1,10 @@
 #pragma once
 // One child process: started with fork/exec in a process group of its own, stdout and stderr
-// appended to a log file, stopped with SIGTERM then SIGKILL (the whole group).
+// appended to a log file, stopped with SIGTERM then SIGKILL (the whole group). A child never
+// outlives its parent: it gets SIGTERM when the parent ends, however it ends (a test binary killed
+// by ctest's timeout, a launcher killed with SIGKILL), so no service is left running unsupervised.
+// Linux sends that signal when the *thread* that started the child ends: start processes from a
+// thread that outlives them (every caller here starts them from its main thread).
 #include <sys/types.h>
 
 #include <chrono>
