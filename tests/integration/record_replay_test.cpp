@@ -2,8 +2,8 @@
 // estimator) on one domain; the arm pushes the puck; `airhockey record` takes the camera frames,
 // joint states and puck states. Then a fresh vision + estimator pair on another domain gets the
 // recorded camera frames and joint states from `airhockey replay`: its puck states agree with
-// the recorded ones (matched by the measurement stamp: the frame's exposure), median within 1 mm
-// and RMS within 2 mm away from the mallet contact (printed there, not bounded: see below).
+// the recorded ones (matched by the measurement stamp: the frame's exposure), every state within
+// 1 mm, during the mallet contact as away from it, compared at the measurement (see below).
 // Every process is stopped and /dev/shm is left clean.
 #include <gtest/gtest.h>
 
@@ -35,6 +35,14 @@ std::unique_ptr<dds::Participant> make_participant(int domain_id, const std::str
   opts.profiles_file = src + "/configs/dds/profiles.xml";
   opts.service_name = name;
   return std::make_unique<dds::Participant>(opts);
+}
+
+// The line of a log that holds `what` (empty if none).
+std::string line_with(const std::string& log, const std::string& what) {
+  const auto at = log.find(what);
+  if (at == std::string::npos) return {};
+  const auto begin = log.rfind('\n', at), end = log.find('\n', at);
+  return log.substr(begin == std::string::npos ? 0 : begin + 1, end == std::string::npos ? std::string::npos : end - begin - 1);
 }
 
 void stop(testing::ProcessLog& p) {
@@ -139,6 +147,7 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     EXPECT_EQ(testing::result_value(out, "serialize_failures"), 0.0);
     EXPECT_EQ(testing::result_value(out, "rejected"), 0.0);
     for (auto* p : {&estimator, &vision, &sim}) stop(*p);
+    std::printf("recorded run's vision: %s\n", line_with(vision.output(), "table pose from").c_str());
   }
   std::map<std::int64_t, msgs::PuckState> original;
   {
@@ -175,6 +184,7 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     EXPECT_GT(testing::result_value(out, "vision/camera_frame"), 140.0);
     std::this_thread::sleep_for(500ms);
     for (auto* p : {&estimator, &vision}) stop(*p);
+    std::printf("replay's vision: %s\n", line_with(vision.output(), "table pose from").c_str());
   }
 
   // The replayed puck states against the recorded ones, by measurement stamp, from 0.5 s after
@@ -191,15 +201,24 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
       break;
     }
   ASSERT_GE(first_common, 0) << original.size() << " recorded and " << again.size() << " replayed puck states share no stamp";
-  // While the mallet touches the puck the estimator restarts its track from the newest mallet
-  // state it has (estimator/puck_filter.hpp), which depends on when joint states and detections
-  // arrived, in the recorded run as in the replay: those states are compared and printed, not
-  // bounded. Everywhere else (at rest before the push, sliding free after the arm stopped) the
-  // replay must give the recorded puck states.
+  // Each state is published predicted to the estimator's present: the newest joint stamp when its
+  // detection was processed (estimator_main.cpp), which depends on when joint states and
+  // detections arrived in each run (a puck at 0.7 m/s moves 0.7 mm in a millisecond of it). The
+  // estimate is the filter's at the measurement: both runs' states are compared there, each taken
+  // back to its measurement stamp with its own velocity (the filter's constant-velocity
+  // prediction over the few to some tens of milliseconds in between). The published positions'
+  // difference is printed beside, not bounded. The mallet contact (push start to 0.6 s after it
+  // ended: the filter restarts its track from the mallet's state at the detection's stamp) is
+  // reported on its own and held to the same bound.
   const std::int64_t contact_from = push_start_ns, contact_to = push_end_ns + 600'000'000;
+  auto at_measurement = [](const msgs::PuckState& m) {
+    const double dt = 1e-9 * static_cast<double>(m.header().stamp_ns() - m.last_measurement_ns());
+    return std::pair<double, double>{m.puck().x_m() - m.puck().vx_m_s() * dt, m.puck().y_m() - m.puck().vy_m_s() * dt};
+  };
   struct Figures {
     std::size_t compared = 0, expected = 0;
-    double largest_m = 0, sum_sq = 0;
+    double largest_m = 0, sum_sq = 0, largest_published_m = 0;
+    long long present_shift_ns = 0;
     std::vector<double> d;
   } free_puck, contact;
   for (const auto& [t, s] : original) {
@@ -208,28 +227,36 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     ++f.expected;
     const auto it = again.find(t);
     if (it == again.end()) continue;
-    const double d = std::hypot(it->second.puck().x_m() - s.puck().x_m(), it->second.puck().y_m() - s.puck().y_m());
+    const auto [xa, ya] = at_measurement(s);
+    const auto [xb, yb] = at_measurement(it->second);
+    const double d = std::hypot(xb - xa, yb - ya);
     f.largest_m = std::max(f.largest_m, d);
     f.sum_sq += d * d;
     f.d.push_back(d);
+    f.largest_published_m = std::max(
+        f.largest_published_m, std::hypot(it->second.puck().x_m() - s.puck().x_m(), it->second.puck().y_m() - s.puck().y_m()));
+    f.present_shift_ns = std::max(f.present_shift_ns, std::llabs(it->second.header().stamp_ns() - s.header().stamp_ns()));
     ++f.compared;
   }
   auto print = [](const char* what, Figures& f) {
     std::sort(f.d.begin(), f.d.end());
-    std::printf("%s: %zu of %zu recorded puck states compared, RMS %.4f mm, p50 %.4f mm, largest %.4f mm\n", what,
-                f.compared, f.expected, f.compared ? 1e3 * std::sqrt(f.sum_sq / static_cast<double>(f.compared)) : 0.0,
-                f.d.empty() ? 0.0 : 1e3 * f.d[f.d.size() / 2], 1e3 * f.largest_m);
+    std::printf("%s: %zu of %zu recorded puck states compared; at the measurement RMS %.4f mm, p50 %.4f mm, "
+                "largest %.4f mm (bound 1 mm); as published (presents up to %.1f ms apart) largest %.4f mm\n",
+                what, f.compared, f.expected,
+                f.compared ? 1e3 * std::sqrt(f.sum_sq / static_cast<double>(f.compared)) : 0.0,
+                f.d.empty() ? 0.0 : 1e3 * f.d[f.d.size() / 2], 1e3 * f.largest_m,
+                1e-6 * static_cast<double>(f.present_shift_ns), 1e3 * f.largest_published_m);
   };
   std::printf("puck states: %zu recorded (top speed %.2f m/s), %zu replayed\n", original.size(), top_speed, again.size());
-  print("at rest and sliding free (median <= 1 mm, RMS <= 2 mm)", free_puck);
-  print("mallet contact, push start to 0.6 s after it ended (not bounded)", contact);
+  print("at rest and sliding free", free_puck);
+  print("mallet contact", contact);
   EXPECT_GE(free_puck.compared, free_puck.expected * 9 / 10) << "the replayed frames reached the fresh vision";
   EXPECT_GT(free_puck.compared, 40u);
-  // The median within issue 16's 1 mm; the RMS within 2 mm (the largest, printed, follows the
-  // contact: the two filters leave it with different restarts and converge while the puck slides).
-  ASSERT_FALSE(free_puck.d.empty());
-  EXPECT_LE(free_puck.d[free_puck.d.size() / 2], 1e-3);
-  EXPECT_LE(std::sqrt(free_puck.sum_sq / static_cast<double>(free_puck.compared)), 2e-3);
+  EXPECT_GE(contact.compared, contact.expected * 9 / 10) << "the replayed frames of the contact reached the fresh vision";
+  EXPECT_GT(contact.compared, 5u);
+  // Issue 16: every replayed state within 1 mm of the recorded one.
+  EXPECT_LE(free_puck.largest_m, 1e-3);
+  EXPECT_LE(contact.largest_m, 1e-3);
 
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_a).empty());
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_b).empty());
