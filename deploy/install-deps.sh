@@ -40,6 +40,27 @@ packages=(
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 
+# Socket buffer limits for DDS (deploy/sysctl/60-airhockey-dds.conf): raised, never lowered; kept
+# across reboots in /etc/sysctl.d. Where /proc/sys cannot be written (a container), a warning.
+raise_socket_limits() {
+  local conf key want have
+  conf="$(dirname "$0")/sysctl/60-airhockey-dds.conf"
+  for key in net.core.rmem_max net.core.wmem_max; do
+    want="$(sed -n "s/^${key} *= *//p" "$conf")"
+    have="$(sysctl -n "$key" 2>/dev/null || echo 0)"
+    if [ "$have" -lt "$want" ]; then
+      if $SUDO sysctl -q -w "$key=$want" >/dev/null 2>&1; then
+        echo "install-deps: $key raised from $have to $want"
+      else
+        echo "install-deps: WARNING: cannot raise $key from $have to $want (UDP socket buffers stay capped)" >&2
+      fi
+    fi
+  done
+  $SUDO install -D -m 644 "$conf" /etc/sysctl.d/60-airhockey-dds.conf 2>/dev/null ||
+    echo "install-deps: WARNING: cannot install /etc/sysctl.d/60-airhockey-dds.conf" >&2
+}
+raise_socket_limits
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

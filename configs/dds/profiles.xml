@@ -22,9 +22,16 @@
         <type>SHM</type>
         <segment_size>8388608</segment_size>
       </transport_descriptor>
+      <!-- UDP on one host. 4 MiB socket buffers (the kernel's default, 212992 bytes, holds about 90
+           small datagrams: a service not scheduled for ~0.1 s while the 1 kHz joint states arrive
+           loses what follows, reliable samples and their repairs included, and a 900 KiB camera
+           frame never fits). Linux caps them at net.core.rmem_max / wmem_max:
+           deploy/sysctl/60-airhockey-dds.conf raises those (docs/deployment.md, "Socket buffers"). -->
       <transport_descriptor>
         <transport_id>airhockey_udp</transport_id>
         <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
       <!-- The lab network (docs/deployment.md): UDP on the lab's interfaces only. The allow-list
            names every lab host's address; a host keeps the one it has, so one list serves all

@@ -9,8 +9,10 @@
 // tests/CMakeLists.txt).
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <iostream>
 
+#include "dds/participant.hpp"
 #include "dds/topics.hpp"
 #include "test_env.hpp"
 
@@ -138,6 +140,64 @@ TEST_F(DdsExchange, BestEffort1kHzStreamKeepsItsRate) {
   EXPECT_EQ(result_value(out, "invalid"), 0.0) << out;
   EXPECT_GE(result_value(out, "rate_hz"), 950.0) << out;
   EXPECT_LE(result_value(out, "rate_hz"), 1050.0) << out;
+}
+
+// The participant says when the kernel caps the UDP socket buffers its profile asks for
+// (Linux caps SO_RCVBUF / SO_SNDBUF at net.core.rmem_max / wmem_max without an error): the
+// shipped UDP profile asks 4 MiB, a profile of this test asks 1 GiB, more than any limit here.
+TEST(SocketBuffers, AParticipantNamesTheKernelLimitThatCapsItsProfile) {
+  const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  auto kernel = [](const char* path) {
+    std::ifstream in(path);
+    std::uint64_t v = 0;
+    in >> v;
+    return v;
+  };
+  const std::uint64_t rmem_max = kernel("/proc/sys/net/core/rmem_max"), wmem_max = kernel("/proc/sys/net/core/wmem_max");
+  ASSERT_GT(rmem_max, 0u);
+  const std::string dir = testing::make_temp_dir();
+  const std::string xml = dir + "/huge.xml";
+  std::ofstream(xml) << R"(<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+  <transport_descriptors><transport_descriptor>
+    <transport_id>socket_buffers_test_udp</transport_id><type>UDPv4</type>
+    <sendBufferSize>1073741824</sendBufferSize><receiveBufferSize>1073741824</receiveBufferSize>
+  </transport_descriptor></transport_descriptors>
+  <participant profile_name="socket_buffers_test.huge"><rtps>
+    <userTransports><transport_id>socket_buffers_test_udp</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports>
+  </rtps></participant>
+</profiles></dds>)";
+  const int domain = testing::unique_domain();
+  ASSERT_GE(domain, 0);
+  {
+    dds::ParticipantOptions o;
+    o.domain_id = domain;
+    o.profiles_file = xml;
+    o.participant_profile = "socket_buffers_test.huge";
+    o.service_name = "socket_buffers_test";
+    dds::Participant huge(o);
+    const std::string why = huge.socket_buffer_shortfall();
+    std::cout << "1 GiB asked, rmem_max " << rmem_max << ", wmem_max " << wmem_max << ": " << why << "\n";
+    EXPECT_NE(why.find("net.core.rmem_max = " + std::to_string(rmem_max)), std::string::npos) << why;
+    EXPECT_NE(why.find("net.core.wmem_max = " + std::to_string(wmem_max)), std::string::npos) << why;
+    EXPECT_NE(why.find("1073741824"), std::string::npos) << why;
+  }
+  {
+    dds::ParticipantOptions o;
+    o.domain_id = domain;
+    o.profiles_file = std::string(source) + "/configs/dds/profiles.xml";
+    o.participant_profile = "airhockey.participant.udp";
+    o.service_name = "socket_buffers_test";
+    dds::Participant shipped(o);
+    const std::string why = shipped.socket_buffer_shortfall();
+    std::cout << "shipped UDP profile: " << (why.empty() ? "its buffers fit the kernel's limits" : why) << "\n";
+    // Empty exactly when the kernel allows the 4 MiB the profile asks (deploy/sysctl/).
+    EXPECT_EQ(why.empty(), rmem_max >= 4194304u && wmem_max >= 4194304u) << why;
+    EXPECT_EQ(why.find("rmem_max") != std::string::npos, rmem_max < 4194304u) << why;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

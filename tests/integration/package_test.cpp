@@ -121,7 +121,8 @@ TEST_F(Package, HoldsTheProgramsDataUnitsAndSecurityScript) {
                         "./usr/share/airhockey/common/physics/models/iiwa_airhockey.xml",
                         "./usr/share/airhockey/deploy/security/make-pki.sh", "./usr/share/airhockey/idl/robot.idl",
                         "./usr/lib/systemd/system/airhockey@.service",
-                        "./usr/lib/systemd/system/airhockey@robot.service.d/realtime.conf", "./etc/airhockey/airhockey.env"})
+                        "./usr/lib/systemd/system/airhockey@robot.service.d/realtime.conf", "./etc/airhockey/airhockey.env",
+                        "./usr/lib/sysctl.d/60-airhockey-dds.conf"})
     EXPECT_NE(list.find(std::string(f) + "\n"), std::string::npos) << f << " missing from the package";
   // No test or benchmark program.
   for (const char* f : {"airhockey-dds-peer", "airhockey-safety-client", "airhockey-sim-probe", "_bench"})

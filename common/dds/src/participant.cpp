@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/SocketTransportDescriptor.h>
 
 #include "dds/access.hpp"
 
@@ -116,6 +118,37 @@ void register_all_types() {
 }
 }  // namespace
 
+namespace {
+// A kernel limit in bytes (/proc/sys/net/core/...), 0 if unreadable.
+std::uint64_t kernel_limit(const char* path) {
+  std::ifstream in(path);
+  std::uint64_t v = 0;
+  in >> v;
+  return in ? v : 0;
+}
+
+// What a participant's UDP sockets will not get of what its profile asks.
+std::string shortfall_of(const fastdds::dds::DomainParticipantQos& qos) {
+  std::uint32_t receive = 0, send = 0;
+  for (const auto& t : qos.transport().user_transports)
+    if (const auto* socket = dynamic_cast<const fastdds::rtps::SocketTransportDescriptor*>(t.get())) {
+      receive = std::max(receive, socket->receiveBufferSize);
+      send = std::max(send, socket->sendBufferSize);
+    }
+  const std::uint64_t rmem_max = kernel_limit("/proc/sys/net/core/rmem_max");
+  const std::uint64_t wmem_max = kernel_limit("/proc/sys/net/core/wmem_max");
+  std::string why;
+  if (rmem_max > 0 && receive > rmem_max)
+    why += "UDP receive buffers capped at net.core.rmem_max = " + std::to_string(rmem_max) + " bytes (the profile asks " +
+           std::to_string(receive) + ")";
+  if (wmem_max > 0 && send > wmem_max)
+    why += std::string(why.empty() ? "" : "; ") + "UDP send buffers capped at net.core.wmem_max = " +
+           std::to_string(wmem_max) + " bytes (the profile asks " + std::to_string(send) + ")";
+  if (!why.empty()) why += ": install deploy/sysctl/60-airhockey-dds.conf (docs/deployment.md)";
+  return why;
+}
+}  // namespace
+
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
   register_all_types();
   if (options_.domain_id < 0 || options_.domain_id > 232)
@@ -131,6 +164,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
   qos.name(options_.service_name);
+  socket_buffer_shortfall_ = shortfall_of(qos);
   const bool secure = apply_security(qos, options_);
   participant_ = factory->create_participant(options_.domain_id, qos, options_.listener,
                                              fastdds::dds::StatusMask::none());

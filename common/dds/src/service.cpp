@@ -73,6 +73,7 @@ int run_service_impl(const std::string& default_name, int argc, char** argv, boo
     HeartbeatPublisher heartbeat(participant, runtime::host_name());
     spdlog::info("{} started on domain {} (pid {}, profiles {}, participant {})", name, domain_id, getpid(),
                  participant_options.profiles_file, participant_options.participant_profile);
+    if (!participant.socket_buffer_shortfall().empty()) spdlog::warn("{}", participant.socket_buffer_shortfall());
     ServiceContext ctx{shutdown, options, participant, heartbeat, name, domain_id};
     const int code = body(ctx);
     spdlog::info("{} stopped (exit code {})", name, code);

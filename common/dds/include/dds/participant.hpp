@@ -100,6 +100,9 @@ class Participant {
   std::vector<std::shared_ptr<const EndpointCounters>> counters() const;
 
   const ParticipantOptions& options() const { return options_; }
+  /// Empty, or why the UDP sockets are smaller than the profile asks: Linux caps SO_RCVBUF and
+  /// SO_SNDBUF at net.core.rmem_max / wmem_max without an error (deploy/sysctl/).
+  const std::string& socket_buffer_shortfall() const { return socket_buffer_shortfall_; }
   fastdds::dds::DomainParticipant* native() const { return participant_; }
 
   /// Removes an endpoint (the Writer/Reader destructors call this).
@@ -117,6 +120,7 @@ class Participant {
                                  std::unique_ptr<fastdds::dds::TopicDataType> type);
 
   ParticipantOptions options_;
+  std::string socket_buffer_shortfall_;
   fastdds::dds::DomainParticipant* participant_ = nullptr;
   fastdds::dds::Publisher* publisher_ = nullptr;
   fastdds::dds::Subscriber* subscriber_ = nullptr;
