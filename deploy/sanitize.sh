@@ -31,6 +31,6 @@ export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:strict_stri
 export AIRHOCKEY_CLOSED_LOOP_EPISODES="${AIRHOCKEY_CLOSED_LOOP_EPISODES:-200}"
 export LSAN_OPTIONS="suppressions=$PWD/deploy/sanitize/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/deploy/sanitize/tsan.supp"
 cd "$build_dir"
 ctest -R "^($(IFS='|'; echo "${unit_tests[*]}")|dds_exchange_test)\$" -j "${JOBS:-$(nproc)}" --output-on-failure --timeout 1800

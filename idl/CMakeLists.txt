@@ -26,7 +26,10 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}/airhockey_msgs
   COMMAND ${FASTDDSGEN} -typeobject -replace -I ${CMAKE_CURRENT_SOURCE_DIR}
           -d ${gen_dir}/airhockey_msgs ${idl_paths}
-  DEPENDS ${idl_paths}
+  # No type-object registration in message constructors (the script says why).
+  COMMAND ${CMAKE_COMMAND} -DGEN_DIR=${gen_dir}/airhockey_msgs "-DIDL_FILES=${AIRHOCKEY_IDL_FILES}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/strip_type_registration.cmake
+  DEPENDS ${idl_paths} ${CMAKE_CURRENT_SOURCE_DIR}/strip_type_registration.cmake
   COMMENT "fastddsgen: generating the airhockey message types"
   VERBATIM)
 

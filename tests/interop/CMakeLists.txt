@@ -3,10 +3,12 @@
 # Cyclone DDS is a test dependency (deploy/install-deps.sh installs cyclonedds-dev and
 # cyclonedds-tools). With the option below and without Cyclone the test is still registered, and
 # fails, saying why: it never passes by not running.
-# The test runs the set with AIRHOCKEY_DDS_TYPE_INFORMATION=off, under which Fast DDS 2.9 sometimes
-# fails to match its own endpoints (docs/interop.md: 3 of 4 runs passed), so it is registered only
-# with -DAIRHOCKEY_INTEROP_TEST=ON (then: ctest -L interop -V). The probe is always built.
-option(AIRHOCKEY_INTEROP_TEST "Register cyclone_interop_test (flaky under Fast DDS 2.9, docs/interop.md)" OFF)
+# The test runs the set with AIRHOCKEY_DDS_TYPE_INFORMATION=off. Until session 17 Fast DDS then
+# "sometimes failed to match its own endpoints" (3 of 4 runs passed): that was a crash of ours in
+# the generated type-object registration (docs/interop.md; idl/strip_type_registration.cmake), so
+# the test is part of the suite now. -DAIRHOCKEY_INTEROP_TEST=OFF leaves it out. The probe is
+# always built.
+option(AIRHOCKEY_INTEROP_TEST "Register cyclone_interop_test (docs/interop.md)" ON)
 find_package(CycloneDDS CONFIG QUIET)
 find_program(AIRHOCKEY_IDLC idlc)
 

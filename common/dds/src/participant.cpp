@@ -12,6 +12,13 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/transport/SocketTransportDescriptor.h>
 
+#include "airhockey_msgs/commonTypeObject.h"
+#include "airhockey_msgs/learningTypeObject.h"
+#include "airhockey_msgs/opsTypeObject.h"
+#include "airhockey_msgs/resetTypeObject.h"
+#include "airhockey_msgs/robotTypeObject.h"
+#include "airhockey_msgs/safetyTypeObject.h"
+#include "airhockey_msgs/visionTypeObject.h"
 #include "dds/access.hpp"
 
 namespace airhockey::dds {
@@ -106,14 +113,20 @@ bool apply_security(fastdds::dds::DomainParticipantQos& qos, const ParticipantOp
   return true;
 }
 
+// Every type object of the IDL, once per process, before the first participant exists (so before
+// any Fast DDS thread runs): the generated message constructors do not register them
+// (idl/strip_type_registration.cmake says why), and Fast DDS's TypeObjectFactory is not safe to
+// fill while other threads construct or match types.
 void register_all_types() {
   static std::once_flag once;
   std::call_once(once, [] {
-    for_each_topic([](const auto& spec) {
-      using Msg = typename std::decay_t<decltype(spec)>::Message;
-      typename MessageTraits<Msg>::PubSubType type;
-      (void)type;
-    });
+    registercommonTypes();
+    registerrobotTypes();
+    registervisionTypes();
+    registerlearningTypes();
+    registersafetyTypes();
+    registerresetTypes();
+    registeropsTypes();
   });
 }
 }  // namespace
