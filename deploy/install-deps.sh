@@ -45,11 +45,12 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 raise_socket_limits() {
   local conf key want have
   conf="$(dirname "$0")/sysctl/60-airhockey-dds.conf"
+  # Through /proc/sys directly: procps (sysctl) may not be installed yet.
   for key in net.core.rmem_max net.core.wmem_max; do
     want="$(sed -n "s/^${key} *= *//p" "$conf")"
-    have="$(sysctl -n "$key" 2>/dev/null || echo 0)"
+    have="$(cat "/proc/sys/${key//.//}" 2>/dev/null || echo 0)"
     if [ "$have" -lt "$want" ]; then
-      if $SUDO sysctl -q -w "$key=$want" >/dev/null 2>&1; then
+      if echo "$want" | $SUDO tee "/proc/sys/${key//.//}" >/dev/null 2>&1; then
         echo "install-deps: $key raised from $have to $want"
       else
         echo "install-deps: WARNING: cannot raise $key from $have to $want (UDP socket buffers stay capped)" >&2
