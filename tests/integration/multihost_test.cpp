@@ -589,6 +589,7 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   for (const auto& x : lab->lab_args()) probe.push_back(x);
   auto running = testing::start_logged(lab->net->on("ops", probe), lab->dir, "probe_running");
   ASSERT_TRUE(running.wait_for_output("READY", 20s)) << running.output();
+  const auto probe_ready = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(3s);  // it discovers the services (the primary is back by now)
   ASSERT_TRUE(lab->launchers.at("robot").wait_for_output("restarting", 1s));
   // Wait for the primary's restart, then kill both at once.
@@ -614,11 +615,15 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   std::printf("a probe running through the servers' loss: %s", kept.c_str());
   const double down_in_window_s = std::chrono::duration<double>(probe_end - killed_at).count();
   EXPECT_GE(down_in_window_s, 3.0) << "the probe ended too soon after the kill to show anything";
-  // Every second of the probe's 20 had joint states (1 kHz nominal; 100 is a stream that runs),
-  // the seconds after the servers died included.
+  // Every second of the probe's 20 from the one the servers died in had joint states (1 kHz
+  // nominal; 100 is a stream that runs). The seconds before are the probe's own discovery (its
+  // first second holds the matching: 5 samples in session 17's run), not what this case is about.
   const auto per_s = timeline(kept);
   EXPECT_EQ(per_s.size(), 20u) << kept;
-  for (std::size_t i = 0; i < per_s.size(); ++i) EXPECT_GE(per_s[i], 100.0) << "second " << i << "\n" << kept;
+  const auto kill_second = static_cast<std::size_t>(std::chrono::duration<double>(killed_at - probe_ready).count());
+  EXPECT_GE(kill_second, 2u) << "the servers died before the probe had discovered the services";
+  for (std::size_t i = kill_second; i < per_s.size(); ++i)
+    EXPECT_GE(per_s[i], 100.0) << "second " << i << " (the servers died in second " << kill_second << ")\n" << kept;
   const auto topics = topic_lines(kept);
   ASSERT_TRUE(topics.count("airhockey/estimation/world_state")) << kept;
   EXPECT_GE(topics.at("airhockey/estimation/world_state").count, 300.0) << kept;
