@@ -26,10 +26,14 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}/airhockey_msgs
   COMMAND ${FASTDDSGEN} -typeobject -replace -I ${CMAKE_CURRENT_SOURCE_DIR}
           -d ${gen_dir}/airhockey_msgs ${idl_paths}
-  # No type-object registration in message constructors (the script says why).
+  # No type-object registration in message constructors, and a deterministic key hash (each script
+  # says why).
   COMMAND ${CMAKE_COMMAND} -DGEN_DIR=${gen_dir}/airhockey_msgs "-DIDL_FILES=${AIRHOCKEY_IDL_FILES}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/strip_type_registration.cmake
+  COMMAND ${CMAKE_COMMAND} -DGEN_DIR=${gen_dir}/airhockey_msgs "-DIDL_FILES=${AIRHOCKEY_IDL_FILES}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/fix_key_hash.cmake
   DEPENDS ${idl_paths} ${CMAKE_CURRENT_SOURCE_DIR}/strip_type_registration.cmake
+          ${CMAKE_CURRENT_SOURCE_DIR}/fix_key_hash.cmake
   COMMENT "fastddsgen: generating the airhockey message types"
   VERBATIM)
 

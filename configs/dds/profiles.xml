@@ -378,9 +378,18 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
+    <!-- A reader keeps every instance it has seen (Fast DDS 2.9 never forgets one, and refuses
+         the samples of a new one when max_instances is reached; the default is 10): heartbeats
+         are keyed by service name, so 64 is the number of distinct service names a domain may
+         have (and one sample each, as the history keeps). A refused sample is counted as rejected
+         (airhockey status, REJECTED). -->
     <data_reader profile_name="latched_state.reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

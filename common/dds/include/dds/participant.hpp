@@ -222,7 +222,14 @@ class Reader {
    public:
     explicit Listener(Reader* owner) : owner_(owner) {}
     // May run before create_datareader returns (intra-process delivery): use `reader`.
-    void on_data_available(fastdds::dds::DataReader* reader) override { owner_->drain(reader); }
+    void on_data_available(fastdds::dds::DataReader* reader) override {
+      if (owner_->callback_) owner_->drain(reader);
+    }
+    // A sample DDS itself refused (the reader's resource limits: instances, samples) is counted
+    // as rejected, with the reason, like one that fails validation.
+    void on_sample_rejected(fastdds::dds::DataReader*, const fastdds::dds::SampleRejectedStatus& status) override {
+      owner_->refused(status);
+    }
 
    private:
     Reader* owner_;
@@ -231,7 +238,7 @@ class Reader {
   Reader(Participant* owner, std::shared_ptr<EndpointCounters> counters, Validator<Msg> validator, Callback callback)
       : owner_(owner),
         counters_(std::move(counters)), validator_(std::move(validator)), callback_(std::move(callback)) {
-    if (callback_) listener_ = std::make_unique<Listener>(this);
+    listener_ = std::make_unique<Listener>(this);
   }
   fastdds::dds::DataReaderListener* listener() { return listener_.get(); }
 
@@ -253,6 +260,16 @@ class Reader {
     }
     counters_->messages.fetch_add(1, std::memory_order_relaxed);
     return true;
+  }
+  void refused(const fastdds::dds::SampleRejectedStatus& status) {
+    counters_->rejected.fetch_add(status.total_count_change, std::memory_order_relaxed);
+    const char* reason = status.last_reason == fastdds::dds::REJECTED_BY_INSTANCES_LIMIT ? "the reader's max_instances"
+                         : status.last_reason == fastdds::dds::REJECTED_BY_SAMPLES_LIMIT ? "the reader's max_samples"
+                         : status.last_reason == fastdds::dds::REJECTED_BY_SAMPLES_PER_INSTANCE_LIMIT
+                             ? "the reader's max_samples_per_instance"
+                             : "a reader resource limit";
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_rejection_ = std::string("refused by DDS: ") + reason + " is reached (the topic's QoS profile)";
   }
   bool take_from(fastdds::dds::DataReader* reader, Msg& out, fastdds::dds::SampleInfo& info) {
     while (reader->take_next_sample(&out, &info) == fastrtps::types::ReturnCode_t::RETCODE_OK) {
