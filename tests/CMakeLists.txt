@@ -110,9 +110,9 @@ endif()
 # without); about a minute and a half.
 add_executable(airhockey-multihost-probe support/multihost_probe_main.cpp)
 target_link_libraries(airhockey-multihost-probe PRIVATE airhockey::dds airhockey::runtime airhockey_warnings)
-# Not in the default suite yet: 2 of its 6 cases pass (docs/deployment.md, issue 17); configure with
-# -DAIRHOCKEY_MULTIHOST_TEST=ON and run `ctest -L multihost -V`.
-option(AIRHOCKEY_MULTIHOST_TEST "Register the multi-host namespace test (4 of 6 cases open)" OFF)
+# In the default suite (RUN_SERIAL, about 80 s); -DAIRHOCKEY_MULTIHOST_TEST=OFF leaves it out.
+# Alone: `ctest -L multihost -V`.
+option(AIRHOCKEY_MULTIHOST_TEST "Register the multi-host namespace test" ON)
 if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-safety AND TARGET airhockey-vision
    AND TARGET airhockey-estimator AND TARGET airhockey-reset)
   airhockey_add_test(multihost_integration_test SOURCES integration/multihost_test.cpp
@@ -121,7 +121,9 @@ if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-
     airhockey-multihost-probe airhockey-safety-client airhockey-test-agent airhockey-simulator airhockey-safety
     airhockey-reset airhockey-vision airhockey-estimator)
   # It measures rates and a guard time, and checks /dev/shm: nothing else may run beside it.
-  set_tests_properties(multihost_integration_test PROPERTIES RUN_SERIAL TRUE)
+  # Without the rights its cases skip, saying why, and CTest reports it as skipped, not passed.
+  set_tests_properties(multihost_integration_test PROPERTIES RUN_SERIAL TRUE
+    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()
 
 # Another vendor on the wire (issue 16): a Cyclone DDS program from our IDL against a running set.

@@ -20,6 +20,8 @@
 //    operator console sees no lab service;
 //  - StatusFromAFourthHostSeesEveryServiceAndItsHost: `airhockey status` on the console lists
 //    every service alive, each on the host the manifest puts it on;
+//  - TopicsFromTheConsoleListsTheEndpointsOfEveryHost: `airhockey topics` on the console lists
+//    the writers and readers of every host, each with its service and host;
 //  - TopicsFlowBetweenHostsAtTheirRates: a probe on the console receives every topic the running
 //    set publishes, each from the host that writes it, at its rate (generous bounds; figures
 //    printed);
@@ -48,6 +50,7 @@
 #include <map>
 #include <memory>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "launcher/manifest.hpp"
@@ -474,6 +477,55 @@ TEST_F(MultiHost, StatusFromAFourthHostSeesEveryServiceAndItsHost) {
   for (const auto& [name, host] : kServiceHost) {
     ASSERT_TRUE(hosts.count(name)) << name << " not alive:\n" << table;
     EXPECT_EQ(hosts.at(name), host) << name << " on the wrong host:\n" << table;
+  }
+}
+
+/// `airhockey topics` output: topic -> its endpoint lines ("writer simulator@robot", ...).
+std::map<std::string, std::set<std::string>> topic_endpoints(const std::string& table) {
+  std::map<std::string, std::set<std::string>> out;
+  std::istringstream in(table);
+  std::string line, topic;
+  const std::regex topic_row("^(airhockey/[a-z_/]+) ");
+  const std::regex endpoint_row("^    ((writer|reader) [^ ]+)");
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (std::regex_search(line, m, topic_row)) {
+      topic = m[1].str();
+      out[topic];
+    } else if (!topic.empty() && std::regex_search(line, m, endpoint_row)) {
+      out[topic].insert(m[1].str());
+    }
+  }
+  return out;
+}
+
+TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
+  // `airhockey topics` listens to discovery: with the lab's servers it is a SUPER_CLIENT (a
+  // server tells a CLIENT only of the endpoints of the topics the client uses itself).
+  int code = -1;
+  std::vector<std::string> argv{bin("airhockey-topics"), "--listen-s", "4"};
+  for (const auto& a : lab->lab_args()) argv.push_back(a);
+  const std::string table = lab->run_on("ops", argv, 40s, "topics_ops", &code);
+  std::printf("%s", table.c_str());
+  EXPECT_EQ(code, 0) << table;
+  const auto endpoints = topic_endpoints(table);
+  const std::vector<std::pair<std::string, std::string>> expected{
+      {"airhockey/robot/joint_state", "writer simulator@robot"},
+      {"airhockey/robot/joint_state", "reader safety@robot"},
+      {"airhockey/robot/joint_state", "reader estimator@vision"},
+      {"airhockey/robot/joint_velocity_command", "writer safety@robot"},
+      {"airhockey/robot/joint_velocity_command", "reader simulator@robot"},
+      {"airhockey/vision/camera_frame", "writer simulator@robot"},
+      {"airhockey/vision/camera_frame", "reader vision@vision"},
+      {"airhockey/vision/puck_detection", "writer vision@vision"},
+      {"airhockey/vision/puck_detection", "reader estimator@vision"},
+      {"airhockey/estimation/world_state", "writer estimator@vision"},
+      {"airhockey/learning/agent_action", "writer test_agent@learner"},
+      {"airhockey/learning/agent_action", "reader safety@robot"},
+      {"airhockey/ops/heartbeat", "reader health@learner"}};
+  for (const auto& [topic, endpoint] : expected) {
+    ASSERT_TRUE(endpoints.count(topic)) << topic << " not listed:\n" << table;
+    EXPECT_TRUE(endpoints.at(topic).count(endpoint)) << topic << ": no '" << endpoint << "'\n" << table;
   }
 }
 

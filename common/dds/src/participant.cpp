@@ -177,6 +177,9 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + options_.participant_profile + "' in '" + options_.profiles_file + "'");
   qos.name(options_.service_name);
+  auto& discovery = qos.wire_protocol().builtin.discovery_config.discoveryProtocol;
+  if (options_.listener && discovery == fastrtps::rtps::DiscoveryProtocol_t::CLIENT)
+    discovery = fastrtps::rtps::DiscoveryProtocol_t::SUPER_CLIENT;
   socket_buffer_shortfall_ = shortfall_of(qos);
   const bool secure = apply_security(qos, options_);
   participant_ = factory->create_participant(options_.domain_id, qos, options_.listener,

@@ -52,7 +52,10 @@ struct ParticipantOptions {
   std::string security_dir;
   std::string security_identity;
   /// Discovery callbacks (on_participant_discovery, on_publisher_discovery, ...) from the start:
-  /// a listener set after creation would miss what was discovered before. Not owned.
+  /// a listener set after creation would miss what was discovered before. Not owned. With
+  /// discovery through servers, a participant with a listener is a SUPER_CLIENT instead of a
+  /// CLIENT: a server tells a CLIENT only of the endpoints of the topics it uses itself, and the
+  /// listener is there to hear of every endpoint (airhockey topics on the lab network).
   fastdds::dds::DomainParticipantListener* listener = nullptr;
 };
 
