@@ -7,7 +7,9 @@
 //    learner reported them); the report is written.
 //  - FaultsDuringTheCampaignLoseNothing: SIGKILL of the learner mid-episode, of the coordinator
 //    mid-reset, of the reset sequencer mid-pick and of the estimator mid-episode. Each time the
-//    launcher restarts the process; the arm is held or stopped (for the two mid-episode kills the
+//    launcher restarts the process; the arm is held or stopped (after the two kills outside an
+//    episode no action moves it before the next episode starts; never one while the PA10 is in
+//    the shared workspace, by the simulator's PA10 state; for the two mid-episode kills the
 //    safety service's late-action fallback follows the last action within its guard time, measured
 //    in plant time), an interrupted episode is aborted and repeated, the campaign completes, and
 //    nothing completed is lost or counted twice.
@@ -143,8 +145,17 @@ struct Watch {
   std::int64_t action_stamp_at_kill = -1;
   std::int64_t last_used_stamp = -1;  // the last status that used an action (one in flight at the kill)
   std::uint64_t moved_while_down = 0;
-  bool watching_hold = false;       // between a kill outside an episode and the restart
-  std::uint64_t moved_in_hold = 0;  // ... statuses in an episode with an action used
+  // After a kill outside an episode, until the next episode has started (the coordinator's
+  // reliable episode control): statuses of an episode begun before the kill with an action used.
+  bool watching_hold = false;
+  std::uint64_t hold_episode = 0;  // the newest episode begun before the kill
+  bool started_after_kill = false;
+  std::uint64_t moved_in_hold = 0;
+  // The simulator's PA10 (ground truth, never killed): in the shared workspace by its newest
+  // state, the states seen there, and statuses with an action used while it was there.
+  bool pa10_in_workspace = false;
+  std::uint64_t pa10_states_in_workspace = 0;
+  std::uint64_t moved_with_pa10_in_workspace = 0;
 };
 
 TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
@@ -161,6 +172,12 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
   auto control = participant.create_reader(dds::topics::kEpisodeControl, [&](const msgs::EpisodeControl& m) {
     std::lock_guard<std::mutex> lock(w.mutex);
     w.controls.push_back(m);
+    if (w.watching_hold && m.command() == msgs::EPISODE_START && m.episode_id() > w.hold_episode) w.started_after_kill = true;
+  });
+  auto pa10 = participant.create_reader(dds::topics::kPa10State, [&](const msgs::Pa10State& m) {
+    std::lock_guard<std::mutex> lock(w.mutex);
+    w.pa10_in_workspace = m.in_shared_workspace();
+    if (m.in_shared_workspace()) ++w.pa10_states_in_workspace;
   });
   auto reset = participant.create_reader(dds::topics::kResetStatus, [&](const msgs::ResetStatus& m) {
     std::lock_guard<std::mutex> lock(w.mutex);
@@ -184,7 +201,9 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
         w.last_used_stamp = m.header().stamp_ns();
       }
     }
-    if (w.watching_hold && m.mode() == msgs::SAFETY_EPISODE && m.fallback() == msgs::FALLBACK_NONE) ++w.moved_in_hold;
+    const bool moved = m.mode() == msgs::SAFETY_EPISODE && m.fallback() == msgs::FALLBACK_NONE;
+    if (w.watching_hold && moved && m.episode_id() <= w.hold_episode) ++w.moved_in_hold;
+    if (w.pa10_in_workspace && moved) ++w.moved_with_pa10_in_workspace;
   });
 
   auto p = testing::start_logged({testing::bin("airhockey-campaign"), "run", file, "--run-dir", run, "--domain",
@@ -267,12 +286,20 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
       std::lock_guard<std::mutex> lock(w.mutex);
       w.watching_hold = true;
       w.moved_in_hold = 0;
+      w.started_after_kill = false;
+      w.hold_episode = 0;
+      for (const auto& c : w.controls)
+        if (c.command() == msgs::EPISODE_START) w.hold_episode = std::max(w.hold_episode, c.episode_id());
     }
     EXPECT_TRUE(kill_service(exe, domain));
-    // Back (restarted by the launcher) and the next reset done.
-    EXPECT_TRUE(wait([&] { return w.have_reset && w.reset.phase() == msgs::RESET_DONE && w.reset.request_id() > request; },
-                     300s))
-        << exe << ": no reset done after the kill\n" << logs();
+    // Back (restarted by the launcher), a reset requested after the kill, and the next episode
+    // started (the coordinator's reliable episode control). Not a DONE of the reset status: it is
+    // latched with a history of one, so a reader that matches the restarted sequencer late gets
+    // only its newest status and may never see that DONE. Whether the new episode began with the
+    // PA10 out of the way is the ground-truth check at the end.
+    EXPECT_TRUE(wait([&] { return w.have_reset && w.reset.request_id() > request; }, 300s))
+        << exe << ": no reset requested after the kill\n" << logs();
+    EXPECT_TRUE(wait([&] { return w.started_after_kill; }, 300s)) << exe << ": no episode started after the kill\n" << logs();
     std::lock_guard<std::mutex> lock(w.mutex);
     w.watching_hold = false;
     EXPECT_EQ(w.moved_in_hold, 0u) << exe << " killed mid-pick: no action may move the arm until the next episode";
@@ -296,6 +323,16 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
 
   const auto exit = p.process.wait_for(std::chrono::milliseconds(900000));
   ASSERT_TRUE(exit.has_value()) << logs();
+  {
+    // Never an action used while the PA10 was in the shared workspace, kills or not (the PA10 was
+    // seen there: the check is not empty).
+    std::lock_guard<std::mutex> lock(w.mutex);
+    std::printf("PA10 states in the shared workspace: %llu; safety statuses with an action used meanwhile: %llu\n",
+                static_cast<unsigned long long>(w.pa10_states_in_workspace),
+                static_cast<unsigned long long>(w.moved_with_pa10_in_workspace));
+    EXPECT_GT(w.pa10_states_in_workspace, 0u);
+    EXPECT_EQ(w.moved_with_pa10_in_workspace, 0u) << "the arm moved while the PA10 was in the shared workspace";
+  }
   EXPECT_TRUE(exit->success()) << logs();
   check_folder(run, file);
   int repeated = 0;
