@@ -113,6 +113,16 @@ void check_folder(const std::string& run, const std::string& campaign_file) {
   EXPECT_TRUE(fs::exists(run + "/evaluations.csv"));
 }
 
+// The test's folder (campaign file, run folder, logs: about 2 MB) is removed when the test passed
+// and kept, its path printed, for inspection when it failed.
+void remove_unless_failed(const std::string& dir) {
+  if (::testing::Test::HasFailure()) {
+    std::printf("test folder kept for inspection: %s\n", dir.c_str());
+    return;
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(CampaignIntegration, ASmallCampaignCompletesEveryEpisodeOnce) {
   const std::string dir = testing::make_temp_dir();
   const int domain = testing::unique_domain();
@@ -128,6 +138,7 @@ TEST(CampaignIntegration, ASmallCampaignCompletesEveryEpisodeOnce) {
   check_folder(run, file);
   for (const auto& r : campaign::RunFolder(run).read_episodes()) EXPECT_EQ(r.attempt, 1) << "no fault, no repeat";
   std::printf("%s", p.output().c_str());
+  remove_unless_failed(dir);
 }
 
 struct Watch {
@@ -340,6 +351,7 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
   EXPECT_GE(repeated, 2) << "the two episodes interrupted mid-episode were repeated";
   // The learner's ledger: the aborted episodes are not in it (only stored ones are).
   std::printf("%s", p.output().c_str());
+  remove_unless_failed(dir);
 }
 
 }  // namespace
