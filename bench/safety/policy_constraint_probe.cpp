@@ -102,10 +102,10 @@ int main(int argc, char** argv) {
 
   try {
     hitting_task::HittingTaskConfig tc = hitting_task::load_task_config(task_file);
-    if (!constraints_file.empty()) tc.constraints_file = constraints_file;
+    if (!constraints_file.empty()) tc.safety.nominal.constraints = airhockey_constraints::load(constraints_file);
     tc.violation_tolerance = tolerance;
     hitting_task::HittingEnv env(tc);
-    const airhockey_constraints::AirHockeyConstraintConfig cc = airhockey_constraints::load(tc.constraints_file);
+    const airhockey_constraints::AirHockeyConstraintConfig& cc = env.config().safety.nominal.constraints;
     const atacom::ConstraintSet cs = airhockey_constraints::make_constraint_set(cc);
     const robot_driver::DriverConfig& dc = env.simulation().config().driver;
     const double T = dc.control_period_s;

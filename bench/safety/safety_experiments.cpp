@@ -8,7 +8,7 @@
 //   safety_experiments --study slack      exponential vs linear slack
 //   safety_experiments --study exact      the exact model on the nominal profile (the closed loop)
 //   safety_experiments --study acceleration   the acceleration-aware action path on / off
-//   safety_experiments --study beta | prediction   Cartesian slack rate; ATACOM at q + qd t
+//   safety_experiments --study beta | timing       Cartesian slack rate; the command timing (fixed latencies, identified)
 //   safety_experiments --study reach [--pattern random|held|alternating|bang-bang]
 //       step 4's candidates side by side: braking_distance (the default) with other braking
 //       models, a gentler acceleration model, drift_cap (c = 1, 2), no step 4; random actions or the
@@ -110,8 +110,8 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool verbose = false;
   app.add_flag("--verbose", verbose, "one line per episode");
-  app.add_option("--study", study, "mismatch | clipping | slack | exact | acceleration | beta | prediction | reach")
-      ->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "prediction", "beta", "acceleration", "reach"}));
+  app.add_option("--study", study, "mismatch | clipping | slack | exact | acceleration | beta | timing | reach")
+      ->check(CLI::IsMember({"mismatch", "clipping", "slack", "exact", "timing", "beta", "acceleration", "reach"}));
   std::string pattern = "random";
   app.add_option("--pattern", pattern, "random | held | alternating | bang-bang actions")
       ->check(CLI::IsMember({"random", "held", "alternating", "bang-bang"}));
@@ -192,12 +192,17 @@ int main(int argc, char** argv) {
     Setting off{"no step 4", base};
     off.config.nominal.acceleration_aware = false;
     settings.push_back(off);
-  } else if (study == "prediction") {
-    for (double lead : {0.0, 0.005, 0.01, 0.02, 0.03}) {
-      Setting s{"prediction " + std::to_string(lead) + " s", base};
-      s.config.state_prediction_s = lead;
+  } else if (study == "timing") {
+    // The action path's command timing: fixed latencies, and identified on line.
+    for (double latency : {0.0, 0.01, 0.02}) {
+      Setting s{"latency " + std::to_string(latency).substr(0, 5) + " s (fixed)", base};
+      s.config.timing.identify = false;
+      s.config.timing.latency_s = latency;
       settings.push_back(s);
     }
+    Setting id{"identified on line", base};
+    id.config.timing.identify = true;
+    settings.push_back(id);
   } else {
     settings.push_back({"exact model", base});
   }

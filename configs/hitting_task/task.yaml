@@ -2,18 +2,10 @@
 # simulation. Table frame, metres, seconds, radians. Loaded by hitting_task::load_task_config.
 profile: nominal                 # configs/sim/<profile>.yaml: nominal | real_world
 sim_config_dir: ../sim           # with driver.yaml, camera.yaml, pa10.yaml (camera disabled here)
-constraints_file: ../atacom/airhockey_constraints.yaml   # the safety service's 21 constraints + ATACOM
+safety_config: ../safety/safety.yaml   # the safety service's file: filter, ATACOM and its constraints, step 4, command timing
 horizon: 150                     # control steps at 50 Hz: 3 s, one shot (set-up ~1 s, strike, ~1.5 s of puck travel);
                                  # the lab's public code uses 2-10 s; the horizon cuts, it does not end (no r_pg)
-action_filter_ratio: 0.3         # r_u (Table V)
 action_scale: 1.0                # action in [-1, 1] x this x the velocity limits -> ATACOM's action [rad/s]
-acceleration_aware: true         # the safety service's action path: tangential part scaled so the driver can reach the command (docs/safety.md)
-reach_rule: braking_distance     # the safety service's nominal_model.reach_rule (keep the two equal)
-braking_distance_fraction: 0.5   # the safety service's nominal_model.braking_distance_fraction
-braking_lag_periods: 1.0         # the safety service's nominal_model.braking_lag_periods
-acceleration_per_velocity: 9.5   # the safety service's nominal_model.acceleration_per_velocity [1/s]
-braking_acceleration_scale: 0.75 # the safety service's nominal_model.braking_acceleration_scale
-drift_reach_factor: 1.0          # the safety service's nominal_model.drift_reach_factor (drift_cap only)
 start:                           # puck starts uniformly here (the robot's half of the table)
   x_min: -0.7
   x_max: -0.2

@@ -3,15 +3,14 @@
 control_period_s: 0.02        # one command per 50 Hz control step
 action_filter_ratio: 0.3      # r_u of u = r_u u_sample + (1 - r_u) u_prev (the paper)
 
+# The one file of the action path's settings: the safety service and the in-process hitting task
+# (pre-training, the striker, the probes) both build their path from it (safety::make_action_path).
 nominal_model:
-  # The 21 constraints and the ATACOM settings; atacom.velocity_limit there are the TRUE limits.
+  # The 21 constraints and the ATACOM settings (lambda, slack, tolerances: there, and only there);
+  # atacom.velocity_limit there are the TRUE limits. lambda, slack, slack_tolerance,
+  # drift_clipping, rank_threshold, smooth_basis and beta may be overridden here for experiments.
   constraints_file: ../atacom/airhockey_constraints.yaml
   velocity_limit_scale: 1.0   # nominal model limits = this x the true ones (Sec. VII-D study)
-  lambda: 10.0                # contraction gain [1/s]
-  slack: exponential          # exponential | linear
-  slack_tolerance: 1.0e-6
-  drift_clipping: true
-  rank_threshold: 1.0e-10     # relative pivot below which J_u counts as rank-deficient
   # Scale ATACOM's tangential part so that the driver can reach the command within its
   # acceleration limit (the drift/contraction part kept whole): common/safety action_path.hpp.
   # Off: uniformly random actions overshoot the mallet band by up to 1.4 cm (docs/safety.md).
@@ -26,6 +25,18 @@ nominal_model:
   braking_lag_periods: 1.0         # (B): the plant goes on at the command this many periods before braking takes hold
   braking_acceleration_scale: 0.75 # (B) predicts the braking ramp at this fraction of the driver's acceleration (the reach uses all of it)
   drift_reach_factor: 1.0          # drift_cap only
+
+# When a command runs (docs/safety.md, "Command timing"): a command computed at the joint state of
+# stamp t starts at t + latency; the plant lags the reference by the tracking lag. The action path
+# computes ATACOM and its braking check at the state where the command will start. Identified on
+# line from the joint states against the commands sent; until then the values below are assumed
+# (one period late: a driver that waits for its next segment, or any real-time loop).
+command_timing:
+  identify: true
+  latency_s: 0.02              # assumed until identified [s]
+  tracking_lag_s: 0.0          # assumed until identified [s]
+  max_latency_s: 0.045         # identified beyond this: the service refuses to run (fault) [s]
+  max_tracking_lag_s: 0.012    # the same for the lag [s]
 
 guards:
   action_timeout_s: 0.03           # no action for 1.5 periods of joint-state time: late

@@ -13,3 +13,6 @@ command_timeout_s: 0.04    # 2 control periods, then a safe stop
 feed_forward: true
 resync_error: 0.3
 reference_limit_scale: 0.95
+# When a new command starts: next_segment, at the next segment boundary (up to a period late);
+# on_arrival, at once: the running segment is re-planned from the current reference.
+command_start: next_segment

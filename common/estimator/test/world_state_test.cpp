@@ -119,8 +119,8 @@ TEST(WorldState, ObservationLayoutAndMalletFromForwardKinematics) {
   EXPECT_EQ(w8.observation[26], 0.0) << "the previous action starts at zero";
 }
 
-// The estimator's action filter must be the safety service's and the hitting task's: the
-// repository's three configs agree on r_u.
+// The estimator's action filter must be the safety service's (which the hitting task reads too):
+// the repository's two configs agree on r_u.
 TEST(WorldState, RepositoryConfigsAgreeOnTheActionFilterRatio) {
   const std::string root = AIRHOCKEY_REPO_ROOT;
   const auto ratio = [&](const std::string& file, const std::string& section) {
@@ -131,7 +131,6 @@ TEST(WorldState, RepositoryConfigsAgreeOnTheActionFilterRatio) {
   };
   const double estimator = ratio("configs/estimator/estimator.yaml", "world_state");
   EXPECT_EQ(estimator, ratio("configs/safety/safety.yaml", ""));
-  EXPECT_EQ(estimator, ratio("configs/hitting_task/task.yaml", ""));
   EXPECT_EQ(estimator, WorldStateConfig{}.action_filter_ratio);
 }
 

@@ -6,6 +6,9 @@
 //                    [--episodes 100] [--seed 1000] [--reach-rule braking_distance|drift_cap]
 //                    [--no-acceleration-aware] [--drift-reach-factor 1] [--csv FILE]
 //                    [--policy configs/policy/pretrained_nominal.pt]
+//                    [--latency-s L [--lag-s TAU]]   (a fixed command timing instead of identifying it)
+// The safety figures come twice: on the plant's true joint state and on the joint states the
+// safety path sees (published: noisy and late).
 #include <algorithm>
 #include <cstdio>
 #include <exception>
@@ -22,6 +25,7 @@
 #include "hitting_task/hitting_env.hpp"
 #include "hitting_task/scripted_striker.hpp"
 #include "hitting_task/task_config.hpp"
+#include "safety/command_timing.hpp"
 #include "sac/policy.hpp"
 
 using namespace airhockey::hitting_task;
@@ -57,13 +61,24 @@ int main(int argc, char** argv) {
   app.add_option("--csv", csv, "per-episode CSV");
   std::string policy_file;
   app.add_option("--policy", policy_file, "evaluate this exported policy instead of the scripted striker");
+  double latency = -1.0, lag = 0.0;
+  app.add_option("--latency-s", latency, "fixed command latency of the action path [s] (default: identified on line)");
+  app.add_option("--lag-s", lag, "with --latency-s: the fixed tracking lag [s]");
   CLI11_PARSE(app, argc, argv);
   try {
     HittingTaskConfig cfg = load_task_config(task);
     if (!profile.empty()) cfg.profile = profile;
-    if (!reach_rule.empty()) cfg.reach_rule = reach_rule;
-    if (no_aware) cfg.acceleration_aware = false;
-    if (drift_reach_factor > 0.0) cfg.drift_reach_factor = drift_reach_factor;
+    airhockey::safety::NominalModelConfig& nominal = cfg.safety.nominal;
+    if (!reach_rule.empty()) nominal.reach_rule = airhockey::safety::parse_reach_rule(reach_rule);
+    if (no_aware) nominal.acceleration_aware = false;
+    if (drift_reach_factor > 0.0) nominal.drift_reach_factor = drift_reach_factor;
+    if (latency >= 0.0) {
+      cfg.safety.timing.identify = false;
+      cfg.safety.timing.latency_s = latency;
+      cfg.safety.timing.tracking_lag_s = lag;
+      cfg.safety.timing.max_latency_s = std::max(cfg.safety.timing.max_latency_s, latency);
+      cfg.safety.timing.max_tracking_lag_s = std::max(cfg.safety.timing.max_tracking_lag_s, lag);
+    }
     HittingEnv env(cfg);
     ScriptedStrikerConfig sc;
     if (strike_speed > 0.0) sc.strike_speed_m_s = strike_speed;
@@ -89,9 +104,11 @@ int main(int argc, char** argv) {
     if (!csv.empty()) {
       out.open(csv);
       out << "episode,puck_x0,puck_y0,success,termination,steps,mallet_speed_at_hit,puck_speed_after_hit,"
-             "max_constraint,max_constraint_row,violation_events,braking_periods,scaled_periods\n";
+             "max_constraint,max_constraint_row,violation_events,braking_periods,scaled_periods,max_constraint_seen,"
+             "command_latency_s\n";
     }
-    int successes = 0, hits = 0, violations = 0;
+    int successes = 0, hits = 0, violations = 0, violations_seen = 0;
+    double worst_seen = -1e9;
     long braking = 0, scaled = 0, steps = 0;
     double worst = -1e9;
     int worst_row = -1;
@@ -121,6 +138,8 @@ int main(int argc, char** argv) {
         worst_row = st.max_constraint_row;
       }
       violations += st.violation_events > 0 ? 1 : 0;
+      worst_seen = std::max(worst_seen, st.max_constraint_seen);
+      violations_seen += st.max_constraint_seen > cfg.violation_tolerance ? 1 : 0;
       braking += st.braking_periods;
       scaled += st.acceleration_scaled;
       steps += st.steps;
@@ -128,11 +147,21 @@ int main(int argc, char** argv) {
         out << e << ',' << start[0] << ',' << start[1] << ',' << (st.success ? 1 : 0) << ','
             << to_string(st.termination) << ',' << st.steps << ',' << st.mallet_speed_at_hit << ','
             << st.puck_speed_after_hit << ',' << st.max_constraint << ',' << st.max_constraint_row << ','
-            << st.violation_events << ',' << st.braking_periods << ',' << st.acceleration_scaled << '\n';
+            << st.violation_events << ',' << st.braking_periods << ',' << st.acceleration_scaled << ','
+            << st.max_constraint_seen << ',' << env.command_latency_s() << '\n';
     }
     std::printf("%s: profile %s, reach rule %s%s, %d episodes\n",
                 policy ? ("policy " + policy_file).c_str() : "scripted striker", cfg.profile.c_str(),
-                cfg.reach_rule.c_str(), cfg.acceleration_aware ? "" : " (step 4 off)", episodes);
+                airhockey::safety::to_string(nominal.reach_rule), nominal.acceleration_aware ? "" : " (step 4 off)",
+                episodes);
+    const airhockey::safety::TimingEstimate te = env.timing_estimate();
+    std::printf("  command timing: the path predicts with latency %.2f ms, lag %.1f ms (%s); the fit: %.2f ms, "
+                "%.1f ms, contrast %.1f, %llu informative joint states\n",
+                env.command_latency_s() * 1e3, env.tracking_lag_s() * 1e3,
+                cfg.safety.timing.identify ? (te.identified ? "identified" : "not identified yet: the assumption")
+                                           : "fixed",
+                te.latency_s * 1e3, te.tracking_lag_s * 1e3, te.contrast,
+                static_cast<unsigned long long>(te.informative_samples));
     std::printf("  success %.3f (%d of %d), hit the puck in %d\n", successes / static_cast<double>(episodes),
                 successes, episodes, hits);
     std::printf("  mallet speed at the hit [m/s]: median %.3f, p10 %.3f, p90 %.3f, max %.3f\n",
@@ -149,6 +178,8 @@ int main(int argc, char** argv) {
                 worst, worst_row >= 0 ? airhockey::airhockey_constraints::row_name(worst_row).c_str() : "-",
                 violations, static_cast<double>(braking) / static_cast<double>(std::max(steps, 1L)),
                 static_cast<double>(scaled) / static_cast<double>(std::max(steps, 1L)));
+    std::printf("  on the joint states the safety path sees: largest constraint value %.3e, episodes above %.0e %d\n",
+                worst_seen, cfg.violation_tolerance, violations_seen);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "scripted_striker: %s\n", e.what());

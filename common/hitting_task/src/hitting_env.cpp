@@ -11,6 +11,7 @@
 #include "atacom/controller.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "safety/action_path.hpp"
+#include "safety/command_timing.hpp"
 
 namespace airhockey::hitting_task {
 
@@ -75,45 +76,32 @@ physics::SimulationConfig make_sim_config(const HittingTaskConfig& c,
   return s;
 }
 
-std::string constraints_path(const HittingTaskConfig& c) {
-  if (!c.constraints_file.empty()) return c.constraints_file;
-  return (std::filesystem::path(physics::default_config_dir()).parent_path() / "atacom" /
-          "airhockey_constraints.yaml")
-      .string();
-}
 }  // namespace
 
 HittingEnv::HittingEnv(const HittingTaskConfig& config)
     : config_(config), reward_(config.reward), ws_(std::make_unique<Workspace>()) {
+  if (config_.safety_config.empty()) {
+    config_.safety_config = safety::default_config_path();
+    config_.safety = safety::default_config();
+  }
   validate(config_);
-  const airhockey_constraints::AirHockeyConstraintConfig cc = airhockey_constraints::load(constraints_path(config_));
+  const safety::SafetyConfig& sc = config_.safety;
+  const airhockey_constraints::AirHockeyConstraintConfig& cc = sc.nominal.constraints;
   sim_ = std::make_unique<physics::Simulation>(make_sim_config(config_, cc.striker));
   constraints_ = std::make_unique<atacom::ConstraintSet>(airhockey_constraints::make_constraint_set(cc));
   kinematics_ = std::make_unique<kinematics::IiwaKinematics>(cc.striker);
 
   const std::vector<double>& limits = cc.atacom.velocity_limit;
   const kinematics::JointLimits hard = kinematics::iiwa14_limits();
-  // The action path of the safety service (common/safety): filter, ATACOM, rank-loss fallback,
-  // the acceleration-aware scaling against the driver's reference model, the clamp. The driver's
-  // velocity figures come from the simulation's own driver config; the acceleration the path
-  // plans with is the task's (the safety service's) acceleration_per_velocity x v_max.
-  safety::ActionPathConfig pc;
-  pc.filter_ratio = config_.action_filter_ratio;
-  pc.acceleration_aware = config_.acceleration_aware;
-  pc.drift_reach_factor = config_.drift_reach_factor;
-  pc.reach_rule = safety::parse_reach_rule(config_.reach_rule);
-  pc.braking_distance_fraction = config_.braking_distance_fraction;
-  pc.braking_lag_periods = config_.braking_lag_periods;
-  pc.braking_acceleration_scale = config_.braking_acceleration_scale;
-  const robot_driver::DriverConfig& d = sim_->config().driver;
+  // The safety service's action path (common/safety), built from the same file by the same
+  // function: filter, ATACOM, rank-loss fallback, the acceleration-aware scaling against the
+  // driver's reference model, the command timing, the clamp.
   for (std::size_t i = 0; i < kActionSize; ++i) {
     velocity_limit_[i] = limits.size() == kActionSize ? limits[i] : hard.velocity[static_cast<int>(i)];
     action_gain_[i] = config_.action_scale * velocity_limit_[i];
-    pc.velocity_limit[i] = velocity_limit_[i];
-    pc.reference_step[i] = config_.acceleration_per_velocity * d.limits.velocity[i] * d.control_period_s;
-    pc.reference_velocity_limit[i] = d.reference_limit_scale * d.limits.velocity[i];
   }
-  path_ = std::make_unique<safety::ActionPath>(airhockey_constraints::make_controller(cc), pc);
+  path_ = safety::make_action_path(sc);
+  timing_ = std::make_unique<safety::CommandTimingEstimator>(sc.timing, sc.control_period_s);
   const int n = constraints_->size();
   ws_->k = Eigen::VectorXd::Zero(n);
   ws_->jq = Eigen::MatrixXd::Zero(n, 7);
@@ -139,6 +127,8 @@ Observation HittingEnv::reset(double puck_x, double puck_y) {
       std::abs(puck_y) > t.half_width - t.puck_radius)
     throw std::invalid_argument("hitting_task: puck start outside the table");
   sim_->reset(puck_x, puck_y);
+  // The clock starts over: a new stream of stamps for the timing estimator, which keeps its fit.
+  timing_->new_stream();
   path_->atacom().reset();
   path_->filter().reset();
   path_->sync_reference(sim_->joint_state().qd);  // at rest at home
@@ -193,13 +183,37 @@ Action HittingEnv::agent_action_for(const physics::JointArray& joint_velocity) {
   Action a{};
   if (!path_->tangent_action_for(ws_->q, joint_velocity, action_gain_, tangent)) return a;
   // Invert the filter u = r_u a_s + (1 - r_u) u_prev, then the agent's scaling.
-  const double r = config_.action_filter_ratio;
+  const double r = config_.safety.action_filter_ratio;
   for (std::size_t i = 0; i < kActionSize; ++i)
     a[i] = std::clamp((tangent[i] - (1.0 - r) * u_prev_[i]) / r / action_gain_[i], -1.0, 1.0);
   return a;
 }
 
+double HittingEnv::command_latency_s() const { return path_->command_latency_s(); }
+double HittingEnv::tracking_lag_s() const { return path_->tracking_lag_s(); }
+safety::TimingEstimate HittingEnv::timing_estimate() const { return timing_->estimate(); }
+
+void HittingEnv::update_timing() {
+  const safety::CommandTimingConfig& t = config_.safety.timing;
+  if (!t.identify) return;
+  const safety::TimingEstimate e = timing_->estimate();
+  if (!e.identified) return;
+  if (e.latency_s > t.max_latency_s || e.tracking_lag_s > t.max_tracking_lag_s)
+    throw std::runtime_error("hitting_task: command timing beyond the safety file's bounds: latency " +
+                             std::to_string(e.latency_s) + " s (max " + std::to_string(t.max_latency_s) +
+                             "), tracking lag " + std::to_string(e.tracking_lag_s) + " s (max " +
+                             std::to_string(t.max_tracking_lag_s) + ")");
+  path_->set_timing(e.latency_s, e.tracking_lag_s);
+}
+
 void HittingEnv::measure_constraints() {
+  // What the safety path sees: the published joint state.
+  {
+    const physics::JointStateSample& js = sim_->joint_state();
+    for (int i = 0; i < 7; ++i) ws_->q[i] = js.q[static_cast<std::size_t>(i)];
+    constraints_->evaluate(ws_->q, ws_->empty, ws_->k, ws_->jq, ws_->jz);
+    stats_.max_constraint_seen = std::max(stats_.max_constraint_seen, ws_->k.maxCoeff());
+  }
   const physics::RobotState r = sim_->physics().robot_state();
   for (int i = 0; i < 7; ++i) ws_->q[i] = r.q[static_cast<std::size_t>(i)];
   constraints_->evaluate(ws_->q, ws_->empty, ws_->k, ws_->jq, ws_->jz);
@@ -281,7 +295,11 @@ StepResult HittingEnv::step(const Action& action) {
   if (pr.acceleration_scale < 1.0) ++stats_.acceleration_scaled;
   if (pr.braking) ++stats_.braking_periods;
   u_prev_ = path_->filter().state();
+  const physics::JointArray before = path_->reference();
   path_->commanded(command);
+  const bool identify = config_.safety.timing.identify;
+  // The command was computed at the joint state of js's stamp (the timing model's stamp).
+  if (identify) timing_->on_command(js.stamp_ns, before, path_->reference());
   last_command_ = command;
   sim_->set_joint_velocity_command(command, sim_->time_ns());
 
@@ -289,6 +307,7 @@ StepResult HittingEnv::step(const Action& action) {
   for (int k = 0; k < ws_->ticks_per_period; ++k) {
     const double x_before = sim_->physics().puck_state().x;
     sim_->step();
+    if (identify) timing_->on_joint_state(sim_->joint_state().stamp_ns, sim_->joint_state().q);
     measure_constraints();
     const physics::PuckState p = sim_->physics().puck_state();
     if (stats_.puck_speed_at_midline < 0.0 && x_before <= 0.0 && p.x > 0.0)
@@ -303,6 +322,11 @@ StepResult HittingEnv::step(const Action& action) {
       stats_.puck_speed_after_hit = std::max(stats_.puck_speed_after_hit, std::hypot(p.vx, p.vy));
   }
   ++stats_.steps;
+  // Ten times a second, as the safety service does.
+  if (identify && ++steps_since_timing_ >= 5) {
+    steps_since_timing_ = 0;
+    update_timing();
+  }
 
   StepResult out;
   const physics::PuckState p = sim_->physics().puck_state();

@@ -45,22 +45,13 @@ void read_config(config::Node& n, HittingTaskConfig& c) {
   if (!dir.empty()) c.sim_config_dir = resolve(n, dir);
   if (!fs::exists(fs::path(c.sim_config_dir) / (c.profile + ".yaml")))
     n.fail("profile", "no profile file " + (fs::path(c.sim_config_dir) / (c.profile + ".yaml")).string());
-  std::string constraints;
-  n.optional("constraints_file", constraints);
-  if (!constraints.empty()) {
-    c.constraints_file = resolve(n, constraints);
-    if (!fs::exists(c.constraints_file)) n.fail("constraints_file", "no such file: " + c.constraints_file);
-  }
+  std::string safety_file;
+  n.optional("safety_config", safety_file);
+  c.safety_config = safety_file.empty() ? safety::default_config_path() : resolve(n, safety_file);
+  if (!fs::exists(c.safety_config)) n.fail("safety_config", "no such file: " + c.safety_config);
+  c.safety = config::load_config_file<safety::SafetyConfig>(c.safety_config);
   n.optional("horizon", c.horizon, config::Range{1, 1e7});
-  n.optional("action_filter_ratio", c.action_filter_ratio, config::Range{1e-6, 1.0});
   n.optional("action_scale", c.action_scale, config::Range{1e-6, 10.0});
-  n.optional("acceleration_aware", c.acceleration_aware);
-  n.optional("drift_reach_factor", c.drift_reach_factor, config::Range{1.0, 2.0});
-  n.optional("reach_rule", c.reach_rule, config::OneOf{{"braking_distance", "drift_cap"}});
-  n.optional("braking_distance_fraction", c.braking_distance_fraction, config::Range{1e-3, 1.0});
-  n.optional("braking_lag_periods", c.braking_lag_periods, config::Range{0.0, 10.0});
-  n.optional("acceleration_per_velocity", c.acceleration_per_velocity, config::Range{0.1, 1000.0});
-  n.optional("braking_acceleration_scale", c.braking_acceleration_scale, config::Range{0.05, 1.0});
   n.optional("start", c.start);
   n.optional("reward", c.reward);
   n.optional("violation_tolerance", c.violation_tolerance, config::Range{0.0, 1.0});
@@ -74,15 +65,13 @@ HittingTaskConfig load_task_config(const std::string& path) {
 void validate(const HittingTaskConfig& c) {
   auto fail = [](const std::string& what) { throw std::invalid_argument("hitting_task: " + what); };
   if (c.horizon < 1) fail("horizon must be at least 1");
-  if (!(c.action_filter_ratio > 0.0 && c.action_filter_ratio <= 1.0)) fail("action_filter_ratio must be in (0, 1]");
   if (!(c.action_scale > 0.0) || !std::isfinite(c.action_scale)) fail("action_scale must be positive");
   if (!(c.start.x_min <= c.start.x_max) || !(c.start.y_max >= 0.0)) fail("empty start region");
   if (std::abs(c.start.x_min) > 0.974 || std::abs(c.start.x_max) > 0.974 || c.start.y_max > 0.519)
     fail("start region outside the table");
   if (!(c.reward.gamma >= 0.0 && c.reward.gamma < 1.0)) fail("reward.gamma must be in [0, 1)");
   if (!(c.violation_tolerance >= 0.0)) fail("violation_tolerance must be >= 0");
-  if (!(c.acceleration_per_velocity > 0.0) || !std::isfinite(c.acceleration_per_velocity))
-    fail("acceleration_per_velocity must be positive");
+  safety::validate(c.safety);
 }
 
 std::array<double, 2> sample_start(const StartRegion& region, std::mt19937_64& rng) {

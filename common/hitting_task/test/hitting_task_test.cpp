@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
 #include <random>
 
 #include <Eigen/Dense>
@@ -14,6 +17,7 @@
 #include "hitting_task/hitting_env.hpp"
 #include "hitting_task/scripted_striker.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
+#include "safety/safety_config.hpp"
 
 namespace ht = airhockey::hitting_task;
 namespace physics = airhockey::physics;
@@ -319,33 +323,57 @@ TEST(HittingEnv, AtacomKeepsThe21ConstraintsUnderRandomActions) {
   EXPECT_LT(worst, 2e-3);
 }
 
-// Pre-training must run the action path the safety service runs: the repository's task config
-// and safety config agree on the action path's settings.
-TEST(TaskConfig, RepositoryActionPathMatchesTheSafetyService) {
+// Pre-training must run the action path the safety service runs: the task names the safety file,
+// and every action-path setting comes from it. A copy of the safety file with changed settings
+// is followed by the task that names it.
+TEST(TaskConfig, TheActionPathSettingsComeFromTheSafetyFile) {
   const ht::HittingTaskConfig c = repo_config();
-  const YAML::Node safety =
-      airhockey::config::parse_yaml_file(ht::default_config_dir() + "/../safety/safety.yaml");
-  ASSERT_TRUE(safety["nominal_model"]["acceleration_aware"]);
-  ASSERT_TRUE(safety["nominal_model"]["drift_reach_factor"]);
-  EXPECT_EQ(c.acceleration_aware, safety["nominal_model"]["acceleration_aware"].as<bool>());
-  EXPECT_EQ(c.drift_reach_factor, safety["nominal_model"]["drift_reach_factor"].as<double>());
-  ASSERT_TRUE(safety["nominal_model"]["reach_rule"]);
-  ASSERT_TRUE(safety["nominal_model"]["braking_distance_fraction"]);
-  EXPECT_EQ(c.reach_rule, safety["nominal_model"]["reach_rule"].as<std::string>());
-  EXPECT_EQ(c.braking_distance_fraction, safety["nominal_model"]["braking_distance_fraction"].as<double>());
-  ASSERT_TRUE(safety["nominal_model"]["braking_lag_periods"]);
-  EXPECT_EQ(c.braking_lag_periods, safety["nominal_model"]["braking_lag_periods"].as<double>());
-  ASSERT_TRUE(safety["nominal_model"]["acceleration_per_velocity"]);
-  EXPECT_EQ(c.acceleration_per_velocity, safety["nominal_model"]["acceleration_per_velocity"].as<double>());
-  ASSERT_TRUE(safety["nominal_model"]["braking_acceleration_scale"]);
-  EXPECT_EQ(c.braking_acceleration_scale, safety["nominal_model"]["braking_acceleration_scale"].as<double>());
-  EXPECT_EQ(c.action_filter_ratio, safety["action_filter_ratio"].as<double>());
+  const airhockey::safety::SafetyConfig service = airhockey::safety::default_config();
+  EXPECT_EQ(std::filesystem::weakly_canonical(c.safety_config),
+            std::filesystem::weakly_canonical(airhockey::safety::default_config_path()));
+  EXPECT_EQ(c.safety.action_filter_ratio, service.action_filter_ratio);
+  EXPECT_EQ(c.safety.nominal.braking_distance_fraction, service.nominal.braking_distance_fraction);
+  EXPECT_EQ(c.safety.timing.latency_s, service.timing.latency_s);
+
+  const std::string dir = ::testing::TempDir() + "/task_safety_file";
+  std::filesystem::create_directories(dir);
+  {
+    std::ifstream in(airhockey::safety::default_config_path());
+    std::ofstream out(dir + "/safety.yaml");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("  constraints_file:", 0) == 0)
+        line = "  constraints_file: " + airhockey::safety::default_constraints_path();
+      if (line.rfind("  braking_distance_fraction:", 0) == 0) line = "  braking_distance_fraction: 0.25";
+      if (line.rfind("  latency_s:", 0) == 0) line = "  latency_s: 0.007";
+      if (line.rfind("action_filter_ratio:", 0) == 0) line = "action_filter_ratio: 0.5";
+      out << line << "\n";
+    }
+  }
+  std::ofstream(dir + "/task.yaml") << "profile: nominal\nsim_config_dir: " << ht::default_config_dir()
+                                    << "/../sim\nsafety_config: safety.yaml\nhorizon: 20\n";
+  const ht::HittingTaskConfig changed = ht::load_task_config(dir + "/task.yaml");
+  EXPECT_EQ(changed.safety.nominal.braking_distance_fraction, 0.25);
+  EXPECT_EQ(changed.safety.timing.latency_s, 0.007);
+  EXPECT_EQ(changed.safety.action_filter_ratio, 0.5);
+  // The environment's path predicts with the file's assumed latency until it identified one.
+  ht::HittingEnv env(changed);
+  EXPECT_EQ(env.command_latency_s(), 0.007);
+  // A task with the retired duplicate keys is refused, naming the key.
+  std::ofstream(dir + "/old.yaml") << "profile: nominal\nsim_config_dir: " << ht::default_config_dir()
+                                   << "/../sim\nreach_rule: braking_distance\n";
+  try {
+    ht::load_task_config(dir + "/old.yaml");
+    ADD_FAILURE() << "a task with reach_rule loaded";
+  } catch (const airhockey::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("reach_rule"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TaskConfig, RepositoryFileLoadsAndErrorsNameTheKey) {
   const ht::HittingTaskConfig c = repo_config();
   EXPECT_EQ(c.horizon, 150);
-  EXPECT_DOUBLE_EQ(c.action_filter_ratio, 0.3);
+  EXPECT_DOUBLE_EQ(c.safety.action_filter_ratio, 0.3);
   EXPECT_DOUBLE_EQ(c.start.y_max, 0.39105);
   EXPECT_EQ(c.profile, "nominal");
   try {

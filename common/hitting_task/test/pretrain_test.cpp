@@ -40,7 +40,7 @@ std::string read_text(const std::string& path) {
 std::string write_configs(const std::string& dir, int total_steps) {
   const std::string cfg = airhockey::hitting_task::default_config_dir();
   std::ofstream(dir + "/task.yaml") << "profile: nominal\nsim_config_dir: " << cfg << "/../sim\n"
-                                    << "constraints_file: " << cfg << "/../atacom/airhockey_constraints.yaml\n"
+                                    << "safety_config: " << cfg << "/../safety/safety.yaml\n"
                                     << "horizon: 40\nseed: 3\n";
   std::ofstream(dir + "/sac.yaml") << "hidden: [32, 32]\nactivation: relu\ninitial_replay_size: 100\n"
                                    << "warmup_transitions: 100\nreplay_capacity: 50000\nseed: 4\n";

@@ -29,10 +29,21 @@ void read_config(config::Node& n, DriverConfig& c) {
   n.optional("feed_forward", c.feed_forward);
   n.optional("resync_error", c.resync_error, Range{1e-3, 10.0});
   n.optional("reference_limit_scale", c.reference_limit_scale, Range{0.1, 1.0});
+  std::string start = to_string(c.command_start);
+  n.optional("command_start", start, config::OneOf{{"next_segment", "on_arrival"}});
+  c.command_start = start == "on_arrival" ? CommandStart::kOnArrival : CommandStart::kNextSegment;
 }
 
 DriverConfig load_driver_config(const std::string& path) {
   return config::load_config_file<DriverConfig>(path);
+}
+
+const char* to_string(CommandStart start) {
+  switch (start) {
+    case CommandStart::kNextSegment: return "next_segment";
+    case CommandStart::kOnArrival: return "on_arrival";
+  }
+  return "unknown";
 }
 
 const char* to_string(DriverMode mode) {
@@ -65,6 +76,7 @@ RobotDriver::RobotDriver(const DriverConfig& config) : config_(config) {
 void RobotDriver::reset(const JointArray& q, std::int64_t now_ns) {
   (void)now_ns;
   have_command_ = false;
+  command_pending_ = false;
   command_ = JointArray{};
   command_stamp_ns_ = std::numeric_limits<std::int64_t>::min();
   tick_in_period_ = 0;
@@ -92,6 +104,7 @@ CommandResult RobotDriver::set_command(const JointArray& qd_desired, std::int64_
   command_ = qd_desired;
   command_stamp_ns_ = stamp_ns;
   have_command_ = true;
+  command_pending_ = true;
   status_.last_command_stamp_ns = stamp_ns;
   ++status_.commands_accepted;
   return CommandResult::kAccepted;
@@ -110,7 +123,11 @@ double stoppable_velocity(double room, double v0, double a, double T) {
 }
 }  // namespace
 
-void RobotDriver::plan_segment(std::int64_t now_ns, const JointArray& q, const JointArray& qd) {
+void RobotDriver::plan_segment(std::int64_t now_ns, const JointArray& q, const JointArray& qd,
+                               const JointArray& q_start, const JointArray& v_start) {
+  command_pending_ = false;
+  // Copies: the arguments may be seg_end_q_, seg_end_v_, which are written below.
+  JointArray start_q = q_start, start_v = v_start;
   const double T = config_.control_period_s;
   const double s = config_.reference_limit_scale;
   const JointLimits& lim = config_.limits;
@@ -126,22 +143,22 @@ void RobotDriver::plan_segment(std::int64_t now_ns, const JointArray& q, const J
   double worst = 0.0;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    worst = std::max(worst, std::abs(seg_end_q_[k] - q[k]));
+    worst = std::max(worst, std::abs(start_q[k] - q[k]));
   }
   if (worst > config_.resync_error) {
     ++status_.resyncs;
     for (int i = 0; i < kNumJoints; ++i) {
       const auto k = static_cast<std::size_t>(i);
       const double up = lim.position_upper[k] - lim.soft_margin;
-      seg_end_q_[k] = std::clamp(q[k], -up, up);
-      seg_end_v_[k] = std::clamp(qd[k], -s * lim.velocity[k], s * lim.velocity[k]);
+      start_q[k] = std::clamp(q[k], -up, up);
+      start_v[k] = std::clamp(qd[k], -s * lim.velocity[k], s * lim.velocity[k]);
     }
   }
 
   bool all_at_rest = true;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    const double q0 = seg_end_q_[k], v0 = seg_end_v_[k];
+    const double q0 = start_q[k], v0 = start_v[k];
     const double vmax = s * lim.velocity[k];
     const double a = s * lim.acceleration[k];
     const double up = lim.position_upper[k] - lim.soft_margin;
@@ -178,7 +195,21 @@ void RobotDriver::plan_segment(std::int64_t now_ns, const JointArray& q, const J
 
 JointArray RobotDriver::update(std::int64_t now_ns, const JointArray& q, const JointArray& qd,
                                DynamicsModel& dynamics) {
-  if (tick_in_period_ == 0) plan_segment(now_ns, q, qd);
+  if (tick_in_period_ == 0) {
+    plan_segment(now_ns, q, qd, seg_end_q_, seg_end_v_);
+  } else if (config_.command_start == CommandStart::kOnArrival && command_pending_ && have_command_) {
+    // Cut the running segment at this tick's reference and start a full period from there.
+    const double t_cut = tick_in_period_ * config_.tick_s;
+    JointArray q_cut{}, v_cut{};
+    for (int i = 0; i < kNumJoints; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      double a_cut = 0.0;
+      segment_[k].evaluate(t_cut, q_cut[k], v_cut[k], a_cut);
+    }
+    plan_segment(now_ns, q, qd, q_cut, v_cut);
+    tick_in_period_ = 0;
+    ++status_.replans;
+  }
   const double t = tick_in_period_ * config_.tick_s;
   if (++tick_in_period_ >= ticks_per_period_) tick_in_period_ = 0;
 

@@ -24,6 +24,38 @@ bool unusable(atacom::StepStatus s) {
 }
 }  // namespace
 
+airhockey_constraints::AirHockeyConstraintConfig nominal_constraint_config(const SafetyConfig& c) {
+  airhockey_constraints::AirHockeyConstraintConfig k = c.nominal.constraints;
+  if (k.atacom.velocity_limit.size() != static_cast<std::size_t>(kNumJoints))
+    throw std::invalid_argument("safety: nominal_model constraints need 7 velocity limits (atacom.velocity_limit)");
+  for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u)
+    k.atacom.velocity_limit[u] *= c.nominal.velocity_limit_scale;
+  k.atacom.period = c.control_period_s;
+  return k;
+}
+
+std::unique_ptr<ActionPath> make_action_path(const SafetyConfig& c) {
+  const auto& true_limit = c.nominal.constraints.atacom.velocity_limit;
+  if (true_limit.size() != static_cast<std::size_t>(kNumJoints))
+    throw std::invalid_argument("safety: nominal_model constraints need 7 velocity limits (atacom.velocity_limit)");
+  ActionPathConfig pc;
+  pc.filter_ratio = c.action_filter_ratio;
+  pc.acceleration_aware = c.nominal.acceleration_aware;
+  pc.drift_reach_factor = c.nominal.drift_reach_factor;
+  pc.reach_rule = c.nominal.reach_rule;
+  pc.braking_distance_fraction = c.nominal.braking_distance_fraction;
+  pc.braking_lag_periods = c.nominal.braking_lag_periods;
+  pc.braking_acceleration_scale = c.nominal.braking_acceleration_scale;
+  pc.command_latency_s = c.timing.latency_s;
+  pc.tracking_lag_s = c.timing.tracking_lag_s;
+  for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
+    pc.velocity_limit[u] = true_limit[u];
+    pc.reference_step[u] = c.nominal.acceleration_per_velocity * true_limit[u] * c.control_period_s;
+    pc.reference_velocity_limit[u] = c.nominal.reference_velocity_scale * true_limit[u];
+  }
+  return std::make_unique<ActionPath>(airhockey_constraints::make_controller(nominal_constraint_config(c)), pc);
+}
+
 ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const ActionPathConfig& config)
     : atacom_(std::move(atacom)), config_(config), filter_(config.filter_ratio) {
   if (!atacom_) throw std::invalid_argument("safety::ActionPath: no ATACOM controller");
@@ -44,6 +76,9 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
     throw std::invalid_argument("safety::ActionPath: braking_distance_fraction must be in (0, 1]");
   if (!(config_.braking_acceleration_scale > 0.0) || !(config_.braking_acceleration_scale <= 1.0))
     throw std::invalid_argument("safety::ActionPath: braking_acceleration_scale must be in (0, 1]");
+  if (!set_timing(config_.command_latency_s, config_.tracking_lag_s))
+    throw std::invalid_argument("safety::ActionPath: command_latency_s and tracking_lag_s must be >= 0 and "
+                                "together at most 3 control periods");
   a_ = Eigen::VectorXd::Zero(kNumJoints);
   tangent_ = Eigen::VectorXd::Zero(kNumJoints);
   cmd_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -85,10 +120,44 @@ PathResult ActionPath::map_zero(const Eigen::Ref<const Eigen::VectorXd>& q, Join
   return run(q, zero_, velocity, config_.reach_rule);
 }
 
-PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& action,
-                           JointArray& velocity, ReachRule rule) {
+bool ActionPath::set_timing(double command_latency_s, double tracking_lag_s) {
+  const double period = atacom_->config().period;
+  if (!(command_latency_s >= 0.0) || !(tracking_lag_s >= 0.0) ||
+      !(command_latency_s + tracking_lag_s <= (kHistory - 2) * period + 1e-12))
+    return false;
+  latency_s_ = command_latency_s;
+  lag_s_ = tracking_lag_s;
+  return true;
+}
+
+void ActionPath::predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const {
+  q_start = q;
+  if (!(latency_s_ > 0.0)) return;
+  // In periods before the end of the newest command's segment (knot m holds v_hist_[m]): the
+  // window from t - tau to t + L - tau is s in [tau / T, (L + tau) / T].
+  const double period = atacom_->config().period;
+  const double s0 = lag_s_ / period, s1 = (latency_s_ + lag_s_) / period;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    double area = 0.0;  // integral over s of the piecewise-linear reference [rad/s x periods]
+    for (int m = 0; m < kHistory - 1; ++m) {
+      const double a = std::max(s0, static_cast<double>(m)), b = std::min(s1, static_cast<double>(m + 1));
+      if (b <= a) continue;
+      // Linear from v_hist_[m] at s = m to v_hist_[m + 1] at s = m + 1.
+      const double va = v_hist_[static_cast<std::size_t>(m)][u], vb = v_hist_[static_cast<std::size_t>(m + 1)][u];
+      auto at = [&](double x) { return va + (vb - va) * (x - m); };
+      area += 0.5 * (b - a) * (at(a) + at(b));
+    }
+    q_start[i] += period * area;
+  }
+}
+
+PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q_measured,
+                           const Eigen::Ref<const Eigen::VectorXd>& action, JointArray& velocity, ReachRule rule) {
   PathResult out;
-  q_ = q;
+  // Steps 2-4 at the state where this command will start.
+  predict_start(q_measured, q_);
+  const Eigen::VectorXd& q = q_;
   const std::int64_t t0 = now_ns();
   atacom::StepResult st = atacom_->step(q, action, u_safe_);
   out.rank = st.rank;
@@ -356,7 +425,8 @@ PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, 
 bool ActionPath::tangent_action_for(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                                     const JointArray& action_limit, observation::ActionVector& action) {
   action.fill(0.0);
-  const atacom::StepResult st = atacom_->step(q, zero_, u_safe_);
+  predict_start(q, q_);
+  const atacom::StepResult st = atacom_->step(q_, zero_, u_safe_);
   const int rows = atacom_->num_inequality() + atacom_->num_equality();
   if (unusable(st.status) || lost_rank(st.status) || st.rank < rows) return false;
   u_drift_ = u_safe_;
@@ -372,6 +442,8 @@ void ActionPath::sync_reference(const JointArray& v) {
                                                                   : config_.velocity_limit[u];
     v_ref_[u] = std::isfinite(v[u]) ? std::clamp(v[u], -vmax, vmax) : 0.0;
   }
+  // Moving steadily at v, as far back as the history goes.
+  v_hist_.fill(v_ref_);
 }
 
 void ActionPath::commanded(const JointArray& v) {
@@ -383,6 +455,8 @@ void ActionPath::commanded(const JointArray& v) {
     const double step = config_.reference_step[u];
     v_ref_[u] = step > 0.0 ? std::clamp(target, v_ref_[u] - step, v_ref_[u] + step) : target;
   }
+  for (int m = kHistory - 1; m > 0; --m) v_hist_[static_cast<std::size_t>(m)] = v_hist_[static_cast<std::size_t>(m - 1)];
+  v_hist_[0] = v_ref_;
 }
 
 }  // namespace airhockey::safety

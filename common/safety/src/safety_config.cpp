@@ -84,8 +84,8 @@ void read_config(config::Node& n, NominalModelConfig& c) {
 void read_config(config::Node& n, SafetyConfig& c) {
   n.optional("control_period_s", c.control_period_s, config::Range{1e-3, 1.0})
       .optional("action_filter_ratio", c.action_filter_ratio, config::Range{1e-3, 1.0})
-      .optional("state_prediction_s", c.state_prediction_s, config::Range{0.0, 0.1})
       .optional("nominal_model", c.nominal)
+      .optional("command_timing", c.timing)
       .optional("guards", c.guards)
       .optional("homing", c.homing);
   if (!n.has("nominal_model")) c.nominal.constraints = airhockey_constraints::load(default_constraints_path());
@@ -104,6 +104,7 @@ void validate(const SafetyConfig& c) {
   if (!(c.nominal.velocity_limit_scale > 0.0))
     throw std::invalid_argument("safety: nominal_model.velocity_limit_scale must be > 0");
   airhockey_constraints::validate(c.nominal.constraints);
+  validate(c.timing, c.control_period_s);
 }
 
 }  // namespace airhockey::safety

@@ -48,44 +48,21 @@ namespace {
 
 std::int64_t to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
-ahc::AirHockeyConstraintConfig nominal_constraints(const SafetyConfig& c, JointArray& true_limit,
-                                                   JointArray& nominal_limit) {
-  ahc::AirHockeyConstraintConfig k = c.nominal.constraints;
-  if (k.atacom.velocity_limit.size() != static_cast<std::size_t>(kNumJoints))
-    throw std::invalid_argument("safety: nominal_model constraints need 7 velocity limits (atacom.velocity_limit)");
-  for (int i = 0; i < kNumJoints; ++i) {
-    const auto u = static_cast<std::size_t>(i);
-    true_limit[u] = k.atacom.velocity_limit[u];
-    nominal_limit[u] = c.nominal.velocity_limit_scale * true_limit[u];
-    k.atacom.velocity_limit[u] = nominal_limit[u];
-  }
-  k.atacom.period = c.control_period_s;
-  return k;
-}
-
 }  // namespace
 
 SafetyController::SafetyController(const SafetyConfig& config)
     : config_(config), constraints_(kNumJoints) {
   validate(config_);
-  const auto k = nominal_constraints(config_, true_limit_, nominal_limit_);
-  {
-    ActionPathConfig pc;
-    pc.filter_ratio = config_.action_filter_ratio;
-    pc.velocity_limit = true_limit_;
-    pc.acceleration_aware = config_.nominal.acceleration_aware;
-    pc.drift_reach_factor = config_.nominal.drift_reach_factor;
-    pc.reach_rule = config_.nominal.reach_rule;
-    pc.braking_distance_fraction = config_.nominal.braking_distance_fraction;
-    pc.braking_lag_periods = config_.nominal.braking_lag_periods;
-    pc.braking_acceleration_scale = config_.nominal.braking_acceleration_scale;
-    for (int i = 0; i < kNumJoints; ++i) {
-      const auto u = static_cast<std::size_t>(i);
-      pc.reference_step[u] = config_.nominal.acceleration_per_velocity * true_limit_[u] * config_.control_period_s;
-      pc.reference_velocity_limit[u] = config_.nominal.reference_velocity_scale * true_limit_[u];
-    }
-    path_ = std::make_unique<ActionPath>(ahc::make_controller(k), pc);
+  const auto k = nominal_constraint_config(config_);
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    true_limit_[u] = config_.nominal.constraints.atacom.velocity_limit[u];
+    nominal_limit_[u] = k.atacom.velocity_limit[u];
   }
+  path_ = make_action_path(config_);
+  timing_ = std::make_unique<CommandTimingEstimator>(config_.timing, config_.control_period_s);
+  status_.command_latency_s = config_.timing.latency_s;
+  status_.tracking_lag_s = config_.timing.tracking_lag_s;
   constraints_ = ahc::make_constraint_set(k);
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
@@ -192,6 +169,14 @@ Command SafetyController::on_joint_state(const JointStateInput& js, std::int64_t
   }
   js_ = js;
   js_wall_ns_ = wall_ns;
+  if (config_.timing.identify) {
+    timing_->on_joint_state(js.stamp_ns, js.position);
+    // Ten times a second of joint states (1 kHz): the estimate costs O(hypotheses).
+    if (status_.joint_states - timing_checked_at_ >= 100) {
+      timing_checked_at_ = status_.joint_states;
+      update_timing();
+    }
+  }
   if (!status_.have_joint_state) {
     status_.have_joint_state = true;
     last_command_stamp_ = js.stamp_ns - period_ns_;  // idle: a hold at once
@@ -419,10 +404,29 @@ Command SafetyController::on_wall_clock(std::int64_t wall_ns) {
 }
 
 const Eigen::VectorXd& SafetyController::atacom_position() {
-  const double lead = config_.state_prediction_s;
-  for (int i = 0; i < kNumJoints; ++i)
-    q_atacom_[i] = js_.position[static_cast<std::size_t>(i)] + lead * js_.velocity[static_cast<std::size_t>(i)];
+  for (int i = 0; i < kNumJoints; ++i) q_atacom_[i] = js_.position[static_cast<std::size_t>(i)];
   return q_atacom_;
+}
+
+void SafetyController::update_timing() {
+  const TimingEstimate e = timing_->estimate();
+  status_.timing = e;
+  if (!e.identified) return;
+  const auto& t = config_.timing;
+  if (e.latency_s > t.max_latency_s || e.tracking_lag_s > t.max_tracking_lag_s) {
+    // The robot takes commands later than the path can protect: refuse to run.
+    if (status_.mode != Mode::fault)
+      latch_fault("command timing beyond its bounds: latency " + std::to_string(e.latency_s * 1e3).substr(0, 5) +
+                  " ms (command_timing.max_latency_s " + std::to_string(t.max_latency_s * 1e3).substr(0, 5) +
+                  " ms), tracking lag " + std::to_string(e.tracking_lag_s * 1e3).substr(0, 5) +
+                  " ms (max_tracking_lag_s " + std::to_string(t.max_tracking_lag_s * 1e3).substr(0, 5) + " ms)");
+    return;
+  }
+  if (path_->set_timing(e.latency_s, e.tracking_lag_s)) {
+    status_.command_latency_s = e.latency_s;
+    status_.tracking_lag_s = e.tracking_lag_s;
+    status_.timing_identified = true;
+  }
 }
 
 void SafetyController::note(const PathResult& r) {
@@ -486,7 +490,9 @@ void SafetyController::finalize(Command& c) {
     c.velocity[u] = std::clamp(v, -true_limit_[u], true_limit_[u]);
   }
   last_velocity_ = c.velocity;
+  const JointArray before = path_->reference();
   path_->commanded(c.velocity);  // the driver's reference model follows what is sent
+  if (config_.timing.identify) timing_->on_command(c.stamp_ns, before, path_->reference());
   last_command_stamp_ = c.stamp_ns;
   status_.fallback = c.fallback;
   ++status_.commands;

@@ -32,6 +32,8 @@ class ConstraintSet;
 }  // namespace airhockey::atacom
 namespace airhockey::safety {
 class ActionPath;
+class CommandTimingEstimator;
+struct TimingEstimate;
 }
 namespace airhockey::kinematics {
 class IiwaKinematics;
@@ -118,6 +120,9 @@ struct EpisodeStats {
   int max_constraint_row = -1;
   std::int64_t violation_ticks = 0;   ///< ticks with some row above violation_tolerance
   int violation_events = 0;           ///< runs of violating ticks
+  /// The largest value on the joint states the safety path sees (the published, noisy and late
+  /// ones), at every tick: what the safety service would report [rad or m].
+  double max_constraint_seen = -1e9;
   int atacom_not_ok = 0;              ///< steps whose ATACOM status was not ok or saturated
   int atacom_saturated = 0;
   int acceleration_scaled = 0;        ///< steps whose tangential part was scaled (step 4, s < 1)
@@ -183,6 +188,11 @@ class HittingEnv {
   /// The kinematics of the constraints file's striker (robot base frame).
   const kinematics::IiwaKinematics& kinematics() const { return *kinematics_; }
 
+  /// The command timing the action path predicts with now, and the on-line identification's fit.
+  double command_latency_s() const;
+  double tracking_lag_s() const;
+  safety::TimingEstimate timing_estimate() const;
+
   /// The 21 constraint values at the true joint state now.
   std::array<double, 21> constraint_values() const;
 
@@ -192,10 +202,17 @@ class HittingEnv {
  private:
   void build_observation();
   void measure_constraints();
+  /// Takes the identified command timing into the action path (every few steps); throws
+  /// std::runtime_error when it lies beyond the safety file's bounds (the path refuses to run).
+  void update_timing();
 
   HittingTaskConfig config_;
   std::unique_ptr<physics::Simulation> sim_;
   std::unique_ptr<safety::ActionPath> path_;  ///< the safety service's action path
+  /// The safety service's on-line identification of the command timing (config.safety.timing):
+  /// fed with every joint state and command, kept over episodes (the same robot).
+  std::unique_ptr<safety::CommandTimingEstimator> timing_;
+  int steps_since_timing_ = 0;
   std::unique_ptr<atacom::ConstraintSet> constraints_;
   std::unique_ptr<kinematics::IiwaKinematics> kinematics_;
   HittingReward reward_;

@@ -13,6 +13,7 @@
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "config/config.hpp"
 #include "physics/simulation.hpp"
+#include "safety/safety_config.hpp"
 
 namespace airhockey::hitting_task {
 
@@ -43,36 +44,15 @@ struct HittingTaskConfig {
   /// <profile>.yaml, driver.yaml, camera.yaml, pa10.yaml.
   std::string profile = "nominal";
   std::string sim_config_dir = physics::default_config_dir();
-  /// The 21 constraints and ATACOM's settings (the safety service's file).
-  std::string constraints_file;  ///< empty: configs/atacom/airhockey_constraints.yaml
+  /// The safety service's file (configs/safety/safety.yaml): the one source of the action path's
+  /// settings (filter, nominal model and its constraints file, step 4, the command timing), read
+  /// into `safety`. Empty: the repository's.
+  std::string safety_config;
+  safety::SafetyConfig safety;
   int horizon = 500;                 ///< control steps (50 Hz) per episode
-  double action_filter_ratio = 0.3;  ///< r_u of u = r_u u_sample + (1 - r_u) u_prev
   /// The agent's actions in [-1, 1] are multiplied by this fraction of the velocity limits in
   /// the constraints file to give ATACOM's tangent-space action [rad/s].
   double action_scale = 1.0;
-  /// Scale ATACOM's tangential term so that the command differs from the driver's reference
-  /// velocity by at most what the driver's acceleration limit allows in one period (the drift
-  /// and contraction part is kept whole): safety::ActionPath step 4, the safety service's
-  /// nominal_model.acceleration_aware. Without it, the acceleration-limited driver lags the
-  /// velocity model ATACOM plans with and the mallet leaves its bounds by centimetres under
-  /// saturating actions (docs/safety.md).
-  bool acceleration_aware = true;
-  /// safety::ActionPathConfig::drift_reach_factor, the safety service's
-  /// nominal_model.drift_reach_factor: 1 keeps the contraction command one period away.
-  double drift_reach_factor = 1.0;
-  /// safety::ActionPathConfig::reach_rule and braking_distance_fraction, the safety service's
-  /// nominal_model.reach_rule and braking_distance_fraction (a test keeps them equal).
-  std::string reach_rule = "braking_distance";
-  double braking_distance_fraction = 0.5;
-  double braking_lag_periods = 1.0;  ///< nominal_model.braking_lag_periods
-  /// The driver's reference acceleration the action path plans with, per unit of the driver's
-  /// velocity limit (a_max,i = this x v_max,i) [1/s]: the safety service's
-  /// nominal_model.acceleration_per_velocity (a test keeps them equal). Below the driver's own
-  /// 9.5 the path accelerates and brakes more gently than the driver could.
-  double acceleration_per_velocity = 9.5;
-  /// safety::ActionPathConfig::braking_acceleration_scale, the safety service's
-  /// nominal_model.braking_acceleration_scale (a test keeps them equal).
-  double braking_acceleration_scale = 0.75;
   StartRegion start;
   RewardConfig reward;
   /// A constraint value above this is a violation [rad or m] (the safety service's default).
@@ -88,8 +68,8 @@ void read_config(config::Node& node, HittingTaskConfig& c);
 /// Absolute path of configs/hitting_task in the source tree.
 std::string default_config_dir();
 
-/// Loads a task YAML file; relative sim_config_dir and constraints_file are resolved against
-/// the file's folder. Throws config::ConfigError naming the file and key.
+/// Loads a task YAML file; relative sim_config_dir and safety_config are resolved against the
+/// file's folder. Throws config::ConfigError naming the file and key.
 HittingTaskConfig load_task_config(const std::string& path);
 
 /// A puck start drawn uniformly in the region from `rng` (x first, then y) [m, table frame].

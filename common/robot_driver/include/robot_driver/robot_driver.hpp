@@ -2,10 +2,19 @@
 // The iiwa's low-level driver: a 50 Hz desired joint velocity in, a 1 kHz torque out.
 //
 // Every control period (default 20 ticks of 1 ms) the driver plans one segment of the reference
-// trajectory from the end of the previous one (q0, v0) to (q1, v1): v1 is the latest desired
-// velocity, clamped to the velocity limit, to the acceleration limit (|v1 - v0| <= a T) and to
-// what still allows a stop before the soft position limits; q1 = q0 + (v0 + v1) T / 2. The
-// segment is a cubic in q and qd. At every tick the driver tracks the reference with
+// trajectory from its start state (q0, v0) to (q1, v1): v1 is the latest desired velocity,
+// clamped to the velocity limit, to the acceleration limit (|v1 - v0| <= a T) and to what still
+// allows a stop before the soft position limits; q1 = q0 + (v0 + v1) T / 2. The segment is a
+// cubic in q and qd; with that q1 its velocity is linear in time (constant acceleration).
+// When a new command starts to run (DriverConfig::command_start):
+//   next_segment: at the next segment boundary; a segment starts where the previous one ends,
+//     so a command waits up to one period (default).
+//   on_arrival: at the next update after it is accepted; the running segment is cut at the
+//     current reference (q_ref, qd_ref) and a new segment of one full period starts there, so
+//     the next boundary is T after the arrival. The velocity stays continuous and the
+//     acceleration within the limit. A command that arrives at a boundary runs exactly as with
+//     next_segment.
+// At every tick the driver tracks the reference with
 //   tau = ID(q, qd, qdd_ref) + Kp (q_ref - q) + Kd (qd_ref - qd),
 // the inverse dynamics supplied by the plant (DynamicsModel), and clamps tau to the torque
 // limits. If the newest command is older than command_timeout_s (default 2 control periods) the
@@ -38,6 +47,13 @@ struct JointLimits {
   JointArray torque{320, 320, 176, 176, 110, 40, 40};  ///< [N m]
 };
 
+/// When a newly accepted command starts to shape the reference.
+enum class CommandStart {
+  kNextSegment,  ///< from the next segment boundary (up to one period late)
+  kOnArrival,    ///< at once: the running segment is re-planned from the current reference
+};
+const char* to_string(CommandStart start);
+
 struct DriverConfig {
   JointArray kp{1500, 1500, 1200, 1200, 1000, 1000, 500};  ///< [N m/rad]
   JointArray kd{60, 80, 60, 30, 10, 1, 0.5};               ///< [N m s/rad]
@@ -52,6 +68,8 @@ struct DriverConfig {
   /// The reference uses this fraction of the velocity and acceleration limits, leaving headroom
   /// for the tracking error so that the measured motion stays within the limits.
   double reference_limit_scale = 0.95;
+  /// When a new command starts to run (YAML: next_segment | on_arrival).
+  CommandStart command_start = CommandStart::kNextSegment;
 };
 
 void read_config(config::Node& n, JointLimits& c);
@@ -93,6 +111,8 @@ struct DriverStatus {
   /// Segments planned as a stop because the newest command was older than command_timeout_s
   /// (commands late or missing while the driver had had one).
   std::uint64_t command_timeouts = 0;
+  /// on_arrival only: segments re-planned at a command's arrival off a segment boundary.
+  std::uint64_t replans = 0;
 };
 
 class RobotDriver {
@@ -112,14 +132,17 @@ class RobotDriver {
   CommandResult set_command(const JointArray& qd_desired, std::int64_t stamp_ns);
 
   /// One tick at time now_ns with the measured state; returns the clamped motor torque for the
-  /// next tick. Plans a new segment every ticks_per_period() ticks.
+  /// next tick. Plans a new segment every ticks_per_period() ticks, and with on_arrival also at
+  /// the first update after a command was accepted (the period then restarts at that tick).
   JointArray update(std::int64_t now_ns, const JointArray& q, const JointArray& qd,
                     DynamicsModel& dynamics);
 
   const DriverStatus& status() const { return status_; }
 
  private:
-  void plan_segment(std::int64_t now_ns, const JointArray& q, const JointArray& qd);
+  /// Plans one period from the start state (q_start [rad], v_start [rad/s]); q, qd are measured.
+  void plan_segment(std::int64_t now_ns, const JointArray& q, const JointArray& qd,
+                    const JointArray& q_start, const JointArray& v_start);
 
   DriverConfig config_;
   int ticks_per_period_ = 20;
@@ -127,6 +150,7 @@ class RobotDriver {
   JointArray command_{};
   std::int64_t command_stamp_ns_ = -1;
   bool have_command_ = false;
+  bool command_pending_ = false;  ///< a command was accepted since the last planned segment
   std::array<CubicSegment, kNumJoints> segment_{};
   JointArray seg_end_q_{}, seg_end_v_{};
   int tick_in_period_ = 0;

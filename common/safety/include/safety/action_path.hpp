@@ -54,14 +54,23 @@
 //
 // v_ref: the path keeps its own estimate of the driver's reference velocity, a model of the
 // driver fed with the commands actually sent (commanded()): v_ref <- clamp(clamp(v, +-v_ref_max),
-// v_ref +- a_max T). It is exact while every command reaches the driver before its next segment
-// (lock-step, in process) and the driver does not clip at its soft position limits; callers
-// re-synchronise it to the measured joint velocity (sync_reference()) at episode starts, homing
-// and after an interruption.
+// v_ref +- a_max T), the velocity at the end of the newest command's segment, i.e. where the next
+// command's segment starts, whenever that is. Callers re-synchronise it to the measured joint
+// velocity (sync_reference()) at episode starts, homing and after an interruption.
+//
+// When the command runs (safety/command_timing.hpp): a command computed at the joint state of
+// stamp t starts at t + L (the command latency), and the plant lags the reference by tau. Steps
+// 2-4 run at the state where the command will START, not at the measured one: the measured q plus
+// what the reference already committed to (the newest commands' ramps, kept in a short history of
+// v_ref) moves the arm between t - tau and t + L - tau. With L = tau = 0 (lock-step without
+// delays) that is q itself, bit for bit. Without it, a command that runs a period late is computed
+// for a state the arm has already left: the real-world profile's 4 ms command delay made its
+// largest constraint value 3.5e-3 m (docs/safety.md, "Command timing").
 //
 // u_drift comes from the same ATACOM step (u_s - tangent_scale B_top u): no second solve.
 // Real-time path: no exceptions, no allocation. Not thread-safe.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -98,6 +107,11 @@ struct ActionPathConfig {
   /// arm accelerates as fast as the driver allows but starts braking earlier near a bound,
   /// leaving a margin for the plant's lag behind the reference (docs/safety.md).
   double braking_acceleration_scale = 1.0;
+  /// L: from the stamp of the joint state a command is computed at to when the driver starts it
+  /// [s], at most 3 periods together with tracking_lag_s (set_timing() changes both on line).
+  double command_latency_s = 0.0;
+  /// tau: the plant's lag behind the driver's reference [s].
+  double tracking_lag_s = 0.0;
 };
 
 enum class PathOutcome {
@@ -122,6 +136,16 @@ struct PathResult {
   double brake_fraction = 1.0;
   std::int64_t atacom_ns = 0;       ///< monotonic time of the ATACOM step(s)
 };
+
+/// The one way to build the action path from the safety file (configs/safety/safety.yaml): the
+/// safety service and the in-process hitting task both call it, so pre-training runs exactly the
+/// service's path. The nominal model's constraints with its velocity limits scaled by
+/// velocity_limit_scale, the TRUE limits for the final clamp, the driver's reference figures from
+/// acceleration_per_velocity and reference_velocity_scale, the command timing's assumption.
+/// Throws std::invalid_argument for an unusable config.
+std::unique_ptr<class ActionPath> make_action_path(const SafetyConfig& config);
+/// The nominal model's constraint config (velocity limits scaled, period = the control period).
+airhockey_constraints::AirHockeyConstraintConfig nominal_constraint_config(const SafetyConfig& config);
 
 class ActionPath {
  public:
@@ -155,6 +179,14 @@ class ActionPath {
   /// the braking command of step 4 starts from the model.
   void sync_reference(const JointArray& v);
   const JointArray& reference() const { return v_ref_; }
+  /// The command timing the path predicts with (see the top comment); both >= 0 and together at
+  /// most 3 control periods, else ignored (returns false).
+  bool set_timing(double command_latency_s, double tracking_lag_s);
+  double command_latency_s() const { return latency_s_; }
+  double tracking_lag_s() const { return lag_s_; }
+  /// Where the command computed at the measured joint position q will start (q itself with no
+  /// latency): q plus the committed reference's motion between t - tau and t + L - tau.
+  void predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const;
 
   observation::ActionFilter& filter() { return filter_; }
   const observation::ActionFilter& filter() const { return filter_; }
@@ -182,6 +214,11 @@ class ActionPath {
   ActionPathConfig config_;
   observation::ActionFilter filter_;
   JointArray v_ref_{};
+  // v_hist_[m]: the reference velocity m segments before the newest command's segment ended
+  // (v_hist_[0] = v_ref_); the knots of the committed piecewise-linear reference.
+  static constexpr int kHistory = 5;
+  std::array<JointArray, kHistory> v_hist_{};
+  double latency_s_ = 0.0, lag_s_ = 0.0;
   Eigen::VectorXd a_, zero_, u_safe_, u_drift_, tangent_, cmd_, goal_, q_;
   // stops_in_time()'s evaluation of the rows one period ahead (preallocated: real-time path).
   mutable Eigen::VectorXd q_probe_, z_empty_, k_probe_;

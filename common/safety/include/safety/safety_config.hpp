@@ -98,15 +98,44 @@ struct HomingConfig {
   double timeout_s = 20.0;       ///< not home after this long: fault
 };
 
+/// The action path's command timing (SafetyConfig::timing, YAML `command_timing`).
+struct CommandTimingConfig {
+  /// true: identified on line (the values below are used until then); false: fixed.
+  bool identify = true;
+  /// L, or the assumption until identified: one period late, what a driver that waits for its next
+  /// segment gives a command computed from the state of the boundary [s].
+  double latency_s = 0.02;
+  /// tau, or the assumption until identified [s].
+  double tracking_lag_s = 0.0;
+  /// An identified latency or lag beyond these: the robot is not the one the safety path can
+  /// protect, the controller refuses to run (fault with the reason) [s].
+  double max_latency_s = 0.045;
+  double max_tracking_lag_s = 0.012;
+  /// The hypothesis grid: latency 0 .. max_latency_s + latency_step_s in latency_step_s, lag 0 ..
+  /// max_tracking_lag_s + lag_step_s in lag_step_s [s].
+  double latency_step_s = 0.0005;
+  double lag_step_s = 0.002;
+  /// Forgetting of the fit: an informative sample's weight falls by e over this much joint-state
+  /// time [s].
+  double memory_s = 4.0;
+  /// Joint states over which position changes are compared.
+  int window_samples = 10;
+  /// Identified: the fit this far away in latency is identify_contrast times worse [s].
+  double identify_offset_s = 0.003;
+  double identify_contrast = 1.15;
+  /// Informative samples (the hypotheses' predictions differ) needed before identifying.
+  int min_samples = 1000;
+};
+
+
 struct SafetyConfig {
   NominalModelConfig nominal;
   GuardConfig guards;
   HomingConfig homing;
   double control_period_s = 0.02;   ///< one command per period [s] (50 Hz)
   double action_filter_ratio = 0.3; ///< r_u of u = r_u u_sample + (1 - r_u) u_prev
-  /// ATACOM runs at the joint state predicted this far ahead with the measured joint velocity
-  /// (q + qd t): the command takes effect through the driver's interpolation, not at once [s].
-  double state_prediction_s = 0.0;
+  /// When a command runs, and whether it is identified on line (safety/command_timing.hpp).
+  CommandTimingConfig timing;
 };
 
 /// Absolute path of configs/atacom/airhockey_constraints.yaml in the source tree.
@@ -120,11 +149,15 @@ SafetyConfig default_config();
 // YAML keys: control_period_s, action_filter_ratio, nominal_model {constraints_file (relative to
 // the YAML file), velocity_limit_scale, lambda, slack, beta {joint, mallet_x, ...},
 // slack_tolerance, drift_clipping, rank_threshold, acceleration_aware,
-// acceleration_per_velocity, reference_velocity_scale, drift_reach_factor}, guards {...}, homing {...}.
+// acceleration_per_velocity, reference_velocity_scale, drift_reach_factor}, guards {...}, homing {...},
+// command_timing {identify, latency_s, tracking_lag_s, max_latency_s, max_tracking_lag_s, ...}.
 void read_config(config::Node& node, GuardConfig& c);
 void read_config(config::Node& node, HomingConfig& c);
 void read_config(config::Node& node, NominalModelConfig& c);
 void read_config(config::Node& node, SafetyConfig& c);
+void read_config(config::Node& node, CommandTimingConfig& c);
+/// Throws std::invalid_argument for inconsistent values.
+void validate(const CommandTimingConfig& c, double control_period_s);
 
 /// Throws std::invalid_argument for inconsistent values (timeouts, ratios, thresholds).
 void validate(const SafetyConfig& c);

@@ -36,6 +36,7 @@
 #include "atacom/controller.hpp"
 #include "iiwa_kinematics/iiwa_kinematics.hpp"
 #include "safety/action_path.hpp"
+#include "safety/command_timing.hpp"
 #include "safety/safety_config.hpp"
 
 namespace airhockey::safety {
@@ -119,6 +120,12 @@ struct Status {
   bool have_joint_state = false;
   bool pa10_in_workspace = false;               ///< the newest PA10 report: in the shared workspace
   std::uint64_t pa10_interlock_holds = 0;       ///< commands held or stopped because of it
+  /// The command timing the action path predicts with [s] (config.timing's assumption until the
+  /// estimator identified it), and the estimator's latest fit.
+  double command_latency_s = 0.0;
+  double tracking_lag_s = 0.0;
+  bool timing_identified = false;
+  TimingEstimate timing;
 };
 
 class SafetyController {
@@ -152,7 +159,8 @@ class SafetyController {
 
  private:
   Command make_command(Fallback fallback);
-  /// The joint position ATACOM runs at (the newest joint state, optionally predicted ahead).
+  /// The joint position the action path starts from (the newest joint state; the path predicts
+  /// where the command will start from it).
   const Eigen::VectorXd& atacom_position();
   /// Records an action-path result in the status (compute time, ATACOM status).
   void note(const PathResult& r);
@@ -176,10 +184,15 @@ class SafetyController {
   /// the shared workspace ramps down as the controlled stop does (a hold once at rest).
   void apply_pa10_interlock(Command& c);
   void count(Guard g) { ++status_.guards[static_cast<int>(g)]; }
+  /// Takes the estimator's fit into the action path once identified; refuses to run (fault) when
+  /// it lies beyond the configured bounds.
+  void update_timing();
   bool violating() const;
 
   SafetyConfig config_;
   std::unique_ptr<ActionPath> path_;
+  std::unique_ptr<CommandTimingEstimator> timing_;
+  std::uint64_t timing_checked_at_ = 0;  ///< joint states at the last update_timing()
   std::unique_ptr<kinematics::IiwaKinematics> kin_;
   Eigen::Vector3d home_mallet_ = Eigen::Vector3d::Zero();  ///< the home mallet point, base frame [m]
   atacom::ConstraintSet constraints_;
