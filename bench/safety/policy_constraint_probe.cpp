@@ -4,7 +4,8 @@
 //
 //   policy_constraint_probe --policy run/policy.pt [--episodes 100] [--seed 1000]
 //   policy_constraint_probe --scripted random|striker|constant:a0,a1,...,a6
-//       [--task configs/hitting_task/task.yaml] [--constraints file] [--tolerance 1e-4]
+//       [--task configs/hitting_task/task.yaml] [--profile P] [--constraints file] [--tolerance 1e-4]
+//       [--latency-s L]   (a fixed command latency of the path instead of identifying it)
 //
 // For every row: the largest value on the TRUE joint state (every physics tick) and the episodes
 // with a violation. For each control period whose start is within 5 mm of the worst row's bound,
@@ -32,6 +33,7 @@
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "atacom/constraint_set.hpp"
 #include "hitting_task/hitting_env.hpp"
+#include "safety/command_timing.hpp"
 #include "hitting_task/scripted_striker.hpp"
 #include "sac/policy.hpp"
 
@@ -87,6 +89,8 @@ int main(int argc, char** argv) {
   double tolerance = 1e-4;
   bool trace = false;
   app.add_option("--task", task_file, "hitting task YAML");
+  std::string profile;
+  app.add_option("--profile", profile, "simulation profile (overrides the task's)");
   app.add_option("--policy", policy_file, "exported policy (policy.pt of a pre-training run)");
   app.add_option("--scripted", scripted, "random | constant:a0,...,a6 (actions in [-1, 1])");
   app.add_option("--constraints", constraints_file, "constraints + ATACOM YAML (overrides the task's)");
@@ -94,6 +98,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "puck starts (and random actions) seed");
   app.add_option("--tolerance", tolerance, "a value above this counts as a violation [constraint units]");
   app.add_flag("--trace", trace, "print the periods before the worst value");
+  double latency = -1.0;
+  app.add_option("--latency-s", latency, "fixed command latency of the action path [s] (default: identified on line)");
   CLI11_PARSE(app, argc, argv);
   if (policy_file.empty() == scripted.empty()) {
     std::fprintf(stderr, "policy_constraint_probe: give exactly one of --policy and --scripted\n");
@@ -104,6 +110,12 @@ int main(int argc, char** argv) {
     hitting_task::HittingTaskConfig tc = hitting_task::load_task_config(task_file);
     if (!constraints_file.empty()) tc.safety.nominal.constraints = airhockey_constraints::load(constraints_file);
     tc.violation_tolerance = tolerance;
+    if (!profile.empty()) tc.profile = profile;
+    if (latency >= 0.0) {
+      tc.safety.timing.identify = false;
+      tc.safety.timing.latency_s = latency;
+      tc.safety.timing.max_latency_s = std::max(tc.safety.timing.max_latency_s, latency);
+    }
     hitting_task::HittingEnv env(tc);
     const airhockey_constraints::AirHockeyConstraintConfig& cc = env.config().safety.nominal.constraints;
     const atacom::ConstraintSet cs = airhockey_constraints::make_constraint_set(cc);
@@ -126,8 +138,8 @@ int main(int argc, char** argv) {
     std::array<double, kRows> row_max;
     row_max.fill(-1e9);
     std::array<int, kRows> row_episodes{};
-    int violated = 0;
-    double worst = -1e9;
+    int violated = 0, violated_seen = 0;
+    double worst = -1e9, worst_seen = -1e9;
     int worst_row = -1, worst_episode = -1;
     std::vector<PeriodRecord> worst_trace;
     std::array<Terms, kRows> near{};
@@ -214,6 +226,8 @@ int main(int argc, char** argv) {
         if (env.done()) {
           const hitting_task::EpisodeStats& fs = env.episode_stats();
           if (fs.violation_events > 0) ++violated;
+          if (fs.max_constraint_seen > tolerance) ++violated_seen;
+          worst_seen = std::max(worst_seen, fs.max_constraint_seen);
           for (int r = 0; r < kRows; ++r) {
             const auto ur = static_cast<std::size_t>(r);
             row_max[ur] = std::max(row_max[ur], ep_max[ur]);
@@ -247,6 +261,10 @@ int main(int argc, char** argv) {
     std::printf("episodes with a violation (any tick): %d / %d; largest %+.3e on %s (episode %d)\n\n", violated,
                 episodes, worst, worst_row >= 0 ? airhockey_constraints::row_name(worst_row).c_str() : "-",
                 worst_episode);
+    std::printf("on the joint states the safety path sees: episodes above the tolerance %d / %d; largest %+.3e\n",
+                violated_seen, episodes, worst_seen);
+    std::printf("command timing: the path predicts with latency %.2f ms (%s)\n\n", env.command_latency_s() * 1e3,
+                latency >= 0.0 ? "fixed" : (env.timing_estimate().identified ? "identified" : "assumed"));
     std::printf("mallet speed in the table plane at period ends: mean %.3f m/s, largest %.3f m/s\n\n",
                 speed_n > 0 ? speed_sum / static_cast<double>(speed_n) : 0.0, speed_max);
     std::printf("| row | largest at period ends | episodes over tolerance | periods within 5 mm | mean plan | mean lag "
