@@ -116,7 +116,12 @@ bool validate(const msgs::SafetyStatus& m, std::string& why) {
   return check_header(m.header(), why) && enum_in_range(m.mode(), msgs::SAFETY_FAULT, "mode", why) &&
          enum_in_range(m.fallback(), msgs::FALLBACK_STOP, "fallback", why) &&
          all_finite(m.constraint_values(), "constraint_values", why) &&
-         finite(m.max_constraint_value(), "max_constraint_value", why);
+         finite(m.max_constraint_value(), "max_constraint_value", why) &&
+         finite(m.command_latency_s(), "command_latency_s", why) && finite(m.tracking_lag_s(), "tracking_lag_s", why) &&
+         finite(m.timing_contrast(), "timing_contrast", why) &&
+         (m.command_latency_s() >= 0.0 && m.command_latency_s() < 1.0 ? true
+                                                                       : fail(why, "command_latency_s outside [0, 1) s")) &&
+         (m.tracking_lag_s() >= 0.0 && m.tracking_lag_s() < 1.0 ? true : fail(why, "tracking_lag_s outside [0, 1) s"));
 }
 
 bool validate(const msgs::EpisodeControl& m, std::string& why) {

@@ -168,6 +168,10 @@ inline msgs::SafetyStatus make_sample(std::uint64_t k) {
   m.iiwa_homed(true);
   m.pa10_in_workspace(true);
   m.pa10_interlock_holds(3);
+  m.command_latency_s(0.02);
+  m.tracking_lag_s(0.001);
+  m.timing_identified(true);
+  m.timing_contrast(1.5);
   return m;
 }
 template <>

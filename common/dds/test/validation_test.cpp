@@ -103,6 +103,20 @@ TEST(Validation, SizesAndRangesAreChecked) {
   auto campaign = testing::make_sample<msgs::CampaignStatus>(1);
   campaign.episodes_done(campaign.episodes_total() + 1);
   EXPECT_FALSE(validate(campaign, why));
+
+  // The safety status's command timing: finite, and within [0, 1) s.
+  auto timing = testing::make_sample<msgs::SafetyStatus>(1);
+  EXPECT_TRUE(validate(timing, why)) << why;
+  timing.command_latency_s(-0.001);
+  EXPECT_FALSE(validate(timing, why));
+  EXPECT_NE(why.find("command_latency_s"), std::string::npos) << why;
+  timing = testing::make_sample<msgs::SafetyStatus>(1);
+  timing.tracking_lag_s(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_FALSE(validate(timing, why));
+  EXPECT_NE(why.find("tracking_lag_s"), std::string::npos) << why;
+  timing = testing::make_sample<msgs::SafetyStatus>(1);
+  timing.timing_contrast(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(validate(timing, why));
 }
 
 TEST(Validation, UnknownEnumValuesAreRejected) {

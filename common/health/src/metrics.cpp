@@ -85,7 +85,18 @@ std::vector<MetricFamily> build_metrics(const MetricsInput& in) {
     add(violations, {}, static_cast<double>(s.violations_total));
     auto guards = gauge_family("airhockey_safety_guard", "the safety service's guard counts, by guard");
     for (const auto& [name, count] : s.guards) add(guards, {{"guard", name}}, static_cast<double>(count));
-    for (auto* f : {&latest, &largest, &mode, &violations, &guards}) out.push_back(std::move(*f));
+    auto latency = gauge_family("airhockey_safety_command_latency_seconds",
+                                "the command latency the safety action path predicts with: joint-state stamp to the "
+                                "driver starting the command [s]");
+    add(latency, {}, s.command_latency_s);
+    auto lag = gauge_family("airhockey_safety_tracking_lag_seconds",
+                            "the plant's lag behind the driver's reference the action path predicts with [s]");
+    add(lag, {}, s.tracking_lag_s);
+    auto identified = gauge_family("airhockey_safety_timing_identified",
+                                   "1: the command timing was identified on line; 0: the configured assumption");
+    add(identified, {}, s.timing_identified ? 1.0 : 0.0);
+    for (auto* f : {&latest, &largest, &mode, &violations, &guards, &latency, &lag, &identified})
+      out.push_back(std::move(*f));
   }
   if (in.campaign) {
     const CampaignFigures& c = *in.campaign;

@@ -38,6 +38,9 @@ TEST(Metrics, EveryFamilyWithItsLabelsAndValues) {
   s.mode = 2;
   s.violations_total = 17;
   s.guards = {{"late_action", 4}, {"constraint_violation", 17}};
+  s.command_latency_s = 0.022;
+  s.tracking_lag_s = 0.002;
+  s.timing_identified = true;
   in.safety = s;
   CampaignFigures c;
   c.campaign_id = "real_world_long";
@@ -66,6 +69,9 @@ TEST(Metrics, EveryFamilyWithItsLabelsAndValues) {
            "airhockey_safety_violations_total 17\n",
            "airhockey_safety_guard{guard=\"constraint_violation\"} 17\n",
            "airhockey_safety_guard{guard=\"late_action\"} 4\n",
+           "airhockey_safety_command_latency_seconds 0.022\n",
+           "airhockey_safety_tracking_lag_seconds 0.002\n",
+           "airhockey_safety_timing_identified 1\n",
            "airhockey_campaign_episodes_done{campaign=\"real_world_long\"} 250\n",
            "airhockey_campaign_episodes_total{campaign=\"real_world_long\"} 1600\n",
            "airhockey_campaign_phase{campaign=\"real_world_long\"} 3\n",

@@ -64,6 +64,8 @@ int main(int argc, char** argv) {
   double latency = -1.0, lag = 0.0;
   app.add_option("--latency-s", latency, "fixed command latency of the action path [s] (default: identified on line)");
   app.add_option("--lag-s", lag, "with --latency-s: the fixed tracking lag [s]");
+  double margin = -1.0;
+  app.add_option("--residual-margin-periods", margin, "(B)'s residual margin memory [periods] (0: off; overrides the safety file's)");
   CLI11_PARSE(app, argc, argv);
   try {
     HittingTaskConfig cfg = load_task_config(task);
@@ -72,6 +74,7 @@ int main(int argc, char** argv) {
     if (!reach_rule.empty()) nominal.reach_rule = airhockey::safety::parse_reach_rule(reach_rule);
     if (no_aware) nominal.acceleration_aware = false;
     if (drift_reach_factor > 0.0) nominal.drift_reach_factor = drift_reach_factor;
+    if (margin >= 0.0) nominal.residual_margin_periods = margin;
     if (latency >= 0.0) {
       cfg.safety.timing.identify = false;
       cfg.safety.timing.latency_s = latency;

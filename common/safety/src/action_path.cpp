@@ -46,6 +46,7 @@ std::unique_ptr<ActionPath> make_action_path(const SafetyConfig& c) {
   pc.braking_distance_fraction = c.nominal.braking_distance_fraction;
   pc.braking_lag_periods = c.nominal.braking_lag_periods;
   pc.braking_acceleration_scale = c.nominal.braking_acceleration_scale;
+  pc.residual_margin_periods = c.nominal.residual_margin_periods;
   pc.command_latency_s = c.timing.latency_s;
   pc.tracking_lag_s = c.timing.tracking_lag_s;
   for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
@@ -90,6 +91,13 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
   k_probe_ = Eigen::VectorXd::Zero(rows);
   jq_probe_ = Eigen::MatrixXd::Zero(rows, atacom_->q_dim());
   jz_probe_ = Eigen::MatrixXd::Zero(rows, atacom_->z_dim());
+  if (!(config_.residual_margin_periods >= 0.0) || !std::isfinite(config_.residual_margin_periods))
+    throw std::invalid_argument("safety::ActionPath: residual_margin_periods must be >= 0");
+  margin_ = Eigen::VectorXd::Zero(atacom_->num_inequality());
+  k_ahead_ = Eigen::VectorXd::Zero(rows);
+  q_measured_ = q_;
+  q_ahead_ = q_;
+  if (config_.residual_margin_periods > 0.0) margin_decay_ = std::exp(-1.0 / config_.residual_margin_periods);
   zero_ = Eigen::VectorXd::Zero(kNumJoints);
   u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
   u_drift_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -131,12 +139,20 @@ bool ActionPath::set_timing(double command_latency_s, double tracking_lag_s) {
 }
 
 void ActionPath::predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const {
-  q_start = q;
-  if (!(latency_s_ > 0.0)) return;
+  if (!(latency_s_ > 0.0)) {
+    q_start = q;
+    return;
+  }
   // In periods before the end of the newest command's segment (knot m holds v_hist_[m]): the
   // window from t - tau to t + L - tau is s in [tau / T, (L + tau) / T].
   const double period = atacom_->config().period;
-  const double s0 = lag_s_ / period, s1 = (latency_s_ + lag_s_) / period;
+  integrate_reference(lag_s_ / period, (latency_s_ + lag_s_) / period, q, q_start);
+}
+
+void ActionPath::integrate_reference(double s0, double s1, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     Eigen::VectorXd& q_out) const {
+  const double period = atacom_->config().period;
+  q_out = q;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
     double area = 0.0;  // integral over s of the piecewise-linear reference [rad/s x periods]
@@ -148,13 +164,28 @@ void ActionPath::predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen
       auto at = [&](double x) { return va + (vb - va) * (x - m); };
       area += 0.5 * (b - a) * (at(a) + at(b));
     }
-    q_start[i] += period * area;
+    // Beyond the oldest knot the reference held its velocity.
+    if (s1 > kHistory - 1) area += (s1 - std::max(s0, static_cast<double>(kHistory - 1))) * v_hist_[kHistory - 1][u];
+    q_out[i] += period * area;
   }
 }
 
 PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q_measured,
                            const Eigen::Ref<const Eigen::VectorXd>& action, JointArray& velocity, ReachRule rule) {
   PathResult out;
+  if (config_.residual_margin_periods > 0.0) {
+    // The error of the one-period prediction made when the last command was sent, per row: the
+    // part by which the row came out larger than predicted.
+    if (have_ahead_) {
+      have_ahead_ = false;
+      q_probe_ = q_measured;
+      atacom_->constraints().evaluate(q_probe_, z_empty_, k_probe_, jq_probe_, jz_probe_);
+      for (int r = 0; r < margin_.size(); ++r)
+        margin_[r] = std::max(margin_decay_ * margin_[r], std::max(0.0, k_probe_[r] - k_ahead_[r]));
+    }
+    q_measured_ = q_measured;
+    ran_ = true;
+  }
   // Steps 2-4 at the state where this command will start.
   predict_start(q_measured, q_);
   const Eigen::VectorXd& q = q_;
@@ -268,7 +299,7 @@ bool ActionPath::stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const
     }
     const double curvature = std::max(0.0, k_probe_[r] - k[r] - period * ju);
     const double rise = (1.0 + config_.braking_lag_periods) * period * ju + ramp * jt + bend * curvature;
-    if (rise > config_.braking_distance_fraction * std::max(0.0, -k[r])) return false;
+    if (rise > config_.braking_distance_fraction * std::max(0.0, -(k[r] + margin_[r]))) return false;
   }
   return true;
 }
@@ -444,6 +475,7 @@ void ActionPath::sync_reference(const JointArray& v) {
   }
   // Moving steadily at v, as far back as the history goes.
   v_hist_.fill(v_ref_);
+  have_ahead_ = false;  // the model jumped: its last prediction means nothing
 }
 
 void ActionPath::commanded(const JointArray& v) {
@@ -457,6 +489,19 @@ void ActionPath::commanded(const JointArray& v) {
   }
   for (int m = kHistory - 1; m > 0; --m) v_hist_[static_cast<std::size_t>(m)] = v_hist_[static_cast<std::size_t>(m - 1)];
   v_hist_[0] = v_ref_;
+  if (config_.residual_margin_periods > 0.0) {
+    // Where the plant will be one period after the measured state of the run that computed this
+    // command: the newest segment now ends at t + L + T, so t - tau .. t + T - tau is
+    // s in [(L + tau) / T, 1 + (L + tau) / T]. A command no run computed (a hold) predicts nothing.
+    have_ahead_ = ran_;
+    if (ran_) {
+      const double period = atacom_->config().period;
+      const double s0 = (latency_s_ + lag_s_) / period;
+      integrate_reference(s0, s0 + 1.0, q_measured_, q_ahead_);
+      atacom_->constraints().evaluate(q_ahead_, z_empty_, k_ahead_, jq_probe_, jz_probe_);
+    }
+    ran_ = false;
+  }
 }
 
 }  // namespace airhockey::safety

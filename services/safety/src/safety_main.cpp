@@ -20,6 +20,7 @@
 //   (lock: waiting for the mutex; logic: the controller without the ATACOM step; write: the
 //   command writer's write())
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <vector>
@@ -202,6 +203,12 @@ class SafetyNode {
     for (int i = 0; i < safety::kNumGuards; ++i)
       std::printf(" %s=%llu", safety::to_string(static_cast<safety::Guard>(i)), static_cast<unsigned long long>(g[static_cast<std::size_t>(i)]));
     std::printf(" pa10_interlock_holds=%llu\n", static_cast<unsigned long long>(controller_.status().pa10_interlock_holds));
+    const auto& st = controller_.status();
+    std::printf("TIMING identified=%d latency_ms=%.3f lag_ms=%.3f fit_latency_ms=%.3f fit_lag_ms=%.3f contrast=%.3f "
+                "informative=%llu\n",
+                st.timing_identified ? 1 : 0, st.command_latency_s * 1e3, st.tracking_lag_s * 1e3,
+                st.timing.latency_s * 1e3, st.timing.tracking_lag_s * 1e3, st.timing.contrast,
+                static_cast<unsigned long long>(st.timing.informative_samples));
     std::fflush(stdout);
   }
 
@@ -246,6 +253,10 @@ class SafetyNode {
     status_.iiwa_homed(controller_.homed_and_holding());
     status_.pa10_in_workspace(st.pa10_in_workspace);
     status_.pa10_interlock_holds(st.pa10_interlock_holds);
+    status_.command_latency_s(st.command_latency_s);
+    status_.tracking_lag_s(st.tracking_lag_s);
+    status_.timing_identified(st.timing_identified);
+    status_.timing_contrast(std::isfinite(st.timing.contrast) ? std::min(st.timing.contrast, 1e6) : 1e6);
     status_writer_->write(status_);
   }
   std::int64_t last_stamp() const { return cmd_.header().stamp_ns(); }

@@ -98,6 +98,9 @@ int run(dds::ServiceContext& ctx, const HealthServiceConfig& cfg) {
                 {"malformed_joint_state", g.malformed_joint_state()},
                 {"constraint_violation", g.constraint_violation()},
                 {"rank_deficient", g.rank_deficient()}};
+    f.command_latency_s = m.command_latency_s();
+    f.tracking_lag_s = m.tracking_lag_s();
+    f.timing_identified = m.timing_identified();
     metrics->safety = f;
   });
   auto campaign_reader = ctx.participant.create_reader(dds::topics::kCampaignStatus, [&](const msgs::CampaignStatus& m) {

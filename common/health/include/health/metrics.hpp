@@ -14,6 +14,9 @@
 //   airhockey_safety_mode                               the safety mode's IDL value
 //   airhockey_safety_violations_total                   the safety service's violation count
 //   airhockey_safety_guard{guard}                       the safety service's guard counts
+//   airhockey_safety_command_latency_seconds            the command latency the action path predicts with
+//   airhockey_safety_tracking_lag_seconds               the tracking lag it predicts with
+//   airhockey_safety_timing_identified                  1 identified on line, 0 the configured assumption
 //   airhockey_campaign_episodes_done{campaign}, airhockey_campaign_episodes_total{campaign}
 //   airhockey_campaign_phase{campaign}                  the campaign phase's IDL value
 //   airhockey_campaign_recent_success_rate{campaign}, airhockey_campaign_last_eval_success_rate{campaign}
@@ -36,6 +39,9 @@ struct SafetyFigures {
   int mode = 0;
   std::uint64_t violations_total = 0;
   std::map<std::string, std::uint64_t> guards;  ///< by guard name
+  double command_latency_s = 0.0;  ///< the command timing the action path predicts with [s]
+  double tracking_lag_s = 0.0;
+  bool timing_identified = false;
 };
 
 /// The campaign coordinator's progress from the campaign status topic.

@@ -112,6 +112,11 @@ struct ActionPathConfig {
   double command_latency_s = 0.0;
   /// tau: the plant's lag behind the driver's reference [s].
   double tracking_lag_s = 0.0;
+  /// (B)'s residual margin: each row's distance to its bound is reduced by the largest recent
+  /// error of the path's own prediction of that row one period ahead (predicted when a command is
+  /// sent, from the measured state and the committed reference; measured at the next command),
+  /// forgotten by a factor e every this many periods. 0: no margin.
+  double residual_margin_periods = 0.0;
 };
 
 enum class PathOutcome {
@@ -187,6 +192,8 @@ class ActionPath {
   /// Where the command computed at the measured joint position q will start (q itself with no
   /// latency): q plus the committed reference's motion between t - tau and t + L - tau.
   void predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const;
+  /// (B)'s residual margin per inequality row [rad or m] (zeros when off).
+  const Eigen::VectorXd& residual_margin() const { return margin_; }
 
   observation::ActionFilter& filter() { return filter_; }
   const observation::ActionFilter& filter() const { return filter_; }
@@ -219,6 +226,16 @@ class ActionPath {
   static constexpr int kHistory = 5;
   std::array<JointArray, kHistory> v_hist_{};
   double latency_s_ = 0.0, lag_s_ = 0.0;
+  /// q_out = q + T x the integral of the reference history over s in [s0, s1] (s in periods before
+  /// the end of the newest command's segment).
+  void integrate_reference(double s0, double s1, const Eigen::Ref<const Eigen::VectorXd>& q,
+                           Eigen::VectorXd& q_out) const;
+  // The residual margin: the rows predicted one period ahead when a command was sent (from the
+  // measured state of the run that computed it), compared at the next run.
+  Eigen::VectorXd q_measured_, q_ahead_, k_ahead_, margin_;
+  bool ran_ = false;          // a run since the last commanded()
+  bool have_ahead_ = false;   // k_ahead_ awaits its measurement
+  double margin_decay_ = 1.0;
   Eigen::VectorXd a_, zero_, u_safe_, u_drift_, tangent_, cmd_, goal_, q_;
   // stops_in_time()'s evaluation of the rows one period ahead (preallocated: real-time path).
   mutable Eigen::VectorXd q_probe_, z_empty_, k_probe_;

@@ -59,6 +59,8 @@ struct NominalModelConfig {
   double braking_lag_periods = 1.0;
   /// ActionPathConfig::braking_acceleration_scale, in (0, 1].
   double braking_acceleration_scale = 0.75;
+  /// ActionPathConfig::residual_margin_periods, >= 0 (0: no margin).
+  double residual_margin_periods = 0.0;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.
