@@ -41,7 +41,10 @@ CommandTimingEstimator::CommandTimingEstimator(const CommandTimingConfig& config
     : config_(config), period_s_(control_period_s) {
   validate(config_, control_period_s);
   period_ns_ = static_cast<std::int64_t>(std::llround(control_period_s * 1e9));
-  n_latency_ = static_cast<int>(std::floor(config_.max_latency_s / config_.latency_step_s + 1e-9)) + 2;
+  // The grid reaches beyond the bounds (up to the three periods the action path can predict over),
+  // so that a robot beyond them is recognised as such rather than fitted at the edge.
+  const double latency_span = std::max(config_.max_latency_s, 3.0 * control_period_s - config_.max_tracking_lag_s);
+  n_latency_ = static_cast<int>(std::floor(latency_span / config_.latency_step_s + 1e-9)) + 1;
   n_lag_ = static_cast<int>(std::floor(config_.max_tracking_lag_s / config_.lag_step_s + 1e-9)) + 2;
   const auto hyps = static_cast<std::size_t>(n_latency_ * n_lag_);
   lagged_.assign(hyps * kNumJoints, 0.0);
@@ -177,6 +180,13 @@ void CommandTimingEstimator::on_joint_state(std::int64_t stamp_ns, const JointAr
     const JointArray& mo = measured_ring_[static_cast<std::size_t>(oldest)];
     for (std::size_t j = 0; j < static_cast<std::size_t>(kNumJoints); ++j) d2[j] = mn[j] - 2.0 * mm[j] + mo[j];
   }
+  // A jump no motion within the limits explains (the arm set somewhere else, a resynchronised
+  // encoder): 0.01 rad over two 10 ms windows is 100 rad/s^2, four times any joint's limit. It
+  // would pull the fit towards whichever hypothesis happens to lie nearer; it says nothing about
+  // the timing.
+  constexpr double kJump = 0.01;  // rad
+  for (double x : d2)
+    if (std::abs(x) > kJump * static_cast<double>(config_.window_samples * config_.window_samples) / 100.0) return;
   const std::size_t hyps = static_cast<std::size_t>(n_latency_ * n_lag_);
   auto predicted = [&](std::size_t h, std::size_t j) {
     const std::size_t x = h * kNumJoints + j;
@@ -235,6 +245,24 @@ TimingEstimate CommandTimingEstimator::estimate() const {
         bi = i;
         bk = k;
       }
+  // A lag and a latency trade off against each other on a ramp. The start state is predicted over
+  // the latency, so a lag is taken only where it fits clearly better: the smallest lag whose best
+  // latency fits within 2 % of the best fit.
+  for (int k = 0; k < bk; ++k) {
+    int ki = 0;
+    double kb = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n_latency_; ++i)
+      if (total(i, k) < kb) {
+        kb = total(i, k);
+        ki = i;
+      }
+    if (kb <= 1.02 * best) {
+      bi = ki;
+      bk = k;
+      best = kb;
+      break;
+    }
+  }
   // Refine the latency between grid points (a parabola through the best and its neighbours).
   double latency = bi * config_.latency_step_s;
   if (bi > 0 && bi + 1 < n_latency_) {

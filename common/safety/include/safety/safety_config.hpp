@@ -113,7 +113,7 @@ struct CommandTimingConfig {
   /// protect, the controller refuses to run (fault with the reason) [s].
   double max_latency_s = 0.045;
   double max_tracking_lag_s = 0.012;
-  /// The hypothesis grid: latency 0 .. max_latency_s + latency_step_s in latency_step_s, lag 0 ..
+  /// The hypothesis grid: latency 0 .. 3 periods - max_tracking_lag_s in latency_step_s, lag 0 ..
   /// max_tracking_lag_s + lag_step_s in lag_step_s [s].
   double latency_step_s = 0.0005;
   double lag_step_s = 0.002;
