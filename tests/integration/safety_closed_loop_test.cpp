@@ -12,6 +12,7 @@
 // Every process runs a UDP-only participant (see start_loop).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "test_env.hpp"
@@ -23,14 +24,14 @@ using namespace std::chrono_literals;
 using testing::bin;
 using testing::result_value;
 
-// Uniformly random actions ask for ~3 x the driver's acceleration limit. Before the
-// acceleration-aware action path (safety/action_path.hpp) the mallet overshot its 4 cm height band
-// by up to 1.37 cm here (episode violation rate 0.86) and the tolerance was the 2 cm fault
-// threshold; with it, 1.5-3.2 mm and a tolerance of 5 mm; with the straight-line braking and the
-// reach cap around the drift command, 0.6-0.9 mm. The tolerance stays 5 mm here (the DDS loop's
-// timing varies with the machine's load); the in-process loops state 2 mm (docs/safety.md). With
-// the braking_distance rule (session 11; the mallet up to 1.5 m/s): 0.74 mm.
-constexpr double kTolerance = 0.005;  // [rad or m]
+// Uniformly random actions ask for ~3 x the driver's acceleration limit; the action path keeps the
+// command reachable and brakes before every bound, at the state where the command will start
+// (safety/action_path.hpp, safety/command_timing.hpp). The project's goal, 1 mm, is the bound in
+// lock-step and in real time: before the command timing, real time (the driver takes each command
+// at its next segment, a period after the joint state it was computed from) was bounded at 5 mm
+// here. Measured (docs/safety.md, "Command timing"): lock-step random actions +7.2e-4, real-time
+// random episodes +5.2e-4 and homing +6.4e-5.
+constexpr double kTolerance = 1e-3;  // [rad or m]
 constexpr double kViolation = 1e-4;   // the service's guards.violation_tolerance
 constexpr const char* kParticipant = "airhockey.participant.udp";
 
@@ -91,7 +92,18 @@ std::string run_campaign(Loop& l, const std::vector<std::string>& args, std::chr
   safety_out = safety.output();
   if (const auto pos = safety_out.find("LATENCY"); pos != std::string::npos)
     std::printf("%s\n", safety_out.substr(pos, safety_out.find('\n', pos) - pos).c_str());
+  if (const auto pos = safety_out.find("TIMING"); pos != std::string::npos)
+    std::printf("safety: %s\n", safety_out.substr(pos, safety_out.find('\n', pos) - pos).c_str());
   return out;
+}
+
+// A key=value figure of the safety service's TIMING line (docs/safety.md, "Command timing").
+double timing_value(const std::string& safety_out, const std::string& key) {
+  const auto line = safety_out.find("TIMING");
+  if (line == std::string::npos) return std::nan("");
+  const auto pos = safety_out.find(" " + key + "=", line);
+  if (pos == std::string::npos || pos > safety_out.find('\n', line)) return std::nan("");
+  return std::stod(safety_out.substr(pos + key.size() + 2));
 }
 
 double signed_value(const std::string& out, const std::string& key) {
@@ -110,6 +122,10 @@ TEST(SafetyClosedLoop, RandomActionsThroughDdsStayWithinTolerance) {
               kTolerance, largest, kViolation, result_value(out, "violated") / 200.0);
   EXPECT_LT(largest, kTolerance) << out;
   EXPECT_EQ(safety_out.find("fault latched"), std::string::npos) << safety_out;
+  // Lock-step without delays: every command starts at the boundary it was computed for, and the
+  // service found that out from its own commands (it assumed a period until then).
+  EXPECT_EQ(timing_value(safety_out, "identified"), 1.0) << safety_out;
+  EXPECT_LT(timing_value(safety_out, "latency_ms"), 1.0) << safety_out;
   std::filesystem::remove_all(l.dir);
 }
 
@@ -136,15 +152,12 @@ void home_after_random_episodes(const std::string& clock) {
               result_value(out, "homes_ok"), homes, result_value(out, "homing_violations"), largest, rest, added);
   // The fast path's random episodes often leave the arm resting on a bound; homing from there
   // adds at most 0.5 mm in lock-step (the in-process HomingAfterRandomEpisodes states the same),
-  // and from rests inside the bounds there is no violation at all. In real time on this shared
-  // VM the loop's timing is not the robot's: the driver takes each command at its next segment
-  // boundary, a period after the joint state it was computed on (the action path's driver model
-  // is exact in lock-step only), and the machine stalls the simulator now and then (a 100 ms
-  // stall and 10 % of its ticks late gave +1.87 mm; 120 homings without one up to +0.73 mm:
-  // docs/deployment.md, "Real time on one host"). So real time states the DDS loop's tolerance,
-  // as the random-action case does; that every homing reaches home holds in both.
+  // and from rests inside the bounds there is no violation at all. In real time the service
+  // identifies that each command starts a period late and predicts with it; the random episodes
+  // before each homing are held to the same 1 mm.
   const bool lock_step = clock == "lock_step";
   EXPECT_LT(added, lock_step ? 5e-4 : kTolerance) << out;
+  EXPECT_LT(signed_value(out, "largest"), kTolerance) << out;
   if (lock_step && rest < -1e-3) {
     EXPECT_LT(largest, kViolation) << out;
     EXPECT_EQ(result_value(out, "homing_violations"), 0.0) << out;

@@ -19,6 +19,9 @@
 //     write_median_us=<w> write_p99_us=<w99>
 //   (lock: waiting for the mutex; logic: the controller without the ATACOM step; write: the
 //   command writer's write())
+// and the command timing the action path predicts with (identified on line, or the assumption):
+//   TIMING identified=<0|1> latency_ms=<L> lag_ms=<tau> fit_latency_ms=<..> fit_lag_ms=<..>
+//     contrast=<c> informative=<joint states that carried timing information>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
