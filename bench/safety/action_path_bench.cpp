@@ -1,15 +1,18 @@
 // action_path_bench: the cost of one safety::ActionPath::map_action (filter, ATACOM on the 21
-// constraints, step 4, clamp) per rule, at random poses around home with uniformly random actions
+// constraints, step 4, clamp) per rule, and of one joint state into the command-timing estimator, at random poses around home with uniformly random actions
 // and the driver reference model fed with the commands (Google Benchmark; median over
 // repetitions: taskset -c 1 build/bin/action_path_bench --benchmark_repetitions=5
 // --benchmark_report_aggregates_only=true).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "safety/action_path.hpp"
+#include "safety/command_timing.hpp"
 #include "safety/safety_controller.hpp"
 
 namespace {
@@ -56,6 +59,32 @@ void BM_MapAction(benchmark::State& state) {
   state.SetLabel(state.range(0) == 0 ? "braking_distance" : "drift_cap");
 }
 BENCHMARK(BM_MapAction)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// One joint state into the command-timing estimator (safety/command_timing.hpp) with the shipped
+// grid, a command every 20 joint states: what the safety service spends at 1 kHz to identify the
+// timing on line, and the hitting environment per physics tick.
+void BM_TimingEstimatorJointState(benchmark::State& state) {
+  const SafetyConfig cfg = default_config();
+  CommandTimingEstimator est(cfg.timing, cfg.control_period_s);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  JointArray q{}, v{}, before{};
+  std::int64_t t = 0;
+  int n = 0;
+  for (auto _ : state) {
+    if (n % 20 == 0) {
+      before = v;
+      for (double& x : v) x = std::clamp(x + u(rng), -1.0, 1.0);
+      est.on_command(t, before, v);
+    }
+    t += 1000000;
+    for (std::size_t i = 0; i < q.size(); ++i) q[i] += 1e-3 * v[i];
+    est.on_joint_state(t, q);
+    ++n;
+  }
+  state.SetLabel(std::to_string(est.latency_hypotheses() * est.lag_hypotheses()) + " hypotheses");
+}
+BENCHMARK(BM_TimingEstimatorJointState)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -115,8 +115,8 @@ struct CommandTimingConfig {
   double max_tracking_lag_s = 0.012;
   /// The hypothesis grid: latency 0 .. 3 periods - max_tracking_lag_s in latency_step_s, lag 0 ..
   /// max_tracking_lag_s + lag_step_s in lag_step_s [s].
-  double latency_step_s = 0.0005;
-  double lag_step_s = 0.002;
+  double latency_step_s = 0.001;
+  double lag_step_s = 0.003;
   /// Forgetting of the fit: an informative sample's weight falls by e over this much joint-state
   /// time [s].
   double memory_s = 4.0;
