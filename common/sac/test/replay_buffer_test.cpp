@@ -207,21 +207,30 @@ TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
     close(fds[1]);
     std::uint64_t acked = 0, got = 0;
     while (got < 3 && read(fds[0], &acked, sizeof acked) == sizeof acked) ++got;
-    // Wait (at most 2 s) until the file ends inside a record, i.e. the child is mid-write, plus
-    // a random few microseconds, then kill it; and at the latest once 30 records are in: the
-    // buffer holds 33 episodes of L, after which it wraps and the file starts again from the
-    // oldest kept episode (a starved parent on a loaded machine once saw the file from episode 33).
+    // A kill that certainly lands inside a record: stop the writer (SIGSTOP takes effect between
+    // its write() calls, so the file's size is then what the kill leaves), look at the file, and
+    // kill it there if it ends inside a record; at a record boundary let it go on for a moment and
+    // look again. Before 30 records are in: the buffer holds 33 episodes of L, after which it
+    // wraps and the file starts again from the oldest kept episode.
     const std::uint64_t record = 16 + 4 * L * (2 * O + A + 1) + L + (4 - L % 4) % 4 + 4;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-    while (std::chrono::steady_clock::now() < deadline) {
+    int status = 0;
+    bool inside = false;
+    int looks = 0;
+    for (; looks < 5000 && !inside; ++looks) {
+      ASSERT_EQ(kill(pid, SIGSTOP), 0);
+      ASSERT_EQ(waitpid(pid, &status, WUNTRACED), pid);
+      ASSERT_TRUE(WIFSTOPPED(status));
       std::error_code ec;
       const auto size = fs::file_size(path, ec);
-      if (!ec && size > 64 && (size - 64) % record != 0) break;
-      if (!ec && size >= 64 + 30 * record) break;
+      ASSERT_FALSE(!ec && size >= 64 + 30 * record) << "trial " << trial << ": 30 records written without a stop inside one";
+      inside = !ec && size > 64 && (size - 64) % record != 0;
+      if (!inside) {
+        ASSERT_EQ(kill(pid, SIGCONT), 0);
+        usleep(std::uniform_int_distribution<unsigned>(0, 300)(rng));
+      }
     }
-    usleep(std::uniform_int_distribution<unsigned>(0, 200)(rng));
+    EXPECT_TRUE(inside) << "trial " << trial << ": no stop inside a record in " << looks << " looks";
     kill(pid, SIGKILL);
-    int status = 0;
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status));
     std::uint64_t v;
@@ -258,7 +267,7 @@ TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
     EXPECT_EQ(n, rep.episodes + 1);
     fs::remove(path);
   }
-  EXPECT_GE(torn_seen, 1) << "no kill landed inside a record in 6 trials";
+  EXPECT_EQ(torn_seen, 6) << "every kill lands inside a record";
 }
 
 // Compaction keeps just the episodes still in memory; a reload reproduces the ring exactly,
