@@ -108,7 +108,17 @@ TEST_F(SafetyGuards, MalformedJointStatesAreCounted) {
 }
 
 TEST_F(SafetyGuards, ConstraintViolationContractsThenFaultStopsUntilCleared) {
-  const auto r = run("constraint_violation");
+  // The client's robot takes each command at once (it integrates the velocity from the next joint
+  // state on): the service is told so. With its default assumption until identified, one period
+  // late, it contracts from where the arm would be a period on, 0.8 of the rate, and the 5 mm
+  // violation is not back within 0.1 mm by the time the test raises it to 4 cm.
+  const std::string config = dir_ + "/instant.yaml";
+  {
+    std::ofstream f(config);
+    f << "nominal_model:\n  constraints_file: " << source_ << "/configs/atacom/airhockey_constraints.yaml\n"
+      << "command_timing:\n  identify: false\n  latency_s: 0.0\n";
+  }
+  const auto r = run("constraint_violation", config);
   EXPECT_GE(result_value(r, "violation"), 2.0) << r;
   EXPECT_GE(result_value(r, "fb_zero"), 5.0) << r;   // 5 mm above the band: contraction only
   EXPECT_EQ(result_value(r, "fault_seen"), 1.0) << r;  // 4 cm above it: fault latched
