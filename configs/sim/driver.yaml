@@ -14,5 +14,8 @@ feed_forward: true
 resync_error: 0.3
 reference_limit_scale: 0.95
 # When a new command starts: next_segment, at the next segment boundary (up to a period late);
-# on_arrival, at once: the running segment is re-planned from the current reference.
-command_start: next_segment
+# on_arrival, at once: the running segment is re-planned from the current reference. A command
+# that arrives at a boundary (lock-step without delays) gets the same segment either way; with
+# the real-world profile's 4 ms command delay on_arrival runs it 6 ms after its joint state instead
+# of 22 (docs/safety.md, "Command timing"). The safety path predicts either (it identifies which).
+command_start: on_arrival
