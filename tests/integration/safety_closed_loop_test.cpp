@@ -154,12 +154,13 @@ void home_after_random_episodes(const std::string& clock) {
   // The fast path's random episodes often leave the arm resting on a bound; homing from there
   // adds at most 0.5 mm in lock-step (the in-process HomingAfterRandomEpisodes states the same),
   // and from rests inside the bounds there is no violation at all. In real time the service
-  // identifies that commands start late and predicts with it: homing adds less than 1 mm. The
-  // random episodes before each homing are held to 1 mm in lock-step; in real time to 2 mm: with
-  // a driver that takes commands at its next segment the latency varies from command to command
-  // with the loop's phase (the path predicts with one identified value, 14-17 ms), and this VM
-  // stalls the simulator under load (measured: +5.2e-4 beside a campaign, +1.87e-3 beside a
-  // campaign and the suite, 1393 deadline misses; docs/safety.md, "Command timing").
+  // identifies when commands start and predicts with it: homing adds less than 1 mm. The random
+  // episodes before each homing are held to 1 mm in lock-step; in real time to 2 mm: with a driver
+  // that takes commands at its next segment the latency varies from command to command with the
+  // loop's phase (the path predicts with one identified value, 14-17 ms), and this VM stalls the
+  // simulator under load (measured: +5.2e-4 beside a campaign, +1.87e-3 beside a campaign and the
+  // suite, 1393 deadline misses). With the shipped driver, which takes commands on arrival, the
+  // latency is identified at 0 ms and the run gave +4.7e-4 (docs/safety.md, "Command timing").
   const bool lock_step = clock == "lock_step";
   EXPECT_LT(added, lock_step ? 5e-4 : kTolerance) << out;
   EXPECT_LT(signed_value(out, "largest"), lock_step ? kTolerance : 2.0 * kTolerance) << out;

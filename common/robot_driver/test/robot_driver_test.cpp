@@ -375,9 +375,9 @@ TEST(RobotDriver, ConfigSelectsWhenACommandStarts) {
             rd::CommandStart::kOnArrival);
   EXPECT_EQ(load_config_string<rd::DriverConfig>("command_start: next_segment\n", "driver.yaml").command_start,
             rd::CommandStart::kNextSegment);
-  // The shipped file keeps the default.
+  // The shipped file takes commands on arrival (docs/safety.md, "Command timing").
   EXPECT_EQ(rd::load_driver_config(airhockey::config::data_path("configs/sim/driver.yaml")).command_start,
-            rd::CommandStart::kNextSegment);
+            rd::CommandStart::kOnArrival);
   // A bad value names the file and the key.
   const std::string path = testing::TempDir() + "robot_driver_test_bad_command_start.yaml";
   {

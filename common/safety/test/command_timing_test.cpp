@@ -126,6 +126,7 @@ TEST(CommandTiming, ThePredictedStartIsWhereTheDriverStartsTheCommand) {
     auto path = make_action_path(sc);
     ASSERT_TRUE(path->set_timing(late * kPeriod, 0.0));
     robot_driver::DriverConfig dc = physics::load_default_simulation_config("nominal").driver;
+    dc.command_start = robot_driver::CommandStart::kNextSegment;  // a command late by whole periods
     robot_driver::RobotDriver driver(dc);
     NoDynamics dyn;
     const physics::JointArray home{0.0, 0.7, 0.0, -1.3, 0.0, 1.0, 0.0};
@@ -186,13 +187,18 @@ TEST(CommandTiming, ThePredictedStartIsWhereTheDriverStartsTheCommand) {
   }
 }
 
-// The safety controller learns the real-world profile's timing from random episodes (the command
-// is computed at the published joint state, 2 ms old, and reaches the driver 4 ms after its
-// boundary: it starts a period after the boundary, 22 ms after its stamp) and predicts with it;
-// until then it predicts with the configured assumption.
+// The safety controller learns the real-world profile's timing from random episodes and predicts
+// with it; until then it predicts with the configured assumption. The command is computed at the
+// published joint state, 2 ms old, and reaches the driver 4 ms after the boundary: the shipped
+// driver (on arrival) starts it then, 6 ms after its stamp; a driver that waits for its next
+// segment a period after the boundary, 22 ms after its stamp. Both are tested.
 TEST(CommandTiming, TheControllerIdentifiesTheRealWorldTimingFromItsOwnCommands) {
+  for (const auto start : {robot_driver::CommandStart::kOnArrival, robot_driver::CommandStart::kNextSegment}) {
   physics::SimulationConfig sim = physics::load_default_simulation_config("real_world");
   sim.camera_enabled = false;
+  sim.driver.command_start = start;
+  const double expected = (start == robot_driver::CommandStart::kOnArrival ? sim.profile.robot.command_delay_s : kPeriod) +
+                          sim.profile.sensors.joint_state_latency_s;
   const SafetyConfig sc = default_config();
   testing::SimLoop loop(sim, sc, 5);
   EXPECT_EQ(loop.safety().status().command_latency_s, sc.timing.latency_s);
@@ -207,23 +213,26 @@ TEST(CommandTiming, TheControllerIdentifiesTheRealWorldTimingFromItsOwnCommands)
     if (loop.safety().status().timing_identified && episodes >= 4) break;
   }
   const Status& st = loop.safety().status();
-  std::printf("identified after %d random episodes: latency %.2f ms, lag %.1f ms, contrast %.2f, %llu informative "
-              "joint states; largest true constraint value meanwhile %+.2e\n",
-              episodes, st.command_latency_s * 1e3, st.tracking_lag_s * 1e3, st.timing.contrast,
-              static_cast<unsigned long long>(st.timing.informative_samples), worst);
+  std::printf("driver %s: identified after %d random episodes: latency %.2f ms (expected %.1f), lag %.1f ms, contrast "
+              "%.2f, %llu informative joint states; largest true constraint value meanwhile %+.2e\n",
+              robot_driver::to_string(start), episodes, st.command_latency_s * 1e3, expected * 1e3,
+              st.tracking_lag_s * 1e3, st.timing.contrast, static_cast<unsigned long long>(st.timing.informative_samples),
+              worst);
   ASSERT_TRUE(st.timing_identified);
-  EXPECT_NEAR(st.command_latency_s, 0.022, 0.001);
+  EXPECT_NEAR(st.command_latency_s, expected, 0.001);
   EXPECT_EQ(loop.safety().action_path().command_latency_s(), st.command_latency_s);
   EXPECT_NE(st.mode, Mode::fault);
+  }
 }
 
 // A robot that takes commands later than the bound: the controller refuses to run, saying why.
 TEST(CommandTiming, TheControllerRefusesATimingBeyondItsBound) {
   physics::SimulationConfig sim = physics::load_default_simulation_config("real_world");
   sim.camera_enabled = false;
+  sim.driver.command_start = robot_driver::CommandStart::kNextSegment;  // 22 ms from the stamp
   SafetyConfig sc = default_config();
   sc.timing.latency_s = 0.01;
-  sc.timing.max_latency_s = 0.015;  // the real-world profile's 22 ms is beyond it
+  sc.timing.max_latency_s = 0.015;  // 22 ms is beyond it
   testing::SimLoop loop(sim, sc, 6);
   // The loop clears a fault at an episode's end: the reason is read while it lasts.
   std::string reason;
