@@ -56,3 +56,8 @@ homing:
   position_tolerance: 0.01
   velocity_tolerance: 0.05
   timeout_s: 20.0
+  # Leaving a bound: while homing, each constraint row's slack is floored where its slack rate
+  # reaches this value (0.1: 0.024 rad on a joint row, 9.5 mm on a Cartesian row). An arm resting
+  # on a bound is moved inwards to there by the contraction, and can leave; with the plain slack
+  # tolerance (0) the bound holds it, and joint friction can keep it there past the timeout.
+  escape_slack_rate: 0.1

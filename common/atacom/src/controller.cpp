@@ -107,6 +107,22 @@ AtacomController::AtacomController(std::shared_ptr<const ControlAffineSystem> sy
   du_da_ = Eigen::MatrixXd::Zero(nu_, np_);
 }
 
+void AtacomController::set_slack_floor(const Eigen::Ref<const Eigen::VectorXd>& floor) {
+  if (floor.size() != nk_)
+    throw std::invalid_argument("atacom: slack floor needs " + std::to_string(nk_) + " entries, got " +
+                                std::to_string(floor.size()));
+  for (int i = 0; i < nk_; ++i)
+    if (!std::isfinite(floor[i]) || !(floor[i] >= config_.slack_tolerance))
+      throw std::invalid_argument("atacom: slack floor of row " + std::to_string(i) +
+                                  " must be finite and at least slack_tolerance");
+  slack_floor_ = floor;
+}
+
+void AtacomController::enable_slack_floor(bool on) {
+  if (on && slack_floor_.size() != nk_) throw std::logic_error("atacom: enable_slack_floor without a floor set");
+  slack_floor_on_ = on;
+}
+
 double AtacomController::slack_rate(int row, double mu) const {
   const double beta = beta_[static_cast<std::size_t>(row)];
   return slack_type_[static_cast<std::size_t>(row)] == SlackType::linear ? beta * mu
@@ -183,6 +199,7 @@ StepResult AtacomController::run(const Eigen::Ref<const Eigen::VectorXd>& q,
   r.max_constraint = nk_ > 0 ? value_.head(nk_).maxCoeff() : -std::numeric_limits<double>::infinity();
   if (nl_ > 0) r.max_constraint = std::max(r.max_constraint, value_.tail(nl_).cwiseAbs().maxCoeff());
   if (mu_given) mu_ = *mu_given;
+  else if (slack_floor_on_) mu_ = (-value_.head(nk_)).cwiseMax(slack_floor_);
   else mu_ = (-value_.head(nk_)).cwiseMax(config_.slack_tolerance);
   c_.head(nk_) = value_.head(nk_) + mu_;
   c_.tail(nl_) = value_.tail(nl_);

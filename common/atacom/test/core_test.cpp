@@ -3,6 +3,7 @@
 // stays in the tangent space, the action Jacobian matches finite differences, and bad input
 // gets a defined answer.
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <random>
 
@@ -279,6 +280,73 @@ TEST(AtacomCore, BadInputGetsADefinedAnswer) {
   EXPECT_THROW(AtacomController(std::make_shared<VelocityControlledSystem>(3), set), std::invalid_argument);
   EXPECT_THROW(set.add_inequality("bad", 2, {}), std::invalid_argument);
   EXPECT_THROW(set.add_inequality("bad", 1, set.blocks()[0].function, {1.0, 2.0}), std::invalid_argument);
+}
+
+TEST(AtacomCore, SlackFloorLetsTheStateLeaveItsBound) {
+  // q' = u in 2-D, one bound q0 <= 1 (k = q0 - 1), exponential slack with beta 4.
+  auto sys = std::make_shared<VelocityControlledSystem>(2);
+  ConstraintSet set(2);
+  set.add_inequality("wall", 1, [](const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>&,
+                                   Eigen::Ref<VectorXd> v, Eigen::Ref<MatrixXd> j, Eigen::Ref<MatrixXd>) {
+    v[0] = q[0] - 1.0;
+    j(0, 0) = 1.0;
+    j(0, 1) = 0.0;
+  });
+  AtacomConfig cfg;
+  cfg.lambda = 10.0;
+  cfg.beta = 4.0;
+  AtacomController ctl(sys, set, cfg);
+  const double floor = std::log1p(0.1) / 4.0;  // alpha(floor) = 0.1
+  EXPECT_THROW(ctl.enable_slack_floor(true), std::logic_error);
+  EXPECT_THROW(ctl.set_slack_floor(VectorXd::Constant(2, floor)), std::invalid_argument);
+  EXPECT_THROW(ctl.set_slack_floor(VectorXd::Constant(1, 1e-9)), std::invalid_argument);
+  ctl.set_slack_floor(VectorXd::Constant(1, floor));
+
+  // On the bound: without the floor the tangent space barely moves q0 (|B_top row 0| ~ alpha(tol)).
+  VectorXd on_bound(2), us(2);
+  on_bound << 1.0, 0.3;
+  ctl.step(on_bound, VectorXd::Zero(2), us);
+  EXPECT_LT(ctl.tangent_basis().row(0).head(2).norm(), 1e-5);
+  EXPECT_NEAR(us[0], -cfg.lambda * cfg.slack_tolerance, 1e-12);
+  // With it: the contraction moves q0 inwards, -lambda floor / (1 + alpha^2), and the tangent
+  // space can move q0 at a tenth of the action.
+  ctl.enable_slack_floor(true);
+  ctl.step(on_bound, VectorXd::Zero(2), us);
+  EXPECT_NEAR(us[0], -cfg.lambda * floor / (1.0 + 0.01), 1e-12);
+  EXPECT_GT(ctl.tangent_basis().row(0).head(2).norm(), 0.09);
+
+  // Farther than the floor from the bound the floor changes nothing, bit for bit.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(-3.0, 1.0 - floor - 1e-9), ua(-2.0, 2.0);
+  AtacomController plain(sys, set, cfg);
+  VectorXd q(2), a(2), u1(2), u2(2);
+  for (int i = 0; i < 1000; ++i) {
+    q << ux(rng), ua(rng);
+    a << ua(rng), ua(rng);
+    plain.step(q, a, u1);
+    ctl.step(q, a, u2);
+    ASSERT_EQ(u1, u2) << "at q0 = " << q[0];
+  }
+
+  // Closed loop from the bound, random actions, Euler at 50 Hz: never beyond the bound, and
+  // after the first second at least half the floor inside it.
+  int worst_step = -1;
+  double worst = -1e9, worst_after = -1e9;
+  q = on_bound;
+  for (int s = 0; s < 5000; ++s) {
+    a << ua(rng), ua(rng);
+    ctl.step(q, a, us);
+    q += 0.02 * us;
+    if (q[0] - 1.0 > worst) {
+      worst = q[0] - 1.0;
+      worst_step = s;
+    }
+    if (s >= 50) worst_after = std::max(worst_after, q[0] - 1.0);
+  }
+  std::printf("slack floor %.4f: 5000 random steps from the bound, largest k %+.3e (step %d), after 1 s %+.3e\n", floor,
+              worst, worst_step, worst_after);
+  EXPECT_LE(worst, 1e-12);
+  EXPECT_LT(worst_after, -0.5 * floor);
 }
 
 }  // namespace

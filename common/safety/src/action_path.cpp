@@ -47,6 +47,7 @@ std::unique_ptr<ActionPath> make_action_path(const SafetyConfig& c) {
   pc.braking_lag_periods = c.nominal.braking_lag_periods;
   pc.braking_acceleration_scale = c.nominal.braking_acceleration_scale;
   pc.residual_margin_periods = c.nominal.residual_margin_periods;
+  pc.escape_slack_rate = c.homing.escape_slack_rate;
   pc.command_latency_s = c.timing.latency_s;
   pc.tracking_lag_s = c.timing.tracking_lag_s;
   for (std::size_t u = 0; u < static_cast<std::size_t>(kNumJoints); ++u) {
@@ -101,6 +102,24 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
   zero_ = Eigen::VectorXd::Zero(kNumJoints);
   u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
   u_drift_ = Eigen::VectorXd::Zero(kNumJoints);
+  if (!(config_.escape_slack_rate >= 0.0) || !std::isfinite(config_.escape_slack_rate))
+    throw std::invalid_argument("safety::ActionPath: escape_slack_rate must be >= 0");
+  if (config_.escape_slack_rate > 0.0) {
+    // Each row's floor: the slack at which its rate alpha(mu) (increasing) reaches the value, by
+    // bisection (whatever the row's slack type and beta), never below the slack tolerance.
+    const double tol = atacom_->config().slack_tolerance;
+    Eigen::VectorXd floor(atacom_->num_inequality());
+    for (int r = 0; r < floor.size(); ++r) {
+      double lo = tol, hi = std::max(1.0, 2.0 * tol);
+      while (atacom_->slack_rate(r, hi) < config_.escape_slack_rate && hi < 1e6) hi *= 2.0;
+      for (int it = 0; it < 60 && atacom_->slack_rate(r, lo) < config_.escape_slack_rate; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (atacom_->slack_rate(r, mid) < config_.escape_slack_rate ? lo : hi) = mid;
+      }
+      floor[r] = std::max(tol, hi);
+    }
+    atacom_->set_slack_floor(floor);
+  }
 }
 
 PathResult ActionPath::map_action(const Eigen::Ref<const Eigen::VectorXd>& q, const observation::ActionVector& sample,
@@ -444,6 +463,11 @@ void ActionPath::solve_tangent(const JointArray& desired, const JointArray& acti
 PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                                     const JointArray& action_limit, JointArray& velocity) {
   // The zero-action step gives u_drift and the tangent basis at q.
+  struct Floor {  // the slack floor only for this call
+    atacom::AtacomController& a;
+    Floor(atacom::AtacomController& c, bool on) : a(c) { a.enable_slack_floor(on); }
+    ~Floor() { a.enable_slack_floor(false); }
+  } floor(*atacom_, config_.escape_slack_rate > 0.0);
   PathResult r = run(q, zero_, velocity, config_.reach_rule);
   if (r.outcome != PathOutcome::mapped) return r;
   solve_tangent(desired, action_limit);

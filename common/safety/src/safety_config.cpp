@@ -45,7 +45,8 @@ void read_config(config::Node& n, HomingConfig& c) {
       .optional("speed_scale", c.speed_scale, config::Range{1e-3, 1.0})
       .optional("position_tolerance", c.position_tolerance, config::Range{1e-5, 1.0})
       .optional("velocity_tolerance", c.velocity_tolerance, config::Range{1e-5, 10.0})
-      .optional("timeout_s", c.timeout_s, config::Range{0.1, 600.0});
+      .optional("timeout_s", c.timeout_s, config::Range{0.1, 600.0})
+      .optional("escape_slack_rate", c.escape_slack_rate, config::Range{0.0, 1.0});
 }
 
 void read_config(config::Node& n, NominalModelConfig& c) {

@@ -160,13 +160,12 @@ TEST(SafetySimLoop, HomingAfterRandomEpisodes) {
     worst_periods = std::max(worst_periods, periods);
     largest = std::max(largest, r.max_true_constraint);
     EXPECT_GT(periods, 0) << "after episode " << i;
-    // Homing from a rest: at most 0.5 mm above where the arm rested when HOME came. With the fast path (braking_distance) random episodes often end with the
-    // arm resting on a bound (up to ~0.9 mm over it, the random-action figure), and starting to
-    // move from there the driver's tracking error adds up to ~0.3 mm (the session-10 rule
-    // measured the same from those rests); from the slow path's rests homing had no violation.
+    // Homing from a rest: random episodes often end with the arm resting on a bound (up to ~0.9
+    // mm over it). Homing's slack floor (homing.escape_slack_rate) moves the resting row inwards
+    // first, so homing adds nothing above the violation tolerance (up to 0.3 mm without it).
     const double added = r.max_true_constraint - std::max(0.0, rest.max_true_constraint);
     worst_added = std::max(worst_added, added);
-    EXPECT_LT(added, 5e-4) << "after episode " << i << ", resting at " << rest.max_true_constraint;
+    EXPECT_LT(added, kViolation) << "after episode " << i << ", resting at " << rest.max_true_constraint;
     if (rest.max_true_constraint < -1e-3) {
       EXPECT_LT(r.max_true_constraint, kViolation) << "after episode " << i;
       EXPECT_EQ(homing_violations, 0u) << "after episode " << i;
@@ -179,6 +178,50 @@ TEST(SafetySimLoop, HomingAfterRandomEpisodes) {
               "while homing %+.3e (violation above %.0e), largest where homing started %+.3e, largest added by "
               "homing %+.3e\n",
               reached, episodes, worst_periods, worst_periods * 0.02, largest, kViolation, start_largest, worst_added);
+}
+
+// Homing from where held pushes leave the arm: against its bounds (a joint on its limit, the
+// mallet on the edge of its box or band), at rest, on both profiles. A learned policy that falls
+// apart ends its episodes there; on the real-world profile the joints' friction eats a slow
+// escape. Every such rest must home within the service's homing timeout.
+TEST(SafetySimLoop, HomingFromRestsOnTheBounds) {
+  for (const char* profile : {"nominal", "real_world"}) {
+    testing::SimLoop loop(sim_config(profile), default_config(), 31);
+    const int episodes = 24;
+    const int max_periods = static_cast<int>(loop.safety().config().homing.timeout_s / 0.02) - 10;
+    int reached = 0, on_bound = 0, worst_periods = 0;
+    double largest_added = -1e9;
+    for (int i = 0; i < episodes; ++i) {
+      const auto e = loop.push_episode(loop.random_start(), 150, kTolerance, testing::SimLoop::Push::held);
+      ASSERT_FALSE(e.fault) << profile << " episode " << i;
+      testing::EpisodeResult idle, rest, r;
+      for (int p = 0; p < 24; ++p) loop.run_period(idle, kTolerance);
+      loop.run_period(rest, kTolerance);
+      if (rest.max_true_constraint > -1e-3) ++on_bound;
+      const int periods = loop.home_here(max_periods, r, kTolerance);
+      const auto& st = loop.safety().status();
+      if (periods > 0) {
+        ++reached;
+      } else {
+        std::printf("%s pose %d: not home after %d periods, mode %s (%s), resting at %+.3e (%s); q =", profile, i,
+                    max_periods, to_string(st.mode), st.fault_reason.c_str(), rest.max_true_constraint,
+                    rest.max_row >= 0 ? airhockey_constraints::row_name(rest.max_row).c_str() : "-");
+        for (double x : loop.sim().physics().robot_state().q) std::printf(" %.3f", x);
+        std::printf("\n");
+        if (st.mode == Mode::fault) loop.safety().on_episode_control(EpisodeCommand::clear_fault, 0);
+        else loop.safety().on_episode_control(EpisodeCommand::stop, 0);
+      }
+      worst_periods = std::max(worst_periods, periods);
+      largest_added = std::max(largest_added, r.max_true_constraint - std::max(0.0, rest.max_true_constraint));
+      EXPECT_GT(periods, 0) << profile << " after episode " << i;
+      // The slack floor moves a resting row inwards before the arm leaves: homing adds nothing
+      // above the violation tolerance to where the arm rested (3e-4 without the floor).
+      EXPECT_LT(r.max_true_constraint - std::max(0.0, rest.max_true_constraint), kViolation) << profile << " episode " << i;
+    }
+    std::printf("%s: homing from held-push rests: %d of %d home (%d of them within 1 mm of a bound), slowest %d "
+                "periods (%.1f s), largest added by homing %+.3e\n",
+                profile, reached, episodes, on_bound, worst_periods, worst_periods * 0.02, largest_added);
+  }
 }
 
 }  // namespace

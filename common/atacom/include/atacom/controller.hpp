@@ -109,6 +109,19 @@ class AtacomController {
   /// Forgets the finite-difference history.
   void reset() { have_previous_z_ = false; }
 
+  /// A per-row floor on the slack above slack_tolerance, for step(): mu = max(-k, floor) while
+  /// enabled. At mu = slack_tolerance a row's slack rate alpha(mu) is ~beta tol, so the tangent
+  /// space barely lets the state leave its bound (the bound is "sticky"); with a larger floor a
+  /// row within `floor` of its bound gets c = k + floor > 0, which the contraction drives to zero,
+  /// moving the state inwards to k = -floor (stricter than the bound, so still safe), and its
+  /// slack rate alpha(floor) leaves the tangent space room to move away. For recovery motions
+  /// (homing). K entries, each finite and >= slack_tolerance; throws std::invalid_argument.
+  void set_slack_floor(const Eigen::Ref<const Eigen::VectorXd>& floor);
+  /// Uses the floor set by set_slack_floor() (true) or slack_tolerance (false, the default).
+  /// Enabling without a floor set throws std::logic_error.
+  void enable_slack_floor(bool on);
+  bool slack_floor_enabled() const { return slack_floor_on_; }
+
   // Quantities of the last step (valid until the next call).
   const Eigen::VectorXd& constraint_values() const { return value_; }  ///< [k; l]
   const Eigen::VectorXd& slack() const { return mu_; }
@@ -144,6 +157,8 @@ class AtacomController {
   Eigen::VectorXd row_scale_, b_scaled_;
   const Eigen::MatrixXd* basis_ = nullptr;
   bool have_previous_z_ = false;
+  Eigen::VectorXd slack_floor_;
+  bool slack_floor_on_ = false;
 };
 
 }  // namespace airhockey::atacom

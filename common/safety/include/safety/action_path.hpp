@@ -117,6 +117,10 @@ struct ActionPathConfig {
   /// sent, from the measured state and the committed reference; measured at the next command),
   /// forgotten by a factor e every this many periods. 0: no margin.
   double residual_margin_periods = 0.0;
+  /// map_velocity() (homing) floors each row's slack where its slack rate reaches this value, so
+  /// that an arm resting on a bound can leave it (atacom::AtacomController::set_slack_floor).
+  /// 0: the slack tolerance, as for the learner's actions.
+  double escape_slack_rate = 0.0;
 };
 
 enum class PathOutcome {
@@ -169,7 +173,8 @@ class ActionPath {
   PathResult map_zero(const Eigen::Ref<const Eigen::VectorXd>& q, JointArray& velocity);
   /// Steps 2-5 for the tangent action whose joint part comes closest to a desired joint velocity
   /// (B_top a = desired - u_drift in damped least squares, each |a_i| clamped to
-  /// action_limit_i): homing.
+  /// action_limit_i): homing. With escape_slack_rate > 0 ATACOM runs with the slack floor, which
+  /// moves a row resting on its bound inwards, to where its slack rate is that value.
   PathResult map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                           const JointArray& action_limit, JointArray& velocity);
   /// The tangent action that map_velocity() would send for `desired` at q (no filter, no step 4;

@@ -98,6 +98,11 @@ struct HomingConfig {
   double position_tolerance = 0.01;  ///< home when every |q - q_home| is below [rad]
   double velocity_tolerance = 0.05;  ///< and every |qd| below [rad/s]
   double timeout_s = 20.0;       ///< not home after this long: fault
+  /// Leaving a bound: while homing, every constraint row's slack is floored where its slack rate
+  /// alpha(mu) reaches this value (ActionPath::map_velocity; atacom::AtacomController::
+  /// set_slack_floor). 0: the plain slack tolerance, where an arm resting on a bound barely
+  /// leaves it (and on a profile with joint friction may not leave it at all) [dimensionless].
+  double escape_slack_rate = 0.1;
 };
 
 /// The action path's command timing (SafetyConfig::timing, YAML `command_timing`).
