@@ -90,7 +90,7 @@ endif()
 if(AIRHOCKEY_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   # Benchmarks and experiment programs, one file per component: bench/<name>.cmake.
-  foreach(bench IN ITEMS atacom sac safety sim vision learner)
+  foreach(bench IN ITEMS atacom sac safety sim vision learner reset)
     include(bench/${bench}.cmake)
   endforeach()
 endif()

@@ -17,8 +17,31 @@ sequencer:
                                # (the real-world profile's air flow never lets a puck rest on its +y half)
   puck_stale_s: 0.25           # an older puck estimate is not a sighting
   state_stale_s: 0.5           # older safety / PA10 states are not trusted (interlock: not homed)
-  reach_half_length: 0.9       # the PA10 reaches |x| <= 0.9, |y| <= 0.45 (its place region)
+  reach_half_length: 0.9       # the PA10 places within |x| <= 0.9, |y| <= 0.45 (its place region)
   reach_half_width: 0.45
+  pick_half_length: 0.94       # and picks anywhere on the surface, up to a puck touching a rim
+  pick_half_width: 0.49        # (the real-world air flow leaves pucks against the +y rim)
+  # A puck that never quite stops (docs/reset.md): picked where it will be after pick_lead_s
+  # (PICK_AND_PLACE -> gripper closed: the PA10's 2.5 s motion + 0.8 s pick) when a line fitted to
+  # the last pick_fit_s of estimates is steady (its halves within pick_steady_m_s), slower than
+  # pick_speed_m_s and moving at most pick_travel_max_m; after a missed pick only a puck that
+  # moves at most pick_rest_travel_m.
+  pick_lead_s: 3.3
+  pick_fit_s: 1.0
+  pick_steady_m_s: 0.003
+  pick_speed_m_s: 0.025
+  pick_travel_max_m: 0.1
+  pick_rest_travel_m: 0.01
+  # Placing where the table does not hold the puck: released upstream of the target by how far
+  # earlier pucks released there had moved when the PA10 was out (the drift map's placement
+  # offsets, measured on line). The attempts used up with the puck on the table and slow: the
+  # episode starts where it is (off target, recorded) instead of a fault.
+  drift_compensation: true
+  accept_off_target: true
+  drift_map:
+    cell_m: 0.1
+    min_placements: 2
+    max_placements: 10
   skip_if_in_place: true       # a puck at rest within the tolerance already: verify only
   operator_mode: simulator     # simulator: the simulator's operator puts an unreachable puck back;
                                # manual (hardware): wait for the operator's EPISODE_CLEAR_FAULT

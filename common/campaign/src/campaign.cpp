@@ -116,10 +116,18 @@ int plan_episodes(const std::vector<PlanStep>& plan) {
   return n;
 }
 
-const char* const kEpisodesHeader =
+// The reset figures are the last columns: a file without them holds the first 28 (the test
+// checks that kEpisodesHeader begins with kEpisodesHeaderWithoutReset).
+const char* const kEpisodesHeaderWithoutReset =
     "episode_id,index,phase,block,attempt,puck_start_x,puck_start_y,steps,termination,success,success_truth,"
     "episode_return,max_puck_speed,max_constraint,max_constraint_row,violation_steps,max_joint_limits,max_mallet_xy,"
     "max_mallet_z,max_links,sim_s,wall_s,replay_transitions,critic_steps,actor_steps,alpha,target_entropy,critic_loss";
+const char* const kEpisodesHeader =
+    "episode_id,index,phase,block,attempt,puck_start_x,puck_start_y,steps,termination,success,success_truth,"
+    "episode_return,max_puck_speed,max_constraint,max_constraint_row,violation_steps,max_joint_limits,max_mallet_xy,"
+    "max_mallet_z,max_links,sim_s,wall_s,replay_transitions,critic_steps,actor_steps,alpha,target_entropy,critic_loss,"
+    "plan_x,plan_y,puck_start_speed,reset_sim_s,reset_attempts,reset_operator_calls,reset_operator_calls_not_seen,"
+    "reset_operator_calls_out_of_reach,reset_faults,reset_fault_pauses,reset_off_target";
 const char* const kEvaluationsHeader =
     "evaluation,finetune_episodes,episodes,success_rate,success_rate_truth,mean_return,mean_puck_speed,max_constraint,"
     "violation_episodes";
@@ -162,13 +170,24 @@ std::string to_csv(const EpisodeRecord& r) {
     << num(r.max_joint_limits) << ',' << num(r.max_mallet_xy) << ',' << num(r.max_mallet_z) << ','
     << num(r.max_links) << ',' << num(r.sim_s) << ',' << num(r.wall_s) << ',' << r.replay_transitions << ','
     << r.critic_steps << ',' << r.actor_steps << ',' << num(r.alpha) << ',' << num(r.target_entropy) << ','
-    << num(r.critic_loss);
+    << num(r.critic_loss) << ',' << num(r.plan_x) << ',' << num(r.plan_y) << ',' << num(r.puck_start_speed) << ','
+    << num(r.reset_sim_s) << ',' << r.reset_attempts << ',' << r.reset_operator_calls << ','
+    << r.reset_operator_calls_not_seen << ',' << r.reset_operator_calls_out_of_reach << ',' << r.reset_faults << ','
+    << r.reset_fault_pauses << ',' << r.reset_off_target;
   return o.str();
 }
 
+namespace {
+// Columns of each header.
+constexpr std::size_t kColumnsWithoutReset = 28, kColumns = 39;
+}  // namespace
+
 EpisodeRecord episode_from_csv(const std::string& line) {
   const auto c = split(line);
-  if (c.size() != 28) throw std::runtime_error("expected 28 columns, found " + std::to_string(c.size()));
+  if (c.size() != kColumns && c.size() != kColumnsWithoutReset)
+    throw std::runtime_error("expected " + std::to_string(kColumns) + " columns (" +
+                             std::to_string(kColumnsWithoutReset) + " without the reset figures), found " +
+                             std::to_string(c.size()));
   EpisodeRecord r;
   std::size_t i = 0;
   const auto d = [&](const char* what) { return to_double(c[i++], what); };
@@ -200,6 +219,18 @@ EpisodeRecord episode_from_csv(const std::string& line) {
   r.alpha = d("alpha");
   r.target_entropy = d("target_entropy");
   r.critic_loss = d("critic_loss");
+  if (c.size() == kColumnsWithoutReset) return r;  // the reset figures not recorded
+  r.plan_x = d("plan_x");
+  r.plan_y = d("plan_y");
+  r.puck_start_speed = d("puck_start_speed");
+  r.reset_sim_s = d("reset_sim_s");
+  r.reset_attempts = static_cast<int>(d("reset_attempts"));
+  r.reset_operator_calls = static_cast<int>(d("reset_operator_calls"));
+  r.reset_operator_calls_not_seen = static_cast<int>(d("reset_operator_calls_not_seen"));
+  r.reset_operator_calls_out_of_reach = static_cast<int>(d("reset_operator_calls_out_of_reach"));
+  r.reset_faults = static_cast<int>(d("reset_faults"));
+  r.reset_fault_pauses = static_cast<int>(d("reset_fault_pauses"));
+  r.reset_off_target = static_cast<int>(d("reset_off_target"));
   return r;
 }
 
@@ -341,7 +372,8 @@ std::vector<EpisodeRecord> RunFolder::read_episodes() const {
   while (std::getline(in, line)) {
     ++line_no;
     if (line_no == 1) {
-      if (line != kEpisodesHeader) throw std::runtime_error(episodes_csv() + ": unexpected header");
+      if (line != kEpisodesHeader && line != kEpisodesHeaderWithoutReset)
+        throw std::runtime_error(episodes_csv() + ": unexpected header");
       continue;
     }
     if (in.eof() && !line.empty()) {
@@ -362,7 +394,21 @@ std::vector<EpisodeRecord> RunFolder::read_episodes() const {
   return out;
 }
 
-void RunFolder::append_episode(const EpisodeRecord& r) const { append_line_durably(episodes_csv(), kEpisodesHeader, to_csv(r)); }
+void RunFolder::append_episode(const EpisodeRecord& r) const {
+  // A file without the reset columns (a campaign resumed from one): rewritten once with the whole
+  // header, its rows' reset figures not recorded, so that every row has the header's columns.
+  std::string header;
+  {
+    std::ifstream in(episodes_csv());
+    std::getline(in, header);
+  }
+  if (header == kEpisodesHeaderWithoutReset) {
+    std::string text = std::string(kEpisodesHeader) + "\n";
+    for (const EpisodeRecord& old : read_episodes()) text += to_csv(old) + "\n";
+    write_file_atomically(episodes_csv(), text);
+  }
+  append_line_durably(episodes_csv(), kEpisodesHeader, to_csv(r));
+}
 void RunFolder::append_evaluation(const EvaluationRecord& r) const {
   append_line_durably(evaluations_csv(), kEvaluationsHeader, to_csv(r));
 }

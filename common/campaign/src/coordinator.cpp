@@ -177,6 +177,45 @@ void Coordinator::enter_reset(std::int64_t wall_ns, bool new_episode) {
   }
   state_.stage = "reset";
   send_reset_request(wall_ns);
+  start_reset_tally();
+}
+
+void Coordinator::start_reset_tally() {
+  reset_first_request_ = state_.reset_request_id;
+  tally_request_ = 0;
+  tally_earlier_ = tally_ = ResetTally{};
+  tally_attempts_cleared_ = tally_attempts_last_ = 0;
+  reset_fault_pauses_ = 0;
+  have_reset_figures_ = false;
+}
+
+void Coordinator::tally_reset(const ResetIn& r) {
+  // Only the requests of this reset, the newest seen (a late status of an earlier one is stale).
+  if (r.request_id < reset_first_request_ || r.request_id > state_.reset_request_id || r.request_id < tally_request_)
+    return;
+  if (r.request_id > tally_request_) {
+    tally_earlier_.add(tally_);
+    tally_ = ResetTally{};
+    tally_request_ = r.request_id;
+    tally_attempts_cleared_ = tally_attempts_last_ = 0;
+  }
+  // A clear restarts the request with its attempts at 0: those before it count too.
+  const int attempts = static_cast<int>(r.attempts);
+  if (attempts < tally_attempts_last_) tally_attempts_cleared_ += tally_attempts_last_;
+  tally_attempts_last_ = attempts;
+  tally_.attempts = tally_attempts_cleared_ + attempts;
+  tally_.sim_s = std::max(tally_.sim_s, r.elapsed_s);
+  tally_.faults = std::max(tally_.faults, static_cast<int>(r.faults));
+  // New operator calls, by the reason of the status that shows them (a call whose status was
+  // missed counts in operator_calls alone).
+  const int calls = static_cast<int>(r.operator_calls);
+  if (calls > tally_.operator_calls) {
+    if (r.waiting_for_operator && r.operator_reason.find("not seen") != std::string::npos)
+      tally_.calls_not_seen += calls - tally_.operator_calls;
+    else if (r.waiting_for_operator && r.operator_reason.find("reach") != std::string::npos)
+      tally_.calls_out_of_reach += calls - tally_.operator_calls;
+    tally_.operator_calls = calls;
+  }
 }
 
 void Coordinator::send_reset_request(std::int64_t wall_ns) {
@@ -213,7 +252,21 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   record_.attempt = state_.attempt;
   record_.puck_start_x = have_reset_puck_ ? reset_puck_x_ : s.puck_x;
   record_.puck_start_y = have_reset_puck_ ? reset_puck_y_ : s.puck_y;
+  record_.plan_x = s.puck_x;
+  record_.plan_y = s.puck_y;
+  if (have_reset_puck_) record_.puck_start_speed = reset_puck_speed_;
+  if (have_reset_figures_) {
+    record_.reset_sim_s = reset_done_.sim_s;
+    record_.reset_attempts = reset_done_.attempts;
+    record_.reset_operator_calls = reset_done_.operator_calls;
+    record_.reset_operator_calls_not_seen = reset_done_.calls_not_seen;
+    record_.reset_operator_calls_out_of_reach = reset_done_.calls_out_of_reach;
+    record_.reset_faults = reset_done_.faults;
+    record_.reset_fault_pauses = reset_done_pauses_;
+    record_.reset_off_target = reset_off_target_ ? 1 : 0;
+  }
   have_reset_puck_ = false;
+  have_reset_figures_ = false;
   last_world_step_ = last_action_step_ = 0;
   row_best_ = -1e9;
   last_world_wall_ns_ = wall_ns;
@@ -341,6 +394,7 @@ void Coordinator::on_safety(const SafetyIn& s, std::int64_t wall_ns) {
 void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
   reset_ = r;
   if (stage_ != Stage::kReset) return;
+  tally_reset(r);
   // A latched fault blocks the sequencer whichever request it was working on (it refuses new ones
   // until cleared): pause for it, also when it is an earlier request's. Until session 13 only our
   // own request's fault paused, and a fault of a request sent before a resend deadlocked the
@@ -351,6 +405,7 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
       pause("reset fault: " + r.fault_reason);
       paused_by_reset_ = true;
       pause_wall_ns_ = wall_ns;
+      ++reset_fault_pauses_;
     }
     return;
   }
@@ -360,6 +415,13 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
     have_reset_puck_ = r.have_puck;
     reset_puck_x_ = r.puck_x;
     reset_puck_y_ = r.puck_y;
+    reset_puck_speed_ = std::hypot(r.puck_vx, r.puck_vy);
+    // The reset's figures: its earlier requests' and this one's.
+    have_reset_figures_ = true;
+    reset_done_ = tally_earlier_;
+    reset_done_.add(tally_);
+    reset_done_pauses_ = reset_fault_pauses_;
+    reset_off_target_ = r.off_target;
     stage_ = Stage::kWaitLearner;
     stage_wall_ns_ = wall_ns;
     if (paused_) {
@@ -509,9 +571,11 @@ void Coordinator::tick(std::int64_t wall_ns) {
         return;
       }
       if (state_.stage == "reset" && current().index >= 0 && state_.reset_request_id != 0) {
-        // The request sent before the restart may still run (or be done): adopt it.
+        // The request sent before the restart may still run (or be done): adopt it (the figures
+        // of its requests before it are lost with the coordinator).
         stage_ = Stage::kReset;
         stage_wall_ns_ = reset_sent_wall_ns_ = wall_ns;
+        start_reset_tally();
         if (reset_) on_reset(*reset_, wall_ns);
         return;
       }

@@ -1,6 +1,7 @@
 // The campaign file, plan, records and state on disk; the referee of the estimated puck.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -152,6 +153,118 @@ TEST(CampaignRecords, RowsRoundTripAndATornLastLineIsNotAnEpisode) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("episodes.csv:5"), std::string::npos) << e.what();
   }
+}
+
+TEST(CampaignRecords, TheResetColumnsRoundTripNotRecordedAsNanAndMinusOne) {
+  const std::string header = kEpisodesHeader, without = kEpisodesHeaderWithoutReset;
+  EXPECT_EQ(header.rfind(without + ",", 0), 0u) << "the reset columns come last";
+  const std::string dir = temp_dir();
+  RunFolder folder(dir);
+  EpisodeRecord r;
+  r.episode_id = 3;
+  r.index = 2;
+  r.puck_start_x = -0.41;
+  r.puck_start_y = 0.12;
+  r.plan_x = -0.4;
+  r.plan_y = 0.1;
+  r.puck_start_speed = 0.05;
+  r.reset_sim_s = 31.25;
+  r.reset_attempts = 3;
+  r.reset_operator_calls = 2;
+  r.reset_operator_calls_not_seen = 1;
+  r.reset_operator_calls_out_of_reach = 1;
+  r.reset_faults = 4;
+  r.reset_fault_pauses = 5;
+  r.reset_off_target = 1;
+  folder.append_episode(r);
+  EpisodeRecord blank;  // a reset without figures: not recorded
+  blank.episode_id = 4;
+  blank.index = 3;
+  folder.append_episode(blank);
+  const auto rows = folder.read_episodes();
+  ASSERT_EQ(rows.size(), 2u);
+  const EpisodeRecord& a = rows[0];
+  EXPECT_EQ(a.plan_x, -0.4);
+  EXPECT_EQ(a.plan_y, 0.1);
+  EXPECT_EQ(a.puck_start_speed, 0.05);
+  EXPECT_EQ(a.reset_sim_s, 31.25);
+  EXPECT_EQ(a.reset_attempts, 3);
+  EXPECT_EQ(a.reset_operator_calls, 2);
+  EXPECT_EQ(a.reset_operator_calls_not_seen, 1);
+  EXPECT_EQ(a.reset_operator_calls_out_of_reach, 1);
+  EXPECT_EQ(a.reset_faults, 4);
+  EXPECT_EQ(a.reset_fault_pauses, 5);
+  EXPECT_EQ(a.reset_off_target, 1);
+  EXPECT_EQ(to_csv(a), to_csv(r));
+  const EpisodeRecord& b = rows[1];
+  EXPECT_TRUE(std::isnan(b.plan_x) && std::isnan(b.plan_y) && std::isnan(b.puck_start_speed) &&
+              std::isnan(b.reset_sim_s));
+  EXPECT_EQ(b.reset_attempts, -1);
+  EXPECT_EQ(b.reset_operator_calls, -1);
+  EXPECT_EQ(b.reset_faults, -1);
+  EXPECT_EQ(b.reset_fault_pauses, -1);
+  EXPECT_EQ(b.reset_off_target, -1);
+}
+
+// A run folder from before the reset columns (runs are resumable): its rows read, with the reset
+// figures not recorded; the next append rewrites it with the whole header, the old rows' values
+// unchanged; a state whose stopped row has the old columns loads.
+TEST(CampaignRecords, AFileWithoutTheResetColumnsReadsAndIsRewrittenAtTheNextAppend) {
+  const std::string dir = temp_dir();
+  RunFolder folder(dir);
+  const std::string row1 =
+      "1,0,collect,0,1,-0.624098883,0.404342352,70,success,1,1,230.208422,2.90737335,-0.00873383876,17,0,"
+      "-0.614244405,-0.0117046184,-0.00878193221,-0.305609975,1.38,0.410442398,69,0,0,0.0215199797,-2.00166667,0";
+  const std::string row2 =
+      "2,1,collect,0,1,-0.235457739,-0.34269868,66,success,1,1,230.960514,2.18061501,-0.00260405957,18,0,"
+      "-0.615326978,-0.00449506216,-0.00268191885,-0.218427003,1.3,0.378285924,134,0,0,0.0215199797,-2.00333333,0";
+  std::ofstream(folder.episodes_csv()) << kEpisodesHeaderWithoutReset << "\n" << row1 << "\n" << row2 << "\n";
+  auto rows = folder.read_episodes();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].episode_id, 1u);
+  EXPECT_EQ(rows[0].max_constraint_row, 17);
+  EXPECT_EQ(rows[1].puck_start_y, -0.34269868);
+  EXPECT_EQ(rows[1].replay_transitions, 134u);
+  for (const auto& r : rows) {
+    EXPECT_TRUE(std::isnan(r.plan_x) && std::isnan(r.reset_sim_s) && std::isnan(r.puck_start_speed));
+    EXPECT_EQ(r.reset_attempts, -1);
+    EXPECT_EQ(r.reset_operator_calls, -1);
+    EXPECT_EQ(r.reset_off_target, -1);
+  }
+  EpisodeRecord next;
+  next.episode_id = 3;
+  next.index = 2;
+  next.reset_attempts = 1;
+  next.reset_sim_s = 8.5;
+  folder.append_episode(next);
+  std::ifstream in(folder.episodes_csv());
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, kEpisodesHeader);
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind(row1 + ",", 0), 0u) << line;
+  rows = folder.read_episodes();
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[1].puck_start_y, -0.34269868);
+  EXPECT_EQ(rows[1].reset_attempts, -1);
+  EXPECT_EQ(rows[2].reset_attempts, 1);
+  EXPECT_EQ(rows[2].reset_sim_s, 8.5);
+  // A row of neither header's length names its line.
+  std::ofstream(folder.episodes_csv(), std::ios::app) << row1 << ",1\n";
+  try {
+    folder.read_episodes();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("episodes.csv:5: expected 39 columns"), std::string::npos) << e.what();
+  }
+  // state.yaml with a stopped row of the old columns.
+  std::ofstream(folder.state_file()) << "campaign: c1\nnext_index: 2\nvalue_pretrain_done: false\nnext_episode_id: 3\n"
+                                        "next_request_id: 3\nstage: stopped\nepisode_id: 2\nattempt: 1\n"
+                                        "reset_request_id: 2\nstopped: \""
+                                     << row2 << "\"\n";
+  const CampaignState s = load_state(folder.state_file());
+  EXPECT_EQ(s.stopped.episode_id, 2u);
+  EXPECT_EQ(s.stopped.reset_attempts, -1);
 }
 
 TEST(CampaignState, SavedAndLoadedAtomicallyMalformedNamesTheFile) {

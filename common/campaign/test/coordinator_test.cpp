@@ -2,6 +2,7 @@
 // abort, pauses, value pre-training, evaluation rows, and restarts from the folder.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -433,6 +434,108 @@ TEST(Coordinator, AFaultOfAnEarlierRequestPausesTheCampaign) {
   w.finish_reset();
   w.tick();
   EXPECT_EQ(io.count(ControlCommand::kStart), 1);
+}
+
+// The row's reset columns: the DONE status's figures of the reset before the episode, with the
+// operator calls by their reason, the attempts before a clear, the campaign's own pauses, and,
+// for a request sent again, the earlier request's figures summed in.
+TEST(Coordinator, TheRowRecordsTheResetBeforeTheEpisode) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.tick();
+  ASSERT_EQ(io.resets.size(), 1u);
+  const auto status = [&](ResetIn::Phase phase, std::uint32_t attempts, double elapsed_s, std::uint32_t calls,
+                          std::uint32_t faults, const std::string& waiting_for) {
+    ResetIn r;
+    r.phase = phase;
+    r.request_id = io.resets.back().request_id;
+    r.attempts = attempts;
+    r.elapsed_s = elapsed_s;
+    r.operator_calls = calls;
+    r.faults = faults;
+    r.waiting_for_operator = !waiting_for.empty();
+    r.operator_reason = waiting_for;
+    if (phase == ResetIn::Phase::kFault) r.fault_reason = "pick_failed: no attempts left";
+    return r;
+  };
+  const std::string not_seen = "puck not seen by the vision (off the table or in a goal)";
+  const std::string out_of_reach = "puck at (1.020, 0.100), outside the PA10's reach";
+  // 1. Waits for the operator (the puck in a goal), two picks, waits again (out of reach), a
+  //    fault (the campaign pauses; the operator clears it), the restarted request's one pick.
+  c.on_reset(status(ResetIn::Phase::kBusy, 0, 2.0, 1, 0, not_seen), w.now);
+  c.on_reset(status(ResetIn::Phase::kBusy, 0, 2.5, 1, 0, not_seen), w.now);  // the same call again
+  c.on_reset(status(ResetIn::Phase::kBusy, 2, 9.0, 1, 0, ""), w.now);
+  c.on_reset(status(ResetIn::Phase::kBusy, 2, 12.0, 2, 0, out_of_reach), w.now);
+  c.on_reset(status(ResetIn::Phase::kFault, 2, 14.0, 2, 1, ""), w.now);
+  w.tick();
+  ASSERT_TRUE(c.paused());
+  w.tick(1000);
+  c.on_operator_clear(w.now);
+  c.on_reset(status(ResetIn::Phase::kBusy, 0, 20.0, 2, 1, ""), w.now);
+  ResetIn done = status(ResetIn::Phase::kDone, 1, 30.5, 2, 1, "");
+  done.have_puck = true;
+  done.puck_x = -0.41;
+  done.puck_y = 0.12;
+  done.puck_vx = 0.03;
+  done.puck_vy = -0.04;
+  done.off_target = true;
+  c.on_reset(done, w.now);
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), 1);
+  w.play(25, 0);
+  w.learner_takes(io.last(ControlCommand::kStart)->episode_id, false);
+  w.tick();
+  ASSERT_EQ(io.episodes.size(), 1u);
+  const EpisodeRecord r = io.episodes[0];  // a copy: io.episodes grows
+  EXPECT_DOUBLE_EQ(r.plan_x, c.plan()[0].puck_x);
+  EXPECT_DOUBLE_EQ(r.plan_y, c.plan()[0].puck_y);
+  EXPECT_DOUBLE_EQ(r.puck_start_x, -0.41) << "where RESET_DONE saw the puck";
+  EXPECT_DOUBLE_EQ(r.puck_start_y, 0.12);
+  EXPECT_NEAR(r.puck_start_speed, 0.05, 1e-12);
+  EXPECT_DOUBLE_EQ(r.reset_sim_s, 30.5);
+  EXPECT_EQ(r.reset_attempts, 3) << "2 before the clear, 1 after";
+  EXPECT_EQ(r.reset_operator_calls, 2);
+  EXPECT_EQ(r.reset_operator_calls_not_seen, 1);
+  EXPECT_EQ(r.reset_operator_calls_out_of_reach, 1);
+  EXPECT_EQ(r.reset_faults, 1);
+  EXPECT_EQ(r.reset_fault_pauses, 1);
+  EXPECT_EQ(r.reset_off_target, 1);
+
+  // 2. The request times out and is sent again; the first one's figures count with the second's.
+  //    The previous episode's DONE (latched) counts for nothing.
+  ASSERT_EQ(io.resets.size(), 2u);
+  c.on_reset(done, w.now);
+  c.on_reset(status(ResetIn::Phase::kBusy, 2, 100.0, 1, 0, not_seen), w.now);
+  w.tick(121000);
+  ASSERT_EQ(io.resets.size(), 3u) << "sent again";
+  c.on_reset(status(ResetIn::Phase::kDone, 1, 3.0, 0, 0, ""), w.now);
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), 2);
+  w.play(25, 0);
+  w.learner_takes(io.last(ControlCommand::kStart)->episode_id, false);
+  w.tick();
+  ASSERT_EQ(io.episodes.size(), 2u);
+  const EpisodeRecord r2 = io.episodes[1];
+  EXPECT_DOUBLE_EQ(r2.reset_sim_s, 103.0);
+  EXPECT_EQ(r2.reset_attempts, 3);
+  EXPECT_EQ(r2.reset_operator_calls, 1);
+  EXPECT_EQ(r2.reset_operator_calls_not_seen, 1);
+  EXPECT_EQ(r2.reset_operator_calls_out_of_reach, 0);
+  EXPECT_EQ(r2.reset_faults, 0);
+  EXPECT_EQ(r2.reset_fault_pauses, 0);
+  EXPECT_EQ(r2.reset_off_target, 0);
+  EXPECT_DOUBLE_EQ(r2.plan_x, c.plan()[1].puck_x);
+  EXPECT_DOUBLE_EQ(r2.puck_start_x, c.plan()[1].puck_x) << "no puck in the DONE: the planned start";
+  EXPECT_TRUE(std::isnan(r2.puck_start_speed)) << "not recorded without the puck";
+
+  // episodes.csv holds the same.
+  const auto rows = RunFolder(dir).read_episodes();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(to_csv(rows[0]), to_csv(r));
+  EXPECT_EQ(to_csv(rows[1]), to_csv(r2));
 }
 
 TEST(Coordinator, ARestartAbortsTheRunningEpisodeAndRecordsAStoppedOneOnce) {

@@ -87,6 +87,7 @@ class Fields {
     throw std::runtime_error("campaign_report: " + path_ + " line " + std::to_string(line_) +
                              ": column " + column + ": " + what);
   }
+  bool has(const std::string& column) const { return columns_.count(column) > 0; }
   const std::string& text(const std::string& column) const {
     const auto it = columns_.find(column);
     if (it == columns_.end()) throw std::logic_error("campaign_report: no column " + column);
@@ -510,6 +511,75 @@ std::string constraints_csv(const CampaignFigures& f, const ReportOptions& o) {
   return csv;
 }
 
+// resets.csv: figure, value ("nan": not recorded), the episodes it is over.
+std::string resets_csv(const CampaignFigures& f) {
+  const ResetFigures& r = f.resets;
+  std::string csv = "figure,value,episodes\n";
+  const auto line = [&csv](const char* figure, double value, int episodes) {
+    csv += std::string(figure) + "," + num(value) + "," + num(episodes) + "\n";
+  };
+  const auto count = [&](const char* figure, const char* per_1000, int n) {
+    line(figure, r.episodes > 0 ? n : kNan, r.episodes);
+    line(per_1000, r.per_1000(n), r.episodes);
+  };
+  line("episodes_not_recorded", r.not_recorded, f.episodes);
+  line("reset_sim_s_median", r.sim_s_median, r.episodes);
+  line("reset_sim_s_p95", r.sim_s_p95, r.episodes);
+  line("reset_attempts_mean", r.attempts_mean, r.episodes);
+  line("resets_more_than_one_attempt", r.episodes > 0 ? r.more_than_one_attempt : kNan, r.episodes);
+  count("reset_fault_pauses", "reset_fault_pauses_per_1000", r.fault_pauses);
+  count("reset_faults", "reset_faults_per_1000", r.faults);
+  count("operator_calls", "operator_calls_per_1000", r.operator_calls);
+  count("operator_calls_not_seen", "operator_calls_not_seen_per_1000", r.calls_not_seen);
+  count("operator_calls_out_of_reach", "operator_calls_out_of_reach_per_1000", r.calls_out_of_reach);
+  count("operator_calls_other", "operator_calls_other_per_1000", r.calls_other);
+  line("resets_off_target", r.episodes > 0 ? r.off_target : kNan, r.episodes);
+  line("start_error_m_median", r.start_error_median, r.start_error_episodes);
+  line("start_error_m_p95", r.start_error_p95, r.start_error_episodes);
+  return csv;
+}
+
+// The Resets section of report.md.
+std::string resets_markdown(const CampaignFigures& f) {
+  const ResetFigures& r = f.resets;
+  std::string md = "\n## Resets (before each episode)\n\n";
+  if (f.episodes == 0) return md + "No episode yet.\n";
+  if (r.episodes == 0)
+    return md + "Not recorded: the " + num(f.episodes) +
+           " rows of episodes.csv have no reset figures (a file from before the reset columns).\n";
+  const auto or_not = [](double v, const std::string& text) {
+    return std::isnan(v) ? std::string("not recorded") : text;
+  };
+  const auto share = [&r](int n) { return num(n) + " (" + fixed(100.0 * n / r.episodes, 1) + " %)"; };
+  md += "Episodes with reset figures: **" + num(r.episodes) + "** of " + num(f.episodes);
+  if (r.not_recorded > 0) md += " (" + num(r.not_recorded) + " not recorded: rows from before the reset columns)";
+  md += ". Median and p95 by nearest rank.\n\n";
+  md += "| figure | value |\n|---|---:|\n";
+  md += "| reset time, plant time: median / p95 [s] | " +
+        or_not(r.sim_s_median, sig(r.sim_s_median, 3) + " / " + sig(r.sim_s_p95, 3)) + " |\n";
+  md += "| pick-and-place attempts per reset: mean | " + fixed(r.attempts_mean, 2) + " |\n";
+  md += "| resets with more than 1 attempt | " + share(r.more_than_one_attempt) + " |\n";
+  md += "| resets that ended off target (the episode started where the puck was) | " + share(r.off_target) + " |\n";
+  md += "| puck start error, distance of the recorded start from the plan: median / p95 [m] | " +
+        or_not(r.start_error_median, sig(r.start_error_median, 3) + " / " + sig(r.start_error_p95, 3)) + " |\n";
+
+  md += "\n| operator intervention | count | per 1000 episodes |\n|---|---:|---:|\n";
+  const auto row = [&md, &r](const std::string& what, int n) {
+    md += "| " + what + " | " + num(n) + " | " + fixed(r.per_1000(n), 1) + " |\n";
+  };
+  row("reset fault: the campaign paused until an EPISODE_CLEAR_FAULT", r.fault_pauses);
+  row("operator call: puck not seen by the vision (off the table or in a goal)", r.calls_not_seen);
+  row("operator call: puck outside the PA10's reach", r.calls_out_of_reach);
+  if (r.calls_other > 0) row("operator call: reason not recorded", r.calls_other);
+  row("all", r.fault_pauses + r.operator_calls);
+  if (r.faults != r.fault_pauses)
+    md += "\nFaults latched by the sequencer: " + num(r.faults) + " (pauses above: " + num(r.fault_pauses) +
+          "; they differ where the campaign paused for a fault of an earlier request, or took a fault "
+          "status within 2 s of a clear for the cleared one's).\n";
+  md += "\nData: `resets.csv`.\n";
+  return md;
+}
+
 std::string markdown(const std::string& run_dir, const CampaignFigures& f, const ReportOptions& o,
                      const std::vector<PictureStatus>& pictures) {
   std::string md = "# Fine-tuning campaign report\n\nRun folder: `" + run_dir + "`\n\n";
@@ -591,6 +661,7 @@ std::string markdown(const std::string& run_dir, const CampaignFigures& f, const
     }
   }
   md += "\nData: `constraints.csv`.\n";
+  md += resets_markdown(f);
 
   // Pictures: a link where the PNG was written, else why not.
   md += "\n## Pictures\n\n";
@@ -726,6 +797,21 @@ std::vector<EpisodeRow> read_episodes(const std::string& path) {
     e.alpha = f.real("alpha");
     e.target_entropy = f.real("target_entropy");
     e.critic_loss = f.real("critic_loss");
+    // The reset figures: optional (files from before them have none).
+    const auto real_or_nan = [&f](const char* c) { return f.has(c) ? f.real(c) : kNan; };
+    const auto count_or_minus_1 = [&f](const char* c, int hi) { return f.has(c) ? f.small(c, -1, hi) : -1; };
+    constexpr int kMax = std::numeric_limits<int>::max();
+    e.plan_x = real_or_nan("plan_x");
+    e.plan_y = real_or_nan("plan_y");
+    e.puck_start_speed = real_or_nan("puck_start_speed");
+    e.reset_sim_s = real_or_nan("reset_sim_s");
+    e.reset_attempts = count_or_minus_1("reset_attempts", kMax);
+    e.reset_operator_calls = count_or_minus_1("reset_operator_calls", kMax);
+    e.reset_operator_calls_not_seen = count_or_minus_1("reset_operator_calls_not_seen", kMax);
+    e.reset_operator_calls_out_of_reach = count_or_minus_1("reset_operator_calls_out_of_reach", kMax);
+    e.reset_faults = count_or_minus_1("reset_faults", kMax);
+    e.reset_fault_pauses = count_or_minus_1("reset_fault_pauses", kMax);
+    e.reset_off_target = count_or_minus_1("reset_off_target", 1);
     return e;
   });
 }
@@ -777,6 +863,56 @@ std::vector<int> select_panels(int n, int max_panels) {
 
 // ---------------------------------------------------------------------------------------------
 // The figures.
+
+double percentile(std::vector<double> values, double q) {
+  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return std::isnan(v); }), values.end());
+  if (values.empty()) return kNan;
+  std::sort(values.begin(), values.end());
+  // 1e-9: q n of a decimal q (0.95 * 20) may land an ulp above the integer rank.
+  const double rank = std::ceil(q * static_cast<double>(values.size()) - 1e-9);
+  const std::size_t i = rank < 1.0 ? 0 : static_cast<std::size_t>(rank) - 1;
+  return values[std::min(i, values.size() - 1)];
+}
+
+double ResetFigures::per_1000(int count) const {
+  return episodes > 0 ? 1000.0 * count / episodes : kNan;
+}
+
+namespace {
+// The reset figures of the episodes whose rows have them.
+ResetFigures reset_figures(const std::vector<EpisodeRow>& episodes) {
+  ResetFigures r;
+  std::vector<double> sim_s, errors;
+  int attempts = 0;
+  for (const EpisodeRow& e : episodes) {
+    if (std::isfinite(e.plan_x) && std::isfinite(e.plan_y) && std::isfinite(e.puck_start_x) &&
+        std::isfinite(e.puck_start_y))
+      errors.push_back(std::hypot(e.puck_start_x - e.plan_x, e.puck_start_y - e.plan_y));
+    if (e.reset_attempts < 0) {
+      ++r.not_recorded;
+      continue;
+    }
+    ++r.episodes;
+    sim_s.push_back(e.reset_sim_s);
+    attempts += e.reset_attempts;
+    r.more_than_one_attempt += e.reset_attempts > 1 ? 1 : 0;
+    r.fault_pauses += std::max(e.reset_fault_pauses, 0);
+    r.faults += std::max(e.reset_faults, 0);
+    r.operator_calls += std::max(e.reset_operator_calls, 0);
+    r.calls_not_seen += std::max(e.reset_operator_calls_not_seen, 0);
+    r.calls_out_of_reach += std::max(e.reset_operator_calls_out_of_reach, 0);
+    r.off_target += e.reset_off_target == 1 ? 1 : 0;
+  }
+  r.calls_other = std::max(0, r.operator_calls - r.calls_not_seen - r.calls_out_of_reach);
+  if (r.episodes > 0) r.attempts_mean = static_cast<double>(attempts) / r.episodes;
+  r.sim_s_median = percentile(sim_s, 0.5);
+  r.sim_s_p95 = percentile(sim_s, 0.95);
+  r.start_error_episodes = static_cast<int>(errors.size());
+  r.start_error_median = percentile(errors, 0.5);
+  r.start_error_p95 = percentile(errors, 0.95);
+  return r;
+}
+}  // namespace
 
 CampaignFigures summarize(const std::vector<EpisodeRow>& episodes,
                           const std::vector<EvaluationRow>& evaluations, const ReportOptions& o) {
@@ -869,6 +1005,7 @@ CampaignFigures summarize(const std::vector<EpisodeRow>& episodes,
       if (e.evaluation == block) r.finetune_episodes = e.finetune_episodes;
     f.regions.push_back(std::move(r));
   }
+  f.resets = reset_figures(episodes);
   return f;
 }
 
@@ -923,6 +1060,7 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& opti
   }
 
   write("constraints.csv", constraints_csv(f, options));
+  write("resets.csv", resets_csv(f));
   write("report.md", markdown(run_dir, f, options, pictures));
   s.markdown_path = (dir / "report.md").string();
 
@@ -936,6 +1074,7 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& opti
   s.largest_row_name = row_name(f.largest_row);
   s.episodes_with_violation = f.all.episodes_violating;
   s.groups = f.groups;
+  s.resets = f.resets;
   return s;
 }
 

@@ -88,6 +88,26 @@ std::string line_of(const EpisodeRow& e) {
   return s.str();
 }
 
+// The reset columns (after the others in the coordinator's files).
+const char* const kResetColumns =
+    ",plan_x,plan_y,puck_start_speed,reset_sim_s,reset_attempts,reset_operator_calls,"
+    "reset_operator_calls_not_seen,reset_operator_calls_out_of_reach,reset_faults,"
+    "reset_fault_pauses,reset_off_target";
+std::string line_with_reset(const EpisodeRow& e) {
+  std::ostringstream s;
+  s << line_of(e) << ',' << real(e.plan_x) << ',' << real(e.plan_y) << ','
+    << real(e.puck_start_speed) << ',' << real(e.reset_sim_s) << ',' << e.reset_attempts << ','
+    << e.reset_operator_calls << ',' << e.reset_operator_calls_not_seen << ','
+    << e.reset_operator_calls_out_of_reach << ',' << e.reset_faults << ','
+    << e.reset_fault_pauses << ',' << e.reset_off_target;
+  return s.str();
+}
+std::string csv_with_reset(const std::vector<EpisodeRow>& rows) {
+  std::string text = std::string(kEpisodesHeader) + kResetColumns + "\n";
+  for (const EpisodeRow& e : rows) text += line_with_reset(e) + "\n";
+  return text;
+}
+
 std::string line_of(const EvaluationRow& e) {
   std::ostringstream s;
   s << e.evaluation << ',' << e.finetune_episodes << ',' << e.episodes << ','
@@ -491,6 +511,167 @@ TEST(Read, MalformedRowsNameFileAndLine) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The reset figures.
+
+// The reset columns are optional: a file without them reads with them not recorded; a file with
+// them round-trips; their values are checked.
+TEST(Read, TheResetColumnsAreOptional) {
+  TempDir dir;
+  const Campaign c;
+  c.write(dir.path());
+  const std::string path = (dir.path() / "episodes.csv").string();
+  for (const EpisodeRow& e : read_episodes(path)) {
+    EXPECT_TRUE(std::isnan(e.plan_x) && std::isnan(e.plan_y) && std::isnan(e.reset_sim_s) &&
+                std::isnan(e.puck_start_speed));
+    EXPECT_EQ(e.reset_attempts, -1);
+    EXPECT_EQ(e.reset_operator_calls, -1);
+    EXPECT_EQ(e.reset_fault_pauses, -1);
+    EXPECT_EQ(e.reset_off_target, -1);
+  }
+  std::vector<EpisodeRow> rows = {c.episodes[0], c.episodes[1]};
+  EpisodeRow& a = rows[0];
+  a.plan_x = -0.4;
+  a.plan_y = 0.1;
+  a.puck_start_speed = 0.05;
+  a.reset_sim_s = 31.25;
+  a.reset_attempts = 3;
+  a.reset_operator_calls = 4;
+  a.reset_operator_calls_not_seen = 2;
+  a.reset_operator_calls_out_of_reach = 1;
+  a.reset_faults = 5;
+  a.reset_fault_pauses = 6;
+  a.reset_off_target = 1;
+  write_file(path, csv_with_reset(rows));
+  const auto back = read_episodes(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].plan_x, -0.4);
+  EXPECT_EQ(back[0].plan_y, 0.1);
+  EXPECT_EQ(back[0].puck_start_speed, 0.05);
+  EXPECT_EQ(back[0].reset_sim_s, 31.25);
+  EXPECT_EQ(back[0].reset_attempts, 3);
+  EXPECT_EQ(back[0].reset_operator_calls, 4);
+  EXPECT_EQ(back[0].reset_operator_calls_not_seen, 2);
+  EXPECT_EQ(back[0].reset_operator_calls_out_of_reach, 1);
+  EXPECT_EQ(back[0].reset_faults, 5);
+  EXPECT_EQ(back[0].reset_fault_pauses, 6);
+  EXPECT_EQ(back[0].reset_off_target, 1);
+  EXPECT_TRUE(std::isnan(back[1].reset_sim_s)) << "written as nan: not recorded";
+  EXPECT_EQ(back[1].reset_attempts, -1);
+  // Out of range.
+  rows[1].reset_off_target = 2;
+  EXPECT_NE(episodes_error(dir, csv_with_reset(rows)).find("line 3: column reset_off_target"), std::string::npos);
+  rows[1].reset_off_target = 0;
+  rows[1].reset_attempts = -2;
+  EXPECT_NE(episodes_error(dir, csv_with_reset(rows)).find("line 3: column reset_attempts"), std::string::npos);
+}
+
+TEST(Percentile, NearestRank) {
+  EXPECT_TRUE(std::isnan(percentile({}, 0.5)));
+  EXPECT_EQ(percentile({7.0}, 0.5), 7.0);
+  EXPECT_EQ(percentile({7.0}, 0.95), 7.0);
+  EXPECT_EQ(percentile({4.0, 1.0, 3.0, 2.0}, 0.5), 2.0) << "an even count: the lower middle";
+  EXPECT_EQ(percentile({5.0, 1.0, 3.0}, 0.5), 3.0);
+  std::vector<double> v;
+  for (int i = 1; i <= 20; ++i) v.push_back(i);
+  EXPECT_EQ(percentile(v, 0.95), 19.0) << "ceil(0.95 * 20) = 19";
+  v.push_back(21.0);
+  EXPECT_EQ(percentile(v, 0.95), 20.0) << "ceil(0.95 * 21) = 20";
+  EXPECT_EQ(percentile({std::numeric_limits<double>::quiet_NaN(), 2.0, 1.0}, 1.0), 2.0) << "nan left out";
+}
+
+// Eight episodes with reset figures and two without, written to episodes.csv; every figure
+// worked out by hand below.
+TEST(WriteReport, ResetFiguresOfASyntheticCampaignMatchTheHandValues) {
+  TempDir dir;
+  const Campaign c;
+  std::vector<EpisodeRow> rows;
+  const double sim_s[] = {5, 1, 3, 40, 2, 8, 4, 6};
+  const int attempts[] = {1, 1, 2, 1, 3, 1, 1, 0};
+  const int error_k[] = {2, 0, 1, 7, 3, 4, 5, 6};  // start error 0.005 m * k: a 3-4-5 offset
+  for (int i = 0; i < 10; ++i) {
+    EpisodeRow e = c.episodes[static_cast<std::size_t>(i)];
+    if (i < 8) {
+      e.plan_x = -0.4;
+      e.plan_y = 0.1;
+      e.puck_start_x = -0.4 + 0.003 * error_k[i];
+      e.puck_start_y = 0.1 - 0.004 * error_k[i];
+      e.puck_start_speed = 0.01;
+      e.reset_sim_s = sim_s[i];
+      e.reset_attempts = attempts[i];
+      e.reset_operator_calls = e.reset_operator_calls_not_seen = e.reset_operator_calls_out_of_reach = 0;
+      e.reset_faults = e.reset_fault_pauses = 0;
+      e.reset_off_target = 0;
+    }
+    rows.push_back(e);
+  }
+  rows[1].reset_operator_calls = 1;  // the puck in a goal
+  rows[1].reset_operator_calls_not_seen = 1;
+  rows[2].reset_off_target = 1;
+  rows[3].reset_faults = 1;
+  rows[3].reset_fault_pauses = 1;
+  rows[4].reset_faults = 1;
+  rows[4].reset_fault_pauses = 2;  // one more pause than the sequencer's faults
+  rows[4].reset_operator_calls = 3;  // not seen, out of reach, and one whose reason was missed
+  rows[4].reset_operator_calls_not_seen = 1;
+  rows[4].reset_operator_calls_out_of_reach = 1;
+  rows[5].reset_off_target = 1;
+  write_file(dir.path() / "episodes.csv", csv_with_reset(rows));
+
+  ReportOptions o;
+  o.plot = false;
+  const ReportSummary s = write_report(dir.str(), o);
+  const ResetFigures& r = s.resets;
+  EXPECT_EQ(r.episodes, 8);
+  EXPECT_EQ(r.not_recorded, 2);
+  // Reset time, sorted 1 2 3 4 5 6 8 40: median rank ceil(0.5 * 8) = 4 -> 4 s; p95 rank
+  // ceil(0.95 * 8) = 8 -> 40 s.
+  EXPECT_EQ(r.sim_s_median, 4.0);
+  EXPECT_EQ(r.sim_s_p95, 40.0);
+  // Attempts: 10 / 8; two resets with more than one.
+  EXPECT_DOUBLE_EQ(r.attempts_mean, 1.25);
+  EXPECT_EQ(r.more_than_one_attempt, 2);
+  // Interventions per 1000 of the 8 episodes.
+  EXPECT_EQ(r.fault_pauses, 3);
+  EXPECT_EQ(r.faults, 2);
+  EXPECT_EQ(r.operator_calls, 4);
+  EXPECT_EQ(r.calls_not_seen, 2);
+  EXPECT_EQ(r.calls_out_of_reach, 1);
+  EXPECT_EQ(r.calls_other, 1);
+  EXPECT_DOUBLE_EQ(r.per_1000(r.fault_pauses), 375.0);
+  EXPECT_DOUBLE_EQ(r.per_1000(r.calls_not_seen), 250.0);
+  EXPECT_DOUBLE_EQ(r.per_1000(r.calls_out_of_reach), 125.0);
+  EXPECT_EQ(r.off_target, 2);
+  // Start errors 0.005 * (0 1 2 3 4 5 6 7) m: median rank 4 -> 0.015, p95 rank 8 -> 0.035.
+  EXPECT_EQ(r.start_error_episodes, 8);
+  EXPECT_NEAR(r.start_error_median, 0.015, 1e-12);
+  EXPECT_NEAR(r.start_error_p95, 0.035, 1e-12);
+
+  const fs::path report = dir.path() / "report";
+  const std::string md = read_file(report / "report.md");
+  const auto has = [&md](const std::string& text) {
+    EXPECT_NE(md.find(text), std::string::npos) << text << "\n" << md;
+  };
+  has("## Resets (before each episode)\n\nEpisodes with reset figures: **8** of 10 (2 not recorded");
+  has("| reset time, plant time: median / p95 [s] | 4 / 40 |");
+  has("| pick-and-place attempts per reset: mean | 1.25 |");
+  has("| resets with more than 1 attempt | 2 (25.0 %) |");
+  has("| resets that ended off target (the episode started where the puck was) | 2 (25.0 %) |");
+  has("median / p95 [m] | 0.015 / 0.035 |");
+  has("| reset fault: the campaign paused until an EPISODE_CLEAR_FAULT | 3 | 375.0 |");
+  has("| operator call: puck not seen by the vision (off the table or in a goal) | 2 | 250.0 |");
+  has("| operator call: puck outside the PA10's reach | 1 | 125.0 |");
+  has("| operator call: reason not recorded | 1 | 125.0 |");
+  has("| all | 7 | 875.0 |");
+  has("Faults latched by the sequencer: 2 (pauses above: 3;");
+  const std::string csv = read_file(report / "resets.csv");
+  for (const char* line : {"figure,value,episodes\n", "episodes_not_recorded,2,10\n", "reset_sim_s_median,4,8\n",
+                           "reset_sim_s_p95,40,8\n", "reset_attempts_mean,1.25,8\n",
+                           "reset_fault_pauses_per_1000,375,8\n", "operator_calls_not_seen_per_1000,250,8\n",
+                           "resets_off_target,2,8\n"})
+    EXPECT_NE(csv.find(line), std::string::npos) << line << csv;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The figures.
 
 TEST(Summarize, PhasesTerminationsAndEvaluations) {
@@ -733,7 +914,7 @@ TEST(WriteReport, DataAndScriptsWithoutPlotting) {
   // Files: data and scripts, no PNG, nothing half written.
   const std::vector<std::string> names = {"learning_curve.dat", "learning_curve.gp",
                                           "success_by_region.dat", "success_by_region.gp",
-                                          "constraints.csv", "report.md"};
+                                          "constraints.csv", "resets.csv", "report.md"};
   ASSERT_EQ(s.files.size(), names.size());
   for (std::size_t i = 0; i < names.size(); ++i) {
     EXPECT_EQ(s.files[i], (report / names[i]).string());
@@ -763,6 +944,8 @@ TEST(WriteReport, DataAndScriptsWithoutPlotting) {
   EXPECT_NE(md.find("episodes with a violation: **3** of 17"), std::string::npos) << md;
   EXPECT_NE(md.find("Evaluation 2 is incomplete"), std::string::npos) << md;
   EXPECT_EQ(md.find("](learning_curve.png)"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Resets (before each episode)\n\nNot recorded: the 17 rows"), std::string::npos)
+      << "a file without the reset columns: " << md;
 
   // success_by_region.dat: a block per evaluation, a row per cell; cell (0,0) of block 0.
   const std::string dat = read_file(report / "success_by_region.dat");

@@ -150,7 +150,10 @@ bool validate(const msgs::ResetRequest& m, std::string& why) {
 
 bool validate(const msgs::ResetStatus& m, std::string& why) {
   return check_header(m.header(), why) && enum_in_range(m.phase(), msgs::RESET_FAULT, "phase", why) &&
-         finite(m.puck_x_m(), "puck_x_m", why) && finite(m.puck_y_m(), "puck_y_m", why);
+         finite(m.puck_x_m(), "puck_x_m", why) && finite(m.puck_y_m(), "puck_y_m", why) &&
+         finite(m.puck_vx_m_s(), "puck_vx_m_s", why) && finite(m.puck_vy_m_s(), "puck_vy_m_s", why) &&
+         finite(m.elapsed_s(), "elapsed_s", why) &&
+         (m.elapsed_s() >= 0.0 || fail(why, "elapsed_s " + std::to_string(m.elapsed_s()) + " is negative"));
 }
 
 bool validate(const msgs::Pa10Command& m, std::string& why) {

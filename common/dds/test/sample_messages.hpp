@@ -233,6 +233,12 @@ inline msgs::ResetStatus make_sample(std::uint64_t k) {
   m.fault_reason("");
   m.waiting_for_operator(true);
   m.operator_reason("puck not seen by the vision");
+  m.elapsed_s(4.5);
+  m.operator_calls(1);
+  m.faults(0);
+  m.off_target(false);
+  m.puck_vx_m_s(0.01);
+  m.puck_vy_m_s(-0.02);
   return m;
 }
 template <>

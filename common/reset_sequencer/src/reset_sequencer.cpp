@@ -12,6 +12,28 @@ namespace airhockey::reset_sequencer {
 using config::OneOf;
 using config::Range;
 
+void read_config(config::Node& n, DriftMapConfig& c) {
+  n.optional("cell_m", c.cell_m, Range{0.01, 1.0});
+  n.optional("window_s", c.window_s, Range{0.05, 10.0});
+  std::int64_t v = c.min_samples;
+  n.optional("min_samples", v, Range{4, 100000});
+  c.min_samples = static_cast<int>(v);
+  n.optional("max_gap_s", c.max_gap_s, Range{1e-3, 10.0});
+  n.optional("max_residual_m", c.max_residual_m, Range{1e-5, 0.1});
+  v = c.min_fits;
+  n.optional("min_fits", v, Range{1, 100000});
+  c.min_fits = static_cast<int>(v);
+  v = c.max_fits;
+  n.optional("max_fits", v, Range{1, 100000});
+  c.max_fits = static_cast<int>(v);
+  v = c.min_placements;
+  n.optional("min_placements", v, Range{1, 100000});
+  c.min_placements = static_cast<int>(v);
+  v = c.max_placements;
+  n.optional("max_placements", v, Range{1, 100000});
+  c.max_placements = static_cast<int>(v);
+}
+
 void read_config(config::Node& n, ResetConfig& c) {
   n.optional("homing_timeout_s", c.homing_timeout_s, Range{0.1, 3600.0});
   n.optional("puck_rest_timeout_s", c.puck_rest_timeout_s, Range{0.1, 3600.0});
@@ -30,7 +52,18 @@ void read_config(config::Node& n, ResetConfig& c) {
   n.optional("state_stale_s", c.state_stale_s, Range{0.001, 60.0});
   n.optional("reach_half_length", c.reach_half_length, Range{0.0, 1.0});
   n.optional("reach_half_width", c.reach_half_width, Range{0.0, 0.6});
+  n.optional("pick_half_length", c.pick_half_length, Range{0.0, 1.0});
+  n.optional("pick_half_width", c.pick_half_width, Range{0.0, 0.6});
   n.optional("skip_if_in_place", c.skip_if_in_place);
+  n.optional("pick_lead_s", c.pick_lead_s, Range{0.0, 60.0});
+  n.optional("pick_speed_m_s", c.pick_speed_m_s, Range{0.0, 1.0});
+  n.optional("pick_travel_max_m", c.pick_travel_max_m, Range{0.0, 1.0});
+  n.optional("pick_fit_s", c.pick_fit_s, Range{0.05, 10.0});
+  n.optional("pick_steady_m_s", c.pick_steady_m_s, Range{0.0, 1.0});
+  n.optional("pick_rest_travel_m", c.pick_rest_travel_m, Range{0.0, 1.0});
+  n.optional("drift_compensation", c.drift_compensation);
+  n.optional("accept_off_target", c.accept_off_target);
+  n.optional("drift_map", c.drift_map);
   n.optional("operator_mode", c.operator_mode, OneOf{{"simulator", "manual"}});
   n.optional("unreachable_confirm_s", c.unreachable_confirm_s, Range{0.0, 60.0});
   n.optional("operator_timeout_s", c.operator_timeout_s, Range{0.0, 86400.0});
@@ -47,6 +80,9 @@ void validate(const ResetConfig& c) {
                                 "operator_timeout_s >= 0");
   if (!(c.reach_half_length > 0.0) || !(c.reach_half_width > 0.0))
     throw std::invalid_argument("reset sequencer: the reach region must not be empty");
+  if (!(c.pick_half_length >= c.reach_half_length) || !(c.pick_half_width >= c.reach_half_width))
+    throw std::invalid_argument("reset sequencer: the pick region must contain the place (reach) region");
+  validate(c.drift_map);
   if (c.operator_mode != "simulator" && c.operator_mode != "manual")
     throw std::invalid_argument("reset sequencer: operator_mode is simulator or manual");
 }
@@ -93,6 +129,13 @@ namespace {
 
 std::int64_t to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
+// A measured drift towards a side rim above this holds a puck that reaches it there [m/s^2].
+constexpr double kPressingDrift = 0.003;
+// A predicted crossing of a side rim by less than this is the fit's noise: the rim holds it [m].
+constexpr double kRimSlack = 0.01;
+// The fitted change of velocity counts as the table slowing the puck above this [m/s^2].
+constexpr double kSlowingAccel = 0.002;
+
 /// "(x, y) m"
 std::string xy(double x, double y) {
   char buf[64];
@@ -116,9 +159,8 @@ std::string seconds(double s) {
 }  // namespace
 
 ResetSequencer::ResetSequencer(const ResetConfig& config, std::uint64_t first_command_id)
-    : config_(config), next_command_id_(first_command_id == 0 ? 1 : first_command_id) {
-  validate(config_);
-}
+    : config_(config), next_command_id_(first_command_id == 0 ? 1 : first_command_id),
+      drift_((validate(config), config.drift_map)) {}
 
 void ResetSequencer::request(const Request& r) { pending_request_ = r; }
 void ResetSequencer::operator_command() { pending_operator_ = true; }
@@ -162,11 +204,140 @@ bool ResetSequencer::reachable(double x, double y) const {
          std::abs(y) <= config_.reach_half_width;
 }
 
+bool ResetSequencer::pickable_region(double x, double y) const {
+  return std::isfinite(x) && std::isfinite(y) && std::abs(x) <= config_.pick_half_length &&
+         std::abs(y) <= config_.pick_half_width;
+}
+
 void ResetSequencer::enter(Phase p) {
   status_.phase = p;
   phase_start_ns_ = now_;
   rest_since_ns_ = -1;
+  pick_since_ns_ = -1;
+  in_place_since_ns_ = -1;
   unreachable_since_ns_ = -1;
+  track_.clear();
+}
+
+void ResetSequencer::feed_drift_map(const Observations& obs) {
+  // Free: tracked, nothing touches it (the iiwa home and holding, the PA10 outside and empty),
+  // away from the rims and the home mallet.
+  const bool free = puck_fresh(obs) && homed_ok(obs) && obs.pa10.valid && !obs.pa10.in_shared_workspace &&
+                    !obs.pa10.holding_puck && std::abs(obs.puck.x) <= 0.8 && std::abs(obs.puck.y) <= 0.44;
+  if (free) drift_.add(obs.puck.stamp_ns, obs.puck.x, obs.puck.y);
+  else drift_.break_track();
+}
+
+void ResetSequencer::place_point(double target_x, double target_y, double& x, double& y) const {
+  x = target_x;
+  y = target_y;
+  double dx = 0.0, dy = 0.0;
+  if (config_.drift_compensation && drift_.placement_offset(target_x, target_y, dx, dy)) {
+    // Released at p, a puck was seen at p + d(p) once the PA10 was out: release at target - d,
+    // with d taken where the release is (a second pass).
+    x = target_x - dx;
+    y = target_y - dy;
+    if (drift_.placement_offset(x, y, dx, dy)) {
+      x = target_x - dx;
+      y = target_y - dy;
+    }
+  }
+  x = std::clamp(x, -config_.reach_half_length, config_.reach_half_length);
+  y = std::clamp(y, -config_.reach_half_width, config_.reach_half_width);
+}
+
+bool ResetSequencer::line_fit(std::size_t from, std::size_t to, double& vx, double& vy) const {
+  vx = vy = 0.0;
+  if (to <= from || to - from < 4) return false;
+  double tm = 0.0, xm = 0.0, ym = 0.0;
+  for (std::size_t k = from; k < to; ++k) {
+    tm += track_[k][0];
+    xm += track_[k][1];
+    ym += track_[k][2];
+  }
+  const double n = static_cast<double>(to - from);
+  tm /= n;
+  xm /= n;
+  ym /= n;
+  double stt = 0.0, stx = 0.0, sty = 0.0;
+  for (std::size_t k = from; k < to; ++k) {
+    const double dt = track_[k][0] - tm;
+    stt += dt * dt;
+    stx += dt * (track_[k][1] - xm);
+    sty += dt * (track_[k][2] - ym);
+  }
+  if (!(stt > 0.0)) return false;
+  vx = stx / stt;
+  vy = sty / stt;
+  return std::isfinite(vx) && std::isfinite(vy);
+}
+
+bool ResetSequencer::pickable(const Observations& obs, double& x, double& y) {
+  const auto& p = obs.puck;
+  x = p.x;
+  y = p.y;
+  auto no = [&] {
+    pick_since_ns_ = -1;
+    return false;
+  };
+  // The track must span the fit window, and its two halves agree: steady motion.
+  if (!puck_fresh(obs) || track_.size() < 16 || track_.back()[0] - track_.front()[0] < 0.95 * config_.pick_fit_s)
+    return no();
+  const std::size_t half = track_.size() / 2;
+  double vx = 0.0, vy = 0.0, v1x = 0.0, v1y = 0.0, v2x = 0.0, v2y = 0.0;
+  if (!line_fit(0, track_.size(), vx, vy) || !line_fit(0, half, v1x, v1y) || !line_fit(half, track_.size(), v2x, v2y))
+    return no();
+  if (std::hypot(v2x - v1x, v2y - v1y) > config_.pick_steady_m_s) return no();
+  // Where it will be when the gripper closes: from the newest estimate with the velocity at the
+  // track's end and the change between the halves as a constant acceleration (the table's
+  // damping and friction slowing it), until it would stop.
+  const double t_mid1 = 0.5 * (track_.front()[0] + track_[half - 1][0]);
+  const double t_mid2 = 0.5 * (track_[half][0] + track_.back()[0]);
+  double ax = (v2x - v1x) / std::max(1e-3, t_mid2 - t_mid1), ay = (v2y - v1y) / std::max(1e-3, t_mid2 - t_mid1);
+  // Only a clear slowing down counts (the halves' noise is ~1.5 mm/s^2).
+  if (std::hypot(ax, ay) < kSlowingAccel || ax * v2x + ay * v2y >= 0.0) ax = ay = 0.0;
+  const double t_end = static_cast<double>(p.stamp_ns) * 1e-9;
+  const double vex = v2x + ax * (t_end - t_mid2), vey = v2y + ay * (t_end - t_mid2);
+  double t = config_.pick_lead_s;
+  const double va = vex * ax + vey * ay, aa = ax * ax + ay * ay;
+  if (va < 0.0 && aa > 0.0) t = std::min(t, -va / aa);
+  double px = p.x + vex * t + 0.5 * ax * t * t, py = p.y + vey * t + 0.5 * ay * t * t;
+  vx = vex + ax * t;
+  vy = vey + ay * t;
+  // A side rim stops a puck only where the drift presses it there (else it bounces back).
+  const double rim = config_.pick_half_width;
+  if (std::abs(py) > rim + kRimSlack) {
+    double dax = 0.0, day = 0.0;
+    if (!drift_.acceleration(p.x, p.y, dax, day) || day * std::copysign(1.0, py) < kPressingDrift) return no();
+  }
+  if (std::abs(py) > rim) py = std::copysign(rim, py);
+  const double travel = std::hypot(px - p.x, py - p.y), speed = std::hypot(vex, vey);
+  const bool rest_only = strict_rest_ || !(config_.pick_speed_m_s > 0.0);
+  const bool ok = rest_only ? travel <= config_.pick_rest_travel_m
+                            : speed < config_.pick_speed_m_s && travel <= config_.pick_travel_max_m;
+  if (!ok || !pickable_region(px, py)) return no();
+  if (pick_since_ns_ < 0) pick_since_ns_ = p.stamp_ns;
+  x = px;
+  y = py;
+  return p.stamp_ns - pick_since_ns_ >= to_ns(config_.rest_hold_s);
+}
+
+void ResetSequencer::send_pick(double pick_x, double pick_y, Output& out) {
+  Pa10Order o = next_command(Pa10CommandKind::pick_and_place);
+  o.pick_x = pick_x;
+  o.pick_y = pick_y;
+  place_point(active_.x, active_.y, o.place_x, o.place_y);
+  placed_x_ = o.place_x;
+  placed_y_ = o.place_y;
+  placement_pending_ = false;
+  out.command = o;
+  command_id_ = o.command_id;
+  command_ns_ = now_;
+  acked_ = false;
+  saw_holding_ = false;
+  ++status_.attempts;
+  enter(Phase::picking);
+  out.status_changed = true;
 }
 
 void ResetSequencer::fault(FaultKind kind, const std::string& reason, Output& out) {
@@ -178,6 +349,7 @@ void ResetSequencer::fault(FaultKind kind, const std::string& reason, Output& ou
   status_.waiting_for_operator = false;
   status_.operator_reason.clear();
   ++status_.counters.faults;
+  if (request_in_fault_) ++status_.request_faults;
   retry_after_retract_ = false;
   out.status_changed = true;
 }
@@ -251,6 +423,12 @@ Output ResetSequencer::update(std::int64_t now_ns, const Observations& obs) {
       status_.attempts = 0;
       status_.fault = FaultKind::none;
       status_.fault_reason.clear();
+      status_.request_operator_calls = 0;
+      status_.request_faults = 0;
+      status_.off_target = false;
+      status_.elapsed_s = 0.0;
+      request_start_ns_ = now_;
+      strict_rest_ = false;
       enter(Phase::homing_robot);
       out.status_changed = true;
       accepted = true;
@@ -262,10 +440,23 @@ Output ResetSequencer::update(std::int64_t now_ns, const Observations& obs) {
     }
   }
 
+  feed_drift_map(obs);
+  if (status_.phase == Phase::waiting_puck_rest && puck_fresh(obs)) {
+    const double t = static_cast<double>(obs.puck.stamp_ns) * 1e-9;
+    if (track_.empty() || t > track_.back()[0]) track_.push_back({t, obs.puck.x, obs.puck.y});
+    while (!track_.empty() && track_.back()[0] - track_.front()[0] > config_.pick_fit_s) track_.pop_front();
+    if (!obs.puck.tracking) track_.clear();
+  } else if (status_.phase == Phase::waiting_puck_rest) {
+    track_.clear();
+  }
   if (puck_fresh(obs)) {
     status_.puck_x = obs.puck.x;
     status_.puck_y = obs.puck.y;
+    status_.puck_vx = obs.puck.vx;
+    status_.puck_vy = obs.puck.vy;
   }
+  if (have_request_ && status_.phase != Phase::done && status_.phase != Phase::idle)
+    status_.elapsed_s = static_cast<double>(now_ - request_start_ns_) * 1e-9;
 
   // The interlock: homed-and-holding lost while the PA10 is in the shared workspace.
   const bool in_workspace = obs.pa10.valid && obs.pa10.in_shared_workspace;
@@ -337,22 +528,12 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         } else if (status_.attempts >= static_cast<std::uint32_t>(config_.max_attempts)) {
           fault(FaultKind::pick_failed, "no attempts left", out);
         } else {
-          Pa10Order o = next_command(Pa10CommandKind::pick_and_place);
-          o.pick_x = o.place_x = active_.x;
-          o.pick_y = o.place_y = active_.y;
-          out.command = o;
-          command_id_ = o.command_id;
-          command_ns_ = now_;
-          acked_ = false;
-          saw_holding_ = false;
-          ++status_.attempts;
-          enter(Phase::picking);
-          out.status_changed = true;
+          send_pick(active_.x, active_.y, out);
         }
         break;
       }
       const bool seen = puck_fresh(obs);
-      const bool reach = seen && reachable(obs.puck.x, obs.puck.y);
+      const bool reach = seen && pickable_region(obs.puck.x, obs.puck.y);
       if (!reach) {
         rest_since_ns_ = -1;
         if (unreachable_since_ns_ < 0) unreachable_since_ns_ = now_;
@@ -364,6 +545,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
           operator_since_ns_ = now_;
           operator_confirmed_ = false;
           ++status_.counters.operator_calls;
+          ++status_.request_operator_calls;
         }
       } else {
         unreachable_since_ns_ = -1;
@@ -382,9 +564,11 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         }
         break;
       }
-      if (reach && at_rest(obs, config_.rest_speed_m_s)) {
+      double pick_x = 0.0, pick_y = 0.0;
+      if (reach && pickable(obs, pick_x, pick_y)) {
         const double d = std::hypot(obs.puck.x - active_.x, obs.puck.y - active_.y);
-        if (config_.skip_if_in_place && d <= active_.tolerance) {
+        const bool resting = std::hypot(obs.puck.vx, obs.puck.vy) < config_.rest_speed_m_s;
+        if (config_.skip_if_in_place && resting && d <= active_.tolerance) {
           enter(Phase::verifying);
           out.status_changed = true;
         } else if (!homed_ok(obs) || !pa10_ready(obs)) {
@@ -395,19 +579,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         } else if (status_.attempts >= static_cast<std::uint32_t>(config_.max_attempts)) {
           fault(FaultKind::pick_failed, "no attempts left", out);
         } else {
-          Pa10Order o = next_command(Pa10CommandKind::pick_and_place);
-          o.pick_x = obs.puck.x;
-          o.pick_y = obs.puck.y;
-          o.place_x = active_.x;
-          o.place_y = active_.y;
-          out.command = o;
-          command_id_ = o.command_id;
-          command_ns_ = now_;
-          acked_ = false;
-          saw_holding_ = false;
-          ++status_.attempts;
-          enter(Phase::picking);
-          out.status_changed = true;
+          send_pick(pick_x, pick_y, out);
         }
       } else if (reach && t > config_.puck_rest_timeout_s) {
         fault(FaultKind::puck_rest_timeout, "the puck did not come to rest within " + seconds(config_.puck_rest_timeout_s),
@@ -439,6 +611,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
           // The pick failed: the PA10 goes home without the puck.
           retry_after_retract_ = true;
           retry_reason_ = p.fault_reason.empty() ? "pick failed" : p.fault_reason;
+          strict_rest_ = true;  // the next pick only of a puck at rest
           enter(Phase::retracting);
           out.status_changed = true;
           break;
@@ -452,6 +625,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
       if (p.command_id == command_id_ && !p.holding_puck &&
           (p.phase == Pa10Phase::retracting || p.phase == Pa10Phase::idle)) {
         retry_after_retract_ = false;
+        placement_pending_ = true;  // released at placed_x_, placed_y_
         enter(Phase::retracting);
         out.status_changed = true;
       } else if (p.holding_puck && (p.phase == Pa10Phase::retracting || p.phase == Pa10Phase::idle)) {
@@ -486,35 +660,59 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
 
     case Phase::verifying: {
       const bool seen = puck_fresh(obs);
-      if (!seen || !reachable(obs.puck.x, obs.puck.y)) {
+      if (!seen || !pickable_region(obs.puck.x, obs.puck.y)) {
+        in_place_since_ns_ = -1;
         if (unreachable_since_ns_ < 0) unreachable_since_ns_ = now_;
         if (now_ - unreachable_since_ns_ >= to_ns(config_.unreachable_confirm_s)) {
           // Gone after placing: the waiting phase calls the operator.
           enter(Phase::waiting_puck_rest);
           out.status_changed = true;
-          break;
         }
-      } else {
-        unreachable_since_ns_ = -1;
+        break;
       }
-      if (at_rest(obs, std::max(config_.rest_speed_m_s, config_.verify_speed_m_s))) {
-        const double d = std::hypot(obs.puck.x - active_.x, obs.puck.y - active_.y);
-        if (d <= active_.tolerance) {
+      unreachable_since_ns_ = -1;
+      if (placement_pending_ && obs.puck.stamp_ns >= phase_start_ns_) {
+        drift_.add_placement(placed_x_, placed_y_, obs.puck.x, obs.puck.y);
+        placement_pending_ = false;
+      }
+      const double speed = std::hypot(obs.puck.vx, obs.puck.vy);
+      const double verify_speed = std::max(config_.rest_speed_m_s, config_.verify_speed_m_s);
+      const double d = std::hypot(obs.puck.x - active_.x, obs.puck.y - active_.y);
+      // In place: within the tolerance and slower than the verify speed, for rest_hold_s.
+      if (d <= active_.tolerance && speed < verify_speed && obs.puck.stamp_ns >= phase_start_ns_) {
+        if (in_place_since_ns_ < 0) in_place_since_ns_ = obs.puck.stamp_ns;
+        if (obs.puck.stamp_ns - in_place_since_ns_ >= to_ns(config_.rest_hold_s)) {
           ++status_.counters.done;
           enter(Phase::done);
           out.status_changed = true;
-        } else if (status_.attempts < static_cast<std::uint32_t>(config_.max_attempts)) {
-          ++status_.counters.retries;  // it slid: pick it again
-          enter(Phase::waiting_puck_rest);
-          out.status_changed = true;
-        } else {
-          fault(FaultKind::puck_slid,
-                "puck at rest " + mm(d) + " from the target (tolerance " + mm(active_.tolerance) + ")" +
-                    " after " + std::to_string(status_.attempts) + " attempts",
-                out);
         }
-      } else if (t > config_.verify_timeout_s) {
-        fault(FaultKind::verify_timeout, "the puck was not seen at rest within " + seconds(config_.verify_timeout_s),
+        break;
+      }
+      in_place_since_ns_ = -1;
+      // Missed: at rest outside the tolerance, or not in place within the verify window.
+      const bool resting = at_rest(obs, config_.rest_speed_m_s);
+      if (!resting && t <= config_.verify_timeout_s) break;
+      if (status_.attempts < static_cast<std::uint32_t>(config_.max_attempts)) {
+        // Another pick; the drift map has meanwhile measured how the table moved this puck.
+        ++status_.counters.retries;
+        enter(Phase::waiting_puck_rest);
+        out.status_changed = true;
+      } else if (config_.accept_off_target && speed < verify_speed) {
+        // The table will not hold the puck at the target: the episode starts where it is.
+        status_.off_target = true;
+        ++status_.counters.done;
+        ++status_.counters.off_target;
+        enter(Phase::done);
+        out.status_changed = true;
+      } else if (resting) {
+        fault(FaultKind::puck_slid,
+              "puck at rest " + mm(d) + " from the target (tolerance " + mm(active_.tolerance) + ")" + " after " +
+                  std::to_string(status_.attempts) + " attempts",
+              out);
+      } else {
+        fault(FaultKind::verify_timeout,
+              "the puck was not in place within " + seconds(config_.verify_timeout_s) + " (" + mm(d) +
+                  " from the target, " + std::to_string(speed).substr(0, 5) + " m/s)",
               out);
       }
       break;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "config/config.hpp"
@@ -47,6 +48,12 @@ struct Plant {
   std::vector<double> slide_after_place;  // x offset of the puck after the k-th place
   std::vector<double> move_at_pick;       // x offset of the puck when the k-th pick command arrives
   int places = 0, picks = 0;
+  // A moving puck: integrated when set (puck_vx, puck_vy, plus the drift below while not held;
+  // a side rim at |y| = 0.487 stops it; placed pucks start at rest).
+  bool integrate = false;
+  double drift_ax = 0.0, drift_ay = 0.0;   // on the +y half only
+  double drift_min_y = 0.0;
+  double bounce_lo = -1e9, bounce_hi = 1e9;  // x where a moving puck turns back
   SafetyObservation safety;
   Pa10Observation pa10_obs;
 
@@ -55,6 +62,21 @@ struct Plant {
   }
   void step() {
     now += kStepNs;
+    if (integrate && !held) {
+      const double dt = kStepNs * 1e-9;
+      if (puck_y > drift_min_y) {
+        puck_vx += drift_ax * dt;
+        puck_vy += drift_ay * dt;
+      }
+      puck_x += puck_vx * dt;
+      puck_y += puck_vy * dt;
+      if ((puck_x < bounce_lo && puck_vx < 0.0) || (puck_x > bounce_hi && puck_vx > 0.0)) puck_vx = -puck_vx;
+      if (std::abs(puck_y) > 0.487) {
+        puck_y = std::copysign(0.487, puck_y);
+        puck_vy = 0.0;
+        puck_vx = 0.0;  // the rim's friction holds it
+      }
+    }
     const pa10::Effects fx = arm.update(now, env());
     if (fx.grab_puck) held = true;
     if (fx.place_puck) {
@@ -62,6 +84,7 @@ struct Plant {
       const double slide = places < static_cast<int>(slide_after_place.size()) ? slide_after_place[static_cast<std::size_t>(places)] : 0.0;
       puck_x = fx.place_x + slide;
       puck_y = fx.place_y;
+      if (integrate) puck_vx = puck_vy = 0.0;
       ++places;
     }
   }
@@ -215,14 +238,15 @@ TEST_F(ResetTest, APuckAlreadyInPlaceIsVerifiedWithoutAPick) {
 }
 
 TEST_F(ResetTest, WaitsForThePuckToComeToRest) {
+  plant_->integrate = true;
   plant_->puck_vx = 0.1;  // still sliding
   request();
   ASSERT_TRUE(run_until_phase(Phase::waiting_puck_rest, 1.0));
   run_until([] { return false; }, 3.0);
   EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
   EXPECT_TRUE(sent_.empty());
-  plant_->puck_vx = 0.005;  // below rest_speed
-  ASSERT_TRUE(run_until_phase(Phase::picking, 1.0));
+  plant_->puck_vx = 0.002;  // all but at rest: steady over the fit window, then picked
+  ASSERT_TRUE(run_until_phase(Phase::picking, 1.0 + cfg_.pick_fit_s + cfg_.rest_hold_s));
   ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
 }
 
@@ -370,7 +394,10 @@ TEST_F(ResetTest, HomingTimeoutWhenThePa10IsNotOutOfTheWorkspace) {
 }
 
 TEST_F(ResetTest, PuckRestTimeout) {
-  plant_->puck_vx = 0.1;
+  plant_->integrate = true;
+  plant_->bounce_lo = -0.6;
+  plant_->bounce_hi = 0.0;
+  plant_->puck_vx = 0.1;  // back and forth, never steady and slow
   request();
   ASSERT_TRUE(run_until_phase(Phase::fault, 16.0));
   EXPECT_EQ(st().fault, FaultKind::puck_rest_timeout);
@@ -411,6 +438,10 @@ TEST_F(ResetTest, RetractTimeout) {
 }
 
 TEST_F(ResetTest, VerifyTimeout) {
+  // The last attempt: a puck never in place within the verify window, too fast to start from.
+  ResetConfig c;
+  c.max_attempts = 1;
+  make(c);
   request();
   ASSERT_TRUE(run_until_phase(Phase::verifying, 20.0));
   plant_->puck_vx = 0.1;  // never seen at rest
@@ -506,12 +537,50 @@ TEST_F(ResetTest, APuckThatSlidAfterPlacingIsPickedAgain) {
   EXPECT_DOUBLE_EQ(plant_->puck_x, -0.5);
 }
 
-TEST_F(ResetTest, APuckThatKeepsSlidingFaultsAfterTheBudget) {
+TEST_F(ResetTest, APuckThatSlidesTheSameWayIsPlacedUpstreamOfTheTarget) {
+  // Each release at the target ends 4 cm on: after two, the sequencer releases 4 cm before it.
   plant_->slide_after_place = {0.04, 0.04, 0.04};
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::done, 60.0)) << st().fault_reason;
+  EXPECT_FALSE(st().off_target);
+  EXPECT_EQ(st().attempts, 3u);
+  ASSERT_EQ(sent_.size(), 3u);
+  EXPECT_DOUBLE_EQ(sent_[1].place_x, -0.5);
+  EXPECT_NEAR(sent_[2].place_x, -0.54, 1e-9);
+  EXPECT_NEAR(plant_->puck_x, -0.5, 1e-9);
+}
+
+TEST_F(ResetTest, APuckThatKeepsSlidingStartsWhereItIsAfterTheBudget) {
+  // The table will not hold it at the target: after the last attempt the episode starts where
+  // the puck is (off target, recorded), without a person.
+  plant_->slide_after_place = {0.04, -0.04, 0.04};
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::done, 60.0)) << st().fault_reason;
+  EXPECT_TRUE(st().off_target);
+  EXPECT_EQ(st().attempts, 3u);
+  EXPECT_EQ(st().counters.off_target, 1u);
+  EXPECT_EQ(st().request_faults, 0u);
+  EXPECT_NEAR(st().puck_x, -0.46, 1e-9);
+  EXPECT_GT(st().elapsed_s, 3 * 5.0);
+  // The next request starts on target again.
+  request(-0.5, -0.1, 0.01, 2);
+  plant_->slide_after_place.clear();
+  plant_->places = 0;
+  ASSERT_TRUE(run_until_phase(Phase::done, 30.0)) << st().fault_reason;
+  EXPECT_FALSE(st().off_target);
+}
+
+TEST_F(ResetTest, APuckThatKeepsSlidingFaultsAfterTheBudgetWithoutOffTargetStarts) {
+  ResetConfig c;
+  c.accept_off_target = false;
+  make(c);
+  plant_->slide_after_place = {0.04, -0.04, 0.04};
   request();
   ASSERT_TRUE(run_until_phase(Phase::fault, 60.0));
   EXPECT_EQ(st().fault, FaultKind::puck_slid);
   EXPECT_EQ(st().attempts, 3u);
+  EXPECT_EQ(st().request_faults, 1u);
+  ASSERT_EQ(plant_->slide_after_place.size(), 3u);
   EXPECT_NE(st().fault_reason.find("40.0 mm"), std::string::npos) << st().fault_reason;
 }
 
@@ -540,13 +609,16 @@ TEST_F(ResetTest, APuckStillInTheGripperAfterARestartIsPlacedFromIt) {
 }
 
 TEST_F(ResetTest, ADriftingPlacedPuckIsInPlaceOnlyBelowTheVerifySpeed) {
-  // The real-world table's air flow: the placed puck keeps moving at 4 cm/s.
+  // The real-world table's air flow: the placed puck keeps moving at 4 cm/s (the last attempt).
+  ResetConfig one;
+  one.max_attempts = 1;
+  make(one);
   request();
   ASSERT_TRUE(run_until_phase(Phase::verifying, 30.0)) << st().fault_reason;
   plant_->puck_vx = 0.04;
   ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
   EXPECT_EQ(st().fault, FaultKind::verify_timeout) << "never at rest with the default (rest_speed_m_s)";
-  ResetConfig c;
+  ResetConfig c = one;
   c.verify_speed_m_s = 0.06;
   make(c);
   request();
@@ -560,6 +632,140 @@ TEST_F(ResetTest, ADriftingPlacedPuckIsInPlaceOnlyBelowTheVerifySpeed) {
   plant_->puck_vx = 0.08;
   ASSERT_TRUE(run_until_phase(Phase::fault, 10.0));
   EXPECT_EQ(st().fault, FaultKind::verify_timeout) << "faster than verify_speed_m_s";
+}
+
+// ---- a puck that never quite stops ----
+
+TEST_F(ResetTest, ASlowlyMovingPuckIsPickedWhereItWillBe) {
+  // 2.5 cm/s, steady: never "at rest" (2 cm/s), picked at its predicted place after 3.3 s.
+  plant_->integrate = true;
+  plant_->puck_x = -0.3;
+  plant_->puck_y = -0.2;
+  plant_->puck_vx = 0.025;
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 1u);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_GT(sent_[0].pick_x, -0.3 + 0.025 * 3.3);  // ahead of where it was asked for
+  EXPECT_EQ(plant_->arm.state().sequences_failed, 0u);
+  EXPECT_NEAR(plant_->puck_x, -0.5, 1e-9);
+  // Without the prediction (pick_speed_m_s 0) it is never picked: a rest timeout.
+  ResetConfig c;
+  c.pick_speed_m_s = 0.0;
+  make(c);
+  plant_->integrate = true;
+  plant_->puck_x = -0.6;
+  plant_->puck_y = -0.2;
+  plant_->puck_vx = 0.025;
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until_phase(Phase::fault, 20.0));
+  EXPECT_EQ(st().fault, FaultKind::puck_rest_timeout);
+}
+
+TEST_F(ResetTest, AMissedPickOfAMovingPuckWaitsForRestNextTime) {
+  // The prediction misses (the puck stops 5 cm on when the gripper arrives): the next pick waits
+  // for the puck at rest.
+  plant_->integrate = true;
+  plant_->puck_x = -0.3;
+  plant_->puck_y = -0.2;
+  plant_->puck_vx = 0.025;
+  bool stopped = false;
+  double stop_x = 0.0;
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until(
+      [&] {
+        if (!stopped && st().phase == Phase::picking) {
+          plant_->puck_vx = 0.0;  // it stops at once: the pick goes 8 cm ahead of it
+          stopped = true;
+          stop_x = plant_->puck_x;
+        }
+        return st().phase == Phase::done || st().phase == Phase::fault;
+      },
+      40.0));
+  EXPECT_EQ(st().phase, Phase::done) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 2u);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_GT(sent_[0].pick_x - stop_x, 0.07);
+  EXPECT_DOUBLE_EQ(sent_[1].pick_x, stop_x);  // the second where it rests
+  EXPECT_EQ(plant_->arm.state().sequences_failed, 1u);
+}
+
+TEST_F(ResetTest, WhereTheTableDriftsThePuckItIsPlacedUpstreamAndStartsOnTarget) {
+  // The +y half pushes a free puck at 2 cm/s^2: released at the target, it is ~6 cm on when the
+  // PA10 is out. The sequencer files that displacement and releases the next puck upstream.
+  ResetConfig c;
+  c.verify_speed_m_s = 0.1;
+  c.drift_map.min_placements = 1;
+  make(c);
+  plant_->integrate = true;
+  plant_->drift_ay = 0.02;
+  plant_->puck_x = -0.3;
+  plant_->puck_y = 0.487;  // it lies against the rim, where the drift left it
+  request(-0.45, 0.15, 0.03, 1);
+  ASSERT_TRUE(run_until_phase(Phase::done, 90.0)) << st().fault_reason;
+  EXPECT_DOUBLE_EQ(sent_[0].place_y, 0.15);
+  double px = 0.0, py = 0.0;
+  seq_->place_point(-0.45, 0.15, px, py);
+  EXPECT_NEAR(px, -0.45, 1e-6);
+  EXPECT_GT(0.15 - py, 0.04);
+  EXPECT_LT(0.15 - py, 0.09);
+  // The next request for that place: on target at the first attempt, the puck moving there.
+  plant_->puck_x = -0.3;
+  plant_->puck_y = 0.487;
+  plant_->puck_vx = plant_->puck_vy = 0.0;
+  sent_.clear();
+  request(-0.45, 0.15, 0.03, 2);
+  ASSERT_TRUE(run_until_phase(Phase::done, 30.0)) << st().fault_reason;
+  EXPECT_FALSE(st().off_target);
+  EXPECT_EQ(st().attempts, 1u);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_LT(sent_[0].place_y, 0.15 - 0.04);
+  EXPECT_LT(std::hypot(plant_->puck_x + 0.45, plant_->puck_y - 0.15), 0.03);
+  // Without the compensation every attempt misses: the episode starts off target.
+  ResetConfig off = c;
+  off.drift_compensation = false;
+  make(off);
+  plant_->integrate = true;
+  plant_->drift_ay = 0.02;
+  plant_->puck_x = -0.3;
+  plant_->puck_y = 0.487;
+  request(-0.45, 0.15, 0.03, 1);
+  ASSERT_TRUE(run_until_phase(Phase::done, 90.0)) << st().fault_reason;
+  EXPECT_TRUE(st().off_target);
+  EXPECT_EQ(st().attempts, 3u);
+}
+
+TEST(DriftMapTest, MeasuresAConstantDriftAndDropsBounces) {
+  DriftMap map;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  // 3 s of a puck accelerating at (0.004, 0.025) from rest near (-0.45, 0.15), 120 Hz, 1 mm noise.
+  auto track = [&](double x0, double y0, double ax, double ay, double seconds) {
+    const std::int64_t t0 = static_cast<std::int64_t>(map.windows_fitted() + map.windows_dropped() + 1) * 100 * 1000000000LL;
+    for (double t = 0.0; t < seconds; t += 1.0 / 120.0)
+      map.add(t0 + static_cast<std::int64_t>(t * 1e9), x0 + 0.5 * ax * t * t + noise(rng), y0 + 0.5 * ay * t * t + noise(rng));
+    map.break_track();
+  };
+  double ax = 0.0, ay = 0.0;
+  EXPECT_FALSE(map.acceleration(-0.45, 0.15, ax, ay));
+  for (int k = 0; k < 3; ++k) track(-0.45, 0.12, 0.004, 0.025, 1.05);
+  ASSERT_TRUE(map.acceleration(-0.45, 0.15, ax, ay)) << map.fits(-0.45, 0.15);
+  EXPECT_NEAR(ax, 0.004, 0.002);
+  EXPECT_NEAR(ay, 0.025, 0.002);
+  EXPECT_EQ(map.windows_fitted(), 3u);
+  EXPECT_FALSE(map.acceleration(0.45, -0.35, ax, ay)) << "a cell never seen";
+  // A bounce inside a window (the velocity reverses) fits no parabola: dropped.
+  const std::uint64_t dropped = map.windows_dropped();
+  const std::int64_t t0 = 1000 * 1000000000LL;
+  for (double t = 0.0; t < 1.05; t += 1.0 / 120.0) {
+    const double y = t < 0.5 ? 0.2 + 0.3 * t : 0.35 - 0.2 * (t - 0.5);
+    map.add(t0 + static_cast<std::int64_t>(t * 1e9), 0.3, y);
+  }
+  EXPECT_EQ(map.windows_dropped(), dropped + 1);
+  EXPECT_EQ(map.fits(0.3, 0.3), 0);
+  // A gap longer than max_gap_s restarts the window; outside the grid: nothing.
+  EXPECT_FALSE(map.acceleration(2.0, 0.0, ax, ay));
+  EXPECT_THROW(DriftMap(DriftMapConfig{0.0}), std::invalid_argument);
 }
 
 // ---- the unreachable puck and the operator ----
@@ -583,13 +789,23 @@ TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {
   EXPECT_DOUBLE_EQ(sent_[0].pick_x, -0.2);
 }
 
+TEST_F(ResetTest, APuckAgainstASideRimIsPicked) {
+  // Beyond the place region (|y| <= 0.45), inside the pick region: where the air flow leaves it.
+  plant_->puck_x = 0.1;
+  plant_->puck_y = 0.487;
+  request();
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().counters.operator_calls, 0u);
+  EXPECT_DOUBLE_EQ(sent_[0].pick_y, 0.487);
+}
+
 TEST_F(ResetTest, APuckOutsideTheReachCallsTheOperator) {
-  plant_->puck_x = 0.0;
-  plant_->puck_y = 0.48;  // beside the side rim, beyond the PA10's place region
+  plant_->puck_x = 0.95;
+  plant_->puck_y = 0.2;  // in the far goal's mouth, beyond the PA10's pick region
   request();
   ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
   EXPECT_NE(st().operator_reason.find("outside the PA10's reach"), std::string::npos) << st().operator_reason;
-  plant_->puck_y = 0.3;
+  plant_->puck_x = 0.3;
   ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
 }
 

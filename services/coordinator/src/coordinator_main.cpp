@@ -325,6 +325,13 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
     r.have_puck = true;
     r.puck_x = m.puck_x_m();
     r.puck_y = m.puck_y_m();
+    r.puck_vx = m.puck_vx_m_s();
+    r.puck_vy = m.puck_vy_m_s();
+    r.attempts = m.attempts();
+    r.elapsed_s = m.elapsed_s();
+    r.operator_calls = m.operator_calls();
+    r.faults = m.faults();
+    r.off_target = m.off_target();
     std::lock_guard<std::mutex> lock(mutex);
     coordinator.on_reset(r, now());
   });

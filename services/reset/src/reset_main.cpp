@@ -220,6 +220,12 @@ class ResetNode {
     status_.fault_reason(st.fault_reason.substr(0, 250));
     status_.waiting_for_operator(st.waiting_for_operator);
     status_.operator_reason(st.operator_reason.substr(0, 250));
+    status_.elapsed_s(st.elapsed_s);
+    status_.operator_calls(st.request_operator_calls);
+    status_.faults(st.request_faults);
+    status_.off_target(st.off_target);
+    status_.puck_vx_m_s(st.puck_vx);
+    status_.puck_vy_m_s(st.puck_vy);
     status_writer_->write(status_);
     if (st.phase == rs::Phase::fault)
       spdlog::error("request {}: fault: {}", st.request_id, st.fault_reason);

@@ -11,6 +11,7 @@
 // Units: metres (table frame), seconds; wall-clock timeouts are named *_wall_s.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -100,11 +101,29 @@ struct EpisodeRecord {
   double sim_s = 0, wall_s = 0;
   std::uint64_t replay_transitions = 0, critic_steps = 0, actor_steps = 0;
   double alpha = 0, target_entropy = 0, critic_loss = 0;
+  // The reset before the episode, from its RESET_DONE (nan or -1: not recorded, as in the rows
+  // of files without these columns). A request sent again (timeout, a restarted sequencer) starts
+  // the sequencer's figures again: the figures are summed over the reset's requests.
+  double plan_x = std::numeric_limits<double>::quiet_NaN();  ///< the start planned and requested [m]
+  double plan_y = std::numeric_limits<double>::quiet_NaN();
+  double puck_start_speed = std::numeric_limits<double>::quiet_NaN();  ///< the puck's estimated speed at DONE [m/s]
+  double reset_sim_s = std::numeric_limits<double>::quiet_NaN();  ///< plant time of the reset (elapsed_s at DONE) [s]
+  int reset_attempts = -1;                     ///< pick-and-place commands (those before a clear included)
+  int reset_operator_calls = -1;               ///< waits for the operator (the puck unreachable)
+  int reset_operator_calls_not_seen = -1;      ///< of them: the puck not seen by the vision (off the table, in a goal)
+  int reset_operator_calls_out_of_reach = -1;  ///< of them: the puck outside the PA10's reach
+  int reset_faults = -1;                       ///< faults the sequencer latched during the reset
+  int reset_fault_pauses = -1;                 ///< campaign pauses for a reset fault (each needed a clear)
+  int reset_off_target = -1;                   ///< 1: DONE with the puck outside the tolerance, where it was
 };
+/// The columns of episodes.csv.
 extern const char* const kEpisodesHeader;
+/// The first 28 of them: the columns of files without the reset figures (read with the figures
+/// not recorded; the file is rewritten with the whole header at the next append).
+extern const char* const kEpisodesHeaderWithoutReset;
 extern const char* const kEvaluationsHeader;
 std::string to_csv(const EpisodeRecord& r);
-/// Parses a row (throws std::runtime_error on a malformed one).
+/// Parses a row of either header (throws std::runtime_error on a malformed one).
 EpisodeRecord episode_from_csv(const std::string& line);
 
 /// One completed evaluation block: a row of evaluations.csv.
@@ -167,7 +186,8 @@ struct RunFolder {
   std::string report_dir() const;
   /// Reads episodes.csv (cutting a torn last line); missing: empty.
   std::vector<EpisodeRecord> read_episodes() const;
-  /// Appends one row (creating the file with its header), fsync'ed.
+  /// Appends one row (creating the file with its header), fsync'ed. A file with the header
+  /// without the reset figures is first rewritten (atomically) with the whole header.
   void append_episode(const EpisodeRecord& r) const;
   void append_evaluation(const EvaluationRecord& r) const;
   /// RUN/referee/episode_<id>.csv: the trace of an episode whose referee verdict (on the estimated

@@ -102,6 +102,13 @@ struct ResetIn {
   std::string operator_reason;
   bool have_puck = false;              ///< the sequencer's last estimate of the puck (verified at DONE)
   double puck_x = 0, puck_y = 0;
+  double puck_vx = 0, puck_vy = 0;     ///< its estimated velocity with puck_x, puck_y [m/s]
+  // Figures of this request (the row's reset_* columns).
+  std::uint32_t attempts = 0;          ///< pick-and-place commands (from 0 again after a clear)
+  double elapsed_s = 0;                ///< plant time since the sequencer accepted it, frozen at DONE [s]
+  std::uint32_t operator_calls = 0;    ///< times it waited for the operator (the puck unreachable)
+  std::uint32_t faults = 0;            ///< faults latched during it (each needs a clear)
+  bool off_target = false;             ///< DONE with the puck where it is, outside the tolerance
 };
 struct LearnerIn {
   enum class State { kStarting, kReady, kActing, kUpdating, kFault } state = State::kStarting;
@@ -159,6 +166,8 @@ class Coordinator {
   const PlanStep& current() const { return plan_[static_cast<std::size_t>(plan_pos_)]; }
   bool learner_caught_up() const;
   void fill_truth(RefereeTraceRow& row) const;
+  void start_reset_tally();                    // a reset begins: its figures from 0
+  void tally_reset(const ResetIn& r);          // a status of one of its requests
 
   CampaignConfig config_;
   RunFolder folder_;
@@ -195,6 +204,33 @@ class Coordinator {
   double row_best_ = -1e9;
   bool have_reset_puck_ = false;         // where RESET_DONE saw the puck: the episode's recorded start
   double reset_puck_x_ = 0, reset_puck_y_ = 0;               // the largest row value seen in a status of the episode
+
+  // The figures of the reset in progress, over its requests (a request sent again starts the
+  // sequencer's figures again): the earlier requests' sums and the newest request's figures.
+  struct ResetTally {
+    double sim_s = 0;
+    int attempts = 0, operator_calls = 0, calls_not_seen = 0, calls_out_of_reach = 0, faults = 0;
+    void add(const ResetTally& o) {
+      sim_s += o.sim_s;
+      attempts += o.attempts;
+      operator_calls += o.operator_calls;
+      calls_not_seen += o.calls_not_seen;
+      calls_out_of_reach += o.calls_out_of_reach;
+      faults += o.faults;
+    }
+  };
+  std::uint64_t reset_first_request_ = 0;  // the reset's first request id
+  std::uint64_t tally_request_ = 0;        // the request tally_ is of (the newest seen)
+  ResetTally tally_earlier_, tally_;
+  int tally_attempts_cleared_ = 0;         // the newest request's attempts before its clears
+  int tally_attempts_last_ = 0;
+  int reset_fault_pauses_ = 0;             // pauses for a reset fault during the reset
+  // At RESET_DONE: the reset's figures, for the episode's row.
+  bool have_reset_figures_ = false;
+  ResetTally reset_done_;
+  int reset_done_pauses_ = 0;
+  bool reset_off_target_ = false;
+  double reset_puck_speed_ = 0;
   std::int64_t last_world_wall_ns_ = 0, first_stamp_ns_ = -1, last_stamp_ns_ = -1, stop_stamp_ns_ = -1;
   std::int64_t truth_stamp_ns_ = -1;
   // The running episode's referee trace (written when the verdict and the ground truth disagree).

@@ -6,7 +6,8 @@
 //   RUN/evaluations.csv  one row per completed evaluation block (EvaluationRow)
 //
 // Both: a header line first, comma separated, no quoting, numbers in the C locale. Columns are
-// found by their header names (order free, extra columns ignored, every known column required).
+// found by their header names (order free, extra columns ignored, every known column required
+// but the reset figures of episodes.csv: a file without them has them "not recorded").
 // Integer columns hold plain integers; real columns anything std::from_chars reads (nan, inf
 // included). Blank lines are skipped; an empty file (no header) has no rows; a last row without
 // its newline is a row torn by a crash of the writer and is left out (as the coordinator does).
@@ -20,6 +21,7 @@
 //                                   the puck start region, at most 4 panels (paper Fig. 12)
 //   constraints.csv                 per constraint group and "all": largest value, episodes with
 //                                   a violation (value > violation_tolerance)
+//   resets.csv                      the reset figures (ResetFigures), one per line
 //   report.md                       the human-readable report, linking the pictures
 // Every file is written to NAME.tmp and renamed, so none is ever half written. The PNGs come
 // from running gnuplot on the .gp scripts (which also work by hand: `cd RUN/report && gnuplot
@@ -30,6 +32,7 @@
 // opponent. Constraint values k(s): > 0 is outside the bound, in rad (joint rows) or m.
 // Not thread-safe with itself on one run folder; the pure functions are.
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -89,6 +92,19 @@ struct EpisodeRow {
   double sim_s = 0.0, wall_s = 0.0;  ///< simulated and wall-clock duration [s]
   std::int64_t replay_transitions = 0, critic_steps = 0, actor_steps = 0;
   double alpha = 0.0, target_entropy = 0.0, critic_loss = 0.0;
+  // The reset before the episode (optional columns; nan or -1: not recorded). Counts are -1 or
+  // more, reset_off_target -1, 0 or 1.
+  double plan_x = std::numeric_limits<double>::quiet_NaN();  ///< the planned start [m]
+  double plan_y = std::numeric_limits<double>::quiet_NaN();
+  double puck_start_speed = std::numeric_limits<double>::quiet_NaN();  ///< at RESET_DONE [m/s]
+  double reset_sim_s = std::numeric_limits<double>::quiet_NaN();  ///< plant time of the reset [s]
+  int reset_attempts = -1;                     ///< pick-and-place commands
+  int reset_operator_calls = -1;               ///< waits for the operator (the puck unreachable)
+  int reset_operator_calls_not_seen = -1;      ///< of them: the puck not seen (off the table, in a goal)
+  int reset_operator_calls_out_of_reach = -1;  ///< of them: outside the PA10's reach
+  int reset_faults = -1;                       ///< faults the sequencer latched
+  int reset_fault_pauses = -1;                 ///< campaign pauses for a reset fault (each cleared)
+  int reset_off_target = -1;                   ///< 1: ended outside the tolerance
   /// The largest value of group 0-3 (max_joint_limits ... max_links).
   double group_max(int group) const;
 };
@@ -110,7 +126,8 @@ struct EvaluationRow {
 /// cannot be read, a header without a required column, a row with another number of fields than
 /// the header, a field that is not a number of its column's kind, an unknown phase, or a value
 /// out of its range (success not 0/1, success_truth not -1/0/1, row not -1..20, attempt < 1, a
-/// negative block, count or index, an empty termination).
+/// negative block, count or index, an empty termination, a reset count below -1,
+/// reset_off_target not -1/0/1).
 std::vector<EpisodeRow> read_episodes(const std::string& path);
 std::vector<EvaluationRow> read_evaluations(const std::string& path);
 
@@ -164,6 +181,34 @@ struct TrainingPoint {
   double success_average = 0.0;
 };
 
+/// The q-quantile by nearest rank (0 < q <= 1): the smallest value with at least a fraction q of
+/// the values at or below it, sorted[ceil(q n) - 1] (the median of an even count is the lower
+/// middle value); nan values are left out; nan without values.
+double percentile(std::vector<double> values, double q);
+
+/// The resets before the episodes: the episodes whose row has the reset figures (reset_attempts
+/// recorded), the rest counted as not recorded.
+struct ResetFigures {
+  int episodes = 0;      ///< episodes with the reset figures
+  int not_recorded = 0;  ///< episodes without them (files from before the reset columns)
+  double sim_s_median = std::numeric_limits<double>::quiet_NaN();  ///< reset time, plant time [s]
+  double sim_s_p95 = std::numeric_limits<double>::quiet_NaN();
+  double attempts_mean = std::numeric_limits<double>::quiet_NaN();  ///< pick-and-place per reset
+  int more_than_one_attempt = 0;  ///< resets with 2 or more attempts
+  // Operator interventions: pauses for a reset fault (each needed an EPISODE_CLEAR_FAULT), and
+  // calls for the operator by reason (the rest: a call whose reason the coordinator missed).
+  int fault_pauses = 0;
+  int faults = 0;  ///< faults the sequencer latched (a pause can cover a fault of an earlier request)
+  int operator_calls = 0, calls_not_seen = 0, calls_out_of_reach = 0, calls_other = 0;
+  int off_target = 0;  ///< resets that ended with the puck outside the tolerance
+  /// |puck_start - plan| over the episodes with both recorded [m].
+  int start_error_episodes = 0;
+  double start_error_median = std::numeric_limits<double>::quiet_NaN();
+  double start_error_p95 = std::numeric_limits<double>::quiet_NaN();
+  /// A count per 1000 episodes with the reset figures; nan without any.
+  double per_1000(int count) const;
+};
+
 /// Every number of the report, from the rows alone.
 struct CampaignFigures {
   int episodes = 0;
@@ -180,6 +225,7 @@ struct CampaignFigures {
   std::vector<GroupFigures> groups; ///< the four groups, in group order
   GroupFigures all;                 ///< name "all": max_constraint of the episodes
   int largest_row = -1;             ///< max_constraint_row of the episode with all.largest
+  ResetFigures resets;
 };
 
 /// The figures of a campaign (no I/O). Throws std::invalid_argument for options without a
@@ -198,6 +244,7 @@ struct ReportSummary {
   std::string largest_row_name;      ///< row_name(largest_row)
   int episodes_with_violation = 0;
   std::vector<GroupFigures> groups;  ///< the four groups
+  ResetFigures resets;
   std::vector<std::string> files;    ///< the paths written, in order
   std::string markdown_path;
   std::vector<std::string> plot_errors;  ///< why a picture is missing (gnuplot absent or failed)

@@ -36,9 +36,13 @@
 // Time: int64 ns of the plant's clock (the message stamps); update() takes "now" (the service
 // passes the newest stamp it received). Positions: table frame [m]; speeds [m/s].
 // Not thread-safe; never throws after construction.
+#include <array>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
+
+#include "reset_sequencer/drift_map.hpp"
 
 namespace airhockey::config {
 class Node;
@@ -71,7 +75,36 @@ struct ResetConfig {
   /// (the emulated PA10's place region).
   double reach_half_length = 0.9;
   double reach_half_width = 0.45;
+  /// Where the PA10 picks a puck: |x| <= pick_half_length, |y| <= pick_half_width [m]; wider than
+  /// the place region, up to a puck touching a rim (0.974 - radius 0.0317, 0.519 - 0.0317),
+  /// where the air flow leaves it.
+  double pick_half_length = 0.94;
+  double pick_half_width = 0.49;
   bool skip_if_in_place = true;        ///< a puck already at rest within tolerance: verify only
+  // Picking a puck that never quite stops.
+  /// From PICK_AND_PLACE to the gripper closing on the puck [s] (the emulated PA10: its motion
+  /// to the pick, 2.5 s, and the pick, 0.8 s).
+  double pick_lead_s = 3.3;
+  /// A puck is picked where it will be after pick_lead_s if its motion is steady: a line fitted
+  /// to the last pick_fit_s of estimates (positions: far less noisy than the estimator's
+  /// velocity), whose two halves agree within pick_steady_m_s (a puck that is stopping, or
+  /// starting to drift, waits). It must be slower than pick_speed_m_s and move at most
+  /// pick_travel_max_m until then (a side rim stops it), for rest_hold_s. pick_speed_m_s 0, and
+  /// after a missed pick: only a puck that will move at most pick_rest_travel_m.
+  double pick_speed_m_s = 0.025;
+  double pick_travel_max_m = 0.1;
+  double pick_fit_s = 1.0;
+  double pick_steady_m_s = 0.003;
+  double pick_rest_travel_m = 0.01;
+  // Placing where the table does not hold the puck.
+  /// Place upstream of the target by how far earlier pucks released there had moved when the
+  /// PA10 was out (the drift map's placement offsets), so that the puck is on target then.
+  bool drift_compensation = true;
+  /// The attempts used up with the puck on the table, inside the pick region and slower than the
+  /// verify speed: DONE off target, the episode starts from where the puck is (recorded), instead
+  /// of a puck_slid fault. A person is not needed for a table that will not hold a puck.
+  bool accept_off_target = true;
+  DriftMapConfig drift_map;
   // The operator, for a puck the PA10 cannot reach.
   std::string operator_mode = "simulator";  ///< simulator | manual
   double unreachable_confirm_s = 0.5;  ///< unreachable this long before the operator is called
@@ -170,6 +203,7 @@ struct Counters {
   std::uint64_t interlock_waits = 0;     ///< picks withheld: iiwa not homed and holding
   std::uint64_t interlock_aborts = 0;    ///< RETRACTs sent because the interlock broke
   std::uint64_t operator_calls = 0;
+  std::uint64_t off_target = 0;          ///< DONE with the puck where it is (accept_off_target)
 };
 
 struct Status {
@@ -178,6 +212,13 @@ struct Status {
   std::uint64_t episode_id = 0;
   std::uint32_t attempts = 0;            ///< pick-and-place commands for this request
   double puck_x = 0.0, puck_y = 0.0;     ///< last estimated puck position
+  double puck_vx = 0.0, puck_vy = 0.0;   ///< and velocity [m/s]
+  double elapsed_s = 0.0;                ///< plant time since the request was accepted (frozen at DONE)
+  std::uint32_t request_operator_calls = 0;  ///< operator calls during this request
+  std::uint32_t request_faults = 0;      ///< faults latched during this request
+  /// DONE with the puck where it is, outside the tolerance: the target cannot hold it, or the
+  /// attempts ran out with the puck on the table and reachable (the episode starts from there).
+  bool off_target = false;
   FaultKind fault = FaultKind::none;
   std::string fault_reason;              ///< empty unless phase is fault
   bool waiting_for_operator = false;
@@ -203,6 +244,10 @@ class ResetSequencer {
 
   const Status& status() const { return status_; }
   const ResetConfig& config() const { return config_; }
+  const DriftMap& drift_map() const { return drift_; }
+  /// Where a puck for `target` is released: the target, or upstream of it by the measured drift
+  /// (drift_compensation); clamped into the place region.
+  void place_point(double target_x, double target_y, double& x, double& y) const;
 
  private:
   bool active() const;
@@ -210,6 +255,11 @@ class ResetSequencer {
   bool pa10_ready(const Observations& obs) const;
   bool puck_fresh(const Observations& obs) const;
   bool reachable(double x, double y) const;
+  bool pickable_region(double x, double y) const;
+  /// The puck can be picked now, at (x, y): at rest, or slow and predictable (see pick_speed_m_s).
+  bool pickable(const Observations& obs, double& x, double& y);
+  void send_pick(double pick_x, double pick_y, Output& out);
+  void feed_drift_map(const Observations& obs);
   void enter(Phase p);
   void fault(FaultKind kind, const std::string& reason, Output& out);
   void set_operator(bool waiting, const std::string& reason, Output& out);
@@ -223,6 +273,7 @@ class ResetSequencer {
   std::uint64_t next_command_id_;
   std::int64_t now_ = 0;
   std::int64_t phase_start_ns_ = 0;
+  std::int64_t request_start_ns_ = 0;
   std::optional<Request> pending_request_;
   bool pending_operator_ = false;
   std::optional<std::string> pending_external_;
@@ -239,6 +290,15 @@ class ResetSequencer {
   bool retract_sent_ = false;          ///< a RETRACT went out since the PA10 was last outside
   std::int64_t clear_sent_ns_ = -1;    ///< when CLEAR_FAULT went out (-1: never)
   // Puck tracking.
+  DriftMap drift_;
+  bool strict_rest_ = false;           ///< after a missed pick: the next only at rest
+  std::int64_t pick_since_ns_ = -1;    ///< a moving puck predicted pickable since
+  std::int64_t in_place_since_ns_ = -1;
+  bool placement_pending_ = false;     ///< the next sighting in VERIFYING files a placement
+  std::deque<std::array<double, 3>> track_;  ///< recent (t [s], x, y) while waiting
+  /// Least-squares velocity over track_[from, to) (indices); false for too few samples.
+  bool line_fit(std::size_t from, std::size_t to, double& vx, double& vy) const;
+  double placed_x_ = 0.0, placed_y_ = 0.0;          ///< where the last puck was released
   std::int64_t rest_since_ns_ = -1;
   std::int64_t unreachable_since_ns_ = -1;
   std::int64_t operator_since_ns_ = 0;
