@@ -88,7 +88,7 @@ endif()
 if(TARGET airhockey-reset AND TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator
    AND TARGET airhockey-safety)
   airhockey_add_test(reset_integration_test SOURCES integration/reset_test.cpp
-    LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 400)
+    LIBS airhockey_test_support airhockey::dds LABELS "integration;slow" TIMEOUT 1200)
   add_dependencies(reset_integration_test airhockey-reset airhockey-simulator airhockey-vision airhockey-estimator
     airhockey-safety)
 endif()

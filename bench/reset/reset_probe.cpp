@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   int resets = 200;
   std::uint64_t seed = 1;
   double tolerance = 0.06, operator_delay_s = 3.0, clear_after_s = 5.0, episode_s = 3.0;
-  double noise_m = 0.0006;  // the vision's position RMS at rest (docs/vision.md)
+  double noise_m = 0.0006, frame_drop = 0.0;  // the vision's position RMS at rest (docs/vision.md)
   bool verbose = false;
   app.add_option("--profile", profile, "simulation profile (configs/sim)");
   app.add_option("--reset-config", reset_file, "the reset service's file (its sequencer block)");
@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "targets and episodes");
   app.add_option("--tolerance", tolerance, "placement tolerance [m] (the campaign's reset_tolerance_m)");
   app.add_option("--noise", noise_m, "camera position noise, one sigma [m]");
+  app.add_option("--frame-drop", frame_drop, "fraction of camera frames lost (a loaded lock-step pipeline drops ~25 %)");
   app.add_option("--episode-s", episode_s, "plant time of each episode between resets [s]");
   app.add_flag("--verbose", verbose, "a line per reset");
   CLI11_PARSE(app, argc, argv);
@@ -96,6 +97,7 @@ int main(int argc, char** argv) {
   estimator::PuckFilter filter;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_m);
+  std::uniform_real_distribution<double> udrop(0.0, 1.0);
   std::uniform_real_distribution<double> ux(-0.7, -0.2), uy(-0.39105, 0.39105), uang(-M_PI, M_PI), uspeed(0.5, 2.5);
 
   const std::int64_t camera_period_ns = static_cast<std::int64_t>(1e9 / 120.0);
@@ -126,7 +128,7 @@ int main(int argc, char** argv) {
     if (now >= next_frame_ns) {
       next_frame_ns += camera_period_ns;
       const bool visible = !truth.puck_held && std::abs(pk.x) < 0.974 && std::abs(pk.y) < 0.519;
-      if (visible) {
+      if (visible && !(frame_drop > 0.0 && udrop(rng) < frame_drop)) {
         estimator::PuckMeasurement m;
         m.stamp_ns = now;
         m.x = pk.x + noise(rng);

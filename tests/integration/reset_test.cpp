@@ -11,17 +11,28 @@
 //    ever sent, the PA10 never enters the shared workspace, and the homing timeout faults the
 //    reset with its reason. Then the robot is homed (STOP, HOME) and the operator's CLEAR_FAULT
 //    restarts the request, which completes.
-//  - UnreachablePuckTheOperatorPutsItBack: the puck at rest beside the side rim, outside the PA10's
-//    reach: the status waits for the operator (waiting_for_operator, with the reason), the
-//    simulator's operator puts the puck back after its delay, and the reset completes.
+//  - UnreachablePuckTheOperatorPutsItBack: the puck at rest beside the side rim, outside the reach
+//    of a PA10 that picks only in its place region: the status waits for the operator
+//    (waiting_for_operator, with the reason), the simulator's operator puts the puck back after
+//    its delay, and the reset completes.
+//  - ResetsInARowOnTheRealWorldProfileWithoutAnOperator: the real-world table (its air flow drifts
+//    the puck on the +y half), lock-step, the simulator's operator off: 200 requests in a row to
+//    random starts of the campaign's region (0.06 m, the real-world campaign's tolerance), each
+//    DONE without a fault or an operator call; the figures printed (attempts, plant time, start
+//    error against the plan from the ground truth, off-target starts).
 // Every process is stopped with SIGTERM and exits cleanly; no /dev/shm file of theirs is left.
 #include <gtest/gtest.h>
 
 #include <signal.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <mutex>
+#include <random>
 #include <sstream>
 
 #include "dds/participant.hpp"
@@ -59,11 +70,19 @@ struct Received {
   bool have_truth = false;
 };
 
+// Simulator settings beyond the shipped service.yaml's.
+struct SimOptions {
+  std::string profile = "nominal";
+  bool lock_step = false;  ///< as fast as the services answer (the safety service's idle commands)
+  bool operator_enabled = true;
+};
+
 class ResetLoop {
  public:
   /// reset_yaml: the reset service's config (empty: the shipped one); the puck starts at rest at
   /// initial_puck.
-  explicit ResetLoop(const std::string& reset_yaml = "", std::array<double, 2> initial_puck = {-0.5, 0.0}) {
+  explicit ResetLoop(const std::string& reset_yaml = "", std::array<double, 2> initial_puck = {-0.5, 0.0},
+                     const SimOptions& sim = SimOptions()) {
     const char* source = std::getenv("AIRHOCKEY_SOURCE_DIR");
     src_ = source ? source : ".";
     dir_ = testing::make_temp_dir();
@@ -73,8 +92,18 @@ class ResetLoop {
       // The shipped simulator config, with an absolute config_dir and the test's puck.
       std::istringstream in(testing::read_file(src_ + "/configs/sim/service.yaml"));
       std::string line, yaml;
-      while (std::getline(in, line))
-        if (line.rfind("config_dir:", 0) != 0 && line.rfind("initial_puck:", 0) != 0) yaml += line + "\n";
+      bool in_operator = false;
+      while (std::getline(in, line)) {
+        if (line.rfind("config_dir:", 0) == 0 || line.rfind("initial_puck:", 0) == 0 || line.rfind("profile:", 0) == 0)
+          continue;
+        if (!line.empty() && line[0] != ' ') in_operator = line.rfind("operator:", 0) == 0;
+        if (sim.lock_step && line.find("mode: real_time") != std::string::npos)
+          line.replace(line.find("mode: real_time"), 15, "mode: lock_step");
+        if (in_operator && !sim.operator_enabled && line.find("enabled: true") != std::string::npos)
+          line.replace(line.find("enabled: true"), 13, "enabled: false");
+        yaml += line + "\n";
+      }
+      yaml += "profile: " + sim.profile + "\n";
       yaml += "config_dir: " + src_ + "/configs/sim\n";
       yaml += "initial_puck: [" + std::to_string(initial_puck[0]) + ", " + std::to_string(initial_puck[1]) + "]\n";
       std::ofstream(dir_ + "/simulator.yaml") << yaml;
@@ -321,7 +350,14 @@ TEST(ResetIntegration, InterlockBrokenThePa10IsNotSent) {
 }
 
 TEST(ResetIntegration, UnreachablePuckTheOperatorPutsItBack) {
-  ResetLoop loop("", {0.2, 0.47});  // |y| > 0.45: on the table, out of the PA10's reach
+  // A PA10 that picks only inside its place region (|y| <= 0.45): the puck beside the side rim
+  // is on the table, out of its reach.
+  std::string yaml = testing::read_file(std::string(std::getenv("AIRHOCKEY_SOURCE_DIR") ? std::getenv("AIRHOCKEY_SOURCE_DIR") : ".") +
+                                        "/configs/reset/reset.yaml");
+  const std::string key = "pick_half_width: 0.49";
+  ASSERT_NE(yaml.find(key), std::string::npos);
+  yaml.replace(yaml.find(key), key.size(), "pick_half_width: 0.45");
+  ResetLoop loop(yaml, {0.2, 0.47});
   ASSERT_NO_FATAL_FAILURE(loop.wait_ready());
   loop.send_request(31, -0.3, -0.15, 0.02);
   const auto done = loop.wait_status(31, msgs::RESET_DONE, 60s);
@@ -336,7 +372,7 @@ TEST(ResetIntegration, UnreachablePuckTheOperatorPutsItBack) {
         reason = s.operator_reason().to_string();
         EXPECT_EQ(s.phase(), msgs::RESET_WAITING_PUCK_REST);
       }
-    ASSERT_EQ(loop.rx().commands.size(), 1u);
+    ASSERT_EQ(loop.rx().commands.size(), 1u) << loop.logs();
     EXPECT_NEAR(loop.rx().commands[0].pick_x_m(), -0.5, 0.01);  // where the operator put it
     EXPECT_NEAR(loop.rx().commands[0].pick_y_m(), 0.0, 0.01);
   }
@@ -344,6 +380,51 @@ TEST(ResetIntegration, UnreachablePuckTheOperatorPutsItBack) {
   EXPECT_NE(reason.find("outside the PA10's reach"), std::string::npos) << reason;
   EXPECT_NE(loop.simulator().output().find("operator: puck put back"), std::string::npos) << loop.simulator().output();
   EXPECT_FALSE(done->waiting_for_operator());
+  ASSERT_NO_FATAL_FAILURE(loop.stop_all());
+  std::filesystem::remove_all(loop.dir());
+}
+
+TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
+  SimOptions sim;
+  sim.profile = "real_world";
+  sim.lock_step = true;
+  sim.operator_enabled = false;
+  ResetLoop loop("", {-0.5, -0.2}, sim);
+  ASSERT_NO_FATAL_FAILURE(loop.wait_ready());
+  const char* count = std::getenv("AIRHOCKEY_RESET_COUNT");  // fewer for a quick look
+  const int n = count ? std::max(1, std::atoi(count)) : 200;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(-0.7, -0.2), uy(-0.39105, 0.39105);
+  std::vector<double> elapsed, error;
+  int attempts = 0, more_than_one = 0, off_target = 0, operator_calls = 0, faults = 0;
+  for (int i = 1; i <= n; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    loop.send_request(static_cast<std::uint64_t>(1000 + i), x, y, 0.06);
+    const auto done = loop.wait_status(static_cast<std::uint64_t>(1000 + i), msgs::RESET_DONE, 120s);
+    ASSERT_TRUE(done.has_value()) << "reset " << i << " of " << n << " to (" << x << ", " << y << ")\n" << loop.logs();
+    elapsed.push_back(done->elapsed_s());
+    attempts += static_cast<int>(done->attempts());
+    more_than_one += done->attempts() > 1;
+    off_target += done->off_target();
+    operator_calls += static_cast<int>(done->operator_calls());
+    faults += static_cast<int>(done->faults());
+    {
+      std::lock_guard<std::mutex> lock(loop.rx().mutex);
+      if (loop.rx().have_truth)
+        error.push_back(std::hypot(loop.rx().truth.puck().x_m() - x, loop.rx().truth.puck().y_m() - y));
+    }
+  }
+  auto pct = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? NAN : v[static_cast<std::size_t>(std::min<double>(v.size() - 1, std::ceil(q * v.size()) - 1))];
+  };
+  std::printf("real world, %d resets in a row, no operator: faults %d, operator calls %d, attempts %d (%d resets above "
+              "one), off target %d; plant time per reset median %.1f s, p95 %.1f s; start error (ground truth) median "
+              "%.3f m, p95 %.3f m\n",
+              n, faults, operator_calls, attempts, more_than_one, off_target, pct(elapsed, 0.5), pct(elapsed, 0.95),
+              pct(error, 0.5), pct(error, 0.95));
+  EXPECT_EQ(faults, 0);
+  EXPECT_EQ(operator_calls, 0);
   ASSERT_NO_FATAL_FAILURE(loop.stop_all());
   std::filesystem::remove_all(loop.dir());
 }

@@ -131,6 +131,8 @@ std::int64_t to_ns(double s) { return static_cast<std::int64_t>(std::llround(s *
 
 // A measured drift towards a side rim above this holds a puck that reaches it there [m/s^2].
 constexpr double kPressingDrift = 0.003;
+// A longer gap between the puck's estimates starts its track afresh [s].
+constexpr double kTrackGapS = 0.3;
 // A predicted crossing of a side rim by less than this is the fit's noise: the rim holds it [m].
 constexpr double kRimSlack = 0.01;
 // The fitted change of velocity counts as the table slowing the puck above this [m/s^2].
@@ -281,13 +283,30 @@ bool ResetSequencer::pickable(const Observations& obs, double& x, double& y) {
     return false;
   };
   // The track must span the fit window, and its two halves agree: steady motion.
-  if (!puck_fresh(obs) || track_.size() < 16 || track_.back()[0] - track_.front()[0] < 0.95 * config_.pick_fit_s)
+  char why[96];
+  if (!puck_fresh(obs)) {
+    // A momentary coasting estimate (dropped frames) does not restart the hold.
+    not_pickable_ = "no fresh tracked estimate";
+    return false;
+  }
+  if (track_.size() < 16 || track_.back()[0] - track_.front()[0] < 0.95 * config_.pick_fit_s) {
+    std::snprintf(why, sizeof why, "track of %.2f s (%zu estimates), %.2f s needed",
+                  track_.empty() ? 0.0 : track_.back()[0] - track_.front()[0], track_.size(), config_.pick_fit_s);
+    not_pickable_ = why;
     return no();
+  }
   const std::size_t half = track_.size() / 2;
   double vx = 0.0, vy = 0.0, v1x = 0.0, v1y = 0.0, v2x = 0.0, v2y = 0.0;
   if (!line_fit(0, track_.size(), vx, vy) || !line_fit(0, half, v1x, v1y) || !line_fit(half, track_.size(), v2x, v2y))
     return no();
-  if (std::hypot(v2x - v1x, v2y - v1y) > config_.pick_steady_m_s) return no();
+  // After a missed pick (strict_rest_): the prediction must hold four times as long.
+  const double steady = config_.pick_steady_m_s;
+  const double hold_s = strict_rest_ ? 4.0 * config_.rest_hold_s : config_.rest_hold_s;
+  if (std::hypot(v2x - v1x, v2y - v1y) > steady) {
+    std::snprintf(why, sizeof why, "not steady: the halves differ by %.1f mm/s", 1e3 * std::hypot(v2x - v1x, v2y - v1y));
+    not_pickable_ = why;
+    return no();
+  }
   // Where it will be when the gripper closes: from the newest estimate with the velocity at the
   // track's end and the change between the halves as a constant acceleration (the table's
   // damping and friction slowing it), until it would stop.
@@ -304,22 +323,34 @@ bool ResetSequencer::pickable(const Observations& obs, double& x, double& y) {
   double px = p.x + vex * t + 0.5 * ax * t * t, py = p.y + vey * t + 0.5 * ay * t * t;
   vx = vex + ax * t;
   vy = vey + ay * t;
-  // A side rim stops a puck only where the drift presses it there (else it bounces back).
+  // A side rim stops it (where the air flow presses it there it stays; one that bounces back
+  // makes the pick miss, and the next waits for rest).
   const double rim = config_.pick_half_width;
-  if (std::abs(py) > rim + kRimSlack) {
-    double dax = 0.0, day = 0.0;
-    if (!drift_.acceleration(p.x, p.y, dax, day) || day * std::copysign(1.0, py) < kPressingDrift) return no();
-  }
   if (std::abs(py) > rim) py = std::copysign(rim, py);
   const double travel = std::hypot(px - p.x, py - p.y), speed = std::hypot(vex, vey);
-  const bool rest_only = strict_rest_ || !(config_.pick_speed_m_s > 0.0);
+  const bool rest_only = !(config_.pick_speed_m_s > 0.0);
   const bool ok = rest_only ? travel <= config_.pick_rest_travel_m
                             : speed < config_.pick_speed_m_s && travel <= config_.pick_travel_max_m;
-  if (!ok || !pickable_region(px, py)) return no();
+  if (!ok || !pickable_region(px, py)) {
+    std::snprintf(why, sizeof why, "%.1f cm/s, would move %.1f cm%s", 1e2 * speed, 1e2 * travel,
+                  pickable_region(px, py) ? "" : " out of the pick region");
+    not_pickable_ = why;
+    return no();
+  }
+  not_pickable_.clear();
   if (pick_since_ns_ < 0) pick_since_ns_ = p.stamp_ns;
   x = px;
   y = py;
-  return p.stamp_ns - pick_since_ns_ >= to_ns(config_.rest_hold_s);
+  return p.stamp_ns - pick_since_ns_ >= to_ns(hold_s);
+}
+
+bool ResetSequencer::best_effort_pick(const Observations& obs, double& x, double& y) const {
+  double vx = 0.0, vy = 0.0;
+  if (!puck_fresh(obs) || !line_fit(0, track_.size(), vx, vy)) return false;
+  const double t = config_.pick_lead_s;
+  x = obs.puck.x + vx * t;
+  y = std::clamp(obs.puck.y + vy * t, -config_.pick_half_width, config_.pick_half_width);
+  return std::hypot(vx, vy) < config_.pick_speed_m_s && pickable_region(x, y);
 }
 
 void ResetSequencer::send_pick(double pick_x, double pick_y, Output& out) {
@@ -441,13 +472,17 @@ Output ResetSequencer::update(std::int64_t now_ns, const Observations& obs) {
   }
 
   feed_drift_map(obs);
-  if (status_.phase == Phase::waiting_puck_rest && puck_fresh(obs)) {
+  // The puck's recent track while waiting: the tracked estimates by their own stamps (a late one
+  // still belongs to it; a coasting estimate is a prediction, left out). A gap of kTrackGapS
+  // without a tracked estimate starts it afresh.
+  if (status_.phase == Phase::waiting_puck_rest && obs.puck.valid && obs.puck.tracking && std::isfinite(obs.puck.x) &&
+      std::isfinite(obs.puck.y)) {
     const double t = static_cast<double>(obs.puck.stamp_ns) * 1e-9;
-    if (track_.empty() || t > track_.back()[0]) track_.push_back({t, obs.puck.x, obs.puck.y});
-    while (!track_.empty() && track_.back()[0] - track_.front()[0] > config_.pick_fit_s) track_.pop_front();
-    if (!obs.puck.tracking) track_.clear();
-  } else if (status_.phase == Phase::waiting_puck_rest) {
-    track_.clear();
+    if (track_.empty() || t > track_.back()[0]) {
+      if (!track_.empty() && t - track_.back()[0] > kTrackGapS) track_.clear();
+      track_.push_back({t, obs.puck.x, obs.puck.y});
+      while (track_.back()[0] - track_.front()[0] > config_.pick_fit_s) track_.pop_front();
+    }
   }
   if (puck_fresh(obs)) {
     status_.puck_x = obs.puck.x;
@@ -581,8 +616,16 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         } else {
           send_pick(pick_x, pick_y, out);
         }
+      } else if (reach && t > config_.puck_rest_timeout_s && status_.attempts < static_cast<std::uint32_t>(config_.max_attempts) &&
+                 homed_ok(obs) && pa10_ready(obs) && best_effort_pick(obs, pick_x, pick_y)) {
+        // Never steady enough, but slow and in reach: one attempt where it is heading, rather
+        // than a person.
+        ++status_.counters.best_effort_picks;
+        send_pick(pick_x, pick_y, out);
       } else if (reach && t > config_.puck_rest_timeout_s) {
-        fault(FaultKind::puck_rest_timeout, "the puck did not come to rest within " + seconds(config_.puck_rest_timeout_s),
+        fault(FaultKind::puck_rest_timeout,
+              "the puck could not be picked within " + seconds(config_.puck_rest_timeout_s) +
+                  (not_pickable_.empty() ? std::string() : " (" + not_pickable_ + ")"),
               out);
       }
       break;
@@ -611,7 +654,7 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
           // The pick failed: the PA10 goes home without the puck.
           retry_after_retract_ = true;
           retry_reason_ = p.fault_reason.empty() ? "pick failed" : p.fault_reason;
-          strict_rest_ = true;  // the next pick only of a puck at rest
+          strict_rest_ = true;  // the next pick more carefully
           enter(Phase::retracting);
           out.status_changed = true;
           break;

@@ -662,9 +662,9 @@ TEST_F(ResetTest, ASlowlyMovingPuckIsPickedWhereItWillBe) {
   EXPECT_EQ(st().fault, FaultKind::puck_rest_timeout);
 }
 
-TEST_F(ResetTest, AMissedPickOfAMovingPuckWaitsForRestNextTime) {
-  // The prediction misses (the puck stops 5 cm on when the gripper arrives): the next pick waits
-  // for the puck at rest.
+TEST_F(ResetTest, AMissedPickOfAMovingPuckIsRetriedWhereItStopped) {
+  // The prediction misses (the puck stops at once, 8 cm short of the pick): the next pick, more
+  // carefully, where it rests.
   plant_->integrate = true;
   plant_->puck_x = -0.3;
   plant_->puck_y = -0.2;
@@ -733,6 +733,21 @@ TEST_F(ResetTest, WhereTheTableDriftsThePuckItIsPlacedUpstreamAndStartsOnTarget)
   ASSERT_TRUE(run_until_phase(Phase::done, 90.0)) << st().fault_reason;
   EXPECT_TRUE(st().off_target);
   EXPECT_EQ(st().attempts, 3u);
+}
+
+TEST_F(ResetTest, APuckThatIsNeverSteadyButSlowGetsABestEffortPickAtTheRestTimeout) {
+  // It jitters 6 mm back and forth at 1 cm/s: never steady, always slow and in reach.
+  plant_->integrate = true;
+  plant_->puck_x = -0.3;
+  plant_->bounce_lo = -0.303;
+  plant_->bounce_hi = -0.297;
+  plant_->puck_vx = 0.01;
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until_phase(Phase::picking, cfg_.puck_rest_timeout_s + 2.0)) << st().fault_reason;
+  EXPECT_EQ(st().counters.best_effort_picks, 1u);
+  EXPECT_NEAR(sent_[0].pick_x, -0.3, 0.02);
+  ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
+  EXPECT_EQ(st().counters.faults, 0u);
 }
 
 TEST(DriftMapTest, MeasuresAConstantDriftAndDropsBounces) {

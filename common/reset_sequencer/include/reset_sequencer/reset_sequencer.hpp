@@ -4,19 +4,23 @@
 //
 //   IDLE -> HOMING_ROBOT      a request: wait until the safety side reports the iiwa homed and
 //                             holding, and the PA10 idle outside the shared workspace
-//        -> WAITING_PUCK_REST the estimated puck visible, inside the PA10's reach and at rest
-//                             (a puck it cannot reach: the operator puts it back, below)
+//        -> WAITING_PUCK_REST the estimated puck visible, inside the PA10's pick region, its track
+//                             steady and slow (picked where it will be when the gripper closes;
+//                             a puck it cannot reach: the operator puts it back, below)
 //        -> PICKING           PICK_AND_PLACE sent; until the PA10 holds the puck
 //        -> PLACING           until the PA10 released it at the target
 //        -> RETRACTING        until the PA10 is idle outside the shared workspace
-//        -> VERIFYING         the estimated puck at rest within the tolerance of the target
+//        -> VERIFYING         the estimated puck within the tolerance of the target and below
+//                             the verify speed (released upstream where the table drifts it)
 //        -> DONE
 //   Any phase -> FAULT        latched with a reason (FaultKind + text) until operator_command().
 //
-// Retries: a failed pick (the PA10 retracts without the puck) and a puck that slid after placing
-// (at rest outside the tolerance) go back to WAITING_PUCK_REST for another pick, up to
-// max_attempts pick-and-place commands per request; then a fault. A puck already at rest within
-// the tolerance of the target is verified without a pick (skip_if_in_place).
+// Retries: a failed pick (the PA10 retracts without the puck; the next pick waits for a steadier
+// track) and a puck that slid after placing (at rest outside the tolerance, or not in place within
+// the verify window) go back to WAITING_PUCK_REST for another pick, up to max_attempts
+// pick-and-place commands per request; then a fault, or (accept_off_target) DONE off target with
+// the puck slow on the table. A puck already at rest within the tolerance of the target is
+// verified without a pick (skip_if_in_place).
 //
 // Interlock (this side): a command that enters the shared workspace (PICK_AND_PLACE) is sent only
 // while the newest safety state, fresh, reports the iiwa homed and holding, and the PA10 is idle
@@ -89,8 +93,10 @@ struct ResetConfig {
   /// to the last pick_fit_s of estimates (positions: far less noisy than the estimator's
   /// velocity), whose two halves agree within pick_steady_m_s (a puck that is stopping, or
   /// starting to drift, waits). It must be slower than pick_speed_m_s and move at most
-  /// pick_travel_max_m until then (a side rim stops it), for rest_hold_s. pick_speed_m_s 0, and
-  /// after a missed pick: only a puck that will move at most pick_rest_travel_m.
+  /// pick_travel_max_m until then (a side rim stops it), for rest_hold_s (after a missed pick
+  /// four times as long). At puck_rest_timeout_s a puck slower than pick_speed_m_s in reach gets
+  /// one attempt where its fitted line leads, before the fault. pick_speed_m_s 0: only a puck that will move at most
+  /// pick_rest_travel_m.
   double pick_speed_m_s = 0.025;
   double pick_travel_max_m = 0.1;
   double pick_fit_s = 1.0;
@@ -204,6 +210,7 @@ struct Counters {
   std::uint64_t interlock_aborts = 0;    ///< RETRACTs sent because the interlock broke
   std::uint64_t operator_calls = 0;
   std::uint64_t off_target = 0;          ///< DONE with the puck where it is (accept_off_target)
+  std::uint64_t best_effort_picks = 0;   ///< picks sent at the rest timeout (never steady enough)
 };
 
 struct Status {
@@ -259,6 +266,9 @@ class ResetSequencer {
   /// The puck can be picked now, at (x, y): at rest, or slow and predictable (see pick_speed_m_s).
   bool pickable(const Observations& obs, double& x, double& y);
   void send_pick(double pick_x, double pick_y, Output& out);
+  /// At the rest timeout: a slow puck in reach, picked where its fitted line leads (constant
+  /// velocity, a side rim stops it).
+  bool best_effort_pick(const Observations& obs, double& x, double& y) const;
   void feed_drift_map(const Observations& obs);
   void enter(Phase p);
   void fault(FaultKind kind, const std::string& reason, Output& out);
@@ -291,10 +301,11 @@ class ResetSequencer {
   std::int64_t clear_sent_ns_ = -1;    ///< when CLEAR_FAULT went out (-1: never)
   // Puck tracking.
   DriftMap drift_;
-  bool strict_rest_ = false;           ///< after a missed pick: the next only at rest
+  bool strict_rest_ = false;           ///< after a missed pick: the next more carefully
   std::int64_t pick_since_ns_ = -1;    ///< a moving puck predicted pickable since
   std::int64_t in_place_since_ns_ = -1;
-  bool placement_pending_ = false;     ///< the next sighting in VERIFYING files a placement
+  bool placement_pending_ = false;
+  std::string not_pickable_;           ///< why the puck is not pickable now (for the rest-timeout fault)     ///< the next sighting in VERIFYING files a placement
   std::deque<std::array<double, 3>> track_;  ///< recent (t [s], x, y) while waiting
   /// Least-squares velocity over track_[from, to) (indices); false for too few samples.
   bool line_fit(std::size_t from, std::size_t to, double& vx, double& vy) const;
