@@ -19,8 +19,8 @@ sequencer:
   state_stale_s: 0.5           # older safety / PA10 states are not trusted (interlock: not homed)
   reach_half_length: 0.9       # the PA10 places within |x| <= 0.9, |y| <= 0.45 (its place region)
   reach_half_width: 0.45
-  pick_half_length: 0.94       # and picks anywhere on the surface, up to a puck touching a rim
-  pick_half_width: 0.49        # (the real-world air flow leaves pucks against the +y rim)
+  pick_half_length: 0.95       # and picks anywhere on the surface (a puck touching a rim is at 0.942 / 0.487;
+  pick_half_width: 0.5         # the margin keeps a noisy estimate there in reach): the air flow leaves pucks at the +y rim
   # A puck that never quite stops (docs/reset.md): picked where it will be after pick_lead_s
   # (PICK_AND_PLACE -> gripper closed: the PA10's 2.5 s motion + 0.8 s pick) when a line fitted to
   # the last pick_fit_s of estimates is steady (its halves within pick_steady_m_s), slower than

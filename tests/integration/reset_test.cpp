@@ -354,7 +354,7 @@ TEST(ResetIntegration, UnreachablePuckTheOperatorPutsItBack) {
   // is on the table, out of its reach.
   std::string yaml = testing::read_file(std::string(std::getenv("AIRHOCKEY_SOURCE_DIR") ? std::getenv("AIRHOCKEY_SOURCE_DIR") : ".") +
                                         "/configs/reset/reset.yaml");
-  const std::string key = "pick_half_width: 0.49";
+  const std::string key = "pick_half_width: 0.5";
   ASSERT_NE(yaml.find(key), std::string::npos);
   yaml.replace(yaml.find(key), key.size(), "pick_half_width: 0.45");
   ResetLoop loop(yaml, {0.2, 0.47});
@@ -389,7 +389,16 @@ TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
   sim.profile = "real_world";
   sim.lock_step = true;
   sim.operator_enabled = false;
-  ResetLoop loop("", {-0.5, -0.2}, sim);
+  // Lock-step runs the plant several times faster than the wall clock: the shipped 0.5 s of plant
+  // time for a stale PA10 or safety state is ~80 ms of wall time there, which a loaded machine's
+  // DDS delivery can exceed (a pa10_stale fault beside the suite). 2 s of plant time keeps the
+  // guard (the service's wall-clock guard, 2 s, stays as shipped).
+  std::string yaml = testing::read_file(std::string(std::getenv("AIRHOCKEY_SOURCE_DIR") ? std::getenv("AIRHOCKEY_SOURCE_DIR") : ".") +
+                                        "/configs/reset/reset.yaml");
+  const std::string key = "state_stale_s: 0.5";
+  ASSERT_NE(yaml.find(key), std::string::npos);
+  yaml.replace(yaml.find(key), key.size(), "state_stale_s: 2.0");
+  ResetLoop loop(yaml, {-0.5, -0.2}, sim);
   ASSERT_NO_FATAL_FAILURE(loop.wait_ready());
   const char* count = std::getenv("AIRHOCKEY_RESET_COUNT");  // fewer for a quick look
   const int n = count ? std::max(1, std::atoi(count)) : 200;

@@ -815,8 +815,8 @@ TEST_F(ResetTest, APuckAgainstASideRimIsPicked) {
 }
 
 TEST_F(ResetTest, APuckOutsideTheReachCallsTheOperator) {
-  plant_->puck_x = 0.95;
-  plant_->puck_y = 0.2;  // in the far goal's mouth, beyond the PA10's pick region
+  plant_->puck_x = 0.97;
+  plant_->puck_y = 0.05;  // in the far goal's mouth, beyond the PA10's pick region
   request();
   ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
   EXPECT_NE(st().operator_reason.find("outside the PA10's reach"), std::string::npos) << st().operator_reason;

@@ -80,10 +80,10 @@ struct ResetConfig {
   double reach_half_length = 0.9;
   double reach_half_width = 0.45;
   /// Where the PA10 picks a puck: |x| <= pick_half_length, |y| <= pick_half_width [m]; wider than
-  /// the place region, up to a puck touching a rim (0.974 - radius 0.0317, 0.519 - 0.0317),
-  /// where the air flow leaves it.
-  double pick_half_length = 0.94;
-  double pick_half_width = 0.49;
+  /// the place region: the whole surface (a puck touching a rim is at 0.942 / 0.487; the margin
+  /// keeps a noisy estimate of it in reach), where the air flow leaves it.
+  double pick_half_length = 0.95;
+  double pick_half_width = 0.5;
   bool skip_if_in_place = true;        ///< a puck already at rest within tolerance: verify only
   // Picking a puck that never quite stops.
   /// From PICK_AND_PLACE to the gripper closing on the puck [s] (the emulated PA10: its motion
