@@ -45,7 +45,9 @@ sequencer:
   skip_if_in_place: true       # a puck at rest within the tolerance already: verify only
   operator_mode: simulator     # simulator: the simulator's operator puts an unreachable puck back;
                                # manual (hardware): wait for the operator's EPISODE_CLEAR_FAULT
-  unreachable_confirm_s: 0.5
+  unreachable_confirm_s: 0.5   # seen outside the PA10's reach this long: call the operator [s]
+  unseen_confirm_s: 5.0        # not seen this long (off the table, or a goal the table's return has
+                               # not brought back, configs/sim goal_return.delay_s): call the operator [s]
   operator_timeout_s: 30.0     # simulator: the puck back within this, else fault (0: wait forever)
 pa10_state_timeout_wall_s: 2.0 # wall time without a PA10 state during a request: fault
 report_period_s: 10.0

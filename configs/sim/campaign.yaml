@@ -27,5 +27,11 @@ operator:                 # the lab's operator: puts back a puck the PA10 cannot
   enabled: true           # reset sequencer's status says it waits for the operator
   delay_s: 3.0            # that long after it asked (simulated time) [s]
   place: [-0.5, 0.0]      # where the operator puts it, at rest, table frame [m]
+goal_return:              # the table's return chute: a scored puck drops through the goal and comes
+  enabled: true           # back onto the surface, at rest, for the PA10 to pick (no person needed)
+  delay_s: 2.0            # that long after the goal (simulated time) [s]
+  place_away: [0.75, -0.25]  # where a puck from the opponent's goal (+x) comes back, table frame [m]
+  place_home: [-0.5, -0.25]  # ... from the robot's own goal (-x); both on the -y half, where the
+                             # real-world air flow is below the puck's sliding friction
 initial_puck: [-0.5, 0.0] # puck at rest here at start, table frame [m]
 report_period_s: 10.0     # timing statistics in the log this often

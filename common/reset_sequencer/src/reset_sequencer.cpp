@@ -66,6 +66,7 @@ void read_config(config::Node& n, ResetConfig& c) {
   n.optional("drift_map", c.drift_map);
   n.optional("operator_mode", c.operator_mode, OneOf{{"simulator", "manual"}});
   n.optional("unreachable_confirm_s", c.unreachable_confirm_s, Range{0.0, 60.0});
+  n.optional("unseen_confirm_s", c.unseen_confirm_s, Range{0.0, 600.0});
   n.optional("operator_timeout_s", c.operator_timeout_s, Range{0.0, 86400.0});
 }
 
@@ -74,9 +75,9 @@ void validate(const ResetConfig& c) {
                    c.retract_timeout_s, c.verify_timeout_s, c.command_ack_timeout_s, c.puck_stale_s, c.state_stale_s})
     if (!(t > 0.0) || !std::isfinite(t)) throw std::invalid_argument("reset sequencer: timeouts must be > 0");
   if (c.max_attempts < 1) throw std::invalid_argument("reset sequencer: max_attempts must be >= 1");
-  if (!(c.rest_speed_m_s > 0.0) || !(c.rest_hold_s >= 0.0) || !(c.unreachable_confirm_s >= 0.0) ||
+  if (!(c.rest_speed_m_s > 0.0) || !(c.rest_hold_s >= 0.0) || !(c.unreachable_confirm_s >= 0.0) || !(c.unseen_confirm_s >= 0.0) ||
       !(c.operator_timeout_s >= 0.0))
-    throw std::invalid_argument("reset sequencer: rest_speed_m_s > 0, rest_hold_s, unreachable_confirm_s, "
+    throw std::invalid_argument("reset sequencer: rest_speed_m_s > 0, rest_hold_s, unreachable_confirm_s, unseen_confirm_s, "
                                 "operator_timeout_s >= 0");
   if (!(c.reach_half_length > 0.0) || !(c.reach_half_width > 0.0))
     throw std::invalid_argument("reset sequencer: the reach region must not be empty");
@@ -572,7 +573,8 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
       if (!reach) {
         rest_since_ns_ = -1;
         if (unreachable_since_ns_ < 0) unreachable_since_ns_ = now_;
-        if (!status_.waiting_for_operator && now_ - unreachable_since_ns_ >= to_ns(config_.unreachable_confirm_s)) {
+        const double confirm_s = seen ? config_.unreachable_confirm_s : config_.unseen_confirm_s;
+        if (!status_.waiting_for_operator && now_ - unreachable_since_ns_ >= to_ns(confirm_s)) {
           set_operator(true,
                        seen ? "puck at " + xy(obs.puck.x, obs.puck.y) + ", outside the PA10's reach"
                             : "puck not seen by the vision (off the table or in a goal)",

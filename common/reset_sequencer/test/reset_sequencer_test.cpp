@@ -786,8 +786,11 @@ TEST(DriftMapTest, MeasuresAConstantDriftAndDropsBounces) {
 // ---- the unreachable puck and the operator ----
 
 TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {
-  plant_->visible = false;  // off the table, or in a goal
+  plant_->visible = false;  // off the table, or in a goal the table did not return it from
   request();
+  // Not before unseen_confirm_s: the table's goal return may still bring it back.
+  run_until([&] { return st().waiting_for_operator; }, cfg_.unseen_confirm_s - 0.5);
+  EXPECT_FALSE(st().waiting_for_operator);
   ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
   EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
   EXPECT_NE(st().operator_reason.find("not seen"), std::string::npos) << st().operator_reason;
@@ -802,6 +805,22 @@ TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {
   ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
   EXPECT_FALSE(st().waiting_for_operator);
   EXPECT_DOUBLE_EQ(sent_[0].pick_x, -0.2);
+}
+
+TEST_F(ResetTest, AScoredPuckTheTableReturnsNeedsNoOperator) {
+  // In the opponent's goal: unseen for the goal return's 2 s, then at rest at its return place.
+  plant_->visible = false;
+  request();
+  run_until([] { return false; }, 2.0);
+  plant_->puck_x = 0.75;
+  plant_->puck_y = -0.25;
+  plant_->visible = true;
+  ASSERT_TRUE(run_until_phase(Phase::done, 30.0)) << st().fault_reason;
+  EXPECT_EQ(st().counters.operator_calls, 0u);
+  EXPECT_EQ(st().request_operator_calls, 0u);
+  ASSERT_FALSE(sent_.empty());
+  EXPECT_DOUBLE_EQ(sent_[0].pick_x, 0.75);
+  EXPECT_DOUBLE_EQ(sent_[0].pick_y, -0.25);
 }
 
 TEST_F(ResetTest, APuckAgainstASideRimIsPicked) {
@@ -839,10 +858,10 @@ TEST_F(ResetTest, ABriefVisionDropoutDoesNotCallTheOperator) {
 TEST_F(ResetTest, OperatorTimeout) {
   plant_->visible = false;
   request();
-  ASSERT_TRUE(run_until_phase(Phase::fault, 35.0));
+  ASSERT_TRUE(run_until_phase(Phase::fault, 40.0));
   EXPECT_EQ(st().fault, FaultKind::operator_timeout);
   EXPECT_FALSE(st().waiting_for_operator);
-  EXPECT_NEAR(static_cast<double>(plant_->now) * 1e-9, cfg_.unreachable_confirm_s + cfg_.operator_timeout_s, 0.05);
+  EXPECT_NEAR(static_cast<double>(plant_->now) * 1e-9, cfg_.unseen_confirm_s + cfg_.operator_timeout_s, 0.05);
 }
 
 TEST_F(ResetTest, ManualOperatorModeWaitsForTheOperatorsCommand) {
@@ -851,7 +870,7 @@ TEST_F(ResetTest, ManualOperatorModeWaitsForTheOperatorsCommand) {
   make(c);
   plant_->visible = false;
   request();
-  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, cfg_.unseen_confirm_s + 2.0));
   plant_->puck_x = -0.2;
   plant_->visible = true;
   run_until([] { return false; }, 60.0);  // no timeout, no progress without the command
@@ -867,11 +886,11 @@ TEST_F(ResetTest, ManualOperatorConfirmingWithThePuckStillGoneWaitsAgain) {
   make(c);
   plant_->visible = false;
   request();
-  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, cfg_.unseen_confirm_s + 2.0));
   seq_->operator_command();
   step();
   EXPECT_FALSE(st().waiting_for_operator);
-  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, cfg_.unseen_confirm_s + 2.0));
   EXPECT_EQ(st().counters.operator_calls, 2u);
 }
 
@@ -879,7 +898,7 @@ TEST_F(ResetTest, APuckGoneAfterPlacingGoesBackToWaitingForTheOperator) {
   request();
   ASSERT_TRUE(run_until_phase(Phase::verifying, 20.0));
   plant_->visible = false;
-  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, 2.0));
+  ASSERT_TRUE(run_until([&] { return st().waiting_for_operator; }, cfg_.unreachable_confirm_s + cfg_.unseen_confirm_s + 2.0));
   EXPECT_EQ(st().phase, Phase::waiting_puck_rest);
   plant_->visible = true;
   ASSERT_TRUE(run_until_phase(Phase::done, 5.0));  // it is at the target: verified without a pick

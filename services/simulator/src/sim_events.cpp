@@ -85,4 +85,16 @@ bool SimOperator::update(std::int64_t now_ns, const pa10::State& pa10) {
   return true;
 }
 
+bool GoalReturn::update(std::int64_t now_ns, const physics::RefereeEvents& events, const pa10::State& pa10,
+                        std::array<double, 2>& place) {
+  const bool away = events.outcome == physics::Outcome::kGoalAway;
+  if (!config_.enabled || (!away && events.outcome != physics::Outcome::kGoalHome)) return false;
+  if (events.outcome_stamp_ns == returned_stamp_ns_) return false;
+  if (now_ns < events.outcome_stamp_ns + static_cast<std::int64_t>(std::llround(config_.delay_s * 1e9))) return false;
+  if (pa10.in_table_workspace || pa10.holding_puck) return false;
+  returned_stamp_ns_ = events.outcome_stamp_ns;
+  place = away ? config_.place_away : config_.place_home;
+  return true;
+}
+
 }  // namespace airhockey::simulator

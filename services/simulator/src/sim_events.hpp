@@ -6,7 +6,8 @@
 //    motion through the phases (home -> above the pick -> down and up -> above the place ->
 //    down and up -> home), by the phase progress.
 //  - the lab's operator (SimOperator), who puts back a puck that the PA10 cannot reach when the
-//    reset sequencer asks for it.
+//    reset sequencer asks for it;
+//  - the table's goal return (GoalReturn), which delivers a scored puck back onto the surface.
 // Frames and units: table frame, metres, m/s.
 #include <array>
 
@@ -73,6 +74,22 @@ class SimOperator {
   OperatorServiceConfig config_;
   bool waiting_ = false;
   std::int64_t due_ns_ = 0;
+};
+
+/// The table's goal return (GoalReturnConfig): due delay_s after a goal (the physics' outcome
+/// stamp), once per goal, and only while the PA10 is neither over the table nor holding the puck.
+/// Times: simulated ns.
+class GoalReturn {
+ public:
+  explicit GoalReturn(const GoalReturnConfig& config) : config_(config) {}
+  /// True when the scored puck is to be put at rest at `place` (table frame [m]) now.
+  bool update(std::int64_t now_ns, const physics::RefereeEvents& events, const pa10::State& pa10,
+              std::array<double, 2>& place);
+  const GoalReturnConfig& config() const { return config_; }
+
+ private:
+  GoalReturnConfig config_;
+  std::int64_t returned_stamp_ns_ = -1;  // the outcome stamp of the goal already returned
 };
 
 }  // namespace airhockey::simulator

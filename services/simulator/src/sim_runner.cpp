@@ -75,13 +75,15 @@ RunnerConfig make_runner_config(const SimulatorServiceConfig& c) {
   r.realtime_priority = c.clock.realtime_priority;
   r.pa10 = c.pa10;
   r.lab_operator = c.lab_operator;
+  r.goal_return = c.goal_return;
   return r;
 }
 
 Runner::Runner(physics::Simulation& sim, const RunnerConfig& config, Outputs& outputs,
                CameraJobQueue* camera_jobs, const CameraTiming& camera)
     : sim_(sim), config_(config), outputs_(outputs), camera_jobs_(camera_jobs), camera_(camera),
-      gripper_(config.pa10), operator_(config.lab_operator) {
+      gripper_(config.pa10), operator_(config.lab_operator),
+      goal_return_(config.goal_return) {
   if (!(config.time_scale > 0.0)) throw std::invalid_argument("Runner: time_scale must be positive");
   if (camera_jobs && (camera.period_ns <= 0 || camera.exposure_ns < 0 || camera.latency_ns < 0))
     throw std::invalid_argument("Runner: the camera timing needs a positive period");
@@ -228,6 +230,16 @@ void Runner::run_operator() {
                static_cast<double>(sim_.time_ns()) * 1e-9);
 }
 
+void Runner::run_goal_return() {
+  std::array<double, 2> place{};
+  if (!goal_return_.update(sim_.time_ns(), sim_.physics().events(), sim_.pa10_state(), place)) return;
+  sim_.set_puck_state(physics::PuckState{place[0], place[1], 0.0, 0.0, 0.0, 0.0});
+  sim_.physics().clear_events();  // the referee event stays latched in referee_ until the next episode
+  ++stats_.goal_returns;
+  spdlog::info("goal return: puck back at ({:.3f}, {:.3f}) m at t = {:.3f} s", place[0], place[1],
+               static_cast<double>(sim_.time_ns()) * 1e-9);
+}
+
 void Runner::publish_initial() {
   stats_.sim_time_ns = sim_.time_ns();
   outputs_.joint_state(sim_.joint_state());
@@ -246,6 +258,7 @@ void Runner::publish_tick(bool wait_for_frames) {
   stats_.sim_time_ns = now;
   outputs_.joint_state(sim_.joint_state());
   if (now % control_period_ns_ == 0) {
+    run_goal_return();
     run_operator();
     publish_truth();
   }

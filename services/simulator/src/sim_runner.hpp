@@ -165,6 +165,7 @@ struct RunnerConfig {
   int realtime_priority = 0;
   Pa10ServiceConfig pa10;
   OperatorServiceConfig lab_operator;
+  GoalReturnConfig goal_return;
 };
 /// From the service config (validated there).
 RunnerConfig make_runner_config(const SimulatorServiceConfig& c);
@@ -186,6 +187,7 @@ struct RunnerStats {
   std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
   std::atomic<std::uint64_t> episode_starts{0};
   std::atomic<std::uint64_t> operator_placements{0};  ///< pucks the operator put back
+  std::atomic<std::uint64_t> goal_returns{0};         ///< scored pucks the table's return put back
   std::atomic<std::uint64_t> exposures{0};            ///< scenes handed to the camera thread
   std::atomic<std::uint64_t> deadline_misses{0};      ///< woke more than one tick late
   std::atomic<std::uint64_t> resyncs{0};              ///< new time base after a stall
@@ -255,6 +257,8 @@ class Runner {
   void publish_pa10(bool force);
   /// The operator puts the puck back when due (control-period boundaries).
   void run_operator();
+  /// The table's goal return puts a scored puck back when due (control-period boundaries).
+  void run_goal_return();
   void take_exposure(bool wait);
   void record_period(std::int64_t wake_ns, std::int64_t deadline_ns);
 
@@ -276,6 +280,7 @@ class Runner {
   RefereeTracker referee_;
   GripperTrack gripper_;
   SimOperator operator_;
+  GoalReturn goal_return_;
   pa10::State last_pa10_;
   std::int64_t next_pa10_ns_ = 0;
   std::int64_t pa10_period_ns_ = 50'000'000;

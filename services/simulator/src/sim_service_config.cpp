@@ -55,6 +55,13 @@ void read_config(config::Node& n, OperatorServiceConfig& c) {
   n.optional("place", c.place, config::Range{-0.9, 0.9});
 }
 
+void read_config(config::Node& n, GoalReturnConfig& c) {
+  n.optional("enabled", c.enabled);
+  n.optional("delay_s", c.delay_s, config::Range{0.0, 600.0});
+  n.optional("place_away", c.place_away, config::Range{-0.9, 0.9});
+  n.optional("place_home", c.place_home, config::Range{-0.9, 0.9});
+}
+
 void read_config(config::Node& n, SimulatorServiceConfig& c) {
   n.optional("domain_id", c.domain_id, config::Range{0, 232});
   n.optional("profile", c.profile);
@@ -64,6 +71,7 @@ void read_config(config::Node& n, SimulatorServiceConfig& c) {
   n.optional("camera", c.camera);
   n.optional("pa10", c.pa10);
   n.optional("operator", c.lab_operator);
+  n.optional("goal_return", c.goal_return);
   n.optional("initial_puck", c.initial_puck, config::Range{-1.0, 1.0});
   n.optional("report_period_s", c.report_period_s, config::Range{0.5, 3600.0});
   if (c.profile.empty() || c.profile.find('/') != std::string::npos)

@@ -78,6 +78,18 @@ struct OperatorServiceConfig {
   std::array<double, 2> place{-0.5, 0.0};     ///< table frame [m]
 };
 
+/// The table's goal return: a puck scored into a goal drops through it, and the table's return
+/// chute delivers it back onto the surface, at rest, delay_s of simulated time after the goal, at
+/// `place_away` (the opponent's goal, +x) or `place_home` (the robot's own goal, -x), with the PA10
+/// outside the table. The reset sequencer then picks it as any other puck: a scored puck needs no
+/// person. Off by `enabled: false` (a table without a return: the operator is called).
+struct GoalReturnConfig {
+  bool enabled = true;
+  double delay_s = 2.0;                         ///< [s] simulated time after the goal
+  std::array<double, 2> place_away{0.75, -0.25};  ///< table frame [m]
+  std::array<double, 2> place_home{-0.5, -0.25};  ///< table frame [m]
+};
+
 struct SimulatorServiceConfig {
   std::optional<int> domain_id;
   std::string profile = "nominal";   ///< nominal | real_world: <config_dir>/<profile>.yaml
@@ -92,6 +104,7 @@ struct SimulatorServiceConfig {
   CameraServiceConfig camera;
   Pa10ServiceConfig pa10;
   OperatorServiceConfig lab_operator;  ///< key "operator"
+  GoalReturnConfig goal_return;
   std::array<double, 2> initial_puck{-0.5, 0.0};  ///< puck at rest here at start (table frame) [m]
   double report_period_s = 10.0;     ///< timing statistics logged this often (wall time)
 
@@ -102,6 +115,7 @@ void read_config(config::Node& n, ClockConfig& c);
 void read_config(config::Node& n, CameraServiceConfig& c);
 void read_config(config::Node& n, Pa10ServiceConfig& c);
 void read_config(config::Node& n, OperatorServiceConfig& c);
+void read_config(config::Node& n, GoalReturnConfig& c);
 void read_config(config::Node& n, SimulatorServiceConfig& c);
 
 /// The folder of the simulation files, config_dir resolved.

@@ -172,8 +172,8 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     ctx.heartbeat.set_state(rejected || late_commands ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
     if (wall >= next_report) {
       next_report = wall + runtime::s_to_ns(cfg.report_period_s);
-      spdlog::info("{} | resyncs {} | wake lag max {:.0f} us | operator placements {}", detail, st.resyncs.load(),
-                   timing.max_wake_lag_us, st.operator_placements.load());
+      spdlog::info("{} | resyncs {} | wake lag max {:.0f} us | operator placements {} | goal returns {}", detail,
+                   st.resyncs.load(), timing.max_wake_lag_us, st.operator_placements.load(), st.goal_returns.load());
     }
   }
   runner.stop();

@@ -271,6 +271,7 @@ TEST(Operator, PutsThePuckBackWhenTheResetSequencerWaits) {
   RunnerConfig rc = lock_step(TimeoutAction::kAdvance);
   rc.lab_operator.delay_s = 0.5;
   rc.lab_operator.place = {-0.4, 0.1};
+  rc.goal_return.enabled = false;  // a table without a return
   Runner runner(sim, rc, out, nullptr);
   runner.publish_initial();
   for (int k = 0; k < 25; ++k) runner.lock_step_cycle(1 * kMs);  // 0.5 s
@@ -316,6 +317,66 @@ TEST(Operator, WaitsForThePa10AndCanBeDisabled) {
   SimOperator off(cfg);
   off.on_request(true, 0);
   EXPECT_FALSE(off.update(10'000 * kMs, idle));
+}
+
+// The table's goal return: a puck scored into the opponent's goal is back on the table, at rest at
+// place_away, delay_s after the goal, with nobody asking; the ground-truth referee keeps the goal.
+TEST(GoalReturn, PutsAScoredPuckBackOnTheTable) {
+  physics::Simulation sim(sim_config(false));
+  sim.reset(0.9, 0.0);
+  sim.set_puck_state(physics::PuckState{0.9, 0.0, 0.0, 3.0, 0.0, 0.0});  // into the far goal
+  Recording out;
+  RunnerConfig rc = lock_step(TimeoutAction::kAdvance);
+  rc.lab_operator.enabled = false;
+  rc.goal_return.delay_s = 1.0;
+  Runner runner(sim, rc, out, nullptr);
+  runner.publish_initial();
+  std::int64_t goal_ns = -1;
+  while (runner.stats().goal_returns.load() == 0 && sim.time_ns() < 3'000 * kMs) {
+    runner.lock_step_cycle(1 * kMs);
+    if (goal_ns < 0 && out.truths.back().truth.events.outcome == physics::Outcome::kGoalAway)
+      goal_ns = out.truths.back().truth.events.outcome_stamp_ns;
+  }
+  ASSERT_GE(goal_ns, 0) << "the puck never reached the goal";
+  ASSERT_EQ(runner.stats().goal_returns.load(), 1u);
+  EXPECT_NEAR(static_cast<double>(sim.time_ns() - goal_ns) * 1e-9, 1.0, 0.021);
+  const auto& g = out.truths.back();
+  EXPECT_TRUE(g.puck_on_table);
+  EXPECT_EQ(g.event, Referee::kGoalOpponent) << "the episode's verdict stays";
+  EXPECT_NEAR(g.truth.puck.x, 0.75, 1e-3);
+  EXPECT_NEAR(g.truth.puck.y, -0.25, 1e-3);
+  // Once per goal: the puck stays where the return left it.
+  for (int k = 0; k < 100; ++k) runner.lock_step_cycle(1 * kMs);
+  EXPECT_EQ(runner.stats().goal_returns.load(), 1u);
+  EXPECT_EQ(runner.stats().operator_placements.load(), 0u);
+}
+
+TEST(GoalReturn, WaitsForThePa10AndIgnoresAPuckOffTheTable) {
+  GoalReturnConfig cfg;
+  cfg.delay_s = 1.0;
+  GoalReturn ret(cfg);
+  pa10::State idle, over;
+  over.phase = pa10::Phase::kMovingToPick;
+  over.in_table_workspace = true;
+  physics::RefereeEvents ev;
+  std::array<double, 2> place{};
+  ev.outcome = physics::Outcome::kOffTable;  // a person must fetch it
+  ev.outcome_stamp_ns = 0;
+  EXPECT_FALSE(ret.update(5'000 * kMs, ev, idle, place));
+  ev.outcome = physics::Outcome::kGoalHome;
+  EXPECT_FALSE(ret.update(999 * kMs, ev, idle, place));
+  EXPECT_FALSE(ret.update(1'000 * kMs, ev, over, place)) << "the PA10 is over the table";
+  ASSERT_TRUE(ret.update(1'020 * kMs, ev, idle, place));
+  EXPECT_DOUBLE_EQ(place[0], cfg.place_home[0]);
+  EXPECT_DOUBLE_EQ(place[1], cfg.place_home[1]);
+  EXPECT_FALSE(ret.update(1'040 * kMs, ev, idle, place)) << "once per goal";
+  ev.outcome = physics::Outcome::kGoalAway;  // the next goal
+  ev.outcome_stamp_ns = 9'000 * kMs;
+  ASSERT_TRUE(ret.update(10'000 * kMs, ev, idle, place));
+  EXPECT_DOUBLE_EQ(place[0], cfg.place_away[0]);
+  cfg.enabled = false;
+  GoalReturn off(cfg);
+  EXPECT_FALSE(off.update(20'000 * kMs, ev, idle, place));
 }
 
 TEST(Referee, LatchesTheFirstEventUntilCleared) {

@@ -27,8 +27,9 @@
 // outside the workspace. If homed-and-holding is lost (false or stale) while the PA10 reports
 // itself in the shared workspace, the sequencer sends RETRACT (once) and faults (interlock_lost).
 //
-// Unreachable puck (not seen by vision, off the table, in a goal, outside the PA10's reach) for
-// unreachable_confirm_s: WAITING_PUCK_REST with waiting_for_operator set. operator_mode
+// Unreachable puck: outside the PA10's reach for unreachable_confirm_s, or not seen by the vision
+// (off the table, in a goal) for unseen_confirm_s (long enough for the table's goal return to
+// bring a scored puck back): WAITING_PUCK_REST with waiting_for_operator set. operator_mode
 // "simulator": the simulator's operator puts the puck back; the sequence continues by itself once
 // the puck is seen reachable (operator_timeout_s, if > 0, then a fault). "manual" (hardware): it
 // waits for operator_command() (the operator says the puck is back), with no timeout.
@@ -113,7 +114,10 @@ struct ResetConfig {
   DriftMapConfig drift_map;
   // The operator, for a puck the PA10 cannot reach.
   std::string operator_mode = "simulator";  ///< simulator | manual
-  double unreachable_confirm_s = 0.5;  ///< unreachable this long before the operator is called
+  double unreachable_confirm_s = 0.5;  ///< seen outside the reach this long: the operator is called
+  /// Not seen this long: the operator is called. Longer than the table's goal return takes to bring
+  /// a scored puck back (configs/sim: goal_return.delay_s, 2 s), plus the vision's confirmation.
+  double unseen_confirm_s = 5.0;
   double operator_timeout_s = 30.0;    ///< simulator: the puck back within this, else fault (0: none)
 };
 
