@@ -100,6 +100,9 @@ int main(int argc, char** argv) {
   app.add_flag("--trace", trace, "print the periods before the worst value");
   double latency = -1.0;
   app.add_option("--latency-s", latency, "fixed command latency of the action path [s] (default: identified on line)");
+  double margin_periods = -1.0, margin_scale = -1.0;
+  app.add_option("--residual-margin-periods", margin_periods, "the residual margin's memory [periods] (0: off)");
+  app.add_option("--residual-margin-scale", margin_scale, "ATACOM's rows tightened by this multiple of the residual margin (0: off)");
   CLI11_PARSE(app, argc, argv);
   if (policy_file.empty() == scripted.empty()) {
     std::fprintf(stderr, "policy_constraint_probe: give exactly one of --policy and --scripted\n");
@@ -116,6 +119,8 @@ int main(int argc, char** argv) {
       tc.safety.timing.latency_s = latency;
       tc.safety.timing.max_latency_s = std::max(tc.safety.timing.max_latency_s, latency);
     }
+    if (margin_periods >= 0.0) tc.safety.nominal.residual_margin_periods = margin_periods;
+    if (margin_scale >= 0.0) tc.safety.nominal.residual_margin_scale = margin_scale;
     hitting_task::HittingEnv env(tc);
     const airhockey_constraints::AirHockeyConstraintConfig& cc = env.config().safety.nominal.constraints;
     const atacom::ConstraintSet cs = airhockey_constraints::make_constraint_set(cc);

@@ -4,8 +4,10 @@
 # with one group of knobs set back to nominal; each is run with the path as it was (the command
 # assumed to start at once: --latency-s 0) and with the timing identified on line, for the shipped
 # policy (scripted_striker, deterministic) and for uniformly random actions
-# (policy_constraint_probe). Figures on the plant's true joint state and on the joint states the
-# path sees. In process, one core, about 3 minutes with the defaults.
+# (policy_constraint_probe), and identified without the residual margin (ATACOM's rows not
+# tightened: --residual-margin-periods 0 --residual-margin-scale 0). Figures on the plant's true
+# joint state and on the joint states the path sees. In process, one core, about 5 minutes with
+# the defaults.
 #
 #   bench/safety/timing_ablation.sh [--episodes 200] [--seeds "1000 2000"] [--random-episodes 100]
 #                                   [--build build] [--driver next_segment|on_arrival]
@@ -62,9 +64,10 @@ echo
 echo "| profile | path timing | success (per seed) | largest value, true (per seed) | episodes above 1e-4, true | largest value, seen | episodes above 1e-4, seen | latency the path used | random actions: largest true / episodes above 1e-4 (of $random_episodes) |"
 echo "|---|---|---|---|---|---|---|---|---|"
 for p in $profiles; do
-  for timing in assumed_zero identified; do
+  for timing in assumed_zero identified_no_margin identified; do
     args=()
-    [[ $timing == assumed_zero ]] && args=(--latency-s 0)
+    [[ $timing == assumed_zero ]] && args=(--latency-s 0 --residual-margin-periods 0 --residual-margin-scale 0)
+    [[ $timing == identified_no_margin ]] && args=(--residual-margin-periods 0 --residual-margin-scale 0)
     succ="" worst="" above="" worst_seen="" above_seen="" lat=""
     for s in $seeds; do
       out=$("$build/bin/scripted_striker" --task "$tmp/task.yaml" --profile "$p" --policy "$policy" --episodes "$episodes" \

@@ -25,6 +25,13 @@ nominal_model:
   braking_lag_periods: 1.0         # (B): the plant goes on at the command this many periods before braking takes hold
   braking_acceleration_scale: 0.75 # (B) predicts the braking ramp at this fraction of the driver's acceleration (the reach uses all of it)
   drift_reach_factor: 1.0          # drift_cap only
+  # The residual margin (docs/safety.md, "The residual margin"): each row's largest recent error of
+  # the path's own one-period prediction (measured against the next joint state), forgotten by a
+  # factor e every residual_margin_periods; (B) subtracts it from the row's distance, and ATACOM's
+  # row is tightened by residual_margin_scale x it (k + m <= 0). 0 / 0: off.
+  residual_margin_periods: 10000   # 200 s of control periods
+  residual_margin_scale: 3.0
+  residual_margin_max: 0.005       # [m or rad]: a larger error is a jump, not a residual; the tightening's bound
 
 # When a command runs (docs/safety.md, "Command timing"): a command computed at the joint state of
 # stamp t starts at t + latency; the plant lags the reference by the tracking lag. The action path

@@ -26,12 +26,12 @@ using testing::result_value;
 
 // Uniformly random actions ask for ~3 x the driver's acceleration limit; the action path keeps the
 // command reachable and brakes before every bound, at the state where the command will start
-// (safety/action_path.hpp, safety/command_timing.hpp). The project's goal, 1 mm, is the bound of the
-// lock-step loop and of real-time homing; the real-time random episodes are held to 2 mm (the
-// reason at the homing case). Before the command timing, real time (the driver takes each command
-// at its next segment, after the joint state it was computed from) was bounded at 5 mm. Measured
-// (docs/safety.md, "Command timing"): lock-step random actions +7.2e-4 to +8.4e-4, real-time
-// random episodes +5.2e-4 to +1.87e-3, real-time homing +6.4e-5 to +2.2e-4.
+// (safety/action_path.hpp, safety/command_timing.hpp), and ATACOM's rows are tightened by the
+// residual margin (the path's own measured prediction error, docs/safety.md "The residual
+// margin"). The project's goal, 1 mm, is the bound of every case here, in lock-step and in real
+// time. Measured 2026-12-24 with the margin (ctest -R safety_closed_loop): lock-step random actions
+// -7.0e-6 with 0 of 200 episodes above 1e-4 (+7.2e-4 to +8.4e-4 without it); random episodes before
+// homing -5.7e-4 (lock-step) and -5.5e-4 (real time; +5.2e-4 to +1.87e-3 without the margin).
 constexpr double kTolerance = 1e-3;  // [rad or m]
 constexpr double kViolation = 1e-4;   // the service's guards.violation_tolerance
 constexpr const char* kParticipant = "airhockey.participant.udp";
@@ -122,6 +122,8 @@ TEST(SafetyClosedLoop, RandomActionsThroughDdsStayWithinTolerance) {
   std::printf("stated tolerance %.0e: largest constraint value %+.4e, episode violation rate (above %.0e) %.3f\n",
               kTolerance, largest, kViolation, result_value(out, "violated") / 200.0);
   EXPECT_LT(largest, kTolerance) << out;
+  // At most 2 % of the episodes above the violation tolerance (measured: 0 of 200).
+  EXPECT_LE(result_value(out, "violated"), 4.0) << out;
   EXPECT_EQ(safety_out.find("fault latched"), std::string::npos) << safety_out;
   // Lock-step without delays: every command starts at the boundary it was computed for, and the
   // service found that out from its own commands (it assumed a period until then).
@@ -155,15 +157,13 @@ void home_after_random_episodes(const std::string& clock) {
   // adds at most 0.5 mm in lock-step (the in-process HomingAfterRandomEpisodes states the same),
   // and from rests inside the bounds there is no violation at all. In real time the service
   // identifies when commands start and predicts with it: homing adds less than 1 mm. The random
-  // episodes before each homing are held to 1 mm in lock-step; in real time to 2 mm: with a driver
-  // that takes commands at its next segment the latency varies from command to command with the
-  // loop's phase (the path predicts with one identified value, 14-17 ms), and this VM stalls the
-  // simulator under load (measured: +5.2e-4 beside a campaign, +1.87e-3 beside a campaign and the
-  // suite, 1393 deadline misses). With the shipped driver, which takes commands on arrival, the
-  // latency is identified at 0 ms and the run gave +4.7e-4 (docs/safety.md, "Command timing").
+  // episodes before each homing are held to 1 mm in both: in real time the loop's phase varies the
+  // latency from command to command and this VM stalls the simulator under load (before the
+  // residual margin: +5.2e-4 beside a campaign, +1.87e-3 beside a campaign and the suite); the
+  // margin grows with those measured errors and keeps the state that far inside.
   const bool lock_step = clock == "lock_step";
   EXPECT_LT(added, lock_step ? 5e-4 : kTolerance) << out;
-  EXPECT_LT(signed_value(out, "largest"), lock_step ? kTolerance : 2.0 * kTolerance) << out;
+  EXPECT_LT(signed_value(out, "largest"), kTolerance) << out;
   if (lock_step && rest < -1e-3) {
     EXPECT_LT(largest, kViolation) << out;
     EXPECT_EQ(result_value(out, "homing_violations"), 0.0) << out;

@@ -118,6 +118,20 @@ void AtacomController::set_slack_floor(const Eigen::Ref<const Eigen::VectorXd>& 
   slack_floor_ = floor;
 }
 
+void AtacomController::set_row_margin(const Eigen::Ref<const Eigen::VectorXd>& margin) {
+  if (margin.size() != nk_)
+    throw std::invalid_argument("atacom: row margin needs " + std::to_string(nk_) + " entries, got " +
+                                std::to_string(margin.size()));
+  bool any = false;
+  for (int i = 0; i < nk_; ++i) {
+    if (!std::isfinite(margin[i]) || !(margin[i] >= 0.0))
+      throw std::invalid_argument("atacom: row margin of row " + std::to_string(i) + " must be finite and >= 0");
+    any = any || margin[i] > 0.0;
+  }
+  row_margin_ = margin;
+  row_margin_on_ = any;
+}
+
 void AtacomController::enable_slack_floor(bool on) {
   if (on && slack_floor_.size() != nk_) throw std::logic_error("atacom: enable_slack_floor without a floor set");
   slack_floor_on_ = on;
@@ -198,6 +212,8 @@ StepResult AtacomController::run(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   r.max_constraint = nk_ > 0 ? value_.head(nk_).maxCoeff() : -std::numeric_limits<double>::infinity();
   if (nl_ > 0) r.max_constraint = std::max(r.max_constraint, value_.tail(nl_).cwiseAbs().maxCoeff());
+  // The tightened rows k + m (set_row_margin); the Jacobians are those of k.
+  if (row_margin_on_) value_.head(nk_) += row_margin_;
   if (mu_given) mu_ = *mu_given;
   else if (slack_floor_on_) mu_ = (-value_.head(nk_)).cwiseMax(slack_floor_);
   else mu_ = (-value_.head(nk_)).cwiseMax(config_.slack_tolerance);

@@ -349,5 +349,74 @@ TEST(AtacomCore, SlackFloorLetsTheStateLeaveItsBound) {
   EXPECT_LT(worst_after, -0.5 * floor);
 }
 
+// The row margin (set_row_margin): ATACOM works with k + m <= 0. Zero is the plain controller bit
+// for bit; a margin keeps a random closed loop m inside the bound, and is the controller of a
+// bound moved inwards by m, exactly; StepResult::max_constraint stays k.
+TEST(AtacomCore, RowMarginKeepsTheStateThatFarInside) {
+  // q' = u in 2-D, two bounds: q0 <= 1 and q1 <= 0.5 (k = q - b), exponential slack, beta 4.
+  auto sys = std::make_shared<VelocityControlledSystem>(2);
+  auto walls = [](double b0, double b1) {
+    ConstraintSet set(2);
+    set.add_inequality("walls", 2, [b0, b1](const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>&,
+                                            Eigen::Ref<VectorXd> v, Eigen::Ref<MatrixXd> j, Eigen::Ref<MatrixXd>) {
+      v[0] = q[0] - b0;
+      v[1] = q[1] - b1;
+      j(0, 0) = 1.0;
+      j(1, 1) = 1.0;
+    });
+    return set;
+  };
+  AtacomConfig cfg;
+  cfg.lambda = 10.0;
+  cfg.beta = 4.0;
+  AtacomController ctl(sys, walls(1.0, 0.5), cfg), plain(sys, walls(1.0, 0.5), cfg);
+  const double m0 = 0.01, m1 = 0.003;
+  AtacomController moved(sys, walls(1.0 - m0, 0.5 - m1), cfg);
+  EXPECT_THROW(ctl.set_row_margin(VectorXd::Zero(1)), std::invalid_argument);
+  EXPECT_THROW(ctl.set_row_margin(VectorXd::Constant(2, -1e-3)), std::invalid_argument);
+  EXPECT_THROW(ctl.set_row_margin(VectorXd::Constant(2, std::nan(""))), std::invalid_argument);
+
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(-2.0, 1.2), ua(-2.0, 2.0);
+  VectorXd q(2), a(2), u1(2), u2(2), u3(2);
+  // Zero margin: bit for bit the plain controller.
+  ctl.set_row_margin(VectorXd::Zero(2));
+  for (int i = 0; i < 1000; ++i) {
+    q << ux(rng), ux(rng);
+    a << ua(rng), ua(rng);
+    plain.step(q, a, u1);
+    ctl.step(q, a, u2);
+    ASSERT_EQ(u1, u2) << "at q = " << q.transpose();
+  }
+  // A margin: the controller of the bounds moved inwards by it (to rounding), over 1000 random
+  // states and actions; the reported largest value is the row's own.
+  VectorXd m(2);
+  m << m0, m1;
+  ctl.set_row_margin(m);
+  double worst_diff = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    q << ux(rng), ux(rng);
+    a << ua(rng), ua(rng);
+    const StepResult r = ctl.step(q, a, u2);
+    moved.step(q, a, u3);
+    worst_diff = std::max(worst_diff, (u2 - u3).cwiseAbs().maxCoeff());
+    ASSERT_DOUBLE_EQ(r.max_constraint, std::max(q[0] - 1.0, q[1] - 0.5));
+  }
+  EXPECT_LT(worst_diff, 1e-9);
+  // Closed loop from inside, random actions, Euler at 50 Hz: never within the margin of a bound.
+  double worst0 = -1e9, worst1 = -1e9;
+  q << 0.0, 0.0;
+  for (int s = 0; s < 5000; ++s) {
+    a << ua(rng), ua(rng);
+    ctl.step(q, a, u2);
+    q += 0.02 * u2;
+    worst0 = std::max(worst0, q[0] - 1.0 + m0);
+    worst1 = std::max(worst1, q[1] - 0.5 + m1);
+  }
+  std::printf("row margin %.3f / %.3f: 5000 random steps, largest k + m %+.3e / %+.3e\n", m0, m1, worst0, worst1);
+  EXPECT_LE(worst0, 1e-12);
+  EXPECT_LE(worst1, 1e-12);
+}
+
 }  // namespace
 }  // namespace airhockey::atacom

@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
   app.add_option("--lag-s", lag, "with --latency-s: the fixed tracking lag [s]");
   double margin = -1.0;
   app.add_option("--residual-margin-periods", margin, "(B)'s residual margin memory [periods] (0: off; overrides the safety file's)");
+  double margin_scale = -1.0;
+  app.add_option("--residual-margin-scale", margin_scale, "ATACOM's rows tightened by this multiple of the residual margin (0: off; overrides the safety file's)");
   CLI11_PARSE(app, argc, argv);
   try {
     HittingTaskConfig cfg = load_task_config(task);
@@ -75,6 +77,7 @@ int main(int argc, char** argv) {
     if (no_aware) nominal.acceleration_aware = false;
     if (drift_reach_factor > 0.0) nominal.drift_reach_factor = drift_reach_factor;
     if (margin >= 0.0) nominal.residual_margin_periods = margin;
+    if (margin_scale >= 0.0) nominal.residual_margin_scale = margin_scale;
     if (latency >= 0.0) {
       cfg.safety.timing.identify = false;
       cfg.safety.timing.latency_s = latency;

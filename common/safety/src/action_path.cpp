@@ -47,6 +47,8 @@ std::unique_ptr<ActionPath> make_action_path(const SafetyConfig& c) {
   pc.braking_lag_periods = c.nominal.braking_lag_periods;
   pc.braking_acceleration_scale = c.nominal.braking_acceleration_scale;
   pc.residual_margin_periods = c.nominal.residual_margin_periods;
+  pc.residual_margin_scale = c.nominal.residual_margin_scale;
+  pc.residual_margin_max = c.nominal.residual_margin_max;
   pc.escape_slack_rate = c.homing.escape_slack_rate;
   pc.command_latency_s = c.timing.latency_s;
   pc.tracking_lag_s = c.timing.tracking_lag_s;
@@ -99,6 +101,13 @@ ActionPath::ActionPath(std::unique_ptr<atacom::AtacomController> atacom, const A
   q_measured_ = q_;
   q_ahead_ = q_;
   if (config_.residual_margin_periods > 0.0) margin_decay_ = std::exp(-1.0 / config_.residual_margin_periods);
+  if (!(config_.residual_margin_scale >= 0.0) || !std::isfinite(config_.residual_margin_scale) ||
+      (config_.residual_margin_scale > 0.0 && !(config_.residual_margin_periods > 0.0)) ||
+      !(config_.residual_margin_max > 0.0) || !std::isfinite(config_.residual_margin_max))
+    throw std::invalid_argument("safety::ActionPath: residual_margin_scale must be >= 0, and > 0 only with "
+                                "residual_margin_periods > 0; residual_margin_max > 0");
+  tight_ = Eigen::VectorXd::Zero(atacom_->num_inequality());
+  zero_rows_ = tight_;
   zero_ = Eigen::VectorXd::Zero(kNumJoints);
   u_safe_ = Eigen::VectorXd::Zero(kNumJoints);
   u_drift_ = Eigen::VectorXd::Zero(kNumJoints);
@@ -199,11 +208,19 @@ PathResult ActionPath::run(const Eigen::Ref<const Eigen::VectorXd>& q_measured,
       have_ahead_ = false;
       q_probe_ = q_measured;
       atacom_->constraints().evaluate(q_probe_, z_empty_, k_probe_, jq_probe_, jz_probe_);
-      for (int r = 0; r < margin_.size(); ++r)
-        margin_[r] = std::max(margin_decay_ * margin_[r], std::max(0.0, k_probe_[r] - k_ahead_[r]));
+      for (int r = 0; r < margin_.size(); ++r) {
+        const double e = k_probe_[r] - k_ahead_[r];
+        margin_[r] = margin_decay_ * margin_[r];
+        if (e <= config_.residual_margin_max) margin_[r] = std::max(margin_[r], e);  // above it: a jump
+      }
     }
     q_measured_ = q_measured;
     ran_ = true;
+  }
+  if (config_.residual_margin_scale > 0.0) {
+    // ATACOM's rows tightened by the margin; homing's never.
+    if (!homing_) tight_ = (config_.residual_margin_scale * margin_).cwiseMin(config_.residual_margin_max);
+    atacom_->set_row_margin(homing_ ? zero_rows_ : tight_);
   }
   // Steps 2-4 at the state where this command will start.
   predict_start(q_measured, q_);
@@ -310,15 +327,19 @@ bool ActionPath::stops_in_time(const Eigen::Ref<const Eigen::VectorXd>& u) const
   q_probe_ = q_ + period * u;
   atacom_->constraints().evaluate(q_probe_, z_empty_, k_probe_, jq_probe_, jz_probe_);
   const double bend = 1.0 + 0.5 * (n + 1.0) * (n + 1.0);
+  // ATACOM's values are tightened by tight_ (residual_margin_scale): the row itself is k - tight_.
+  const bool tightened = config_.residual_margin_scale > 0.0 && !homing_;
+  // Homing leaves a bound: no residual margin there, in (B) either.
   for (int r = 0; r < rows; ++r) {
     double ju = 0.0, jt = 0.0;
     for (int i = 0; i < kNumJoints; ++i) {
       ju += j(r, i) * u[i];
       jt += j(r, i) * (u[i] - u_drift_[i]);
     }
-    const double curvature = std::max(0.0, k_probe_[r] - k[r] - period * ju);
+    const double kr = tightened ? k[r] - tight_[r] : k[r];
+    const double curvature = std::max(0.0, k_probe_[r] - kr - period * ju);
     const double rise = (1.0 + config_.braking_lag_periods) * period * ju + ramp * jt + bend * curvature;
-    if (rise > config_.braking_distance_fraction * std::max(0.0, -(k[r] + margin_[r]))) return false;
+    if (rise > config_.braking_distance_fraction * std::max(0.0, -(kr + (homing_ ? 0.0 : margin_[r])))) return false;
   }
   return true;
 }
@@ -463,11 +484,17 @@ void ActionPath::solve_tangent(const JointArray& desired, const JointArray& acti
 PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                                     const JointArray& action_limit, JointArray& velocity) {
   // The zero-action step gives u_drift and the tangent basis at q.
-  struct Floor {  // the slack floor only for this call
-    atacom::AtacomController& a;
-    Floor(atacom::AtacomController& c, bool on) : a(c) { a.enable_slack_floor(on); }
-    ~Floor() { a.enable_slack_floor(false); }
-  } floor(*atacom_, config_.escape_slack_rate > 0.0);
+  struct Homing {  // the slack floor, and no residual margin, only for this call
+    ActionPath& p;
+    Homing(ActionPath& path, bool floor) : p(path) {
+      p.atacom_->enable_slack_floor(floor);
+      p.homing_ = true;
+    }
+    ~Homing() {
+      p.atacom_->enable_slack_floor(false);
+      p.homing_ = false;
+    }
+  } homing(*this, config_.escape_slack_rate > 0.0);
   PathResult r = run(q, zero_, velocity, config_.reach_rule);
   if (r.outcome != PathOutcome::mapped) return r;
   solve_tangent(desired, action_limit);
@@ -480,6 +507,8 @@ PathResult ActionPath::map_velocity(const Eigen::Ref<const Eigen::VectorXd>& q, 
 bool ActionPath::tangent_action_for(const Eigen::Ref<const Eigen::VectorXd>& q, const JointArray& desired,
                                     const JointArray& action_limit, observation::ActionVector& action) {
   action.fill(0.0);
+  // The tangent space of the learner's step: its rows tightened as there.
+  if (config_.residual_margin_scale > 0.0) atacom_->set_row_margin(tight_);
   predict_start(q, q_);
   const atacom::StepResult st = atacom_->step(q_, zero_, u_safe_);
   const int rows = atacom_->num_inequality() + atacom_->num_equality();

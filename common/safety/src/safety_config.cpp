@@ -69,6 +69,8 @@ void read_config(config::Node& n, NominalModelConfig& c) {
       .optional("braking_lag_periods", c.braking_lag_periods, config::Range{0.0, 10.0})
       .optional("braking_acceleration_scale", c.braking_acceleration_scale, config::Range{0.05, 1.0})
       .optional("residual_margin_periods", c.residual_margin_periods, config::Range{0.0, 1e6})
+      .optional("residual_margin_scale", c.residual_margin_scale, config::Range{0.0, 10.0})
+      .optional("residual_margin_max", c.residual_margin_max, config::Range{1e-6, 0.05})
       .optional("lambda", a.lambda, config::Range{1e-3, 1e3})
       .optional("slack_tolerance", a.slack_tolerance, config::Range{1e-12, 1.0})
       .optional("drift_clipping", a.drift_clipping)

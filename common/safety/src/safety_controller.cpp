@@ -67,6 +67,7 @@ SafetyController::SafetyController(const SafetyConfig& config)
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);
     action_limit_[u] = config_.guards.action_limit_scale * nominal_limit_[u];
+    joint_bound_[u] = k.joint_limit_scale * k.joint_position_limit[u];
   }
 
   // Home pose: IK of the configured mallet point from the seed.
@@ -592,11 +593,22 @@ Command SafetyController::homing_command() {
   const Eigen::Matrix<double, kNumJoints, kNumJoints> null =
       Eigen::Matrix<double, kNumJoints, kNumJoints>::Identity() - pinv * j;
   const kinematics::JointVector vq = pinv * dp + null * (h.gain * e);
+  // Scaled as a whole into the homing speed, leaving out a joint within kHomingBoundMargin of its
+  // limit whose desired velocity points further out: the action path removes that component, and
+  // scaling by it would leave the rest of the arm crawling (a wound-up wrist with the elbow on its
+  // limit took longer than the homing timeout).
   double over = 1.0;
-  for (int i = 0; i < kNumJoints; ++i)
-    over = std::max(over, std::abs(vq[i]) / (h.speed_scale * nominal_limit_[static_cast<std::size_t>(i)]));
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (joint_bound_[u] - std::abs(q[i]) < kHomingBoundMargin && vq[i] * q[i] > 0.0) continue;
+    over = std::max(over, std::abs(vq[i]) / (h.speed_scale * nominal_limit_[u]));
+  }
   JointArray vd{};
-  for (int i = 0; i < kNumJoints; ++i) vd[static_cast<std::size_t>(i)] = std::isfinite(vq[i]) ? vq[i] / over : 0.0;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double cap = h.speed_scale * nominal_limit_[u];
+    vd[u] = std::isfinite(vq[i]) ? std::clamp(vq[i] / over, -cap, cap) : 0.0;
+  }
 
   // Through the same action path as the learner's actions: the tangent action closest to vd.
   check_reference();

@@ -78,6 +78,91 @@ TEST(ActionPath, FilterIsTheSharedActionFilterAndResetsOnFallback) {
   }
 }
 
+// The residual margin: each row's largest recent one-period prediction error (measured at the next
+// command), forgotten by e every residual_margin_periods, an error above residual_margin_max left
+// out as a jump; ATACOM's rows tightened by min(scale x margin, max) for the learner's steps, never
+// for homing, whose commands equal those of a path without the margin.
+TEST(ActionPath, ResidualMarginTightensTheLearnersRowsWithinItsBound) {
+  Fixture f;
+  ActionPathConfig c = f.pc;
+  c.acceleration_aware = true;
+  c.reach_rule = ReachRule::braking_distance;
+  c.residual_margin_periods = 50.0;
+  c.residual_margin_scale = 3.0;
+  c.residual_margin_max = 0.005;
+  ActionPathConfig bad = c;
+  bad.residual_margin_periods = 0.0;
+  EXPECT_THROW(ActionPath(airhockey_constraints::make_controller(f.cfg.nominal.constraints), bad), std::invalid_argument);
+  bad = c;
+  bad.residual_margin_max = 0.0;
+  EXPECT_THROW(ActionPath(airhockey_constraints::make_controller(f.cfg.nominal.constraints), bad), std::invalid_argument);
+  ActionPath p(airhockey_constraints::make_controller(f.cfg.nominal.constraints), c);
+  ActionPathConfig c_off = c;
+  c_off.residual_margin_scale = 0.0;  // the same margin, ATACOM not tightened
+  ActionPath off(airhockey_constraints::make_controller(f.cfg.nominal.constraints), c_off);
+
+  const SafetyController home(f.cfg);
+  Eigen::VectorXd q(7);
+  for (int i = 0; i < 7; ++i) q[i] = home.home_position()[static_cast<std::size_t>(i)];
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> ua(-1.0, 1.0), noise(-2e-3, 2e-3);
+  JointArray v{}, v_off{};
+  Eigen::VectorXd previous = p.residual_margin();
+  double largest = 0.0;
+  int tightened_steps = 0;
+  for (int k = 0; k < 400; ++k) {
+    observation::ActionVector a{};
+    for (auto& x : a) x = 0.3 * ua(rng);
+    const PathResult r = p.map_action(q, a, v);
+    ASSERT_NE(r.outcome, PathOutcome::invalid) << k;
+    // The margin never falls faster than its memory, and never holds an error above the bound.
+    const Eigen::VectorXd& m = p.residual_margin();
+    for (int row = 0; row < m.size(); ++row) {
+      ASSERT_GE(m[row], std::exp(-1.0 / c.residual_margin_periods) * previous[row] - 1e-15) << k << " row " << row;
+      ASSERT_LE(m[row], c.residual_margin_max) << k << " row " << row;
+      ASSERT_DOUBLE_EQ(p.row_tightening()[row], std::min(c.residual_margin_scale * m[row], c.residual_margin_max));
+      largest = std::max(largest, p.row_tightening()[row]);
+    }
+    if (p.row_tightening().maxCoeff() > 0.0) ++tightened_steps;
+    previous = m;
+    p.commanded(v);
+    // The plant: the command with a tracking error the model does not know; every 100 periods a
+    // jump (a pose set from outside), which must not enter the margin.
+    for (int i = 0; i < 7; ++i) q[i] += 0.02 * v[static_cast<std::size_t>(i)] + noise(rng);
+    if (k % 100 == 99) q[0] += 0.3;
+  }
+  std::printf("residual margin: largest tightening %.3e over 400 steps, %d steps tightened\n", largest, tightened_steps);
+  EXPECT_GT(tightened_steps, 300);
+  EXPECT_GT(largest, 1e-4);
+
+  // Homing: the same history in both paths (same measured states, same commands sent), then the
+  // same homing command, bit for bit: neither ATACOM nor (B) uses the margin there.
+  JointArray desired{};
+  for (std::size_t i = 0; i < 7; ++i) desired[i] = 0.2 * f.limit[i] * (i % 2 == 0 ? 1.0 : -1.0);
+  for (int k = 0; k < 50; ++k) {
+    observation::ActionVector a{};
+    for (auto& x : a) x = 0.3 * ua(rng);
+    p.map_action(q, a, v);
+    off.map_action(q, a, v_off);
+    p.commanded(v);
+    off.commanded(v);
+    for (int i = 0; i < 7; ++i) q[i] += 0.02 * v[static_cast<std::size_t>(i)] + noise(rng);
+  }
+  ASSERT_EQ(p.residual_margin(), off.residual_margin());
+  ASSERT_GT(p.residual_margin().maxCoeff(), 0.0);
+  p.map_velocity(q, desired, f.limit, v);
+  off.map_velocity(q, desired, f.limit, v_off);
+  for (std::size_t i = 0; i < 7; ++i) EXPECT_EQ(v[i], v_off[i]) << i;
+  // A learner's step there is tightened: a different command.
+  observation::ActionVector a{};
+  a.fill(0.5);
+  p.map_action(q, a, v);
+  off.map_action(q, a, v_off);
+  double diff = 0.0;
+  for (std::size_t i = 0; i < 7; ++i) diff = std::max(diff, std::abs(v[i] - v_off[i]));
+  EXPECT_GT(diff, 0.0);
+}
+
 TEST(ActionPath, ReferenceModelFollowsTheDriversLimits) {
   Fixture f;
   ActionPath p = f.make(true);

@@ -122,6 +122,14 @@ class AtacomController {
   void enable_slack_floor(bool on);
   bool slack_floor_enabled() const { return slack_floor_on_; }
 
+  /// A per-row margin m >= 0 (unit of each row) by which step() tightens the inequalities: it
+  /// works with k(q) + m <= 0, so the contraction and the tangent space keep the state at least m
+  /// inside each bound. StepResult::max_constraint stays the value of k itself. K entries, finite
+  /// and >= 0 (throws std::invalid_argument); all zero: the plain constraints, bit for bit.
+  /// Does not allocate after the first call.
+  void set_row_margin(const Eigen::Ref<const Eigen::VectorXd>& margin);
+  const Eigen::VectorXd& row_margin() const { return row_margin_; }
+
   // Quantities of the last step (valid until the next call).
   const Eigen::VectorXd& constraint_values() const { return value_; }  ///< [k; l]
   const Eigen::VectorXd& slack() const { return mu_; }
@@ -159,6 +167,8 @@ class AtacomController {
   bool have_previous_z_ = false;
   Eigen::VectorXd slack_floor_;
   bool slack_floor_on_ = false;
+  Eigen::VectorXd row_margin_;
+  bool row_margin_on_ = false;  // some entry > 0
 };
 
 }  // namespace airhockey::atacom

@@ -117,6 +117,16 @@ struct ActionPathConfig {
   /// sent, from the measured state and the committed reference; measured at the next command),
   /// forgotten by a factor e every this many periods. 0: no margin.
   double residual_margin_periods = 0.0;
+  /// ATACOM's rows tightened by this multiple of the residual margin (AtacomController::
+  /// set_row_margin): the learner's actions keep the state that far inside each bound, where
+  /// (B) alone only brakes earlier. Needs residual_margin_periods > 0; 0: not tightened. Homing
+  /// (map_velocity) is never tightened.
+  double residual_margin_scale = 0.0;
+  /// The residual margin's bound, in each row's unit (m or rad): a prediction error above it is a
+  /// jump of the state (a collision, a pose set from outside), not a residual, and is left out; the
+  /// tightening never exceeds it, so that two opposite rows (the mallet's 4 cm height band) stay
+  /// feasible.
+  double residual_margin_max = 0.005;
   /// map_velocity() (homing) floors each row's slack where its slack rate reaches this value, so
   /// that an arm resting on a bound can leave it (atacom::AtacomController::set_slack_floor).
   /// 0: the slack tolerance, as for the learner's actions.
@@ -199,6 +209,8 @@ class ActionPath {
   void predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const;
   /// (B)'s residual margin per inequality row [rad or m] (zeros when off).
   const Eigen::VectorXd& residual_margin() const { return margin_; }
+  /// ATACOM's row tightening of the last learner step: min(residual_margin_scale x margin, max).
+  const Eigen::VectorXd& row_tightening() const { return tight_; }
 
   observation::ActionFilter& filter() { return filter_; }
   const observation::ActionFilter& filter() const { return filter_; }
@@ -238,6 +250,9 @@ class ActionPath {
   // The residual margin: the rows predicted one period ahead when a command was sent (from the
   // measured state of the run that computed it), compared at the next run.
   Eigen::VectorXd q_measured_, q_ahead_, k_ahead_, margin_;
+  Eigen::VectorXd tight_;  // the learner's steps' row margin: min(residual_margin_scale x margin_, max)
+  Eigen::VectorXd zero_rows_;  // homing's row margin
+  bool homing_ = false;    // inside map_velocity()
   bool ran_ = false;          // a run since the last commanded()
   bool have_ahead_ = false;   // k_ahead_ awaits its measurement
   double margin_decay_ = 1.0;

@@ -61,6 +61,10 @@ struct NominalModelConfig {
   double braking_acceleration_scale = 0.75;
   /// ActionPathConfig::residual_margin_periods, >= 0 (0: no margin).
   double residual_margin_periods = 0.0;
+  /// ActionPathConfig::residual_margin_scale, >= 0 (0: ATACOM's rows not tightened).
+  double residual_margin_scale = 0.0;
+  /// ActionPathConfig::residual_margin_max, > 0 [row units: m or rad].
+  double residual_margin_max = 0.005;
 };
 
 /// Thresholds of the guards. Every guard is counted; see docs/safety.md for the behaviours.

@@ -197,6 +197,11 @@ class SafetyController {
   Eigen::Vector3d home_mallet_ = Eigen::Vector3d::Zero();  ///< the home mallet point, base frame [m]
   atacom::ConstraintSet constraints_;
   JointArray true_limit_{}, nominal_limit_{}, action_limit_{}, home_{};
+  JointArray joint_bound_{};  ///< the joint-limit rows' bounds, |q_i| <= this [rad]
+  /// Homing's speed scaling leaves out a joint this close to its bound [rad] whose desired
+  /// velocity points outwards (more than the slack floor's 0.024 rad, to which homing's
+  /// contraction moves a resting joint).
+  static constexpr double kHomingBoundMargin = 0.04;
   Status status_;
   JointStateInput js_;
   std::int64_t js_wall_ns_ = 0;
