@@ -9,4 +9,11 @@ build_dir="${BUILD_DIR:-build}"
 # No `fastdds shm clean` here: beside live services (a campaign on the same lab machine) it takes
 # their shared-memory lock files and breaks them. The tests run on domains of their own and count
 # only their own domain's files (tests/support/test_env.hpp).
-ctest --test-dir "$build_dir" --output-on-failure -j "${JOBS:-$(nproc)}" "$@"
+# A skipped test is not a pass: the JUnit file is checked for tests that did not run
+# (tests/check-skips.sh, allow-list tests/skip-allowlist.txt).
+rc=0
+ctest --test-dir "$build_dir" --output-on-failure --output-junit junit.xml -j "${JOBS:-$(nproc)}" "$@" || rc=$?
+skips=0
+tests/check-skips.sh "$build_dir/junit.xml" || skips=$?
+[[ $rc != 0 ]] && exit "$rc"
+exit "$skips"

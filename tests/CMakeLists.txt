@@ -16,6 +16,9 @@ target_link_libraries(airhockey_test_support INTERFACE airhockey::launcher)
 
 # The harness itself: missing RESULT keys fail, domain reservations exclude each other.
 airhockey_add_test(test_env_test SOURCES support/test_env_test.cpp LIBS airhockey_test_support LABELS "unit")
+# deploy/test.sh's check that no test skipped outside tests/skip-allowlist.txt.
+add_test(NAME check_skips_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/support/check_skips_test.sh)
+set_tests_properties(check_skips_test PROPERTIES LABELS "unit")
 
 airhockey_add_test(dds_exchange_test SOURCES integration/dds_exchange_test.cpp
   LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 900)
@@ -121,7 +124,8 @@ if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-
     airhockey-multihost-probe airhockey-safety-client airhockey-test-agent airhockey-simulator airhockey-safety
     airhockey-reset airhockey-vision airhockey-estimator)
   # It measures rates and a guard time, and checks /dev/shm: nothing else may run beside it.
-  # Without the rights its cases skip, saying why, and CTest reports it as skipped, not passed.
+  # Without root its cases skip, saying why, and CTest reports it as skipped, not passed (and
+  # deploy/test.sh fails unless tests/skip-allowlist.txt allows it); as root a set-up failure fails.
   set_tests_properties(multihost_integration_test PROPERTIES RUN_SERIAL TRUE
     SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()

@@ -369,7 +369,8 @@ std::map<std::string, TopicLine> topic_lines(const std::string& out) {
 
 class MultiHost : public ::testing::Test {
  protected:
-  static inline std::string skip_reason;
+  static inline std::string skip_reason;  // the one reason to skip: not root
+  static inline std::string setup_error;  // as root, a set-up that failed: every case fails
   static inline std::unique_ptr<Lab> lab;
 
   static void SetUpTestSuite() {
@@ -378,12 +379,14 @@ class MultiHost : public ::testing::Test {
       return;
     }
     std::string out;
+    // As root the rest is this machine's set-up (deploy/install-deps.sh installs iproute2): a
+    // failure is a failure, never a skip.
     if (run_command({"ip", "-V"}, &out) != 0) {
-      skip_reason = "no 'ip' command (Debian package iproute2): " + out;
+      setup_error = "no 'ip' command (Debian package iproute2): " + out;
       return;
     }
     if (run_command({"unshare", "--uts", "true"}, &out) != 0) {
-      skip_reason = "cannot make a UTS namespace (unshare --uts): " + out;
+      setup_error = "cannot make a UTS namespace (unshare --uts) as root: " + out;
       return;
     }
     remove_stale_namespaces();
@@ -395,8 +398,7 @@ class MultiHost : public ::testing::Test {
     try {
       l->net = std::make_unique<Namespaces>(prefix);
     } catch (const std::exception& e) {
-      // The rights to make a namespace but not a bridge or veth pair: skip, saying why.
-      skip_reason = std::string("cannot build the namespace network: ") + e.what();
+      setup_error = std::string("cannot build the namespace network as root: ") + e.what();
       l->net.reset();
       fs::remove_all(l->dir);
       return;
@@ -437,6 +439,7 @@ class MultiHost : public ::testing::Test {
 
   void SetUp() override {
     if (!skip_reason.empty()) GTEST_SKIP() << skip_reason;
+    ASSERT_TRUE(setup_error.empty()) << setup_error;
     ASSERT_TRUE(lab && lab->net) << "the lab was not set up";
   }
 };

@@ -1,0 +1,8 @@
+<testsuite>
+	<testcase name="multihost_integration_test" classname="x" time="1" status="notrun">
+		<system-out>[  SKIPPED ] MultiHost.DiscoveryGoesOnlyThroughTheServers (0 ms)
+</system-out></testcase>
+	<testcase name="report_test" classname="report_test" time="1" status="run">
+		<system-out>[       OK ] Report.PicturesAreDrawn (12 ms)
+</system-out></testcase>
+</testsuite>
