@@ -51,3 +51,7 @@ sequencer:
   operator_timeout_s: 30.0     # simulator: the puck back within this, else fault (0: wait forever)
 pa10_state_timeout_wall_s: 2.0 # wall time without a PA10 state during a request: fault
 report_period_s: 10.0
+# Folder of drift_map.txt: what the drift map learned (where the table drifts a free puck, where
+# placed pucks slid), written whole whenever it changed and read back at start. Empty: not kept.
+# A campaign passes --state-dir RUN/reset.
+state_dir: ""

@@ -19,7 +19,9 @@
 //    the puck on the +y half), lock-step, the simulator's operator off: 200 requests in a row to
 //    random starts of the campaign's region (0.06 m, the real-world campaign's tolerance), each
 //    DONE without a fault or an operator call; the figures printed (attempts, plant time, start
-//    error against the plan from the ground truth, off-target starts).
+//    error against the plan from the ground truth, off-target starts). Halfway the reset service
+//    is restarted: it reads back the drift map it kept in its state folder, and the file it leaves
+//    has the resets' placements.
 // Every process is stopped with SIGTERM and exits cleanly; no /dev/shm file of theirs is left.
 #include <gtest/gtest.h>
 
@@ -230,6 +232,23 @@ class ResetLoop {
       EXPECT_EQ(after.count(f), 0u) << "/dev/shm/" << f << " left behind";
   }
 
+  /// Restarts the reset service (SIGTERM, a clean exit, the same config started again) and waits
+  /// until it is READY and its request reader matched.
+  void restart_reset() {
+    testing::ProcessLog& p = procs_[4];
+    kill(p.process.pid(), SIGTERM);
+    const auto exit = p.process.wait_for(20s);
+    ASSERT_TRUE(exit.has_value()) << p.output();
+    EXPECT_TRUE(exit->success()) << p.output();
+    p = testing::start_logged({testing::bin("airhockey-reset"), "--config", dir_ + "/reset.yaml", "--domain",
+                               std::to_string(domain_id_)},
+                              dir_, "reset_restarted");
+    ASSERT_TRUE(p.wait_for_output("READY", 60s)) << logs();
+    ASSERT_TRUE(request_writer_->wait_for_readers(1, 30s)) << logs();
+    std::this_thread::sleep_for(2s);  // the old reader's match is gone, the new one's settled
+  }
+  const testing::ProcessLog& reset_service() const { return procs_[4]; }
+
   Received& rx() { return rx_; }
   const testing::ProcessLog& simulator() const { return procs_[0]; }
   const std::string& dir() const { return dir_; }
@@ -398,6 +417,12 @@ TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
   const std::string key = "state_stale_s: 0.5";
   ASSERT_NE(yaml.find(key), std::string::npos);
   yaml.replace(yaml.find(key), key.size(), "state_stale_s: 2.0");
+  // What the drift map learns is kept in a state folder; halfway the service is restarted and must
+  // read it back (docs/reset.md, "Kept across restarts").
+  const std::string state_dir = testing::make_temp_dir();
+  const std::string state_key = "state_dir: \"\"";
+  ASSERT_NE(yaml.find(state_key), std::string::npos);
+  yaml.replace(yaml.find(state_key), state_key.size(), "state_dir: " + state_dir);
   ResetLoop loop(yaml, {-0.5, -0.2}, sim);
   ASSERT_NO_FATAL_FAILURE(loop.wait_ready());
   const char* count = std::getenv("AIRHOCKEY_RESET_COUNT");  // fewer for a quick look
@@ -407,6 +432,11 @@ TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
   std::vector<double> elapsed, error;
   int attempts = 0, more_than_one = 0, off_target = 0, operator_calls = 0, faults = 0;
   for (int i = 1; i <= n; ++i) {
+    if (i == n / 2 + 1 && n >= 2) {
+      ASSERT_NO_FATAL_FAILURE(loop.restart_reset());
+      EXPECT_NE(loop.reset_service().output().find("drift map restored from"), std::string::npos)
+          << loop.reset_service().output();
+    }
     const double x = ux(rng), y = uy(rng);
     loop.send_request(static_cast<std::uint64_t>(1000 + i), x, y, 0.06);
     const auto done = loop.wait_status(static_cast<std::uint64_t>(1000 + i), msgs::RESET_DONE, 120s);
@@ -435,7 +465,16 @@ TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
   EXPECT_EQ(faults, 0);
   EXPECT_EQ(operator_calls, 0);
   ASSERT_NO_FATAL_FAILURE(loop.stop_all());
+  // The kept drift map: whole, and with the placements of the resets in it.
+  const std::string kept = testing::read_file(state_dir + "/drift_map.txt");
+  EXPECT_EQ(kept.rfind("airhockey-drift-map 1 ", 0), 0u) << kept.substr(0, 200);
+  int cells = 0;
+  for (std::size_t pos = kept.find("\ncell "); pos != std::string::npos; pos = kept.find("\ncell ", pos + 1)) ++cells;
+  std::printf("drift map kept across the restart: %d cells\n", cells);
+  EXPECT_GE(cells, std::min(n, 5));
+  EXPECT_FALSE(std::filesystem::exists(state_dir + "/drift_map.txt.tmp"));
   std::filesystem::remove_all(loop.dir());
+  std::filesystem::remove_all(state_dir);
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "reset_sequencer/drift_map.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -85,6 +87,7 @@ void DriftMap::close_window() {
     return;
   }
   ++fitted_;
+  ++revision_;
   Cell& cell = cells_[static_cast<std::size_t>(c)];
   if (cell.n < config_.max_fits) ++cell.n;
   const double w = 1.0 / cell.n;
@@ -107,6 +110,7 @@ void DriftMap::add_placement(double release_x, double release_y, double seen_x, 
   const int c = index(release_x, release_y);
   if (c < 0 || !std::isfinite(seen_x) || !std::isfinite(seen_y)) return;
   Cell& cell = cells_[static_cast<std::size_t>(c)];
+  ++revision_;
   if (cell.placed < config_.max_placements) ++cell.placed;
   const double w = 1.0 / cell.placed;
   cell.dx += w * ((seen_x - release_x) - cell.dx);
@@ -132,6 +136,74 @@ int DriftMap::placements(double x, double y) const {
 int DriftMap::fits(double x, double y) const {
   const int c = index(x, y);
   return c < 0 ? 0 : cells_[static_cast<std::size_t>(c)].n;
+}
+
+namespace {
+constexpr const char* kTextHeader = "airhockey-drift-map 1";
+}  // namespace
+
+std::string DriftMap::to_text() const {
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line, "%s cell_m %.17g half_length %.17g half_width %.17g\n", kTextHeader, config_.cell_m,
+                config_.half_length, config_.half_width);
+  out += line;
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    const Cell& c = cells_[i];
+    if (c.n == 0 && c.placed == 0) continue;
+    std::snprintf(line, sizeof line, "cell %zu %.17g %.17g %d %.17g %.17g %d\n", i, c.ax, c.ay, c.n, c.dx, c.dy, c.placed);
+    out += line;
+  }
+  return out;
+}
+
+bool DriftMap::from_text(const std::string& text, std::string& why) {
+  std::istringstream in(text);
+  std::string header;
+  if (!std::getline(in, header)) {
+    why = "empty";
+    return false;
+  }
+  std::istringstream h(header);
+  std::string name, version, k1, k2, k3;
+  double cell_m = 0.0, half_length = 0.0, half_width = 0.0;
+  h >> name >> version >> k1 >> cell_m >> k2 >> half_length >> k3 >> half_width;
+  if (h.fail() || name + " " + version != kTextHeader || k1 != "cell_m" || k2 != "half_length" || k3 != "half_width") {
+    why = "not a drift map of this version (first line: '" + header.substr(0, 80) + "')";
+    return false;
+  }
+  const auto same = [](double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(b)); };
+  if (!same(cell_m, config_.cell_m) || !same(half_length, config_.half_length) || !same(half_width, config_.half_width)) {
+    why = "another grid (cell_m " + std::to_string(cell_m) + ", half_length " + std::to_string(half_length) +
+          ", half_width " + std::to_string(half_width) + ")";
+    return false;
+  }
+  std::vector<Cell> cells(cells_.size());
+  std::string line;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty()) continue;
+    std::istringstream l(line);
+    std::string tag;
+    long long index = -1;
+    Cell c;
+    const bool parsed = static_cast<bool>(l >> tag >> index >> c.ax >> c.ay >> c.n >> c.dx >> c.dy >> c.placed);
+    std::string rest;
+    const bool extra = parsed && static_cast<bool>(l >> rest);
+    const auto finite = [](double v, double bound) { return std::isfinite(v) && std::abs(v) <= bound; };
+    if (!parsed || tag != "cell" || extra || index < 0 || index >= static_cast<long long>(cells.size()) || c.n < 0 ||
+        c.placed < 0 || !finite(c.ax, 10.0) || !finite(c.ay, 10.0) || !finite(c.dx, 1.0) || !finite(c.dy, 1.0)) {
+      why = "line " + std::to_string(number) + " is not a valid cell: '" + line.substr(0, 120) + "'";
+      return false;
+    }
+    c.n = std::min(c.n, config_.max_fits);
+    c.placed = std::min(c.placed, config_.max_placements);
+    cells[static_cast<std::size_t>(index)] = c;
+  }
+  cells_ = std::move(cells);
+  ++revision_;
+  return true;
 }
 
 }  // namespace airhockey::reset_sequencer

@@ -783,6 +783,73 @@ TEST(DriftMapTest, MeasuresAConstantDriftAndDropsBounces) {
   EXPECT_THROW(DriftMap(DriftMapConfig{0.0}), std::invalid_argument);
 }
 
+// What the map learned survives a restart: to_text() into a fresh map gives the same accelerations,
+// placement offsets and counts in every cell; anything else is refused with its reason and leaves
+// the map as it was.
+TEST(DriftMapTest, WhatItLearnedRoundTripsThroughTextAndBadTextIsRefused) {
+  DriftMap map;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> ux(-0.9, 0.9), uy(-0.48, 0.48), ud(-0.05, 0.05);
+  for (int k = 0; k < 300; ++k) {
+    const double x = ux(rng), y = uy(rng);
+    map.add_placement(x, y, x + ud(rng), y + ud(rng));
+  }
+  // Accelerations in one cell, from three free tracks.
+  for (int k = 0; k < 3; ++k) {
+    const std::int64_t t0 = (k + 1) * 100LL * 1000000000LL;
+    for (double t = 0.0; t < 1.05; t += 1.0 / 120.0)
+      map.add(t0 + static_cast<std::int64_t>(t * 1e9), -0.45 + 0.002 * t * t, 0.12 + 0.0125 * t * t);
+    map.break_track();
+  }
+  const std::uint64_t revision = map.revision();
+  EXPECT_EQ(revision, 303u);
+  const std::string text = map.to_text();
+  DriftMap restored;
+  std::string why;
+  ASSERT_TRUE(restored.from_text(text, why)) << why;
+  EXPECT_EQ(restored.to_text(), text);
+  int cells = 0;
+  for (double x = -0.95; x < 0.96; x += 0.1)
+    for (double y = -0.5; y < 0.51; y += 0.1) {
+      double a = 0, b = 0, c = 0, d = 0;
+      ASSERT_EQ(restored.placement_offset(x, y, a, b), map.placement_offset(x, y, c, d));
+      EXPECT_EQ(a, c);
+      EXPECT_EQ(b, d);
+      EXPECT_EQ(restored.placements(x, y), map.placements(x, y));
+      ASSERT_EQ(restored.acceleration(x, y, a, b), map.acceleration(x, y, c, d));
+      EXPECT_EQ(a, c);
+      EXPECT_EQ(b, d);
+      if (map.placements(x, y) > 0) ++cells;
+    }
+  EXPECT_GT(cells, 50);
+  double ax = 0, ay = 0;
+  ASSERT_TRUE(restored.acceleration(-0.45, 0.15, ax, ay));
+  EXPECT_NEAR(ay, 0.025, 1e-3);
+
+  // Refused, the map unchanged: another grid, another file, a malformed or out-of-range cell.
+  const std::string before = restored.to_text();
+  std::string bad_grid = text;
+  bad_grid.replace(bad_grid.find("cell_m 0.1"), 10, "cell_m 0.2");
+  DriftMapConfig coarse;
+  coarse.cell_m = 0.2;
+  const std::vector<std::string> bad = {
+      "", "something else\n", bad_grid, DriftMap(coarse).to_text(),
+      text + "cell 12 0.1 0.1 3 0.01\n",                 // a field missing
+      text + "cell 99999 0.1 0.1 3 0.01 0.01 2\n",       // outside the grid
+      text + "cell 12 nan 0.1 3 0.01 0.01 2\n",          // not finite
+      text + "cell 12 0.1 0.1 -3 0.01 0.01 2\n",         // a negative count
+      text + "cell 12 20 0.1 3 0.01 0.01 2\n",           // 20 m/s^2
+      text + "cell 12 0.1 0.1 3 2.5 0.01 2\n",           // an offset of 2.5 m
+      text + "cell 12 0.1 0.1 3 0.01 0.01 2 extra\n",    // trailing text
+      text + "cellar 12 0.1 0.1 3 0.01 0.01 2\n"};
+  for (const std::string& t : bad) {
+    why.clear();
+    EXPECT_FALSE(restored.from_text(t, why)) << t.substr(0, 60);
+    EXPECT_FALSE(why.empty());
+    EXPECT_EQ(restored.to_text(), before);
+  }
+}
+
 // ---- the unreachable puck and the operator ----
 
 TEST_F(ResetTest, SimulatorOperatorPutsAnUnseenPuckBack) {

@@ -6,9 +6,11 @@
 
 #include <unistd.h>
 
+#include <filesystem>
 #include <string>
 #include <thread>
 
+#include "runtime/durable_file.hpp"
 #include "runtime/realtime.hpp"
 #include "runtime/service_options.hpp"
 #include "runtime/shutdown.hpp"
@@ -16,6 +18,33 @@
 
 namespace airhockey::runtime {
 namespace {
+
+// A durable write replaces the whole file or nothing: the new text is there after it, no ".tmp"
+// is left, a missing file reads as nothing, and a write into a folder that does not exist throws,
+// naming the path, with the old file untouched.
+TEST(DurableFile, WritesWholeOrNotAtAll) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("ah_durable_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path = (dir / "state.txt").string();
+  EXPECT_FALSE(airhockey::runtime::read_file_if_exists(path).has_value());
+  airhockey::runtime::write_file_durably(path, "first\n");
+  airhockey::runtime::write_file_durably(path, std::string(100000, 'x'));
+  const auto text = airhockey::runtime::read_file_if_exists(path);
+  ASSERT_TRUE(text.has_value());
+  EXPECT_EQ(*text, std::string(100000, 'x'));
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  const std::string nowhere = (dir / "no_such_folder" / "state.txt").string();
+  try {
+    airhockey::runtime::write_file_durably(nowhere, "y");
+    ADD_FAILURE() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(nowhere), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(*airhockey::runtime::read_file_if_exists(path), std::string(100000, 'x'));
+  fs::remove_all(dir);
+}
 
 TEST(Time, MonotonicNeverGoesBack) {
   std::int64_t last = monotonic_ns();

@@ -94,6 +94,7 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
     if (s.executable == "airhockey-simulator" && !s.config.empty())
       s.config = write_simulator_config(from_root(s.config), cfg.profile, run / "configs");
     if (s.executable == "airhockey-learner") s.args.insert(s.args.end(), {"--state-dir", (run / "learner").string()});
+    if (s.executable == "airhockey-reset") s.args.insert(s.args.end(), {"--state-dir", (run / "reset").string()});
     if (s.executable == "airhockey-coordinator") {
       s.args.insert(s.args.end(), {"--campaign", campaign_abs, "--run-dir", run.string()});
       have_coordinator = true;

@@ -16,12 +16,21 @@
 // The one guard that cannot use stamps: while a request runs, no PA10 state for
 // pa10_state_timeout_wall_s of wall time (the PA10 driver or the simulator stopped, so the stamps
 // stopped too) latches a fault.
+//
+// With a state folder (`state_dir`, or --state-dir: a campaign gives RUN/reset), what the drift
+// map learned (where the table drifts a free puck, where placed pucks slid) is written to
+// STATE/drift_map.txt whenever it changed (at most twice a second, whole or not at all) and read
+// back at start, so that a restarted service places pucks as well as before. A file it refuses
+// (another grid, a damaged line) is logged with its reason and the map starts empty.
 #include <chrono>
 #include <cstdio>
 #include <mutex>
 
+#include <filesystem>
+
 #include "dds/service.hpp"
 #include "reset_sequencer/reset_sequencer.hpp"
+#include "runtime/durable_file.hpp"
 #include "runtime/time.hpp"
 
 namespace airhockey::reset_service {
@@ -34,13 +43,19 @@ struct ServiceConfig {
   rs::ResetConfig sequencer;
   double pa10_state_timeout_wall_s = 2.0;  ///< wall time without a PA10 state during a request: fault
   double report_period_s = 10.0;           ///< a status line in the log this often (wall)
+  /// Folder of the drift map file (drift_map.txt) kept across restarts; empty: not kept.
+  /// Relative to the working folder; --state-dir overrides it.
+  std::string state_dir;
 };
+
+std::string g_state_dir;  // --state-dir
 
 void read_config(config::Node& n, ServiceConfig& c) {
   n.optional("domain_id", c.domain_id, Range{0, 232});
   n.optional("sequencer", c.sequencer);
   n.optional("pa10_state_timeout_wall_s", c.pa10_state_timeout_wall_s, Range{0.05, 600.0});
   n.optional("report_period_s", c.report_period_s, Range{0.5, 3600.0});
+  n.optional("state_dir", c.state_dir);
 }
 
 msgs::ResetPhase to_msg(rs::Phase p) {
@@ -152,7 +167,30 @@ class ResetNode {
       step();
     });
     std::lock_guard<std::mutex> lock(mutex_);
+    restore_drift_map();
     publish_status();  // the latched state exists from the start
+  }
+
+  /// Writes the drift map when it changed since the last write (main thread; the file I/O outside
+  /// the mutex). A failed write is logged and counted, and tried again next time.
+  void save_drift_map() {
+    if (cfg_.state_dir.empty()) return;
+    std::string text;
+    std::uint64_t revision = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      revision = sequencer_.drift_map().revision();
+      if (revision == saved_revision_) return;
+      text = sequencer_.drift_map().to_text();
+    }
+    try {
+      std::filesystem::create_directories(cfg_.state_dir);
+      runtime::write_file_durably(drift_map_path(), text);
+      saved_revision_ = revision;
+    } catch (const std::exception& e) {
+      ++drift_map_write_errors_;
+      spdlog::warn("drift map not kept: {}", e.what());
+    }
   }
 
   /// The wall-clock guard and the heartbeat (main thread).
@@ -181,14 +219,39 @@ class ResetNode {
                                    safety_reader_->counters().rejected + puck_reader_->counters().rejected +
                                    control_reader_->counters().rejected;
     if (rejected) d += "; " + std::to_string(rejected) + " malformed messages";
+    if (drift_map_write_errors_) d += "; drift map write errors " + std::to_string(drift_map_write_errors_);
     if (st.waiting_for_operator) d += "; waiting for the operator: " + st.operator_reason;
     if (st.phase == rs::Phase::fault) d += "; fault: " + st.fault_reason;
-    degraded = rejected > 0 || st.phase == rs::Phase::fault;
+    degraded = rejected > 0 || st.phase == rs::Phase::fault || drift_map_write_errors_ > 0;
     return d.substr(0, 250);
   }
 
  private:
   void advance(std::int64_t stamp_ns) { now_ns_ = std::max(now_ns_, stamp_ns); }
+
+  std::string drift_map_path() const { return (std::filesystem::path(cfg_.state_dir) / "drift_map.txt").string(); }
+
+  /// At start (mutex held): what an earlier run learned, if its file is there and acceptable.
+  void restore_drift_map() {
+    if (cfg_.state_dir.empty()) return;
+    const std::string path = drift_map_path();
+    try {
+      const auto text = runtime::read_file_if_exists(path);
+      if (!text) {
+        spdlog::info("drift map: {} not there yet, starting empty", path);
+        return;
+      }
+      std::string why;
+      if (sequencer_.restore_drift_map(*text, why)) {
+        saved_revision_ = sequencer_.drift_map().revision();
+        spdlog::info("drift map restored from {}", path);
+      } else {
+        spdlog::warn("drift map: {} refused ({}), starting empty", path, why);
+      }
+    } catch (const std::exception& e) {
+      spdlog::warn("drift map: {}, starting empty", e.what());
+    }
+  }
 
   /// Runs the sequencer and publishes what it returns (mutex held).
   void step() {
@@ -250,6 +313,8 @@ class ResetNode {
   std::unique_ptr<dds::Reader<msgs::SafetyStatus>> safety_reader_;
   std::unique_ptr<dds::Reader<msgs::PuckState>> puck_reader_;
   std::unique_ptr<dds::Reader<msgs::EpisodeControl>> control_reader_;
+  std::uint64_t saved_revision_ = 0;         // the drift map's revision last written
+  std::uint64_t drift_map_write_errors_ = 0;  // main thread only
 };
 
 int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
@@ -265,6 +330,7 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
     node->on_wall_clock();
     const std::int64_t now = runtime::monotonic_ns();
     if (now >= next_heartbeat) {
+      node->save_drift_map();
       bool degraded = false;
       const std::string d = node->detail(degraded);
       ctx.heartbeat.set_state(degraded ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, d);
@@ -275,6 +341,7 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
       }
     }
   }
+  node->save_drift_map();
   bool degraded = false;
   spdlog::info("final: {}", node->detail(degraded));
   return 0;
@@ -283,6 +350,15 @@ int run(dds::ServiceContext& ctx, const ServiceConfig& cfg) {
 }  // namespace airhockey::reset_service
 
 int main(int argc, char** argv) {
-  return airhockey::dds::run_service<airhockey::reset_service::ServiceConfig>("reset", argc, argv,
-                                                                            airhockey::reset_service::run);
+  namespace rsv = airhockey::reset_service;
+  return airhockey::dds::run_service<rsv::ServiceConfig>(
+      "reset", argc, argv,
+      [](airhockey::dds::ServiceContext& ctx, rsv::ServiceConfig cfg) {
+        if (!rsv::g_state_dir.empty()) cfg.state_dir = rsv::g_state_dir;
+        return rsv::run(ctx, cfg);
+      },
+      [](CLI::App& app) {
+        app.add_option("--state-dir", rsv::g_state_dir,
+                       "folder of drift_map.txt, kept across restarts (overrides the config's state_dir)");
+      });
 }

@@ -11,6 +11,7 @@
 // Units: metres, seconds, m/s^2; positions in the TABLE frame; stamps int64 ns. No I/O; never
 // throws after construction.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace airhockey::reset_sequencer {
@@ -59,6 +60,18 @@ class DriftMap {
   std::uint64_t windows_dropped() const { return dropped_; }
   const DriftMapConfig& config() const { return config_; }
 
+  /// What the map has learned (each cell's accelerations, placement offsets and their counts), as
+  /// text: a header line with the version and the grid, then one line per cell that has anything.
+  /// The open track is not part of it. Changes with every fit and placement (revision()).
+  std::string to_text() const;
+  /// Replaces what the map has learned with `text` from to_text() of a map with the same grid
+  /// (cell_m, half_length, half_width). False, with the reason in `why` and the map unchanged, for
+  /// anything else: another version or grid, a malformed line, a cell index outside the grid, a
+  /// count below 0 or a non-finite value, an acceleration above 10 m/s^2, an offset above 1 m.
+  bool from_text(const std::string& text, std::string& why);
+  /// Counts every fit and placement: what to_text() holds changed when this did.
+  std::uint64_t revision() const { return revision_; }
+
  private:
   struct Cell {
     double ax = 0.0, ay = 0.0;
@@ -79,6 +92,7 @@ class DriftMap {
   std::int64_t window_start_ns_ = 0, last_ns_ = 0;
   bool have_last_ = false;
   std::uint64_t fitted_ = 0, dropped_ = 0;
+  std::uint64_t revision_ = 0;
 };
 
 }  // namespace airhockey::reset_sequencer

@@ -256,6 +256,9 @@ class ResetSequencer {
   const Status& status() const { return status_; }
   const ResetConfig& config() const { return config_; }
   const DriftMap& drift_map() const { return drift_; }
+  /// What an earlier run's drift map learned (DriftMap::to_text()), kept across a restart of the
+  /// service; false with the reason, the map unchanged, for text it refuses (DriftMap::from_text).
+  bool restore_drift_map(const std::string& text, std::string& why) { return drift_.from_text(text, why); }
   /// Where a puck for `target` is released: the target, or upstream of it by the measured drift
   /// (drift_compensation); clamped into the place region.
   void place_point(double target_x, double target_y, double& x, double& y) const;
