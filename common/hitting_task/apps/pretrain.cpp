@@ -165,6 +165,9 @@ EvalSummary evaluate(sac::Agent& agent, HittingEnv& env, const PretrainConfig& c
   double ret = 0, steps = 0, speed = 0;
   std::array<float, kObservationSize> obs{};
   std::array<float, kActionSize> act{};
+  // The same figures for the same policy, whatever trained before this evaluation: the action
+  // path's residual margin starts from nothing.
+  env.reset_residual_margin();
   for (int e = 0; e < cfg.eval_episodes; ++e) {
     const auto start = env.sample_start(rng);
     Observation o = env.reset(start[0], start[1]);

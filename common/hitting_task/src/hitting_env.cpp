@@ -189,6 +189,7 @@ Action HittingEnv::agent_action_for(const physics::JointArray& joint_velocity) {
   return a;
 }
 
+void HittingEnv::reset_residual_margin() { path_->reset_residual_margin(); }
 double HittingEnv::command_latency_s() const { return path_->command_latency_s(); }
 double HittingEnv::tracking_lag_s() const { return path_->tracking_lag_s(); }
 safety::TimingEstimate HittingEnv::timing_estimate() const { return timing_->estimate(); }

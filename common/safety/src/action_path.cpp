@@ -531,6 +531,13 @@ void ActionPath::sync_reference(const JointArray& v) {
   have_ahead_ = false;  // the model jumped: its last prediction means nothing
 }
 
+void ActionPath::reset_residual_margin() {
+  margin_.setZero();
+  tight_.setZero();
+  have_ahead_ = false;
+  ran_ = false;
+}
+
 void ActionPath::commanded(const JointArray& v) {
   for (int i = 0; i < kNumJoints; ++i) {
     const auto u = static_cast<std::size_t>(i);

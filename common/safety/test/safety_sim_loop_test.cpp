@@ -25,11 +25,11 @@ physics::SimulationConfig sim_config(const std::string& profile) {
 // into what the driver can reach and keeps the command within one period of the contraction
 // command. History of the largest value in process: 1.16 cm without the scaling (1.37 cm over
 // DDS), 1.4-3.5 mm with the first version of it, 0.3-0.7 mm since the braking command follows a
-// straight line in velocity space and the speed stays within a T of the drift command. The
-// stated tolerance of the in-process loops is 2 mm (about 3 x the worst value measured; the
-// older path reached 4.3 mm under persistent pushes), the DDS loop's 5 mm (docs/safety.md). A
-// violation is a value above the service's violation tolerance (1e-4).
-constexpr double kTolerance = 0.002;  // [rad or m]
+// straight line in velocity space and the speed stays within a T of the drift command, and below
+// zero (-8.1e-4 random, -1.2e-4 to -4.2e-4 pushes, 2026-12-24) since ATACOM's rows are tightened by
+// the residual margin. The bound is the project's goal, 1 mm, as for the DDS loop
+// (docs/safety.md). A violation is a value above the service's violation tolerance (1e-4).
+constexpr double kTolerance = 1e-3;  // [rad or m]
 constexpr double kViolation = 1e-4;   // guards.violation_tolerance
 
 TEST(SafetySimLoop, RandomActionsExactModelStaySafe) {

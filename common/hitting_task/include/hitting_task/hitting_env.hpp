@@ -189,6 +189,9 @@ class HittingEnv {
   const kinematics::IiwaKinematics& kinematics() const { return *kinematics_; }
 
   /// The command timing the action path predicts with now, and the on-line identification's fit.
+  /// The action path forgets its residual margin (safety::ActionPath::reset_residual_margin):
+  /// an evaluation that starts with it is the same whatever ran before it in this environment.
+  void reset_residual_margin();
   double command_latency_s() const;
   double tracking_lag_s() const;
   safety::TimingEstimate timing_estimate() const;

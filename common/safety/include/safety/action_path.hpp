@@ -209,6 +209,9 @@ class ActionPath {
   void predict_start(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::VectorXd& q_start) const;
   /// (B)'s residual margin per inequality row [rad or m] (zeros when off).
   const Eigen::VectorXd& residual_margin() const { return margin_; }
+  /// Forgets the residual margin (every row back to 0, no prediction pending): what a fresh path
+  /// knows. For evaluations that must not depend on what ran before them (pre-training's).
+  void reset_residual_margin();
   /// ATACOM's row tightening of the last learner step: min(residual_margin_scale x margin, max).
   const Eigen::VectorXd& row_tightening() const { return tight_; }
 
