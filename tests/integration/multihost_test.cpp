@@ -542,14 +542,15 @@ TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) {
   const auto topics = topic_lines(out);
   // What the running set publishes without an episode (the safety loop below adds the actions and
   // episode control; the coordinator's and the learner's topics need the campaign): the topic,
-  // its writer, and the least rate accepted here (about half the nominal: a loaded 2-core VM).
+  // its writer, and the least rate accepted here (about half the nominal: a loaded 2-core VM; the
+  // joint states, which the README quotes at 1000/s, at 95 %: the test runs alone, RUN_SERIAL).
   struct Expect {
     const char* topic;
     const char* writer;
     double least_hz;
   };
   const std::vector<Expect> expected{
-      {"airhockey/robot/joint_state", "simulator", 500},       {"airhockey/robot/joint_velocity_command", "safety", 25},
+      {"airhockey/robot/joint_state", "simulator", 950},       {"airhockey/robot/joint_velocity_command", "safety", 25},
       {"airhockey/sim/ground_truth", "simulator", 25},         {"airhockey/vision/camera_frame", "simulator", 60},
       {"airhockey/vision/puck_detection", "vision", 60},        {"airhockey/estimation/puck_state", "estimator", 60},
       {"airhockey/estimation/world_state", "estimator", 25},    {"airhockey/safety/status", "safety", 25},
@@ -670,15 +671,16 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   std::printf("a probe running through the servers' loss: %s", kept.c_str());
   const double down_in_window_s = std::chrono::duration<double>(probe_end - killed_at).count();
   EXPECT_GE(down_in_window_s, 3.0) << "the probe ended too soon after the kill to show anything";
-  // Every second of the probe's 20 from the one the servers died in had joint states (1 kHz
-  // nominal; 100 is a stream that runs). The seconds before are the probe's own discovery (its
-  // first second holds the matching: 5 samples in session 17's run), not what this case is about.
+  // Every second of the probe's 20 from the one the servers died in had the whole joint-state
+  // stream: at least 950 of the nominal 1000 (measured 2026-12-24: 996-1009). The seconds before are
+  // the probe's own discovery (its first second holds the matching: 1-5 samples), not what this case
+  // is about.
   const auto per_s = timeline(kept);
   EXPECT_EQ(per_s.size(), 20u) << kept;
   const auto kill_second = static_cast<std::size_t>(std::chrono::duration<double>(killed_at - probe_ready).count());
   EXPECT_GE(kill_second, 2u) << "the servers died before the probe had discovered the services";
   for (std::size_t i = kill_second; i < per_s.size(); ++i)
-    EXPECT_GE(per_s[i], 100.0) << "second " << i << " (the servers died in second " << kill_second << ")\n" << kept;
+    EXPECT_GE(per_s[i], 950.0) << "second " << i << " (the servers died in second " << kill_second << ")\n" << kept;
   const auto topics = topic_lines(kept);
   ASSERT_TRUE(topics.count("airhockey/estimation/world_state")) << kept;
   EXPECT_GE(topics.at("airhockey/estimation/world_state").count, 300.0) << kept;
