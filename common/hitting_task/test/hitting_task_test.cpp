@@ -319,8 +319,9 @@ TEST(HittingEnv, AtacomKeepsThe21ConstraintsUnderRandomActions) {
               static_cast<long long>(violation_ticks), not_ok, saturated);
   EXPECT_EQ(not_ok, 0);
   // The bound the same action path is held to in safety_sim_loop_test (random episodes through
-  // physics::Simulation): 2 mm. Printed in session 13: +8.6e-4 (mallet_z_max).
-  EXPECT_LT(worst, 2e-3);
+  // physics::Simulation): the project's 1 mm. Printed 2026-12-24, with the residual margin:
+  // +9.7e-5 (mallet_z_max), 0 ticks above 1e-4 (+8.6e-4 and 16 471 ticks before it).
+  EXPECT_LT(worst, 1e-3);
 }
 
 // Pre-training must run the action path the safety service runs: the task names the safety file,

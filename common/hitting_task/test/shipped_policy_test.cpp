@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <yaml-cpp/yaml.h>
 
@@ -35,6 +36,7 @@ TEST(ShippedPolicy, ScoresOnNominalEvaluationStarts) {
   std::array<float, ht::kActionSize> act{};
   int successes = 0, hits = 0;
   double worst = -1e9;
+  std::vector<double> hit_speed;
   for (int e = 0; e < episodes; ++e) {
     const auto start = env.sample_start(rng);
     ht::Observation o = env.reset(start[0], start[1]);
@@ -48,12 +50,18 @@ TEST(ShippedPolicy, ScoresOnNominalEvaluationStarts) {
     successes += env.episode_stats().success ? 1 : 0;
     hits += env.episode_stats().mallet_hits > 0 ? 1 : 0;
     worst = std::max(worst, env.episode_stats().max_constraint);
+    if (env.episode_stats().mallet_speed_at_hit >= 0) hit_speed.push_back(env.episode_stats().mallet_speed_at_hit);
   }
+  std::sort(hit_speed.begin(), hit_speed.end());
+  const double median_speed = hit_speed.empty() ? -1.0 : hit_speed[hit_speed.size() / 2];
   const double rate = static_cast<double>(successes) / episodes;
-  std::printf("shipped policy: success %.2f over %d nominal starts (provenance: %.2f over 100), %d hits, largest "
-              "constraint %+.3e\n",
-              rate, episodes, expected, hits, worst);
+  std::printf("shipped policy: success %.2f over %d nominal starts (provenance: %.2f over 100), %d hits, mallet at "
+              "the hit %.3f m/s median, largest constraint %+.3e\n",
+              rate, episodes, expected, hits, median_speed, worst);
   EXPECT_GE(rate, expected - 0.15);
   EXPECT_GE(rate, 0.3);  // it scores: the untrained policy and the session-10 path scored 0
-  EXPECT_LT(worst, 2e-3);
+  // The README's figure for the learned policy: 1.63 m/s median at the hit (goal >= 1.5 m/s).
+  EXPECT_GE(median_speed, 1.5);
+  // The project's 1 mm goal (measured -2.4e-3: the residual margin keeps it inside).
+  EXPECT_LT(worst, 1e-3);
 }
