@@ -16,6 +16,9 @@ world_state:
   joint_position_margin: 0.1 # [rad] beyond the hard limits
   joint_velocity_factor: 1.5 # x the velocity limits
   max_action: 100.0
+  # Lock-step frame synchronisation (estimator/world_state.hpp): off in real time; `airhockey
+  # campaign run` turns it on for a lock-step simulator (--frame-sync-age, from the profile).
+  frame_sync: {enabled: false, frame_age_s: 0.0205, timeout_s: 0.05}
   filter:
     table: {half_length: 0.974, half_width: 0.519, goal_half_width: 0.125, puck_radius: 0.03165}
     linear_damping: 0.5      # damping / mass [1/s] (0.005 N s/m, 0.01 kg)

@@ -30,3 +30,5 @@ detector:
   min_mark_fraction: 0.3     # yaw valid when this much of the white mark is seen
 report_period_s: 10.0
 min_detection_rate: 0.5      # below this the heartbeat says DEGRADED
+max_queued_frames: 1         # frames waiting for processing: 1 = the newest only (real time); a
+                             # lock-step campaign passes --queue-frames 8 (every frame processed)

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -47,6 +48,7 @@ void read_config(config::Node& n, CampaignConfig& c) {
   n.optional("max_attempts", c.max_attempts, Range{1, 1000});
   n.optional("action_lag_steps", c.action_lag_steps, Range{1, 1000});
   n.optional("training_window", c.training_window, Range{1, 100000});
+  n.optional("referee_traces", c.referee_traces, config::OneOf{{"disagreements", "all"}});
   n.optional("operator_clear_after_s", c.operator_clear_after_s, Range{0.0, 1e6});
   n.optional("operator_max_clears", c.operator_max_clears, Range{0, 1000});
   n.optional("referee", c.referee);
@@ -127,7 +129,7 @@ const char* const kEpisodesHeader =
     "episode_return,max_puck_speed,max_constraint,max_constraint_row,violation_steps,max_joint_limits,max_mallet_xy,"
     "max_mallet_z,max_links,sim_s,wall_s,replay_transitions,critic_steps,actor_steps,alpha,target_entropy,critic_loss,"
     "plan_x,plan_y,puck_start_speed,reset_sim_s,reset_attempts,reset_operator_calls,reset_operator_calls_not_seen,"
-    "reset_operator_calls_out_of_reach,reset_faults,reset_fault_pauses,reset_off_target";
+    "reset_operator_calls_out_of_reach,reset_faults,reset_fault_pauses,reset_off_target,puck_stale_steps";
 const char* const kEvaluationsHeader =
     "evaluation,finetune_episodes,episodes,success_rate,success_rate_truth,mean_return,mean_puck_speed,max_constraint,"
     "violation_episodes";
@@ -161,6 +163,12 @@ double to_double(const std::string& s, const char* what) {
 }
 }  // namespace
 
+namespace {
+const char* const kRefereeTraceHeader =
+    "kind,step,stamp_ns,puck_x,puck_y,puck_vx,puck_vy,puck_lost,puck_stale,mallet_x,mallet_y,verdict,"
+    "truth_valid,truth_x,truth_y,truth_vx,truth_vy,truth_on_table,truth_event";
+}  // namespace
+
 std::string to_csv(const EpisodeRecord& r) {
   std::ostringstream o;
   o << r.episode_id << ',' << r.index << ',' << to_string(r.phase) << ',' << r.block << ',' << r.attempt << ','
@@ -173,19 +181,20 @@ std::string to_csv(const EpisodeRecord& r) {
     << num(r.critic_loss) << ',' << num(r.plan_x) << ',' << num(r.plan_y) << ',' << num(r.puck_start_speed) << ','
     << num(r.reset_sim_s) << ',' << r.reset_attempts << ',' << r.reset_operator_calls << ','
     << r.reset_operator_calls_not_seen << ',' << r.reset_operator_calls_out_of_reach << ',' << r.reset_faults << ','
-    << r.reset_fault_pauses << ',' << r.reset_off_target;
+    << r.reset_fault_pauses << ',' << r.reset_off_target << ',' << r.puck_stale_steps;
   return o.str();
 }
 
 namespace {
 // Columns of each header.
-constexpr std::size_t kColumnsWithoutReset = 28, kColumns = 39;
+constexpr std::size_t kColumnsWithoutReset = 28, kColumnsWithoutStale = 39, kColumns = 40;
 }  // namespace
 
 EpisodeRecord episode_from_csv(const std::string& line) {
   const auto c = split(line);
-  if (c.size() != kColumns && c.size() != kColumnsWithoutReset)
+  if (c.size() != kColumns && c.size() != kColumnsWithoutStale && c.size() != kColumnsWithoutReset)
     throw std::runtime_error("expected " + std::to_string(kColumns) + " columns (" +
+                             std::to_string(kColumnsWithoutStale) + " without puck_stale_steps, " +
                              std::to_string(kColumnsWithoutReset) + " without the reset figures), found " +
                              std::to_string(c.size()));
   EpisodeRecord r;
@@ -231,6 +240,8 @@ EpisodeRecord episode_from_csv(const std::string& line) {
   r.reset_faults = static_cast<int>(d("reset_faults"));
   r.reset_fault_pauses = static_cast<int>(d("reset_fault_pauses"));
   r.reset_off_target = static_cast<int>(d("reset_off_target"));
+  if (c.size() == kColumnsWithoutStale) return r;
+  r.puck_stale_steps = static_cast<int>(d("puck_stale_steps"));
   return r;
 }
 
@@ -419,8 +430,7 @@ std::string RunFolder::write_referee_trace(std::uint64_t episode_id, const std::
   fs::create_directories(folder, ec);
   if (ec) throw std::runtime_error("cannot create " + folder.string() + ": " + ec.message());
   std::ostringstream o;
-  o << "kind,step,stamp_ns,puck_x,puck_y,puck_vx,puck_vy,puck_lost,puck_stale,mallet_x,mallet_y,verdict,"
-       "truth_valid,truth_x,truth_y,truth_vx,truth_vy,truth_on_table,truth_event\n";
+  o << kRefereeTraceHeader << '\n';
   for (const RefereeTraceRow& r : rows) {
     o << r.kind << ',' << r.step << ',' << r.stamp_ns << ',' << num(r.in.puck_x) << ',' << num(r.in.puck_y) << ','
       << num(r.in.puck_vx) << ',' << num(r.in.puck_vy) << ',' << (r.in.puck_lost ? 1 : 0) << ','
@@ -431,6 +441,71 @@ std::string RunFolder::write_referee_trace(std::uint64_t episode_id, const std::
   const std::string path = (folder / ("episode_" + std::to_string(episode_id) + ".csv")).string();
   write_file_atomically(path, o.str());
   return path;
+}
+
+std::vector<RefereeTraceRow> read_referee_trace(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot be read");
+  std::string line;
+  if (!std::getline(in, line) || line != kRefereeTraceHeader) throw std::runtime_error(path + ":1: not a referee trace header");
+  std::vector<RefereeTraceRow> rows;
+  int n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    const auto c = split(line);
+    try {
+      if (c.size() != 19) throw std::runtime_error("expected 19 columns, found " + std::to_string(c.size()));
+      RefereeTraceRow r;
+      r.kind = c[0];
+      if (r.kind != "world" && r.kind != "after" && r.kind != "truth") throw std::runtime_error("unknown kind '" + r.kind + "'");
+      r.step = static_cast<std::uint32_t>(to_double(c[1], "step"));
+      r.stamp_ns = static_cast<std::int64_t>(to_double(c[2], "stamp_ns"));
+      r.in.puck_x = to_double(c[3], "puck_x");
+      r.in.puck_y = to_double(c[4], "puck_y");
+      r.in.puck_vx = to_double(c[5], "puck_vx");
+      r.in.puck_vy = to_double(c[6], "puck_vy");
+      r.in.puck_lost = to_double(c[7], "puck_lost") != 0;
+      r.in.puck_stale = to_double(c[8], "puck_stale") != 0;
+      r.in.mallet_x = to_double(c[9], "mallet_x");
+      r.in.mallet_y = to_double(c[10], "mallet_y");
+      r.verdict = c[11];
+      r.truth_valid = to_double(c[12], "truth_valid") != 0;
+      r.truth_x = to_double(c[13], "truth_x");
+      r.truth_y = to_double(c[14], "truth_y");
+      r.truth_vx = to_double(c[15], "truth_vx");
+      r.truth_vy = to_double(c[16], "truth_vy");
+      r.truth_on_table = to_double(c[17], "truth_on_table") != 0;
+      r.truth_event = c[18];
+      rows.push_back(std::move(r));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": " + e.what());
+    }
+  }
+  return rows;
+}
+
+hitting_task::Termination replay_referee(const std::vector<RefereeTraceRow>& rows,
+                                         const hitting_task::EstimatedRefereeConfig& config, int horizon_steps,
+                                         std::uint32_t* ended_step) {
+  using hitting_task::Termination;
+  hitting_task::EstimatedReferee referee(config);
+  if (ended_step) *ended_step = 0;
+  for (const RefereeTraceRow& r : rows) {
+    if (r.kind != "world" && r.kind != "after") continue;
+    Termination t = referee.update(r.in);
+    if (t == Termination::kNone && static_cast<int>(r.step) >= horizon_steps)
+      t = referee.pending_goal() != Termination::kNone ? referee.pending_goal() : Termination::kHorizon;
+    if (t != Termination::kNone) {
+      if (ended_step) *ended_step = r.step;
+      return t;
+    }
+  }
+  return Termination::kHorizon;
+}
+
+bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows) {
+  return std::any_of(rows.begin(), rows.end(), [](const RefereeTraceRow& r) { return r.truth_event == "goal_opponent"; });
 }
 
 ConstraintGroup group_of_row(int row) {

@@ -250,6 +250,7 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   record_.phase = s.phase;
   record_.block = s.block;
   record_.attempt = state_.attempt;
+  record_.puck_stale_steps = 0;
   record_.puck_start_x = have_reset_puck_ ? reset_puck_x_ : s.puck_x;
   record_.puck_start_y = have_reset_puck_ ? reset_puck_y_ : s.puck_y;
   record_.plan_x = s.puck_x;
@@ -327,12 +328,27 @@ void Coordinator::abort_episode(const std::string& why, std::int64_t wall_ns) {
 }
 
 void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
+  // After the STOP, until the episode is recorded: the estimate goes on into the trace, so that a
+  // verdict can be checked against what the referee would have seen next.
+  if (stage_ == Stage::kStopped && w.episode_id == state_.episode_id && w.step > last_world_step_) {
+    last_world_step_ = w.step;
+    RefereeTraceRow row;
+    row.kind = "after";
+    row.step = w.step;
+    row.stamp_ns = w.stamp_ns;
+    row.in = w.referee;
+    row.verdict = record_.termination;
+    fill_truth(row);
+    trace_.push_back(std::move(row));
+    return;
+  }
   if (stage_ != Stage::kRunning || w.episode_id != state_.episode_id || w.step <= last_world_step_) return;
   last_world_step_ = w.step;
   last_world_wall_ns_ = wall_ns;
   if (first_stamp_ns_ < 0) first_stamp_ns_ = w.stamp_ns;
   last_stamp_ns_ = w.stamp_ns;
   record_.max_puck_speed = std::max(record_.max_puck_speed, std::hypot(w.referee.puck_vx, w.referee.puck_vy));
+  if (w.referee.puck_stale) ++record_.puck_stale_steps;
   if (static_cast<int>(w.step) - static_cast<int>(last_action_step_) > config_.action_lag_steps) {
     abort_episode("the learner is not acting (world state " + std::to_string(w.step) + ", last action " +
                       std::to_string(last_action_step_) + ")",
@@ -340,7 +356,10 @@ void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
     return;
   }
   Termination t = referee_.update(w.referee);
-  if (t == Termination::kNone && static_cast<int>(w.step) >= config_.horizon_steps) t = Termination::kHorizon;
+  // The horizon; a goal still waiting for its confirmation then counts (the puck crossed the line
+  // within the horizon and was not seen back).
+  if (t == Termination::kNone && static_cast<int>(w.step) >= config_.horizon_steps)
+    t = referee_.pending_goal() != Termination::kNone ? referee_.pending_goal() : Termination::kHorizon;
   {
     RefereeTraceRow row;
     row.kind = "world";
@@ -489,12 +508,14 @@ void Coordinator::try_record(std::int64_t wall_ns) {
   }
   if (!truth_done) return;
   record_.success_truth = truth_seen_ ? (truth_goal_ ? 1 : 0) : -1;
-  if (record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0)) {
-    ++state_.referee_disagreements;
+  const bool disagrees = record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0);
+  if (disagrees) ++state_.referee_disagreements;
+  if (disagrees || (record_.success_truth >= 0 && config_.referee_traces == "all")) {
     try {
       const std::string path = folder_.write_referee_trace(record_.episode_id, trace_);
-      io_.log("episode " + std::to_string(record_.episode_id) + ": referee '" + record_.termination +
-              "' disagrees with the ground truth (" + (record_.success_truth ? "goal" : "no goal") + "); trace " + path);
+      if (disagrees)
+        io_.log("episode " + std::to_string(record_.episode_id) + ": referee '" + record_.termination +
+                "' disagrees with the ground truth (" + (record_.success_truth ? "goal" : "no goal") + "); trace " + path);
     } catch (const std::exception& e) {
       io_.log(std::string("referee trace not written: ") + e.what());
     }

@@ -255,7 +255,7 @@ TEST(CampaignRecords, AFileWithoutTheResetColumnsReadsAndIsRewrittenAtTheNextApp
     folder.read_episodes();
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("episodes.csv:5: expected 39 columns"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("episodes.csv:5: expected 40 columns"), std::string::npos) << e.what();
   }
   // state.yaml with a stopped row of the old columns.
   std::ofstream(folder.state_file()) << "campaign: c1\nnext_index: 2\nvalue_pretrain_done: false\nnext_episode_id: 3\n"
@@ -349,13 +349,47 @@ TEST(EstimatedReferee, EveryRule) {
   hitting_task::EstimatedReferee r;
   EXPECT_EQ(r.update(at(-0.5, 0, 0)), Termination::kNone);
   EXPECT_EQ(r.update(at(0.5, 0.0, 2.0)), Termination::kNone);
-  EXPECT_EQ(r.update(at(0.98, 0.1, 2.0)), Termination::kSuccess);
+  // Across the line inside the mouth: a goal pending, confirmed goal_confirm_steps later.
+  EXPECT_EQ(r.update(at(0.98, 0.1, 2.0)), Termination::kNone);
+  EXPECT_EQ(r.pending_goal(), Termination::kSuccess);
+  for (int i = 1; i < r.config().goal_confirm_steps; ++i)
+    EXPECT_EQ(r.update(at(1.0 + 0.03 * i, 0.1, 2.0)), Termination::kNone) << "waiting " << i;
+  EXPECT_EQ(r.update(at(1.2, 0.1, 2.0)), Termination::kSuccess) << "not seen back";
   EXPECT_EQ(r.update(at(0.0, 0.0, -3.0)), Termination::kSuccess) << "absorbing";
+  // ... or by the track lost.
+  r.reset();
+  EXPECT_EQ(r.update(at(0.98, 0.1, 2.0)), Termination::kNone);
+  auto gone = at(0, 0, 0);
+  gone.puck_lost = true;
+  EXPECT_EQ(r.update(gone), Termination::kSuccess);
+  // Off the post: the estimate runs past the line, then a fresh detection shows the puck back
+  // inside it, moving away from the goal: no goal; once out of the mouth region it has returned.
+  r.reset();
+  EXPECT_EQ(r.update(at(0.98, 0.11, 1.5)), Termination::kNone);
+  auto coasting = at(1.01, 0.11, 1.5);
+  coasting.puck_stale = true;
+  EXPECT_EQ(r.update(coasting), Termination::kNone) << "a prediction is no evidence either way";
+  EXPECT_EQ(r.update(at(0.94, 0.09, -0.4)), Termination::kNone);
+  EXPECT_EQ(r.pending_goal(), Termination::kNone) << "seen back: cancelled";
+  for (int i = 0; i < 2 * r.config().goal_confirm_steps; ++i)
+    EXPECT_EQ(r.update(at(0.93 - 0.008 * i, 0.09, -0.4)), Termination::kNone) << i;
+  EXPECT_EQ(r.update(at(0.80, 0.05, -0.4)), Termination::kPuckReturned);
+  // A fresh estimate inside the line but still moving in is no return.
+  r.reset();
+  EXPECT_EQ(r.update(at(0.98, 0.0, 1.5)), Termination::kNone);
+  EXPECT_EQ(r.update(at(0.96, 0.0, 0.5)), Termination::kNone);
+  EXPECT_EQ(r.pending_goal(), Termination::kSuccess);
+  // With goal_confirm_steps 0 the crossing decides.
+  hitting_task::EstimatedRefereeConfig at_once;
+  at_once.goal_confirm_steps = 0;
+  hitting_task::EstimatedReferee r0(at_once);
+  EXPECT_EQ(r0.update(at(0.98, 0.1, 2.0)), Termination::kSuccess);
   r.reset();
   EXPECT_EQ(r.update(at(0.98, 0.2, 2.0)), Termination::kNone) << "beside the mouth: the rim";
   EXPECT_EQ(r.update(at(0.9, 0.2, -1.0)), Termination::kPuckReturned);
   r.reset();
-  EXPECT_EQ(r.update(at(-0.98, -0.1, -1.0)), Termination::kOwnGoal);
+  EXPECT_EQ(r.update(at(-0.98, -0.1, -1.0)), Termination::kNone);
+  EXPECT_EQ(r.update(gone), Termination::kOwnGoal);
   r.reset();
   EXPECT_EQ(r.update(at(0.0, 0.6, 0.0)), Termination::kOffTable);
   // Lost in front of the far goal, heading in: a goal; elsewhere: off the table.
@@ -395,6 +429,67 @@ TEST(EstimatedReferee, EveryRule) {
     EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kNone) << "a close pass that never moved the puck: " << i;
   EXPECT_EQ(r.update(at(-0.5, 0.0, 0.3)), Termination::kNone) << "moving: it was hit";
   EXPECT_EQ(r.update(at(-0.5, 0.0, 0.01)), Termination::kPuckStopped);
+}
+
+
+// A referee trace written by the coordinator reads back row for row, and replaying it gives the
+// verdict of the referee that wrote it; a damaged file names its line.
+TEST(RefereeTrace, RoundTripAndReplay) {
+  const std::string dir = temp_dir();
+  const RunFolder folder(dir);
+  std::vector<RefereeTraceRow> rows;
+  // A shot off the post: the estimate runs past the line (steps 1-3), is seen back (4-9).
+  const double xs[] = {0.90, 0.95, 0.99, 1.01, 0.93, 0.91, 0.89, 0.86, 0.83, 0.80};
+  for (int k = 0; k < 10; ++k) {
+    RefereeTraceRow r;
+    r.kind = k < 3 ? "world" : "after";
+    r.step = static_cast<std::uint32_t>(k + 1);
+    r.stamp_ns = 1'000'000'000LL + 20'000'000LL * k;
+    r.in = at(xs[k], 0.11, k < 4 ? 1.5 : -0.8);
+    r.in.puck_stale = k == 3;
+    r.verdict = k < 2 ? "none" : "success";
+    r.truth_valid = true;
+    r.truth_x = std::min(xs[k], 0.94);
+    r.truth_event = k >= 3 ? "returned" : "none";
+    rows.push_back(r);
+  }
+  RefereeTraceRow t;
+  t.kind = "truth";
+  t.truth_event = "returned";
+  rows.push_back(t);
+  const std::string path = folder.write_referee_trace(7, rows);
+  const auto back = read_referee_trace(path);
+  ASSERT_EQ(back.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(back[i].kind, rows[i].kind);
+    EXPECT_EQ(back[i].step, rows[i].step);
+    EXPECT_EQ(back[i].stamp_ns, rows[i].stamp_ns);
+    EXPECT_DOUBLE_EQ(back[i].in.puck_x, rows[i].in.puck_x);
+    EXPECT_EQ(back[i].in.puck_stale, rows[i].in.puck_stale);
+    EXPECT_EQ(back[i].verdict, rows[i].verdict);
+    EXPECT_EQ(back[i].truth_event, rows[i].truth_event);
+  }
+  EXPECT_FALSE(trace_truth_goal(back));
+  hitting_task::EstimatedRefereeConfig at_once;
+  at_once.goal_confirm_steps = 0;
+  std::uint32_t step = 0;
+  EXPECT_EQ(replay_referee(back, at_once, 150, &step), Termination::kSuccess) << "the crossing decides: a false goal";
+  EXPECT_EQ(step, 3u);
+  EXPECT_EQ(replay_referee(back, {}, 150, &step), Termination::kPuckReturned) << "seen back with hindsight";
+  EXPECT_EQ(step, 10u);
+  EXPECT_EQ(replay_referee(back, {}, 5, &step), Termination::kHorizon) << "cancelled before the horizon";
+  // A goal pending at the horizon counts.
+  std::vector<RefereeTraceRow> cut(back.begin(), back.begin() + 3);
+  EXPECT_EQ(replay_referee(cut, {}, 3, &step), Termination::kSuccess);
+  // Damage.
+  std::ofstream(path, std::ios::app) << "world,1,2,3\n";
+  try {
+    read_referee_trace(path);
+    ADD_FAILURE() << "a short row was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(":13: expected 19 columns"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -166,11 +166,12 @@ TEST(Coordinator, ASmallCampaignEveryPhaseInOrderEveryEpisodeOnce) {
   EXPECT_EQ(io.episodes[0].termination, "horizon");
   EXPECT_EQ(io.episodes[0].steps, 20);
   EXPECT_EQ(io.episodes[0].episode_return, 42.0);
-  // Second collection episode: a goal at step 8.
+  // Second collection episode: across the goal line at step 8, confirmed goal_confirm_steps later
+  // (the puck not seen back).
   w.episode(8);
   ASSERT_EQ(io.episodes.size(), 2u);
   EXPECT_TRUE(io.episodes[1].success);
-  EXPECT_EQ(io.episodes[1].steps, 8);
+  EXPECT_EQ(io.episodes[1].steps, 8 + hitting_task::EstimatedRefereeConfig{}.goal_confirm_steps);
   EXPECT_EQ(io.last(ControlCommand::kStop)->termination, Termination::kSuccess);
   // Value pre-training: the command repeats each second until the learner reports the target.
   w.tick(1000);

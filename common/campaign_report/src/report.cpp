@@ -662,6 +662,20 @@ std::string markdown(const std::string& run_dir, const CampaignFigures& f, const
   }
   md += "\nData: `constraints.csv`.\n";
   md += resets_markdown(f);
+  {
+    const ObservationFigures& seen = f.observation;
+    md += "\n## What the services saw\n\n";
+    md += "| figure | value |\n|---|---:|\n";
+    md += "| world states with a stale puck (a prediction, no fresh detection) | " +
+          (seen.world_states > 0 ? num(static_cast<double>(seen.stale_world_states)) + " of " +
+                                    num(static_cast<double>(seen.world_states)) + " (" +
+                                    fixed(100.0 * static_cast<double>(seen.stale_world_states) / static_cast<double>(seen.world_states), 1) + " %)"
+                              : std::string("not recorded")) + " |\n";
+    md += "| referee against the ground truth: false goals / false misses | " +
+          (seen.judged_episodes > 0 ? num(seen.false_goals) + " / " + num(seen.false_misses) + " of " + num(seen.judged_episodes) +
+                                       " episodes (" + fixed(100.0 * (seen.false_goals + seen.false_misses) / seen.judged_episodes, 1) + " % wrong)"
+                                 : std::string("no ground truth")) + " |\n";
+  }
 
   // Pictures: a link where the PNG was written, else why not.
   md += "\n## Pictures\n\n";
@@ -812,6 +826,7 @@ std::vector<EpisodeRow> read_episodes(const std::string& path) {
     e.reset_faults = count_or_minus_1("reset_faults", kMax);
     e.reset_fault_pauses = count_or_minus_1("reset_fault_pauses", kMax);
     e.reset_off_target = count_or_minus_1("reset_off_target", 1);
+    e.puck_stale_steps = count_or_minus_1("puck_stale_steps", kMax);
     return e;
   });
 }
@@ -1006,6 +1021,19 @@ CampaignFigures summarize(const std::vector<EpisodeRow>& episodes,
     f.regions.push_back(std::move(r));
   }
   f.resets = reset_figures(episodes);
+  for (const EpisodeRow& e : episodes) {
+    ObservationFigures& seen = f.observation;
+    if (e.puck_stale_steps >= 0) {
+      ++seen.stale_episodes;
+      seen.world_states += e.steps;
+      seen.stale_world_states += e.puck_stale_steps;
+    }
+    if (e.success_truth >= 0) {
+      ++seen.judged_episodes;
+      seen.false_goals += e.success && e.success_truth == 0 ? 1 : 0;
+      seen.false_misses += !e.success && e.success_truth == 1 ? 1 : 0;
+    }
+  }
   return f;
 }
 

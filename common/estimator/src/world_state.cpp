@@ -9,8 +9,15 @@ namespace airhockey::estimator {
 
 using config::Range;
 
+void read_config(config::Node& n, FrameSyncConfig& c) {
+  n.optional("enabled", c.enabled);
+  n.optional("frame_age_s", c.frame_age_s, Range{0.0, 1.0});
+  n.optional("timeout_s", c.timeout_s, Range{1e-3, 10.0});
+}
+
 void read_config(config::Node& n, WorldStateConfig& c) {
   n.optional("filter", c.filter);
+  n.optional("frame_sync", c.frame_sync);
   n.optional("control_rate_hz", c.control_rate_hz, Range{1.0, 1000.0});
   n.optional("puck_stale_s", c.puck_stale_s, Range{1e-3, 10.0});
   n.optional("joints_stale_s", c.joints_stale_s, Range{1e-4, 10.0});
@@ -79,6 +86,7 @@ void WorldStateAssembler::restart() {
   now_ns_ = -1;
   tick_pending_ = false;
   last_detection_ns_ = -1;
+  newest_frame_ns_ = -1;
   action_filter_.reset();
   step_ = 0;
 }
@@ -161,7 +169,24 @@ InputStatus WorldStateAssembler::on_detection(const DetectionInput& in, UpdateRe
     else if (r != UpdateResult::kRejectedOutlier) last_detection_ns_ = in.stamp_ns;
   }
   count(detection_counters_, status);
+  // Frame synchronisation: any detection message of a frame, with or without a puck, says that
+  // the vision has processed that frame.
+  if (in.stamp_ns >= 0 && status != InputStatus::kFromTheFuture) {
+    newest_frame_ns_ = std::max(newest_frame_ns_, in.stamp_ns);
+    frame_wait_suspended_ = false;
+  }
   return status;
+}
+
+bool WorldStateAssembler::frames_ready(std::int64_t stamp_ns) const {
+  const FrameSyncConfig& f = config_.frame_sync;
+  if (!f.enabled || frame_wait_suspended_) return true;
+  return newest_frame_ns_ >= 0 && newest_frame_ns_ >= stamp_ns - static_cast<std::int64_t>(std::llround(f.frame_age_s * 1e9));
+}
+
+void WorldStateAssembler::frame_wait_timed_out() {
+  ++frame_wait_timeouts_;
+  frame_wait_suspended_ = true;
 }
 
 InputStatus WorldStateAssembler::on_action(const ActionInput& in) {

@@ -213,4 +213,63 @@ TEST(WorldState, InputChecks) {
 }
 
 }  // namespace
+
+// Lock-step frame synchronisation over 2000 control ticks of a 120 Hz camera (4 ms exposure, the
+// real-world profile's 12 ms camera and 2 ms joint-state latency): with every frame the camera had
+// delivered by a tick's joint state detected, the world state may go out; with the newest of them
+// still missing, it waits. A detection message without a puck counts as the frame's; a timed-out
+// wait suspends waiting until the next detection; with frame_sync off nothing waits.
+TEST(WorldState, FrameSyncWaitsForTheNewestDeliveredFrame) {
+  const double exposure_s = 0.004, camera_latency_s = 0.012, joint_latency_s = 0.002, period_s = 1.0 / 120.0;
+  WorldStateConfig c;
+  c.frame_sync.enabled = true;
+  c.frame_sync.frame_age_s = exposure_s / 2 + camera_latency_s - joint_latency_s + period_s;  // as the campaign
+  const auto ns = [](double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); };
+  // Frame k: exposure from k * period; delivered once the plant time passes its end + latency;
+  // stamped mid-exposure.
+  const auto stamp_of = [&](int k) { return ns(k * period_s + exposure_s / 2); };
+  const auto due_of = [&](int k) { return ns(k * period_s + exposure_s + camera_latency_s); };
+  std::uint64_t seq = 1, frame_seq = 1;
+  int ticks = 0;
+  for (int tick = 2; tick < 2002; ++tick) {
+    // The tick's joint state and the plant time at which it is published.
+    const std::int64_t joint_stamp = tick * 20'000'000LL;
+    const std::int64_t plant_ns = joint_stamp + ns(joint_latency_s);
+    int newest = 0;
+    while (due_of(newest + 1) <= plant_ns) ++newest;
+    WorldStateAssembler t(c);
+    ASSERT_EQ(t.on_joint_state(joints(joint_stamp, 1)), InputStatus::kAccepted);
+    for (int k = newest - 3; k < newest; ++k) t.on_detection(detection(stamp_of(k), static_cast<std::uint64_t>(k + 1), -0.5, 0.1));
+    EXPECT_FALSE(t.frames_ready(joint_stamp)) << "tick " << tick << ": the newest delivered frame is missing";
+    DetectionInput d = detection(stamp_of(newest), static_cast<std::uint64_t>(newest + 1), -0.5, 0.1);
+    d.detected = tick % 2 == 0;  // with or without a puck in it
+    t.on_detection(d);
+    EXPECT_TRUE(t.frames_ready(joint_stamp)) << "tick " << tick;
+    ++ticks;
+  }
+  std::printf("frame sync: %d ticks, each waits for exactly the newest frame delivered by its joint state\n", ticks);
+
+  // The running assembler: frames arrive, the tick is due.
+  WorldStateAssembler a(c);
+  for (int k = 0; k < 10; ++k) a.on_detection(detection(stamp_of(k), frame_seq++, -0.5, 0.1));
+  ASSERT_EQ(a.on_joint_state(joints(stamp_of(9) + 5'000'000, seq++)), InputStatus::kAccepted);
+  EXPECT_TRUE(a.frames_ready(a.now_ns()));
+  // A camera that stopped: one timed-out wait, then no waiting until a detection comes again.
+  const std::int64_t later = a.now_ns() + 100'000'000;
+  ASSERT_EQ(a.on_joint_state(joints(later, seq++)), InputStatus::kAccepted);
+  EXPECT_FALSE(a.frames_ready(later));
+  a.frame_wait_timed_out();
+  EXPECT_TRUE(a.frames_ready(later));
+  EXPECT_TRUE(a.frames_ready(later + 20'000'000));
+  const DetectionInput old = detection(later - 90'000'000, frame_seq++, -0.5, 0.1);
+  a.on_detection(old);
+  EXPECT_FALSE(a.frames_ready(later + 20'000'000));
+  EXPECT_EQ(a.frame_wait_timeouts(), 1u);
+
+  // Off: never waits.
+  WorldStateAssembler off;
+  ASSERT_EQ(off.on_joint_state(joints(1'000'000'000, 1)), InputStatus::kAccepted);
+  EXPECT_TRUE(off.frames_ready(off.now_ns()));
+}
+
 }  // namespace airhockey::estimator

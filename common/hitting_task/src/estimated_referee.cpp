@@ -16,6 +16,8 @@ void read_config(config::Node& n, EstimatedRefereeConfig& c) {
   n.optional("hit_distance", c.hit_distance, Range{0.01, 1.0});
   n.optional("hit_confirm_steps", c.hit_confirm_steps, Range{0, 10000});
   n.optional("hit_speed", c.hit_speed, Range{0.0, 10.0});
+  n.optional("goal_confirm_steps", c.goal_confirm_steps, Range{0, 1000});
+  n.optional("goal_return_margin", c.goal_return_margin, Range{0.0, 1.0});
 }
 
 void EstimatedReferee::reset() {
@@ -24,12 +26,23 @@ void EstimatedReferee::reset() {
   hit_step_ = -1;
   moved_after_hit_ = false;
   have_tracked_ = false;
+  pending_ = Termination::kNone;
+  pending_step_ = 0;
 }
 
 Termination EstimatedReferee::update(const RefereeInput& in) {
   if (verdict_ != Termination::kNone) return verdict_;
   ++step_;
   const auto& c = config_;
+  // A pending goal: confirmed by a lost track or by time, cancelled by the puck seen back.
+  if (pending_ != Termination::kNone) {
+    const double sign = pending_ == Termination::kSuccess ? 1.0 : -1.0;
+    const bool seen_back = !in.puck_lost && !in.puck_stale && sign * in.puck_x < c.goal_line_x - c.goal_return_margin &&
+                           sign * in.puck_vx < -c.return_speed;
+    if (in.puck_lost || (!seen_back && step_ - pending_step_ >= c.goal_confirm_steps)) return verdict_ = pending_;
+    if (!seen_back) return verdict_;
+    pending_ = Termination::kNone;
+  }
   if (in.puck_lost) {
     // Lost: into a goal if it was last seen heading into one, else off the table.
     const RefereeInput& p = last_tracked_;
@@ -48,8 +61,14 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
     have_tracked_ = true;
   }
   const bool in_mouth = std::abs(in.puck_y) <= c.goal_half_width;
-  if (in.puck_x >= c.goal_line_x && in_mouth) return verdict_ = Termination::kSuccess;
-  if (in.puck_x <= -c.goal_line_x && in_mouth) return verdict_ = Termination::kOwnGoal;
+  const auto goal = [&](Termination kind) {
+    if (c.goal_confirm_steps == 0) return verdict_ = kind;
+    pending_ = kind;
+    pending_step_ = step_;
+    return verdict_;
+  };
+  if (in.puck_x >= c.goal_line_x && in_mouth) return goal(Termination::kSuccess);
+  if (in.puck_x <= -c.goal_line_x && in_mouth) return goal(Termination::kOwnGoal);
   if (std::abs(in.puck_x) > c.goal_line_x + c.off_table_margin || std::abs(in.puck_y) > c.table_half_width + c.off_table_margin)
     return verdict_ = Termination::kOffTable;
   // Returned: moving back on the far half, but not yet while in front of the goal mouth, where the

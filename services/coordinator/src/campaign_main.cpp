@@ -5,17 +5,24 @@
 //       starts every service of the campaign's launch manifest (default configs/launch/campaign.yaml:
 //       simulator in lock-step, vision, estimator, safety, reset, learner, coordinator), each a
 //       separate process under the launcher's supervision (restart on failure), with the simulator
-//       on the campaign's profile, the learner's state in RUN/learner and the logs in RUN/logs;
+//       on the campaign's profile, the learner's state in RUN/learner and the logs in RUN/logs (a
+//       lock-step simulator: the vision processes every frame, --queue-frames 8, and the estimator
+//       holds each world state until its frame is detected, --frame-sync-age from the profile);
 //       prints the coordinator's progress lines; when the coordinator reports the campaign done,
 //       stops everything and prints where the report is. Run it again on the same folder to resume.
 //   airhockey campaign report RUN [--no-plot]
 //       (re)writes RUN/report from RUN/episodes.csv and RUN/evaluations.csv.
+//   airhockey campaign referee RUN [--goal-confirm-steps N] [--horizon 150]
+//       replays the referee traces RUN/referee/*.csv (`referee_traces: all` keeps every episode's)
+//       through the estimated-puck referee and counts its verdicts against their ground truth.
 //   The campaign's live status: `airhockey status` (the campaign status topic).
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <yaml-cpp/yaml.h>
@@ -72,6 +79,28 @@ std::string write_simulator_config(const fs::path& original, const std::string& 
   return out.string();
 }
 
+// A lock-step simulator with its camera on: the age of the newest frame the camera has delivered
+// when the joint state of a control tick is published (estimator::FrameSyncConfig): half the
+// exposure + the camera latency - the joint-state latency + the camera period, from the written
+// simulator config's profile and camera files (defaults as in physics/profile.hpp and
+// camera_model.hpp). Otherwise none: no frame synchronisation.
+std::optional<double> lock_step_frame_age_s(const fs::path& simulator_config) {
+  const YAML::Node sim = YAML::LoadFile(simulator_config.string());
+  if (!sim["clock"] || !sim["clock"]["mode"] || sim["clock"]["mode"].as<std::string>() != "lock_step") return std::nullopt;
+  if (sim["camera"] && sim["camera"]["enabled"] && !sim["camera"]["enabled"].as<bool>()) return std::nullopt;
+  const fs::path dir = sim["config_dir"].as<std::string>();
+  const YAML::Node profile = YAML::LoadFile((dir / (sim["profile"].as<std::string>() + ".yaml")).string());
+  const YAML::Node camera = YAML::LoadFile((dir / "camera.yaml").string());
+  const auto value = [](const YAML::Node& n, const char* key, double fallback) {
+    return n && n[key] ? n[key].as<double>() : fallback;
+  };
+  const double rate_hz = value(camera, "rate_hz", 120.0);
+  const double exposure_s = value(camera, "exposure_s", 0.004);
+  const double camera_latency_s = value(profile["sensors"], "camera_latency_s", 0.0);
+  const double joint_latency_s = value(profile["sensors"], "joint_state_latency_s", 0.0);
+  return std::max(0.0, exposure_s / 2 + camera_latency_s - joint_latency_s + 1.0 / rate_hz);
+}
+
 int run_campaign(const std::string& campaign_file, std::string run_dir, std::optional<int> domain, std::string launch,
                  double timeout_s, double memory_period_s, const std::string& dds_security) {
   runtime::ShutdownSignal shutdown;
@@ -90,9 +119,28 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
   fs::create_directories(run / "configs");
   const std::string campaign_abs = fs::absolute(campaign_file).string();
   bool have_coordinator = false;
+  std::optional<double> frame_age_s;
   for (auto& s : manifest.services) {
-    if (s.executable == "airhockey-simulator" && !s.config.empty())
+    if (s.executable == "airhockey-simulator" && !s.config.empty()) {
       s.config = write_simulator_config(from_root(s.config), cfg.profile, run / "configs");
+      try {
+        frame_age_s = lock_step_frame_age_s(s.config);
+      } catch (const YAML::Exception& e) {
+        std::cerr << s.config << ": cannot read the camera timing: " << e.what() << "\n";
+        return 2;
+      }
+    }
+  }
+  // Lock-step: every camera frame is detected before the world state of its tick goes out
+  // (estimator::FrameSyncConfig), as a camera pipeline that keeps up in real time gives.
+  if (frame_age_s) {
+    for (auto& s : manifest.services) {
+      if (s.executable == "airhockey-vision") s.args.insert(s.args.end(), {"--queue-frames", "8"});
+      if (s.executable == "airhockey-estimator")
+        s.args.insert(s.args.end(), {"--frame-sync-age", std::to_string(*frame_age_s)});
+    }
+  }
+  for (auto& s : manifest.services) {
     if (s.executable == "airhockey-learner") s.args.insert(s.args.end(), {"--state-dir", (run / "learner").string()});
     if (s.executable == "airhockey-reset") s.args.insert(s.args.end(), {"--state-dir", (run / "reset").string()});
     if (s.executable == "airhockey-coordinator") {
@@ -217,6 +265,53 @@ int report(const std::string& run_dir, bool plot) {
   }
 }
 
+// Replays RUN/referee/*.csv through the referee of RUN/configs' campaign file (or the defaults),
+// with goal_confirm_steps replaced when given, against each trace's ground truth.
+int referee_check(const std::string& run_dir, std::optional<int> confirm_steps, int horizon_steps) {
+  namespace ht = hitting_task;
+  ht::EstimatedRefereeConfig config;
+  if (confirm_steps) config.goal_confirm_steps = *confirm_steps;
+  const fs::path folder = fs::path(run_dir) / "referee";
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(folder, ec))
+    if (e.path().extension() == ".csv") files.push_back(e.path());
+  if (ec || files.empty()) {
+    std::cerr << "referee: no traces in " << folder.string() << "\n";
+    return 1;
+  }
+  std::sort(files.begin(), files.end());
+  int goals = 0, recorded_wrong = 0, false_goals = 0, false_misses = 0, undecided = 0;
+  for (const auto& f : files) {
+    try {
+      const auto rows = campaign::read_referee_trace(f.string());
+      if (rows.empty()) continue;
+      const bool truth = campaign::trace_truth_goal(rows);
+      const bool recorded = std::any_of(rows.begin(), rows.end(), [](const campaign::RefereeTraceRow& r) {
+        return r.kind == "world" && r.verdict == "success";
+      });
+      std::uint32_t step = 0;
+      const ht::Termination t = campaign::replay_referee(rows, config, horizon_steps, &step);
+      const bool success = t == ht::Termination::kSuccess;
+      goals += truth ? 1 : 0;
+      recorded_wrong += recorded != truth ? 1 : 0;
+      if (success && !truth) ++false_goals;
+      if (!success && truth) ++false_misses;
+      if (step == 0) ++undecided;
+      if (success != truth)
+        std::cout << f.filename().string() << ": " << ht::to_string(t) << " at step " << step << ", ground truth "
+                  << (truth ? "goal" : "no goal") << "\n";
+    } catch (const std::exception& e) {
+      std::cerr << "referee: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::cout << files.size() << " traces (" << goals << " goals): the recorded verdicts " << recorded_wrong
+            << " wrong; goal_confirm_steps " << config.goal_confirm_steps << ": " << false_goals << " false goals, "
+            << false_misses << " false misses (" << undecided << " traces ended before a verdict)\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -241,7 +336,16 @@ int main(int argc, char** argv) {
   auto* rep = app.add_subcommand("report", "write RUN/report from the campaign folder's CSV files");
   rep->add_option("run", report_dir, "campaign folder")->required()->check(CLI::ExistingDirectory);
   rep->add_flag("--no-plot", no_plot, "data and gnuplot scripts only, no PNG");
+  auto* ref = app.add_subcommand("referee", "replay RUN/referee/*.csv through the estimated-puck referee");
+  std::string referee_dir;
+  std::optional<int> confirm_steps;
+  int horizon_steps = 150;
+  ref->add_option("run", referee_dir, "campaign folder")->required()->check(CLI::ExistingDirectory);
+  ref->add_option("--goal-confirm-steps", confirm_steps, "the referee's goal_confirm_steps (default: its default)")
+      ->check(CLI::Range(0, 1000));
+  ref->add_option("--horizon", horizon_steps, "the episodes' horizon [steps]")->check(CLI::Range(2, 100000));
   CLI11_PARSE(app, argc, argv);
+  if (*ref) return referee_check(referee_dir, confirm_steps, horizon_steps);
   if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s, memory_period_s, dds_security);
   return report(report_dir, !no_plot);
 }

@@ -14,8 +14,14 @@
 //    the joint clock), stamped with it, the puck predicted to that stamp. When joint states stop
 //    (none for joints_timeout_s of wall time) while detections go on, world states continue on
 //    the detection clock, flagged joints_stale.
+//    With frame synchronisation on (world_state.frame_sync, or --frame-sync-age S; the campaign
+//    turns it on for a lock-step simulator), a world state due at a tick waits until the detection
+//    of the newest frame the camera had delivered by then has arrived, at most timeout_s of wall
+//    time (estimator::FrameSyncConfig).
 // All state sits behind one mutex; the DDS callbacks do the (microsecond) work themselves.
+#include <condition_variable>
 #include <mutex>
+#include <thread>
 
 #include "dds/service.hpp"
 #include "estimator/world_state.hpp"
@@ -73,8 +79,17 @@ std::string breakdown(const char* what, const estimator::InputCounters& c) {
          std::to_string(c.clock_resets);
 }
 
-int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
+double g_frame_sync_age_s = -1.0;  ///< --frame-sync-age: turns frame synchronisation on with this age
+
+int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
+  if (g_frame_sync_age_s >= 0.0) {
+    cfg.world.frame_sync.enabled = true;
+    cfg.world.frame_sync.frame_age_s = g_frame_sync_age_s;
+  }
   std::mutex mutex;
+  std::condition_variable frame_wait_cv;
+  // A world state waiting for its frame (frame synchronisation): its stamp, or -1.
+  std::int64_t waiting_stamp = -1;
   estimator::WorldStateAssembler assembler(cfg.world);
   auto puck_writer = ctx.participant.create_writer(dds::topics::kPuckState);
   auto world_writer = ctx.participant.create_writer(dds::topics::kWorldState);
@@ -122,7 +137,20 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
     if (status != estimator::InputStatus::kAccepted && status != estimator::InputStatus::kClockReset) return;
     last_joint_wall = runtime::monotonic_ns();
     if (status == estimator::InputStatus::kClockReset) spdlog::info("joint clock restarted at {} ns", in.stamp_ns);
-    if (assembler.due()) publish_world(assembler.now_ns());
+    if (!assembler.due()) return;
+    // A world state still waiting when the next tick comes goes out first, as it is.
+    if (waiting_stamp >= 0) {
+      publish_world(waiting_stamp);
+      waiting_stamp = -1;
+      assembler.frame_wait_overtaken();
+    }
+    if (assembler.frames_ready(assembler.now_ns())) {
+      publish_world(assembler.now_ns());
+    } else {
+      waiting_stamp = assembler.now_ns();
+      assembler.count_frame_wait();
+      frame_wait_cv.notify_all();
+    }
   });
 
   auto detection_reader =
@@ -144,6 +172,10 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
         in.confidence = m.confidence();
         std::lock_guard<std::mutex> lock(mutex);
         const auto status = assembler.on_detection(in);
+        if (waiting_stamp >= 0 && assembler.frames_ready(waiting_stamp)) {
+          publish_world(waiting_stamp);
+          waiting_stamp = -1;
+        }
         if (status != estimator::InputStatus::kAccepted) return;
         // The present: the newest joint stamp, or this detection's when the joints are silent.
         const bool joints_silent = runtime::monotonic_ns() - last_joint_wall > runtime::s_to_ns(cfg.joints_timeout_s);
@@ -183,6 +215,37 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
         spdlog::info("episode {} started", m.episode_id());
       });
 
+  // Frame synchronisation: a world state that waited timeout_s for its frame goes out without it.
+  std::thread frame_wait_thread;
+  if (cfg.world.frame_sync.enabled) {
+    frame_wait_thread = std::thread([&] {
+      const auto timeout = std::chrono::nanoseconds(runtime::s_to_ns(cfg.world.frame_sync.timeout_s));
+      std::unique_lock<std::mutex> lock(mutex);
+      while (!ctx.shutdown.requested()) {
+        if (waiting_stamp < 0) {
+          frame_wait_cv.wait_for(lock, std::chrono::milliseconds(100));
+          continue;
+        }
+        const std::int64_t stamp = waiting_stamp;
+        frame_wait_cv.wait_for(lock, timeout, [&] { return waiting_stamp != stamp || ctx.shutdown.requested(); });
+        if (waiting_stamp == stamp) {
+          if (assembler.frame_wait_timeouts() < 20)
+            spdlog::warn("frame synchronisation: no frame for the tick at {} ns within {:.0f} ms: the newest frame is "
+                         "{:.1f} ms older than the tick (waited for {:.1f} ms at most); the waiting stops until the "
+                         "next detection",
+                         stamp, cfg.world.frame_sync.timeout_s * 1e3,
+                         assembler.newest_frame_ns() < 0 ? -1.0 : (stamp - assembler.newest_frame_ns()) * 1e-6,
+                         cfg.world.frame_sync.frame_age_s * 1e3);
+          publish_world(stamp);
+          waiting_stamp = -1;
+          assembler.frame_wait_timed_out();
+        }
+      }
+    });
+    spdlog::info("frame synchronisation: a world state waits for the frame stamped up to {:.1f} ms before its tick, "
+                 "at most {:.0f} ms",
+                 cfg.world.frame_sync.frame_age_s * 1e3, cfg.world.frame_sync.timeout_s * 1e3);
+  }
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, "waiting for joint states");
   std::int64_t next_report = runtime::monotonic_ns() + runtime::s_to_ns(cfg.report_period_s);
   while (!ctx.shutdown.wait_for(std::chrono::milliseconds(500))) {
@@ -198,6 +261,10 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
                ", outliers " + std::to_string(f.rejected_outliers) + ", restarts " +
                std::to_string(f.reinitializations) + "; world states " + std::to_string(world_states);
       if (fallback_states) detail += " (" + std::to_string(fallback_states) + " without joint states)";
+      if (cfg.world.frame_sync.enabled)
+        detail += "; frame waits " + std::to_string(assembler.frame_waits()) + " (" +
+                  std::to_string(assembler.frame_wait_timeouts()) + " timed out, " +
+                  std::to_string(assembler.frame_wait_overtaken_count()) + " overtaken by the next tick)";
       const std::uint64_t dds_rejected = joint_reader->counters().rejected + detection_reader->counters().rejected +
                                          action_reader->counters().rejected + episode_reader->counters().rejected;
       if (dds_rejected) detail += "; " + std::to_string(dds_rejected) + " malformed messages";
@@ -210,19 +277,29 @@ int run(dds::ServiceContext& ctx, const EstimatorServiceConfig& cfg) {
       spdlog::info("{}", detail);
     }
   }
+  frame_wait_cv.notify_all();
+  if (frame_wait_thread.joinable()) frame_wait_thread.join();
   std::lock_guard<std::mutex> lock(mutex);
   const auto& f = assembler.filter().counters();
   spdlog::info("final: {}; {}; {}; filter: accepted {}, outliers {}, track starts {}, restarts {}, mallet hits {}; "
-               "world states {}",
+               "world states {}; frame waits {} ({} timed out, {} overtaken by the next tick)",
                breakdown("joints", assembler.joint_counters()), breakdown("detections", assembler.detection_counters()),
                breakdown("actions", assembler.action_counters()), f.accepted, f.rejected_outliers, f.track_starts,
-               f.reinitializations, f.mallet_hits, world_states);
+               f.reinitializations, f.mallet_hits, world_states, assembler.frame_waits(), assembler.frame_wait_timeouts(),
+               assembler.frame_wait_overtaken_count());
   return 0;
 }
 
 }  // namespace airhockey::estimator_service
 
 int main(int argc, char** argv) {
-  return airhockey::dds::run_service<airhockey::estimator_service::EstimatorServiceConfig>(
-      "estimator", argc, argv, airhockey::estimator_service::run);
+  namespace es = airhockey::estimator_service;
+  return airhockey::dds::run_service<es::EstimatorServiceConfig>(
+      "estimator", argc, argv,
+      [](airhockey::dds::ServiceContext& ctx, const es::EstimatorServiceConfig& cfg) { return es::run(ctx, cfg); },
+      [](CLI::App& app) {
+        app.add_option("--frame-sync-age", es::g_frame_sync_age_s,
+                       "lock-step frame synchronisation on, with this frame age [s] (world_state.frame_sync)")
+            ->check(CLI::Range(0.0, 1.0));
+      });
 }

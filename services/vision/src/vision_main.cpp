@@ -10,10 +10,13 @@
 // frame stamped with the frame's exposure stamp, and vision::Diagnostics (frame and detection
 // rates, dropped frames, processing percentiles) in the log and the heartbeat.
 //
-// Frames are handed from the DDS thread to one processing thread through a one-frame mailbox:
-// when processing falls behind, the older frame is replaced (and counted as dropped), so the
-// detection is always of the newest frame.
+// Frames are handed from the DDS thread to one processing thread through a mailbox of
+// max_queued_frames (1 by default): when processing falls behind, the oldest waiting frame is
+// replaced (and counted as skipped), so in real time the detection is of the newest frame. A
+// lock-step campaign processes every frame (`airhockey campaign run` passes --queue-frames 8: the
+// estimator's frame synchronisation holds the simulator until the frames are detected).
 #include <condition_variable>
+#include <deque>
 #include <filesystem>
 #include <mutex>
 #include <thread>
@@ -52,6 +55,7 @@ struct VisionServiceConfig {
   vision::DetectorConfig detector;
   double report_period_s = 10.0;      ///< diagnostics in the log this often [s, wall]
   double min_detection_rate = 0.5;    ///< below this the heartbeat says DEGRADED
+  int max_queued_frames = 1;          ///< frames waiting for processing; more replace the oldest
 };
 
 std::string resolve(const config::Node& n, const std::string& path) {
@@ -85,6 +89,7 @@ void read_config(config::Node& n, VisionServiceConfig& c) {
   n.optional("detector", c.detector);
   n.optional("report_period_s", c.report_period_s, Range{0.5, 3600.0});
   n.optional("min_detection_rate", c.min_detection_rate, Range{0.0, 1.0});
+  n.optional("max_queued_frames", c.max_queued_frames, Range{1, 64});
 }
 
 /// One frame for the processing thread.
@@ -94,34 +99,39 @@ struct Frame {
   std::uint64_t sequence = 0;
 };
 
-/// The newest frame, handed from the source thread to the processing thread.
+/// The newest frames (at most `capacity`), handed from the source thread to the processing thread
+/// in order.
 class Mailbox {
  public:
-  /// Returns true if an unprocessed frame was replaced.
+  explicit Mailbox(std::size_t capacity) : capacity_(capacity) {}
+  /// Returns true if an unprocessed frame was replaced (the oldest, when full).
   bool put(Frame&& f) {
     std::lock_guard<std::mutex> lock(mutex_);
-    const bool replaced = full_;
-    frame_ = std::move(f);
-    full_ = true;
+    const bool replaced = frames_.size() >= capacity_;
+    if (replaced) frames_.pop_front();
+    frames_.push_back(std::move(f));
     cv_.notify_one();
     return replaced;
   }
   bool take(Frame& out, std::chrono::milliseconds timeout) {
     std::unique_lock<std::mutex> lock(mutex_);
-    if (!cv_.wait_for(lock, timeout, [&] { return full_; })) return false;
-    std::swap(out, frame_);
-    full_ = false;
+    if (!cv_.wait_for(lock, timeout, [&] { return !frames_.empty(); })) return false;
+    out = std::move(frames_.front());
+    frames_.pop_front();
     return true;
   }
 
  private:
+  const std::size_t capacity_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  Frame frame_;
-  bool full_ = false;
+  std::deque<Frame> frames_;
 };
 
-int run(dds::ServiceContext& ctx, const VisionServiceConfig& cfg) {
+int g_queue_frames = 0;  ///< --queue-frames: overrides max_queued_frames
+
+int run(dds::ServiceContext& ctx, VisionServiceConfig cfg) {
+  if (g_queue_frames > 0) cfg.max_queued_frames = g_queue_frames;
   vision::Calibration calibration;
   vision::MarkerLayout markers;
   try {
@@ -146,7 +156,7 @@ int run(dds::ServiceContext& ctx, const VisionServiceConfig& cfg) {
 
   auto writer = ctx.participant.create_writer(dds::topics::kPuckDetection);
   vision::Diagnostics diagnostics(600, 120.0);
-  Mailbox mailbox;
+  Mailbox mailbox(static_cast<std::size_t>(cfg.max_queued_frames));
   std::atomic<std::uint64_t> replaced{0}, unusable{0}, other_cameras{0};
   std::mutex last_problem_mutex;
   std::string last_problem;
@@ -294,6 +304,12 @@ int run(dds::ServiceContext& ctx, const VisionServiceConfig& cfg) {
 }  // namespace airhockey::vision_service
 
 int main(int argc, char** argv) {
-  return airhockey::dds::run_service<airhockey::vision_service::VisionServiceConfig>(
-      "vision", argc, argv, airhockey::vision_service::run);
+  namespace vs = airhockey::vision_service;
+  return airhockey::dds::run_service<vs::VisionServiceConfig>(
+      "vision", argc, argv,
+      [](airhockey::dds::ServiceContext& ctx, const vs::VisionServiceConfig& cfg) { return vs::run(ctx, cfg); },
+      [](CLI::App& app) {
+        app.add_option("--queue-frames", vs::g_queue_frames, "frames waiting for processing (max_queued_frames)")
+            ->check(CLI::Range(1, 64));
+      });
 }

@@ -53,6 +53,10 @@ struct CampaignConfig {
   int max_attempts = 5;               ///< aborts of one episode before the campaign pauses
   int action_lag_steps = 5;           ///< world states without the learner's action: abort
   int training_window = 50;           ///< recent success: over this many fine-tuning episodes
+  /// RUN/referee/episode_N.csv: the referee's trace of the episodes whose verdict disagrees with
+  /// the simulator's ground truth ("disagreements"), or of every episode with a ground truth ("all":
+  /// data to check a referee against).
+  std::string referee_traces = "disagreements";
   /// A reset fault pauses the campaign until the operator's EPISODE_CLEAR_FAULT. Against the
   /// simulator nobody watches: > 0 makes the coordinator play the lab's operator and clear it after
   /// this long [wall s], at most operator_max_clears times in a row (0: wait for a person).
@@ -115,6 +119,9 @@ struct EpisodeRecord {
   int reset_faults = -1;                       ///< faults the sequencer latched during the reset
   int reset_fault_pauses = -1;                 ///< campaign pauses for a reset fault (each needed a clear)
   int reset_off_target = -1;                   ///< 1: DONE with the puck outside the tolerance, where it was
+  // The observation: world states of the episode whose puck was a prediction without a fresh
+  // detection (puck_stale); -1: not recorded (files from before the column).
+  int puck_stale_steps = -1;
 };
 /// The columns of episodes.csv.
 extern const char* const kEpisodesHeader;
@@ -164,7 +171,9 @@ CampaignState load_state(const std::string& path);
 /// One row of an episode's referee trace: what the referee saw at a world state (or, after the
 /// STOP, a ground-truth sample alone), with the simulator's puck beside it.
 struct RefereeTraceRow {
-  std::string kind;                 ///< "world" (a world state) or "truth" (after the STOP)
+  /// "world": a world state the referee judged; after the STOP, "after": a world state (the
+  /// estimate the referee would have judged next) and "truth": the ground truth alone
+  std::string kind;
   std::uint32_t step = 0;           ///< the world state's step (0 for truth rows)
   std::int64_t stamp_ns = 0;        ///< world state or truth stamp [plant ns]
   hitting_task::RefereeInput in;    ///< the estimate the referee judged (world rows)
@@ -174,6 +183,20 @@ struct RefereeTraceRow {
   bool truth_on_table = true;
   std::string truth_event;          ///< the simulator's referee event ("none", "goal_opponent", ...)
 };
+
+/// A referee trace (RUN/referee/episode_N.csv) read back. Throws std::runtime_error naming the
+/// file and line for a file that cannot be read, another header, or a malformed row.
+std::vector<RefereeTraceRow> read_referee_trace(const std::string& path);
+
+/// What a referee with `config` says of a trace: its world states ("world" rows, then the
+/// "after" rows the episode's referee no longer judged) through hitting_task::EstimatedReferee,
+/// until a verdict or `horizon_steps` (a goal pending then counts, as in the coordinator);
+/// kHorizon if the rows end first. `ended_step`: the step of the row that decided (0 if none).
+hitting_task::Termination replay_referee(const std::vector<RefereeTraceRow>& rows,
+                                         const hitting_task::EstimatedRefereeConfig& config, int horizon_steps,
+                                         std::uint32_t* ended_step = nullptr);
+/// The ground truth of a trace: a goal in the opponent's goal ("goal_opponent") in any row.
+bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows);
 
 /// The campaign folder's files.
 struct RunFolder {

@@ -105,6 +105,7 @@ struct EpisodeRow {
   int reset_faults = -1;                       ///< faults the sequencer latched
   int reset_fault_pauses = -1;                 ///< campaign pauses for a reset fault (each cleared)
   int reset_off_target = -1;                   ///< 1: ended outside the tolerance
+  int puck_stale_steps = -1;                   ///< world states with a stale puck; -1 not recorded
   /// The largest value of group 0-3 (max_joint_limits ... max_links).
   double group_max(int group) const;
 };
@@ -209,6 +210,18 @@ struct ResetFigures {
   double per_1000(int count) const;
 };
 
+/// What the services saw against the plant: the world states whose puck was a prediction without
+/// a fresh detection, and the referee's verdicts (success) against the simulator's ground truth
+/// (success_truth) where it is known.
+struct ObservationFigures {
+  int stale_episodes = 0;          ///< episodes with puck_stale_steps recorded
+  std::int64_t world_states = 0;   ///< their world states (steps)
+  std::int64_t stale_world_states = 0;
+  int judged_episodes = 0;         ///< episodes with the ground truth known
+  int false_goals = 0;             ///< the referee said success, the plant did not score
+  int false_misses = 0;            ///< the plant scored, the referee said otherwise
+};
+
 /// Every number of the report, from the rows alone.
 struct CampaignFigures {
   int episodes = 0;
@@ -226,6 +239,7 @@ struct CampaignFigures {
   GroupFigures all;                 ///< name "all": max_constraint of the episodes
   int largest_row = -1;             ///< max_constraint_row of the episode with all.largest
   ResetFigures resets;
+  ObservationFigures observation;
 };
 
 /// The figures of a campaign (no I/O). Throws std::invalid_argument for options without a

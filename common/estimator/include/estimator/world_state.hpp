@@ -41,8 +41,26 @@ constexpr int kObservationSize = static_cast<int>(observation::kObservationSize)
 constexpr int kActionSize = static_cast<int>(observation::kActionSize);
 using JointArray = std::array<double, kinematics::kNumJoints>;
 
+// Lock-step frame synchronisation. In lock-step the simulator runs as fast as the services answer,
+// and without it the camera pipeline falls behind: frames are dropped on the way and in the vision
+// service, and the world state holds an older puck than the lab's camera would give (in a 1200-
+// episode real-world campaign 76 % of the frames were never detected and a third of the world
+// states were puck_stale). With it, a world state due at tick T waits until a detection (of any
+// outcome) stamped at or after T - frame_age_s has arrived: the newest frame the camera had
+// delivered by T. frame_age_s = exposure / 2 + camera latency - joint-state latency + camera
+// period (the campaign computes it from the simulator's profile). A wait longer than timeout_s
+// (wall) publishes anyway and suspends the waiting until the next detection arrives (a camera that
+// stopped does not slow the loop down more than once). Real time: off.
+struct FrameSyncConfig {
+  bool enabled = false;
+  double frame_age_s = 0.0205;  ///< the newest frame's stamp may be this much older than the tick [s]
+  double timeout_s = 0.05;      ///< the longest wait for it (wall) [s]
+};
+void read_config(config::Node& n, FrameSyncConfig& c);
+
 struct WorldStateConfig {
   PuckFilterConfig filter;
+  FrameSyncConfig frame_sync;
   double control_rate_hz = 50.0;
   double puck_stale_s = 0.05;        ///< no accepted detection for this long: puck_stale
   double joints_stale_s = 0.01;      ///< the joint state used is older than this: joints_stale
@@ -137,6 +155,23 @@ class WorldStateAssembler {
   const InputCounters& action_counters() const { return action_counters_; }
   std::int64_t last_detection_ns() const { return last_detection_ns_; }
 
+  /// Frame synchronisation (FrameSyncConfig): true when a world state at `stamp_ns` may be
+  /// published now, i.e. waiting is off or suspended, or a detection message (detected or not)
+  /// stamped at or after stamp_ns - frame_age_s has been received.
+  bool frames_ready(std::int64_t stamp_ns) const;
+  /// The wait for a world state timed out: waiting is suspended until the next detection.
+  void frame_wait_timed_out();
+  /// The next tick came while a world state waited (the clock owner did not wait for it: between
+  /// episodes the safety service commands the arm on joint states alone): it goes out as it is.
+  void frame_wait_overtaken() { ++frame_wait_overtaken_; }
+  std::uint64_t frame_waits() const { return frame_waits_; }
+  std::uint64_t frame_wait_timeouts() const { return frame_wait_timeouts_; }
+  std::uint64_t frame_wait_overtaken_count() const { return frame_wait_overtaken_; }
+  /// The newest stamp of any detection message (-1 before the first) [ns].
+  std::int64_t newest_frame_ns() const { return newest_frame_ns_; }
+  /// Counts a world state that had to wait for its frame.
+  void count_frame_wait() { ++frame_waits_; }
+
  private:
   void count(InputCounters& c, InputStatus s);
   void track_sequence(InputCounters& c, const std::string& source, std::uint64_t seq);
@@ -154,6 +189,9 @@ class WorldStateAssembler {
   int future_joint_count_ = 0;
   std::int64_t future_joint_last_ = 0;
   std::int64_t last_detection_ns_ = -1;
+  std::int64_t newest_frame_ns_ = -1;   ///< newest stamp of any detection message (frame sync)
+  bool frame_wait_suspended_ = false;
+  std::uint64_t frame_waits_ = 0, frame_wait_timeouts_ = 0, frame_wait_overtaken_ = 0;
   observation::ActionFilter action_filter_;
   std::uint64_t episode_id_ = 0;
   std::uint32_t step_ = 0;

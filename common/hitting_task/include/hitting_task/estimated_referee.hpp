@@ -5,10 +5,16 @@
 // reads the simulator's contact events instead, which a real table does not have.
 //
 // Rules, in this order, every one absorbing (table frame, metres, seconds):
-//  - goal:        the estimate crosses x >= goal_line_x within |y| <= goal_half_width; or the
-//                 track is lost while the last tracked estimate was within lost_goal_margin of
-//                 that line, inside the mouth, moving towards it -> success (own goal: the same
-//                 at x <= -goal_line_x);
+//  - goal:        the estimate crosses x >= goal_line_x within |y| <= goal_half_width: a goal
+//                 is pending, judged with hindsight. The puck seen back on the table (a fresh
+//                 estimate goal_return_margin inside the line, moving away from the goal) cancels
+//                 it: a shot off a post or the rim beside the mouth, which the estimate, predicted
+//                 ahead by the camera's latency, runs past the line (in the first 1200-episode
+//                 real-world campaign 33 false goals, all at |y| 0.10-0.12 m). The track lost, or
+//                 goal_confirm_steps without the puck seen back, confirm it -> success (own goal:
+//                 the same at x <= -goal_line_x). With goal_confirm_steps 0 the crossing decides.
+//                 Or the track is lost while the last tracked estimate was within
+//                 lost_goal_margin of that line, inside the mouth, moving towards it;
 //  - off table:   the estimate outside the table by more than off_table_margin, or the track
 //                 lost anywhere else;
 //  - returned:    on the far half (x > 0) moving back faster than return_speed, from a fresh
@@ -18,7 +24,8 @@
 //  - stopped:     after a hit (the puck-mallet centre distance below hit_distance, and the puck
 //                 faster than hit_speed since: a mallet passing close by is no hit),
 //                 hit_confirm_steps later, on the robot's half (x < 0) slower than stopped_speed.
-// The horizon is the caller's business. Pure logic, no I/O.
+// The horizon is the caller's business (a goal still pending then: pending_goal()). Pure logic,
+// no I/O.
 #include <cstdint>
 
 #include "config/config.hpp"
@@ -37,6 +44,8 @@ struct EstimatedRefereeConfig {
   double hit_distance = 0.0998;      ///< puck radius + mallet radius + 2 cm [m]
   int hit_confirm_steps = 10;        ///< control steps after the first hit before "stopped" applies
   double hit_speed = 0.2;            ///< the puck moved this fast after a close pass: it was hit [m/s]
+  int goal_confirm_steps = 6;        ///< a pending goal is confirmed after this many steps [control steps]
+  double goal_return_margin = 0.02;  ///< seen back: this far inside the goal line [m]
 };
 void read_config(config::Node& node, EstimatedRefereeConfig& c);
 
@@ -57,6 +66,8 @@ class EstimatedReferee {
   Termination update(const RefereeInput& in);
   Termination verdict() const { return verdict_; }
   bool hit() const { return hit_step_ >= 0; }
+  /// A goal (kSuccess or kOwnGoal) waiting for its confirmation, kNone if none.
+  Termination pending_goal() const { return pending_; }
   const EstimatedRefereeConfig& config() const { return config_; }
 
  private:
@@ -67,6 +78,8 @@ class EstimatedReferee {
   bool moved_after_hit_ = false;
   bool have_tracked_ = false;
   RefereeInput last_tracked_;
+  Termination pending_ = Termination::kNone;
+  int pending_step_ = 0;
 };
 
 }  // namespace airhockey::hitting_task
