@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +13,7 @@
 #include <limits>
 #include <stdexcept>
 #include <system_error>
+#include <tuple>
 #include <utility>
 
 namespace airhockey::campaign_report {
@@ -1103,6 +1105,128 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& opti
   s.episodes_with_violation = f.all.episodes_violating;
   s.groups = f.groups;
   s.resets = f.resets;
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Comparing runs.
+
+std::pair<double, double> wilson_interval(int successes, int trials, double z) {
+  if (trials <= 0) return {kNan, kNan};
+  const double n = trials, p = static_cast<double>(successes) / n, z2 = z * z;
+  const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
+  const double half = z / (1 + z2 / n) * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n));
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+CompareSummary compare_runs(const std::vector<CompareCurve>& curves, const std::string& out_dir, bool use_truth,
+                            bool plot) {
+  CompareSummary s;
+  if (curves.empty()) throw std::runtime_error("compare: no run");
+  for (const CompareCurve& c : curves) {
+    if (c.label.empty() || c.label.size() > 64 ||
+        !std::all_of(c.label.begin(), c.label.end(), [](char ch) {
+          return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+        }))
+      throw std::runtime_error("compare: label '" + c.label + "': 1 to 64 letters, digits, '_', '-', '.'");
+    if (c.run_dirs.empty()) throw std::runtime_error("compare: curve '" + c.label + "' has no run folder");
+    // Every run's evaluations; the ground truth only if every row has it.
+    std::vector<std::vector<EvaluationRow>> runs;
+    bool truth = use_truth;
+    for (const std::string& dir : c.run_dirs) {
+      const fs::path file = fs::path(dir) / "evaluations.csv";
+      std::error_code ec;
+      if (!fs::exists(file, ec)) throw std::runtime_error("compare: " + file.string() + ": no such file");
+      runs.push_back(read_evaluations(file.string()));
+      for (const EvaluationRow& e : runs.back()) truth = truth && std::isfinite(e.success_rate_truth) && e.success_rate_truth >= 0;
+    }
+    CompareSeries series;
+    series.label = c.label;
+    series.truth = truth;
+    std::map<int, ComparePoint> points;
+    for (const auto& run : runs) {
+      for (const EvaluationRow& e : run) {
+        if (e.episodes <= 0) continue;
+        const double rate = truth ? e.success_rate_truth : e.success_rate;
+        ComparePoint& p = points[e.finetune_episodes];
+        const bool first = p.runs == 0;
+        p.finetune_episodes = e.finetune_episodes;
+        ++p.runs;
+        p.episodes += e.episodes;
+        p.successes += static_cast<int>(std::lround(rate * e.episodes));
+        p.min_run = first ? rate : std::min(p.min_run, rate);
+        p.max_run = first ? rate : std::max(p.max_run, rate);
+      }
+    }
+    for (auto& [episodes, p] : points) {
+      p.rate = static_cast<double>(p.successes) / p.episodes;
+      std::tie(p.low, p.high) = wilson_interval(p.successes, p.episodes);
+      series.points.push_back(p);
+    }
+    s.series.push_back(std::move(series));
+  }
+
+  const fs::path dir(out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("compare: cannot create " + dir.string() + ": " + ec.message());
+  const auto write = [&s, &dir](const std::string& name, const std::string& content) {
+    write_atomically(dir / name, content);
+    s.files.push_back((dir / name).string());
+  };
+
+  std::string csv = "label,measure,finetune_episodes,runs,episodes,successes,success_rate,wilson_low,wilson_high,"
+                    "lowest_run,highest_run\n";
+  std::string md = "# Comparison of " + num(static_cast<int>(curves.size())) +
+                   " settings\n\nSuccess rate of the evaluations (successes / episodes, pooled over the runs of a "
+                   "setting) with the 95 % Wilson interval; the lowest and highest single run.\n\n"
+                   "| setting | measure | fine-tuning episodes | runs | episodes | success | 95 % interval | runs' range |\n"
+                   "|---|---|---:|---:|---:|---:|---|---|\n";
+  std::string d = "# airhockey campaign compare: one block per setting (gnuplot index)\n";
+  double x_max = 10.0;
+  for (std::size_t i = 0; i < s.series.size(); ++i) {
+    const CompareSeries& c = s.series[i];
+    const std::string measure = c.truth ? "ground_truth" : "referee";
+    if (i > 0) d += "\n\n";
+    d += "# " + c.label + " (" + measure + "): finetune_episodes rate low high\n";
+    for (const ComparePoint& p : c.points) {
+      csv += c.label + "," + measure + "," + num(p.finetune_episodes) + "," + num(p.runs) + "," + num(p.episodes) + "," +
+             num(p.successes) + "," + num(p.rate) + "," + num(p.low) + "," + num(p.high) + "," + num(p.min_run) + "," +
+             num(p.max_run) + "\n";
+      md += "| " + c.label + " | " + (c.truth ? "ground truth" : "referee") + " | " + num(p.finetune_episodes) + " | " +
+            num(p.runs) + " | " + num(p.episodes) + " | " + fixed(p.rate, 3) + " | " + fixed(p.low, 3) + " - " +
+            fixed(p.high, 3) + " | " + fixed(p.min_run, 2) + " - " + fixed(p.max_run, 2) + " |\n";
+      d += num(p.finetune_episodes) + " " + num(p.rate) + " " + num(p.low) + " " + num(p.high) + "\n";
+      x_max = std::max(x_max, static_cast<double>(p.finetune_episodes));
+    }
+  }
+  const double pad = 0.03 * x_max;
+  std::string g = "# The compared learning curves from compare.dat: gnuplot compare.gp\n"
+                  "if (!exists(\"out\")) out = \"compare.png\"\n";
+  g += terminal_lines(1200, 800);
+  g += "set output out\nset grid\nset key bottom left\nset xlabel \"fine-tuning episodes\"\n"
+       "set ylabel \"evaluation success rate (95 % Wilson interval)\"\nset yrange [0:1.02]\n"
+       "set xrange [" + num(-pad) + ":" + num(x_max + pad) + "]\nplot ";
+  for (std::size_t i = 0; i < s.series.size(); ++i) {
+    if (i > 0) g += ", \\\n     ";
+    const double shift = (static_cast<double>(i) - 0.5 * static_cast<double>(s.series.size() - 1)) * 0.004 * x_max;
+    g += "\"compare.dat\" index " + num(static_cast<int>(i)) + " using ($1+" + num(shift) +
+         "):2:3:4 with yerrorlines lw 2 pt 7 title \"" + s.series[i].label +
+         (s.series[i].truth ? "" : " (referee)") + "\"";
+  }
+  g += "\n";
+  write("compare.csv", csv);
+  write("compare.md", md + "\nData: `compare.csv`; picture: `compare.png` (`gnuplot compare.gp`).\n");
+  write("compare.dat", d);
+  write("compare.gp", g);
+  fs::remove(dir / "compare.png", ec);
+  if (plot) {
+    const std::string why = run_gnuplot(dir, "compare.gp", "compare.png");
+    if (why.empty())
+      s.files.push_back((dir / "compare.png").string());
+    else
+      s.plot_errors.push_back(why);
+  }
   return s;
 }
 

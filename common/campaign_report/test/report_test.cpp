@@ -16,6 +16,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "campaign_report/report.hpp"
@@ -1062,6 +1063,92 @@ TEST(WriteReport, AFailedPlotIsReportedNotThrown) {
   EXPECT_TRUE(is_png(dir.path() / "report" / "success_by_region.png"));
   const std::string md = read_file(dir.path() / "report" / "report.md");
   EXPECT_NE(md.find("`learning_curve.png` not drawn (learning_curve.gp: gnuplot"), std::string::npos) << md;
+}
+
+
+// The Wilson score interval against hand values, and its edges.
+TEST(Compare, WilsonInterval) {
+  auto [lo, hi] = wilson_interval(45, 50);
+  EXPECT_NEAR(lo, 0.7864, 5e-4);
+  EXPECT_NEAR(hi, 0.9565, 5e-4);
+  std::tie(lo, hi) = wilson_interval(0, 100);
+  EXPECT_NEAR(lo, 0.0, 1e-12);
+  EXPECT_NEAR(hi, 0.0370, 5e-4);
+  std::tie(lo, hi) = wilson_interval(100, 100);
+  EXPECT_NEAR(lo, 0.9630, 5e-4);
+  EXPECT_DOUBLE_EQ(hi, 1.0);
+  EXPECT_TRUE(std::isnan(wilson_interval(0, 0).first));
+}
+
+// Two settings, one of two seeds (pooled) and one of a single run: the table holds exactly the
+// runs' evaluation files (rates, episodes, pooled successes, the runs' range), the ground truth
+// where every row has it and the referee's rate where one does not; bad input names its cause.
+TEST(Compare, TheTableMatchesTheRunsEvaluationFiles) {
+  TempDir dir;
+  const auto run = [&](const std::string& name, const std::string& rows) {
+    const fs::path d = dir.path() / name;
+    fs::create_directories(d);
+    std::ofstream(d / "evaluations.csv") << kEvaluationsHeader << "\n" << rows;
+    return d.string();
+  };
+  const std::string a1 = run("a1", "0,0,200,0.9,0.88,220,1.9,-0.001,0\n1,300,200,0.8,0.79,210,1.8,-0.002,0\n");
+  const std::string a2 = run("a2", "0,0,200,0.94,0.92,220,1.9,-0.001,0\n1,300,200,0.7,0.71,210,1.8,-0.002,0\n");
+  const std::string b = run("b", "0,0,100,0.5,-1,220,1.9,-0.001,0\n1,300,100,0.61,-1,210,1.8,-0.002,0\n");
+  const fs::path out = dir.path() / "cmp";
+  const CompareSummary s = compare_runs({{"seeds", {a1, a2}}, {"single", {b}}}, out.string(), true, false);
+  ASSERT_EQ(s.series.size(), 2u);
+  const CompareSeries& seeds = s.series[0];
+  EXPECT_TRUE(seeds.truth);
+  ASSERT_EQ(seeds.points.size(), 2u);
+  EXPECT_EQ(seeds.points[0].finetune_episodes, 0);
+  EXPECT_EQ(seeds.points[0].runs, 2);
+  EXPECT_EQ(seeds.points[0].episodes, 400);
+  EXPECT_EQ(seeds.points[0].successes, 176 + 184);
+  EXPECT_DOUBLE_EQ(seeds.points[0].rate, 360.0 / 400);
+  EXPECT_DOUBLE_EQ(seeds.points[0].min_run, 0.88);
+  EXPECT_DOUBLE_EQ(seeds.points[0].max_run, 0.92);
+  const auto [lo, hi] = wilson_interval(360, 400);
+  EXPECT_DOUBLE_EQ(seeds.points[0].low, lo);
+  EXPECT_DOUBLE_EQ(seeds.points[0].high, hi);
+  EXPECT_EQ(seeds.points[1].successes, 158 + 142);
+  const CompareSeries& single = s.series[1];
+  EXPECT_FALSE(single.truth) << "no ground truth in its rows: the referee's";
+  EXPECT_EQ(single.points[1].successes, 61);
+  EXPECT_EQ(single.points[1].episodes, 100);
+  // The CSV, line for line.
+  const std::string csv = read_file(out / "compare.csv");
+  EXPECT_NE(csv.find("seeds,ground_truth,0,2,400,360,0.9,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("seeds,ground_truth,300,2,400,300,0.75,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("single,referee,300,1,100,61,0.61,"), std::string::npos) << csv;
+  EXPECT_NE(read_file(out / "compare.md").find("| seeds | ground truth | 300 | 2 | 400 | 0.750 |"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "compare.gp"));
+  // The referee's rate on request.
+  const CompareSummary r = compare_runs({{"seeds", {a1, a2}}}, out.string(), false, false);
+  EXPECT_FALSE(r.series[0].truth);
+  EXPECT_EQ(r.series[0].points[0].successes, 180 + 188);
+  // Bad input.
+  const auto fails = [&](const std::vector<CompareCurve>& c, const std::string& what) {
+    try {
+      compare_runs(c, out.string(), true, false);
+      ADD_FAILURE() << "accepted: " << what;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  fails({{"bad label", {a1}}}, "label 'bad label'");
+  fails({{"empty", {}}}, "has no run folder");
+  fails({{"missing", {(dir.path() / "nothing").string()}}}, "evaluations.csv: no such file");
+}
+
+TEST(Compare, APictureWithGnuplot) {
+  if (!have_gnuplot()) GTEST_SKIP() << "no gnuplot";
+  TempDir dir;
+  const fs::path d = dir.path() / "r";
+  fs::create_directories(d);
+  std::ofstream(d / "evaluations.csv") << kEvaluationsHeader << "\n0,0,100,0.9,0.9,220,1.9,-0.001,0\n1,300,100,0.8,0.8,210,1.8,-0.002,0\n";
+  const CompareSummary s = compare_runs({{"r", {d.string()}}}, (dir.path() / "cmp").string());
+  EXPECT_TRUE(s.plot_errors.empty()) << s.plot_errors.front();
+  EXPECT_TRUE(is_png(dir.path() / "cmp" / "compare.png"));
 }
 
 }  // namespace

@@ -12,6 +12,10 @@
 //       stops everything and prints where the report is. Run it again on the same folder to resume.
 //   airhockey campaign report RUN [--no-plot]
 //       (re)writes RUN/report from RUN/episodes.csv and RUN/evaluations.csv.
+//   airhockey campaign compare LABEL=RUN[,RUN...] ... [--out DIR] [--referee] [--no-plot]
+//       the evaluations of several runs on one picture: per setting (its runs, seeds, pooled) and
+//       number of fine-tuning episodes the success rate with its 95 % Wilson interval (DIR/compare.md,
+//       .csv, .png; default DIR: compare).
 //   airhockey campaign referee RUN [--goal-confirm-steps N] [--horizon 150]
 //       replays the referee traces RUN/referee/*.csv (`referee_traces: all` keeps every episode's)
 //       through the estimated-puck referee and counts its verdicts against their ground truth.
@@ -265,6 +269,49 @@ int report(const std::string& run_dir, bool plot) {
   }
 }
 
+// `airhockey campaign compare`: CURVE is LABEL=DIR[,DIR...] (seeds pooled) or DIR (labelled with
+// its folder's name).
+int compare(const std::vector<std::string>& curves_text, const std::string& out, bool referee, bool plot) {
+  std::vector<campaign_report::CompareCurve> curves;
+  for (const std::string& text : curves_text) {
+    campaign_report::CompareCurve c;
+    std::string dirs = text;
+    if (const auto eq = text.find('='); eq != std::string::npos) {
+      c.label = text.substr(0, eq);
+      dirs = text.substr(eq + 1);
+    }
+    std::size_t start = 0;
+    while (start <= dirs.size()) {
+      const std::size_t comma = dirs.find(',', start);
+      const std::string d = dirs.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      if (!d.empty()) c.run_dirs.push_back(d);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    if (c.label.empty() && !c.run_dirs.empty()) c.label = fs::path(c.run_dirs.front()).lexically_normal().filename().string();
+    curves.push_back(std::move(c));
+  }
+  try {
+    const auto s = campaign_report::compare_runs(curves, out, !referee, plot);
+    for (const auto& series : s.series) {
+      std::cout << series.label << " (" << (series.truth ? "ground truth" : "referee") << "):";
+      for (const auto& p : series.points) {
+        char buf[96];
+        std::snprintf(buf, sizeof(buf), "  %d: %.3f [%.3f, %.3f] (%d runs, %d episodes)", p.finetune_episodes, p.rate,
+                      p.low, p.high, p.runs, p.episodes);
+        std::cout << buf;
+      }
+      std::cout << "\n";
+    }
+    for (const auto& why : s.plot_errors) std::cerr << "compare: no picture: " << why << "\n";
+    std::cout << "table: " << (fs::path(out) / "compare.md").string() << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "compare: " << e.what() << "\n";
+    return 1;
+  }
+}
+
 // Replays RUN/referee/*.csv through the referee of RUN/configs' campaign file (or the defaults),
 // with goal_confirm_steps replaced when given, against each trace's ground truth.
 int referee_check(const std::string& run_dir, std::optional<int> confirm_steps, int horizon_steps) {
@@ -344,7 +391,16 @@ int main(int argc, char** argv) {
   ref->add_option("--goal-confirm-steps", confirm_steps, "the referee's goal_confirm_steps (default: its default)")
       ->check(CLI::Range(0, 1000));
   ref->add_option("--horizon", horizon_steps, "the episodes' horizon [steps]")->check(CLI::Range(2, 100000));
+  auto* cmp = app.add_subcommand("compare", "the evaluations of several runs (or seeds of a setting) on one picture");
+  std::vector<std::string> compare_curves;
+  std::string compare_out = "compare";
+  bool compare_referee = false;
+  cmp->add_option("curves", compare_curves, "LABEL=RUN[,RUN...] (runs of one setting pooled) or RUN")->required();
+  cmp->add_option("--out", compare_out, "folder for compare.csv, compare.md and compare.png (default: compare)");
+  cmp->add_flag("--referee", compare_referee, "the referee's success rates even where the ground truth is known");
+  cmp->add_flag("--no-plot", no_plot, "no PNG");
   CLI11_PARSE(app, argc, argv);
+  if (*cmp) return compare(compare_curves, compare_out, compare_referee, !no_plot);
   if (*ref) return referee_check(referee_dir, confirm_steps, horizon_steps);
   if (*run) return run_campaign(campaign_file, run_dir, domain, launch, timeout_s, memory_period_s, dds_security);
   return report(report_dir, !no_plot);

@@ -269,4 +269,44 @@ struct ReportSummary {
 /// file (read_episodes) or a file that cannot be written; never for a plotting failure.
 ReportSummary write_report(const std::string& run_dir, const ReportOptions& options = {});
 
+// ---------------------------------------------------------------------------------------------
+// Comparing runs (`airhockey campaign compare`): the evaluations of several campaigns (or
+// finetune_probe run folders: the same evaluations.csv) on one picture. A curve is a setting: one
+// run folder, or several (seeds of that setting) whose evaluations at the same number of
+// fine-tuning episodes are pooled. Each point: successes / episodes with the Wilson score
+// interval at 95 %, and the lowest and highest single run's rate.
+
+/// The Wilson score interval of k successes in n trials (z: 1.96 for 95 %); {nan, nan} for n = 0.
+std::pair<double, double> wilson_interval(int successes, int trials, double z = 1.959963984540054);
+
+struct CompareCurve {
+  std::string label;                  ///< letters, digits, '_', '-', '.'
+  std::vector<std::string> run_dirs;  ///< each with an evaluations.csv
+};
+struct ComparePoint {
+  int finetune_episodes = 0;
+  int runs = 0;          ///< run folders with an evaluation here
+  int episodes = 0;      ///< summed over them
+  int successes = 0;     ///< round(rate x episodes), summed
+  double rate = 0.0;     ///< successes / episodes
+  double low = 0.0, high = 0.0;          ///< the Wilson interval
+  double min_run = 0.0, max_run = 0.0;   ///< the lowest and highest single run's rate
+};
+struct CompareSeries {
+  std::string label;
+  bool truth = false;  ///< the simulator's ground truth (every row had it), else the referee's verdicts
+  std::vector<ComparePoint> points;  ///< by finetune_episodes
+};
+struct CompareSummary {
+  std::vector<CompareSeries> series;
+  std::vector<std::string> files;        ///< compare.csv, compare.md, compare.dat, compare.gp (and .png)
+  std::vector<std::string> plot_errors;  ///< why the picture is missing
+};
+/// Reads every curve's runs and writes out_dir/compare.{csv,md,dat,gp,png}. `use_truth`: the
+/// ground truth where every row of a curve has it (else, and with false, the referee's success).
+/// Throws std::runtime_error for a curve without runs, a bad label, a run without
+/// evaluations.csv or a malformed one (naming the file), or an out_dir that cannot be written.
+CompareSummary compare_runs(const std::vector<CompareCurve>& curves, const std::string& out_dir,
+                            bool use_truth = true, bool plot = true);
+
 }  // namespace airhockey::campaign_report
