@@ -11,6 +11,14 @@ endif()
 # the learning settings. Run: build/bin/finetune_probe --help
 if(TARGET airhockey::learner)
   add_executable(finetune_probe ${CMAKE_CURRENT_LIST_DIR}/learner/finetune_probe.cpp)
-  target_link_libraries(finetune_probe PRIVATE airhockey::learner CLI11::CLI11 airhockey_warnings)
+  target_link_libraries(finetune_probe PRIVATE airhockey::learner airhockey::campaign CLI11::CLI11 airhockey_warnings)
   target_compile_definitions(finetune_probe PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
+
+# finetune_probe as a program: a seed reproduces a run; --run-dir writes the campaign's
+# evaluations.csv (about 15 s).
+if(TARGET finetune_probe AND TARGET airhockey_test_support)
+  airhockey_add_test(finetune_probe_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/learner/finetune_probe_test.cpp
+    LIBS airhockey_test_support airhockey::campaign_report LABELS "unit" TIMEOUT 300)
+  add_dependencies(finetune_probe_test finetune_probe)
 endif()

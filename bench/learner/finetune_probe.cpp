@@ -8,10 +8,16 @@
 // figures separate what the learning scheme does from what the DDS pipeline adds.
 //   build/bin/finetune_probe [--profile real_world] [--collect 100] [--value-batches 100]
 //       [--value-steps 150] [--finetune 500] [--eval-every 100] [--eval-episodes 100]
-//       [--learner configs/learner/learner.yaml] [--csv out.csv]
+//       [--seed S] [--eval-seed 1000] [--learner configs/learner/learner.yaml] [--csv out.csv]
+//       [--run-dir DIR]
+// --seed S draws the training starts from S and seeds the agent (acting noise, minibatches) with
+// it: the same seed gives the same run, episode for episode (without it: the task's and the
+// learner file's seeds). --run-dir writes DIR/evaluations.csv in the campaign's format, so that
+// `airhockey campaign compare` draws in-process runs beside campaigns.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +26,7 @@
 
 #include "hitting_task/hitting_env.hpp"
 #include "hitting_task/task_config.hpp"
+#include "campaign/campaign.hpp"
 #include "learner/episodic_learner.hpp"
 
 namespace {
@@ -32,6 +39,7 @@ struct Outcome {
   int steps = 0;
   double episode_return = 0;
   double max_constraint = -1e9;
+  double max_puck_speed = 0;
   hitting_task::Termination termination = hitting_task::Termination::kNone;
 };
 
@@ -76,6 +84,7 @@ Outcome play(learner::EpisodicLearner& l, hitting_task::HittingEnv& env, std::ui
   out.steps = s.steps;
   out.episode_return = e.episode_return;
   out.max_constraint = s.max_constraint;
+  out.max_puck_speed = std::max(0.0, s.puck_speed_after_hit);
   out.termination = s.termination;
   if (e.update_due) l.run_update(static_cast<std::int64_t>(e.transitions));
   return out;
@@ -85,7 +94,9 @@ Outcome play(learner::EpisodicLearner& l, hitting_task::HittingEnv& env, std::ui
 int main(int argc, char** argv) {
   std::string profile = "real_world", learner_file, csv;
   int collect = 100, value_batches = 100, value_steps = 150, finetune = 500, eval_every = 100, eval_episodes = 100;
-  std::uint64_t seed = 0, eval_seed = 1000;
+  std::optional<std::uint64_t> seed;
+  std::uint64_t eval_seed = 1000;
+  std::string run_dir;
   CLI::App app{"the campaign's fine-tuning scheme in process (EpisodicLearner + HittingEnv)"};
   app.add_option("--profile", profile, "simulation profile the fine-tuning runs on");
   app.add_option("--collect", collect)->check(CLI::Range(0, 100000));
@@ -94,7 +105,8 @@ int main(int argc, char** argv) {
   app.add_option("--finetune", finetune)->check(CLI::Range(0, 1000000));
   app.add_option("--eval-every", eval_every)->check(CLI::Range(1, 1000000));
   app.add_option("--eval-episodes", eval_episodes)->check(CLI::Range(0, 10000));
-  app.add_option("--seed", seed, "training starts");
+  app.add_option("--seed", seed, "training starts and the agent's seed");
+  app.add_option("--run-dir", run_dir, "write RUN/evaluations.csv (the campaign's format)");
   app.add_option("--eval-seed", eval_seed, "the fixed evaluation starts");
   app.add_option("--learner", learner_file, "learner YAML (default configs/learner/learner.yaml)");
   app.add_option("--csv", csv, "per-episode CSV");
@@ -119,6 +131,7 @@ int main(int argc, char** argv) {
     if (y["initial_agent_optimiser_states"]) lc.initial_agent_optimiser_states = y["initial_agent_optimiser_states"].as<bool>();
     if (y["seed"]) lc.seed = y["seed"].as<std::uint64_t>();
   }
+  if (seed) lc.seed = *seed;
   std::string dir = (fs::temp_directory_path() / "finetune_probe_XXXXXX").string();
   if (!mkdtemp(dir.data())) return 1;
   lc.state_dir = dir + "/state";
@@ -127,6 +140,14 @@ int main(int argc, char** argv) {
 
   hitting_task::HittingTaskConfig task = hitting_task::load_task_config(lc.task_file);
   task.profile = profile;
+  if (seed) task.seed = *seed;
+  std::optional<campaign::RunFolder> folder;
+  if (!run_dir.empty()) {
+    fs::create_directories(run_dir);
+    folder.emplace(run_dir);
+    fs::remove(folder->evaluations_csv());
+  }
+  int evaluation_number = 0;
   hitting_task::HittingEnv env(task);
   const auto eval_starts = hitting_task::evaluation_starts(task.start, eval_seed, eval_episodes);
   std::ofstream out;
@@ -148,8 +169,8 @@ int main(int argc, char** argv) {
   };
   const auto evaluate = [&](int block, int done) {
     if (eval_episodes == 0) return;
-    int success = 0, hits = 0;
-    double worst = -1e9, ret = 0;
+    int success = 0, hits = 0, violations = 0;
+    double worst = -1e9, ret = 0, speed = 0;
     for (const auto& s : eval_starts) {
       ++id;
       const Outcome o = play(l, env, id, learner::EpisodeKind::kEval, s);
@@ -157,7 +178,22 @@ int main(int argc, char** argv) {
       hits += o.hit;
       ret += o.episode_return;
       worst = std::max(worst, o.max_constraint);
+      speed += o.max_puck_speed;
+      violations += o.max_constraint > 1e-4 ? 1 : 0;
       row("evaluate", block, o);
+    }
+    if (folder) {
+      // The in-process referee is the simulator's own: success and its ground truth are one.
+      campaign::EvaluationRecord r;
+      r.evaluation = evaluation_number++;
+      r.finetune_episodes = done;
+      r.episodes = eval_episodes;
+      r.success_rate = r.success_rate_truth = static_cast<double>(success) / eval_episodes;
+      r.mean_return = ret / eval_episodes;
+      r.mean_puck_speed = speed / eval_episodes;
+      r.max_constraint = worst;
+      r.violation_episodes = violations;
+      folder->append_evaluation(r);
     }
     std::printf("evaluation after %4d fine-tuning episodes: success %.2f, hits %d of %d, mean return %.1f, largest "
                 "constraint %+.2e, alpha %.4f\n",
