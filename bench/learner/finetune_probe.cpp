@@ -106,7 +106,8 @@ int main(int argc, char** argv) {
   app.add_option("--eval-every", eval_every)->check(CLI::Range(1, 1000000));
   app.add_option("--eval-episodes", eval_episodes)->check(CLI::Range(0, 10000));
   app.add_option("--seed", seed, "training starts and the agent's seed");
-  app.add_option("--run-dir", run_dir, "write RUN/evaluations.csv (the campaign's format)");
+  app.add_option("--run-dir", run_dir, "write RUN/evaluations.csv (the campaign's format); the learner's state "
+                 "(replay file, ledger, checkpoint) is kept in RUN/learner");
   app.add_option("--eval-seed", eval_seed, "the fixed evaluation starts");
   app.add_option("--learner", learner_file, "learner YAML (default configs/learner/learner.yaml)");
   app.add_option("--csv", csv, "per-episode CSV");
@@ -134,7 +135,8 @@ int main(int argc, char** argv) {
   if (seed) lc.seed = *seed;
   std::string dir = (fs::temp_directory_path() / "finetune_probe_XXXXXX").string();
   if (!mkdtemp(dir.data())) return 1;
-  lc.state_dir = dir + "/state";
+  lc.state_dir = run_dir.empty() ? dir + "/state" : (fs::path(run_dir) / "learner").string();
+  if (!run_dir.empty()) fs::remove_all(lc.state_dir);
   lc.fsync = false;
   learner::EpisodicLearner l(lc);
 

@@ -26,6 +26,7 @@ void read_config(config::Node& n, CampaignTimeouts& c) {
   n.optional("episode_wall_s", c.episode_wall_s, Range{1.0, 1e5});
   n.optional("record_wall_s", c.record_wall_s, Range{0.5, 1e5});
   n.optional("truth_grace_s", c.truth_grace_s, Range{0.0, 60.0});
+  n.optional("truth_window_s", c.truth_window_s, Range{0.0, 60.0});
 }
 
 void read_config(config::Node& n, CampaignConfig& c) {
@@ -485,27 +486,35 @@ std::vector<RefereeTraceRow> read_referee_trace(const std::string& path) {
   return rows;
 }
 
-hitting_task::Termination replay_referee(const std::vector<RefereeTraceRow>& rows,
-                                         const hitting_task::EstimatedRefereeConfig& config, int horizon_steps,
-                                         std::uint32_t* ended_step) {
+RefereeReplay replay_referee(const std::vector<RefereeTraceRow>& rows, const hitting_task::EstimatedRefereeConfig& config,
+                             int horizon_steps) {
   using hitting_task::Termination;
   hitting_task::EstimatedReferee referee(config);
-  if (ended_step) *ended_step = 0;
+  RefereeReplay out;
+  std::vector<std::pair<std::uint32_t, std::int64_t>> seen;  // step, stamp of the judged rows
   for (const RefereeTraceRow& r : rows) {
     if (r.kind != "world" && r.kind != "after") continue;
+    seen.emplace_back(r.step, r.stamp_ns);
     Termination t = referee.update(r.in);
-    if (t == Termination::kNone && static_cast<int>(r.step) >= horizon_steps)
+    int lag = t != Termination::kNone ? referee.verdict_lag_steps() : 0;
+    if (t == Termination::kNone && static_cast<int>(r.step) >= horizon_steps) {
       t = referee.pending_goal() != Termination::kNone ? referee.pending_goal() : Termination::kHorizon;
-    if (t != Termination::kNone) {
-      if (ended_step) *ended_step = r.step;
-      return t;
+      lag = referee.pending_lag_steps();
     }
+    if (t == Termination::kNone) continue;
+    out.termination = t;
+    const auto& last = seen[seen.size() - 1 - std::min<std::size_t>(static_cast<std::size_t>(lag), seen.size() - 1)];
+    out.final_step = last.first;
+    out.final_stamp_ns = last.second;
+    return out;
   }
-  return Termination::kHorizon;
+  return out;
 }
 
-bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows) {
-  return std::any_of(rows.begin(), rows.end(), [](const RefereeTraceRow& r) { return r.truth_event == "goal_opponent"; });
+bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows, std::int64_t final_stamp_ns, std::int64_t window_ns) {
+  return std::any_of(rows.begin(), rows.end(), [&](const RefereeTraceRow& r) {
+    return r.truth_event == "goal_opponent" && (final_stamp_ns < 0 || r.stamp_ns <= final_stamp_ns + window_ns);
+  });
 }
 
 ConstraintGroup group_of_row(int row) {

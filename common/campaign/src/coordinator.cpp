@@ -273,6 +273,7 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   last_world_wall_ns_ = wall_ns;
   first_stamp_ns_ = last_stamp_ns_ = stop_stamp_ns_ = -1;
   truth_seen_ = truth_goal_ = false;
+  truth_goal_stamp_ns_ = final_stamp_ns_ = -1;
   trace_.clear();
   trace_.reserve(static_cast<std::size_t>(config_.horizon_steps) + 64);
   have_truth_sample_ = false;
@@ -356,10 +357,13 @@ void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
     return;
   }
   Termination t = referee_.update(w.referee);
+  int lag = t != Termination::kNone ? referee_.verdict_lag_steps() : 0;
   // The horizon; a goal still waiting for its confirmation then counts (the puck crossed the line
   // within the horizon and was not seen back).
-  if (t == Termination::kNone && static_cast<int>(w.step) >= config_.horizon_steps)
+  if (t == Termination::kNone && static_cast<int>(w.step) >= config_.horizon_steps) {
     t = referee_.pending_goal() != Termination::kNone ? referee_.pending_goal() : Termination::kHorizon;
+    lag = referee_.pending_lag_steps();
+  }
   {
     RefereeTraceRow row;
     row.kind = "world";
@@ -370,7 +374,19 @@ void Coordinator::on_world_state(const WorldStateIn& w, std::int64_t wall_ns) {
     fill_truth(row);
     trace_.push_back(std::move(row));
   }
-  if (t != Termination::kNone) stop_episode(w.step, t, wall_ns);
+  if (t == Termination::kNone) return;
+  // The episode ends at the world state that gave the verdict its evidence (a goal's crossing of
+  // the line, not its confirmation): the learner keeps the transitions up to it and pays r_pg
+  // there, and the ground truth is judged up to its stamp.
+  const std::uint32_t final_step = w.step > static_cast<std::uint32_t>(lag) ? w.step - static_cast<std::uint32_t>(lag) : 1;
+  std::int64_t final_stamp = w.stamp_ns;
+  for (auto it = trace_.rbegin(); it != trace_.rend(); ++it)
+    if (it->kind == "world" && it->step == final_step) {
+      final_stamp = it->stamp_ns;
+      break;
+    }
+  stop_episode(final_step, t, wall_ns);
+  final_stamp_ns_ = final_stamp;
 }
 
 void Coordinator::on_action(std::uint64_t episode_id, std::uint32_t step) {
@@ -464,6 +480,7 @@ void Coordinator::on_truth(const TruthIn& t) {
   if (first_stamp_ns_ < 0 || t.stamp_ns < first_stamp_ns_) return;
   truth_seen_ = true;
   truth_stamp_ns_ = std::max(truth_stamp_ns_, t.stamp_ns);
+  if (t.goal_opponent && !truth_goal_) truth_goal_stamp_ns_ = t.stamp_ns;
   truth_goal_ = truth_goal_ || t.goal_opponent;
   last_truth_ = t;
   have_truth_sample_ = true;
@@ -507,7 +524,12 @@ void Coordinator::try_record(std::int64_t wall_ns) {
     return;
   }
   if (!truth_done) return;
-  record_.success_truth = truth_seen_ ? (truth_goal_ ? 1 : 0) : -1;
+  // A goal of the plant counts up to truth_window_s after the episode's last world state (the
+  // estimate crosses the line up to a few steps before or after the puck does); a later one, after
+  // the horizon, is the next thing that happened, not this episode's success.
+  const bool goal_in_time =
+      truth_goal_ && (final_stamp_ns_ < 0 || truth_goal_stamp_ns_ <= final_stamp_ns_ + wall(config_.timeouts.truth_window_s));
+  record_.success_truth = truth_seen_ ? (goal_in_time ? 1 : 0) : -1;
   const bool disagrees = record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0);
   if (disagrees) ++state_.referee_disagreements;
   if (disagrees || (record_.success_truth >= 0 && config_.referee_traces == "all")) {

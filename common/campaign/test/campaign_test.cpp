@@ -472,15 +472,26 @@ TEST(RefereeTrace, RoundTripAndReplay) {
   EXPECT_FALSE(trace_truth_goal(back));
   hitting_task::EstimatedRefereeConfig at_once;
   at_once.goal_confirm_steps = 0;
-  std::uint32_t step = 0;
-  EXPECT_EQ(replay_referee(back, at_once, 150, &step), Termination::kSuccess) << "the crossing decides: a false goal";
-  EXPECT_EQ(step, 3u);
-  EXPECT_EQ(replay_referee(back, {}, 150, &step), Termination::kPuckReturned) << "seen back with hindsight";
-  EXPECT_EQ(step, 10u);
-  EXPECT_EQ(replay_referee(back, {}, 5, &step), Termination::kHorizon) << "cancelled before the horizon";
-  // A goal pending at the horizon counts.
-  std::vector<RefereeTraceRow> cut(back.begin(), back.begin() + 3);
-  EXPECT_EQ(replay_referee(cut, {}, 3, &step), Termination::kSuccess);
+  RefereeReplay p = replay_referee(back, at_once, 150);
+  EXPECT_EQ(p.termination, Termination::kSuccess) << "the crossing decides: a false goal";
+  EXPECT_EQ(p.final_step, 3u);
+  EXPECT_EQ(p.final_stamp_ns, back[2].stamp_ns);
+  p = replay_referee(back, {}, 150);
+  EXPECT_EQ(p.termination, Termination::kPuckReturned) << "seen back with hindsight";
+  EXPECT_EQ(p.final_step, 10u);
+  EXPECT_EQ(replay_referee(back, {}, 5).termination, Termination::kHorizon) << "cancelled before the horizon";
+  // A goal pending at the horizon counts, and the episode ends at its crossing.
+  std::vector<RefereeTraceRow> cut(back.begin(), back.begin() + 5);
+  cut[4].in = at(1.03, 0.11, 1.5);
+  p = replay_referee(cut, {}, 5);
+  EXPECT_EQ(p.termination, Termination::kSuccess);
+  EXPECT_EQ(p.final_step, 3u) << "the crossing";
+  // The ground truth within its window after the last world state.
+  std::vector<RefereeTraceRow> goal = back;
+  goal[9].truth_event = "goal_opponent";
+  EXPECT_TRUE(trace_truth_goal(goal));
+  EXPECT_FALSE(trace_truth_goal(goal, back[2].stamp_ns)) << "140 ms after the crossing: not this episode's";
+  EXPECT_TRUE(trace_truth_goal(goal, back[6].stamp_ns));
   // Damage.
   std::ofstream(path, std::ios::app) << "world,1,2,3\n";
   try {

@@ -167,11 +167,12 @@ TEST(Coordinator, ASmallCampaignEveryPhaseInOrderEveryEpisodeOnce) {
   EXPECT_EQ(io.episodes[0].steps, 20);
   EXPECT_EQ(io.episodes[0].episode_return, 42.0);
   // Second collection episode: across the goal line at step 8, confirmed goal_confirm_steps later
-  // (the puck not seen back).
+  // (the puck not seen back); the episode ends at the crossing.
   w.episode(8);
   ASSERT_EQ(io.episodes.size(), 2u);
   EXPECT_TRUE(io.episodes[1].success);
-  EXPECT_EQ(io.episodes[1].steps, 8 + hitting_task::EstimatedRefereeConfig{}.goal_confirm_steps);
+  EXPECT_EQ(io.episodes[1].steps, 8);
+  EXPECT_EQ(io.last(ControlCommand::kStop)->final_step, 8u);
   EXPECT_EQ(io.last(ControlCommand::kStop)->termination, Termination::kSuccess);
   // Value pre-training: the command repeats each second until the learner reports the target.
   w.tick(1000);
@@ -690,7 +691,7 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
   const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
   c.on_truth({2000 * kMs, false});
   w.play(25, 0);  // the referee says horizon
-  c.on_truth({(121 + 10) * 20 * kMs, true});  // the simulator saw it go in, inside the grace
+  c.on_truth({(121 + 2) * 20 * kMs, true});  // the simulator saw it go in, within truth_window_s
   w.learner_takes(id, false);
   w.tick();
   EXPECT_TRUE(io.episodes.empty()) << "waits for truth_grace_s of plant time";

@@ -28,6 +28,8 @@ void EstimatedReferee::reset() {
   have_tracked_ = false;
   pending_ = Termination::kNone;
   pending_step_ = 0;
+  last_tracked_step_ = 0;
+  verdict_lag_ = 0;
 }
 
 Termination EstimatedReferee::update(const RefereeInput& in) {
@@ -39,7 +41,10 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
     const double sign = pending_ == Termination::kSuccess ? 1.0 : -1.0;
     const bool seen_back = !in.puck_lost && !in.puck_stale && sign * in.puck_x < c.goal_line_x - c.goal_return_margin &&
                            sign * in.puck_vx < -c.return_speed;
-    if (in.puck_lost || (!seen_back && step_ - pending_step_ >= c.goal_confirm_steps)) return verdict_ = pending_;
+    if (in.puck_lost || (!seen_back && step_ - pending_step_ >= c.goal_confirm_steps)) {
+      verdict_lag_ = step_ - pending_step_;
+      return verdict_ = pending_;
+    }
     if (!seen_back) return verdict_;
     pending_ = Termination::kNone;
   }
@@ -47,8 +52,15 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
     // Lost: into a goal if it was last seen heading into one, else off the table.
     const RefereeInput& p = last_tracked_;
     const bool in_mouth = have_tracked_ && std::abs(p.puck_y) <= c.goal_half_width;
-    if (in_mouth && p.puck_x >= c.goal_line_x - c.lost_goal_margin && p.puck_vx > 0) return verdict_ = Termination::kSuccess;
-    if (in_mouth && p.puck_x <= -c.goal_line_x + c.lost_goal_margin && p.puck_vx < 0) return verdict_ = Termination::kOwnGoal;
+    const int lag = step_ - last_tracked_step_;
+    if (in_mouth && p.puck_x >= c.goal_line_x - c.lost_goal_margin && p.puck_vx > 0) {
+      verdict_lag_ = lag;
+      return verdict_ = Termination::kSuccess;
+    }
+    if (in_mouth && p.puck_x <= -c.goal_line_x + c.lost_goal_margin && p.puck_vx < 0) {
+      verdict_lag_ = lag;
+      return verdict_ = Termination::kOwnGoal;
+    }
     return verdict_ = Termination::kOffTable;
   }
   // A prediction without a fresh detection (puck_stale) says nothing about the far rim: the
@@ -58,6 +70,7 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
     if (have_tracked_ && last_tracked_.puck_x > 0.0) return verdict_;
   } else {
     last_tracked_ = in;
+    last_tracked_step_ = step_;
     have_tracked_ = true;
   }
   const bool in_mouth = std::abs(in.puck_y) <= c.goal_half_width;

@@ -333,15 +333,19 @@ int referee_check(const std::string& run_dir, std::optional<int> confirm_steps, 
     try {
       const auto rows = campaign::read_referee_trace(f.string());
       if (rows.empty()) continue;
-      const bool truth = campaign::trace_truth_goal(rows);
       const bool recorded = std::any_of(rows.begin(), rows.end(), [](const campaign::RefereeTraceRow& r) {
         return r.kind == "world" && r.verdict == "success";
       });
-      std::uint32_t step = 0;
-      const ht::Termination t = campaign::replay_referee(rows, config, horizon_steps, &step);
+      const campaign::RefereeReplay replay = campaign::replay_referee(rows, config, horizon_steps);
+      const ht::Termination t = replay.termination;
+      const std::uint32_t step = replay.final_step;
+      // The plant's goal up to 0.1 s after the episode's last world state (the coordinator's
+      // truth_window_s); the recorded verdict against a goal at any time in the trace.
+      const bool truth = campaign::trace_truth_goal(rows, replay.final_stamp_ns);
+      const bool recorded_truth = campaign::trace_truth_goal(rows);
       const bool success = t == ht::Termination::kSuccess;
       goals += truth ? 1 : 0;
-      recorded_wrong += recorded != truth ? 1 : 0;
+      recorded_wrong += recorded != recorded_truth ? 1 : 0;
       if (success && !truth) ++false_goals;
       if (!success && truth) ++false_misses;
       if (step == 0) ++undecided;

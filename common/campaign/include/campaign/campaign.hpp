@@ -29,6 +29,7 @@ struct CampaignTimeouts {
   double episode_wall_s = 300.0;      ///< an episode running longer than this: abort
   double record_wall_s = 30.0;        ///< the learner's "stored" for an ended episode
   double truth_grace_s = 0.5;         ///< ground truth looked at this long (plant time) after STOP
+  double truth_window_s = 0.1;        ///< a plant goal counts this long after the last world state
 };
 
 struct CampaignConfig {
@@ -188,15 +189,22 @@ struct RefereeTraceRow {
 /// file and line for a file that cannot be read, another header, or a malformed row.
 std::vector<RefereeTraceRow> read_referee_trace(const std::string& path);
 
-/// What a referee with `config` says of a trace: its world states ("world" rows, then the
-/// "after" rows the episode's referee no longer judged) through hitting_task::EstimatedReferee,
-/// until a verdict or `horizon_steps` (a goal pending then counts, as in the coordinator);
-/// kHorizon if the rows end first. `ended_step`: the step of the row that decided (0 if none).
-hitting_task::Termination replay_referee(const std::vector<RefereeTraceRow>& rows,
-                                         const hitting_task::EstimatedRefereeConfig& config, int horizon_steps,
-                                         std::uint32_t* ended_step = nullptr);
-/// The ground truth of a trace: a goal in the opponent's goal ("goal_opponent") in any row.
-bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows);
+/// What a referee with `config` says of a trace, as the coordinator runs it: its world states
+/// ("world" rows, then the "after" rows the episode's referee no longer judged) through
+/// hitting_task::EstimatedReferee until a verdict or `horizon_steps` (a goal pending then counts);
+/// kHorizon if the rows end first. The episode's last world state: the verdict's evidence (a
+/// goal's crossing), its step and stamp (0 and -1 if the rows ended first).
+struct RefereeReplay {
+  hitting_task::Termination termination = hitting_task::Termination::kHorizon;
+  std::uint32_t final_step = 0;
+  std::int64_t final_stamp_ns = -1;
+};
+RefereeReplay replay_referee(const std::vector<RefereeTraceRow>& rows, const hitting_task::EstimatedRefereeConfig& config,
+                             int horizon_steps);
+/// The ground truth of a trace: a goal in the opponent's goal ("goal_opponent") in a row stamped
+/// at most `window_ns` after `final_stamp_ns` (any row when final_stamp_ns < 0).
+bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows, std::int64_t final_stamp_ns = -1,
+                      std::int64_t window_ns = 100'000'000);
 
 /// The campaign folder's files.
 struct RunFolder {

@@ -239,6 +239,8 @@ class Coordinator {
   bool have_truth_sample_ = false;
   std::int64_t last_truth_row_ns_ = -1;
   bool truth_seen_ = false, truth_goal_ = false;
+  std::int64_t truth_goal_stamp_ns_ = -1;  ///< the plant's first goal of the episode [plant ns]
+  std::int64_t final_stamp_ns_ = -1;       ///< the stamp of the episode's last world state [plant ns]
 
   // Figures of the completed episodes.
   std::vector<EpisodeRecord> finetune_recent_;

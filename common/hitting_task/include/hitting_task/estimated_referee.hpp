@@ -68,6 +68,13 @@ class EstimatedReferee {
   bool hit() const { return hit_step_ >= 0; }
   /// A goal (kSuccess or kOwnGoal) waiting for its confirmation, kNone if none.
   Termination pending_goal() const { return pending_; }
+  /// How many updates before the one that gave the verdict its evidence lies: for a goal the
+  /// crossing of the line (confirmed later) or the last tracked estimate (the track then lost);
+  /// 0 for the other verdicts and before one. The episode ends there: its last world state is
+  /// the goal's, as in the in-process task, where the physics event ends it.
+  int verdict_lag_steps() const { return verdict_lag_; }
+  /// The same for the pending goal (the horizon may end the episode with it), 0 without one.
+  int pending_lag_steps() const { return pending_ != Termination::kNone ? step_ - pending_step_ : 0; }
   const EstimatedRefereeConfig& config() const { return config_; }
 
  private:
@@ -80,6 +87,8 @@ class EstimatedReferee {
   RefereeInput last_tracked_;
   Termination pending_ = Termination::kNone;
   int pending_step_ = 0;
+  int last_tracked_step_ = 0;
+  int verdict_lag_ = 0;
 };
 
 }  // namespace airhockey::hitting_task
