@@ -184,9 +184,18 @@ bool WorldStateAssembler::frames_ready(std::int64_t stamp_ns) const {
   return newest_frame_ns_ >= 0 && newest_frame_ns_ >= stamp_ns - static_cast<std::int64_t>(std::llround(f.frame_age_s * 1e9));
 }
 
-void WorldStateAssembler::frame_wait_timed_out() {
-  ++frame_wait_timeouts_;
-  frame_wait_suspended_ = true;
+void WorldStateAssembler::frame_wait_timed_out(std::int64_t stamp_ns) {
+  if (!frames_ready(stamp_ns) || action_ready()) {
+    ++frame_wait_timeouts_;
+    frame_wait_suspended_ = true;
+  } else {
+    ++action_wait_timeouts_;
+  }
+}
+
+bool WorldStateAssembler::action_ready() const {
+  if (!config_.frame_sync.enabled || !episode_active_ || awaited_action_ns_ < 0) return true;
+  return last_action_ns_ >= awaited_action_ns_;
 }
 
 InputStatus WorldStateAssembler::on_action(const ActionInput& in) {
@@ -204,6 +213,7 @@ InputStatus WorldStateAssembler::on_action(const ActionInput& in) {
     observation::ActionVector a{};
     std::copy(in.action.begin(), in.action.end(), a.begin());
     action_filter_.apply(a);
+    if (in.episode_id == episode_id_) last_action_ns_ = std::max(last_action_ns_, in.stamp_ns);
   }
   count(action_counters_, status);
   return status;
@@ -213,6 +223,8 @@ void WorldStateAssembler::start_episode(std::uint64_t episode_id) {
   episode_id_ = episode_id;
   step_ = 0;
   action_filter_.reset();
+  episode_active_ = true;
+  awaited_action_ns_ = last_action_ns_ = -1;
 }
 
 bool WorldStateAssembler::due() const { return tick_pending_; }
@@ -223,6 +235,8 @@ WorldState WorldStateAssembler::assemble(std::int64_t stamp_ns) {
   w.episode_id = episode_id_;
   w.step = step_++;
   tick_pending_ = false;
+  // The learner answers this world state (from step 1 on): the next one waits for it.
+  if (episode_active_ && w.step >= 1) awaited_action_ns_ = stamp_ns;
   w.puck = filter_.predict(stamp_ns);
   w.puck_lost = w.puck.status == TrackStatus::kLost;
   w.puck_stale = last_detection_ns_ < 0 ||

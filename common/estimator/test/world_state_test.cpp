@@ -258,7 +258,7 @@ TEST(WorldState, FrameSyncWaitsForTheNewestDeliveredFrame) {
   const std::int64_t later = a.now_ns() + 100'000'000;
   ASSERT_EQ(a.on_joint_state(joints(later, seq++)), InputStatus::kAccepted);
   EXPECT_FALSE(a.frames_ready(later));
-  a.frame_wait_timed_out();
+  a.frame_wait_timed_out(later);
   EXPECT_TRUE(a.frames_ready(later));
   EXPECT_TRUE(a.frames_ready(later + 20'000'000));
   const DetectionInput old = detection(later - 90'000'000, frame_seq++, -0.5, 0.1);
@@ -272,4 +272,57 @@ TEST(WorldState, FrameSyncWaitsForTheNewestDeliveredFrame) {
   EXPECT_TRUE(off.frames_ready(off.now_ns()));
 }
 
+// Lock-step: during an episode the world state of step k + 1 (k >= 1) waits for the learner's
+// action on step k; an action of another episode or an older stamp does not count; STOP ends the
+// waiting; a timed-out action wait is counted apart from the frames and suspends nothing.
+TEST(WorldState, FrameSyncWaitsForTheActionOnThePreviousWorldState) {
+  WorldStateConfig c;
+  c.frame_sync.enabled = true;
+  c.frame_sync.frame_age_s = 1.0;  // every frame counts: only the action is looked at here
+  WorldStateAssembler a(c);
+  const auto action = [&](std::uint64_t episode, std::int64_t stamp, std::uint64_t seq) {
+    ActionInput in;
+    in.stamp_ns = stamp;
+    in.seq = seq;
+    in.source = "learner";
+    in.episode_id = episode;
+    in.action = {0.1, 0, 0, 0, 0, 0, 0};
+    return a.on_action(in);
+  };
+  ASSERT_EQ(a.on_joint_state(joints(1'000'000'000, 1)), InputStatus::kAccepted);
+  a.on_detection(detection(995'000'000, 1, -0.5, 0.1));
+  a.start_episode(7);
+  EXPECT_TRUE(a.action_ready()) << "step 0: nothing to wait for";
+  EXPECT_EQ(a.assemble(1'000'000'000).step, 0u);
+  EXPECT_TRUE(a.action_ready()) << "the learner does not act on step 0";
+  ASSERT_EQ(a.on_joint_state(joints(1'020'000'000, 2)), InputStatus::kAccepted);
+  EXPECT_EQ(a.assemble(1'020'000'000).step, 1u);
+  EXPECT_FALSE(a.action_ready()) << "step 2 waits for the action on step 1";
+  EXPECT_EQ(action(6, 1'020'000'000, 1), InputStatus::kStale);
+  EXPECT_FALSE(a.action_ready()) << "an earlier episode's action";
+  EXPECT_EQ(action(7, 1'000'000'000, 2), InputStatus::kAccepted);
+  EXPECT_FALSE(a.action_ready()) << "an older stamp";
+  EXPECT_EQ(action(7, 1'020'000'000, 3), InputStatus::kAccepted);
+  EXPECT_TRUE(a.action_ready());
+  const auto ws2 = a.assemble(1'040'000'000);
+  // Both actions through the filter (r_u 0.3): 0.03, then 0.3 x 0.1 + 0.7 x 0.03.
+  EXPECT_NEAR(ws2.observation[observation::obs::kPreviousAction], 0.051, 1e-12) << "the filtered action";
+  EXPECT_FALSE(a.action_ready());
+  // A learner that does not answer: the wait times out, counted as the action's.
+  a.frame_wait_timed_out(1'040'000'000);
+  EXPECT_EQ(a.action_wait_timeouts(), 1u);
+  EXPECT_EQ(a.frame_wait_timeouts(), 0u);
+  EXPECT_TRUE(a.frames_ready(1'060'000'000)) << "frame waiting not suspended by it (and not needed: age 1 s)";
+  a.end_episode();
+  EXPECT_TRUE(a.action_ready()) << "STOP: nothing to wait for";
+  // Off: never waits.
+  WorldStateAssembler off;
+  off.start_episode(1);
+  ASSERT_EQ(off.on_joint_state(joints(1'000'000'000, 1)), InputStatus::kAccepted);
+  off.assemble(1'000'000'000);
+  off.assemble(1'020'000'000);
+  EXPECT_TRUE(off.action_ready());
+}
+
 }  // namespace airhockey::estimator
+

@@ -144,7 +144,7 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
       waiting_stamp = -1;
       assembler.frame_wait_overtaken();
     }
-    if (assembler.frames_ready(assembler.now_ns())) {
+    if (assembler.frames_ready(assembler.now_ns()) && assembler.action_ready()) {
       publish_world(assembler.now_ns());
     } else {
       waiting_stamp = assembler.now_ns();
@@ -172,7 +172,7 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
         in.confidence = m.confidence();
         std::lock_guard<std::mutex> lock(mutex);
         const auto status = assembler.on_detection(in);
-        if (waiting_stamp >= 0 && assembler.frames_ready(waiting_stamp)) {
+        if (waiting_stamp >= 0 && assembler.frames_ready(waiting_stamp) && assembler.action_ready()) {
           publish_world(waiting_stamp);
           waiting_stamp = -1;
         }
@@ -205,12 +205,24 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
     in.action.assign(m.action().begin(), m.action().end());
     std::lock_guard<std::mutex> lock(mutex);
     assembler.on_action(in);
+    if (waiting_stamp >= 0 && assembler.frames_ready(waiting_stamp) && assembler.action_ready()) {
+      publish_world(waiting_stamp);
+      waiting_stamp = -1;
+    }
   });
 
   auto episode_reader =
       ctx.participant.create_reader(dds::topics::kEpisodeControl, [&](const msgs::EpisodeControl& m) {
-        if (m.command() != msgs::EPISODE_START) return;
         std::lock_guard<std::mutex> lock(mutex);
+        if (m.command() == msgs::EPISODE_STOP || m.command() == msgs::EPISODE_ABORT) {
+          assembler.end_episode();
+          if (waiting_stamp >= 0 && assembler.frames_ready(waiting_stamp)) {
+            publish_world(waiting_stamp);
+            waiting_stamp = -1;
+          }
+          return;
+        }
+        if (m.command() != msgs::EPISODE_START) return;
         assembler.start_episode(m.episode_id());
         spdlog::info("episode {} started", m.episode_id());
       });
@@ -229,16 +241,21 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
         const std::int64_t stamp = waiting_stamp;
         frame_wait_cv.wait_for(lock, timeout, [&] { return waiting_stamp != stamp || ctx.shutdown.requested(); });
         if (waiting_stamp == stamp) {
-          if (assembler.frame_wait_timeouts() < 20)
+          const bool frame_missing = !assembler.frames_ready(stamp);
+          if (frame_missing && assembler.frame_wait_timeouts() < 20)
             spdlog::warn("frame synchronisation: no frame for the tick at {} ns within {:.0f} ms: the newest frame is "
                          "{:.1f} ms older than the tick (waited for {:.1f} ms at most); the waiting stops until the "
                          "next detection",
                          stamp, cfg.world.frame_sync.timeout_s * 1e3,
                          assembler.newest_frame_ns() < 0 ? -1.0 : (stamp - assembler.newest_frame_ns()) * 1e-6,
                          cfg.world.frame_sync.frame_age_s * 1e3);
+          else if (!frame_missing && assembler.action_wait_timeouts() < 20)
+            spdlog::warn("frame synchronisation: no action on the previous world state within {:.0f} ms of the tick "
+                         "at {} ns; published without it",
+                         cfg.world.frame_sync.timeout_s * 1e3, stamp);
+          assembler.frame_wait_timed_out(stamp);
           publish_world(stamp);
           waiting_stamp = -1;
-          assembler.frame_wait_timed_out();
         }
       }
     });
@@ -263,7 +280,8 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
       if (fallback_states) detail += " (" + std::to_string(fallback_states) + " without joint states)";
       if (cfg.world.frame_sync.enabled)
         detail += "; frame waits " + std::to_string(assembler.frame_waits()) + " (" +
-                  std::to_string(assembler.frame_wait_timeouts()) + " timed out, " +
+                  std::to_string(assembler.frame_wait_timeouts()) + " timed out for a frame, " +
+                  std::to_string(assembler.action_wait_timeouts()) + " for an action, " +
                   std::to_string(assembler.frame_wait_overtaken_count()) + " overtaken by the next tick)";
       const std::uint64_t dds_rejected = joint_reader->counters().rejected + detection_reader->counters().rejected +
                                          action_reader->counters().rejected + episode_reader->counters().rejected;
@@ -282,10 +300,10 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
   std::lock_guard<std::mutex> lock(mutex);
   const auto& f = assembler.filter().counters();
   spdlog::info("final: {}; {}; {}; filter: accepted {}, outliers {}, track starts {}, restarts {}, mallet hits {}; "
-               "world states {}; frame waits {} ({} timed out, {} overtaken by the next tick)",
+               "world states {}; frame waits {} ({} timed out for a frame, {} for an action, {} overtaken by the next tick)",
                breakdown("joints", assembler.joint_counters()), breakdown("detections", assembler.detection_counters()),
                breakdown("actions", assembler.action_counters()), f.accepted, f.rejected_outliers, f.track_starts,
-               f.reinitializations, f.mallet_hits, world_states, assembler.frame_waits(), assembler.frame_wait_timeouts(),
+               f.reinitializations, f.mallet_hits, world_states, assembler.frame_waits(), assembler.frame_wait_timeouts(), assembler.action_wait_timeouts(),
                assembler.frame_wait_overtaken_count());
   return 0;
 }

@@ -50,7 +50,12 @@ using JointArray = std::array<double, kinematics::kNumJoints>;
 // delivered by T. frame_age_s = exposure / 2 + camera latency - joint-state latency + camera
 // period (the campaign computes it from the simulator's profile). A wait longer than timeout_s
 // (wall) publishes anyway and suspends the waiting until the next detection arrives (a camera that
-// stopped does not slow the loop down more than once). Real time: off.
+// stopped does not slow the loop down more than once). During an episode the world state of step
+// k + 1 (k >= 1) also waits for the learner's action on step k (stamped with world state k's
+// stamp), so that its previous-action block holds it, as the real-time loop's 20 ms give it:
+// in lock-step the plant answers at once and 3.3 % of the transitions of a real-world campaign
+// missed the action. A timed-out action wait is counted and publishes; it suspends nothing.
+// Real time: off.
 struct FrameSyncConfig {
   bool enabled = false;
   double frame_age_s = 0.0205;  ///< the newest frame's stamp may be this much older than the tick [s]
@@ -159,8 +164,15 @@ class WorldStateAssembler {
   /// published now, i.e. waiting is off or suspended, or a detection message (detected or not)
   /// stamped at or after stamp_ns - frame_age_s has been received.
   bool frames_ready(std::int64_t stamp_ns) const;
-  /// The wait for a world state timed out: waiting is suspended until the next detection.
-  void frame_wait_timed_out();
+  /// The wait for a world state timed out: waiting for frames is suspended until the next
+  /// detection (if it was the frame that was missing; a missing action is only counted).
+  void frame_wait_timed_out(std::int64_t stamp_ns);
+  /// Frame synchronisation: true unless an episode runs and the learner's action on the last
+  /// world state of it (from its step 1 on) has not arrived.
+  bool action_ready() const;
+  /// The episode ended (STOP or ABORT): no action is waited for until the next START.
+  void end_episode() { episode_active_ = false; }
+  std::uint64_t action_wait_timeouts() const { return action_wait_timeouts_; }
   /// The next tick came while a world state waited (the clock owner did not wait for it: between
   /// episodes the safety service commands the arm on joint states alone): it goes out as it is.
   void frame_wait_overtaken() { ++frame_wait_overtaken_; }
@@ -191,7 +203,10 @@ class WorldStateAssembler {
   std::int64_t last_detection_ns_ = -1;
   std::int64_t newest_frame_ns_ = -1;   ///< newest stamp of any detection message (frame sync)
   bool frame_wait_suspended_ = false;
-  std::uint64_t frame_waits_ = 0, frame_wait_timeouts_ = 0, frame_wait_overtaken_ = 0;
+  std::uint64_t frame_waits_ = 0, frame_wait_timeouts_ = 0, frame_wait_overtaken_ = 0, action_wait_timeouts_ = 0;
+  bool episode_active_ = false;
+  std::int64_t awaited_action_ns_ = -1;  ///< the stamp whose action the next world state waits for
+  std::int64_t last_action_ns_ = -1;     ///< newest accepted action stamp of the running episode
   observation::ActionFilter action_filter_;
   std::uint64_t episode_id_ = 0;
   std::uint32_t step_ = 0;
