@@ -22,3 +22,11 @@ if(TARGET finetune_probe AND TARGET airhockey_test_support)
     LIBS airhockey_test_support airhockey::campaign_report LABELS "unit" TIMEOUT 300)
   add_dependencies(finetune_probe_test finetune_probe)
 endif()
+
+# What the learner stored: replay files of campaigns and finetune_probe side by side.
+# Run: build/bin/replay_inspect RUN/learner/replay.bin ...
+if(TARGET airhockey::learner)
+  add_executable(replay_inspect ${CMAKE_CURRENT_LIST_DIR}/learner/replay_inspect.cpp)
+  target_link_libraries(replay_inspect PRIVATE airhockey::learner airhockey_warnings)
+  target_compile_definitions(replay_inspect PRIVATE AIRHOCKEY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
