@@ -140,6 +140,11 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
     if (!assembler.due()) return;
     // A world state still waiting when the next tick comes goes out first, as it is.
     if (waiting_stamp >= 0) {
+      if (assembler.episode_active() && assembler.frame_wait_overtaken_in_episode() < 20)
+        spdlog::warn("frame synchronisation: the world state of step {} (tick {} ns) was overtaken by the next tick "
+                     "during the episode (the plant advanced without the learner's action; frames {}, action {})",
+                     assembler.next_step(), waiting_stamp, assembler.frames_ready(waiting_stamp) ? "in" : "missing",
+                     assembler.action_ready() ? "in" : "missing");
       publish_world(waiting_stamp);
       waiting_stamp = -1;
       assembler.frame_wait_overtaken();
@@ -282,7 +287,8 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
         detail += "; frame waits " + std::to_string(assembler.frame_waits()) + " (" +
                   std::to_string(assembler.frame_wait_timeouts()) + " timed out for a frame, " +
                   std::to_string(assembler.action_wait_timeouts()) + " for an action, " +
-                  std::to_string(assembler.frame_wait_overtaken_count()) + " overtaken by the next tick)";
+                  std::to_string(assembler.frame_wait_overtaken_count()) + " overtaken by the next tick, " +
+                  std::to_string(assembler.frame_wait_overtaken_in_episode()) + " of them in an episode)";
       const std::uint64_t dds_rejected = joint_reader->counters().rejected + detection_reader->counters().rejected +
                                          action_reader->counters().rejected + episode_reader->counters().rejected;
       if (dds_rejected) detail += "; " + std::to_string(dds_rejected) + " malformed messages";

@@ -175,7 +175,14 @@ class WorldStateAssembler {
   std::uint64_t action_wait_timeouts() const { return action_wait_timeouts_; }
   /// The next tick came while a world state waited (the clock owner did not wait for it: between
   /// episodes the safety service commands the arm on joint states alone): it goes out as it is.
-  void frame_wait_overtaken() { ++frame_wait_overtaken_; }
+  void frame_wait_overtaken() {
+    ++frame_wait_overtaken_;
+    if (episode_active_) ++frame_wait_overtaken_in_episode_;
+  }
+  /// Of them, during an episode (the plant advanced without the learner's action).
+  std::uint64_t frame_wait_overtaken_in_episode() const { return frame_wait_overtaken_in_episode_; }
+  bool episode_active() const { return episode_active_; }
+  std::uint32_t next_step() const { return step_; }
   std::uint64_t frame_waits() const { return frame_waits_; }
   std::uint64_t frame_wait_timeouts() const { return frame_wait_timeouts_; }
   std::uint64_t frame_wait_overtaken_count() const { return frame_wait_overtaken_; }
@@ -203,7 +210,8 @@ class WorldStateAssembler {
   std::int64_t last_detection_ns_ = -1;
   std::int64_t newest_frame_ns_ = -1;   ///< newest stamp of any detection message (frame sync)
   bool frame_wait_suspended_ = false;
-  std::uint64_t frame_waits_ = 0, frame_wait_timeouts_ = 0, frame_wait_overtaken_ = 0, action_wait_timeouts_ = 0;
+  std::uint64_t frame_waits_ = 0, frame_wait_timeouts_ = 0, frame_wait_overtaken_ = 0, action_wait_timeouts_ = 0,
+                frame_wait_overtaken_in_episode_ = 0;
   bool episode_active_ = false;
   std::int64_t awaited_action_ns_ = -1;  ///< the stamp whose action the next world state waits for
   std::int64_t last_action_ns_ = -1;     ///< newest accepted action stamp of the running episode
