@@ -9,7 +9,7 @@
 //   build/bin/finetune_probe [--profile real_world] [--collect 100] [--value-batches 100]
 //       [--value-steps 150] [--finetune 500] [--eval-every 100] [--eval-episodes 100]
 //       [--seed S] [--eval-seed 1000] [--learner configs/learner/learner.yaml] [--csv out.csv]
-//       [--run-dir DIR]
+//       [--run-dir DIR] [--puck-observation exact|camera]
 // --seed S draws the training starts from S and seeds the agent (acting noise, minibatches) with
 // it: the same seed gives the same run, episode for episode (without it: the task's and the
 // learner file's seeds). --run-dir writes DIR/evaluations.csv in the campaign's format, so that
@@ -106,6 +106,11 @@ int main(int argc, char** argv) {
   app.add_option("--eval-every", eval_every)->check(CLI::Range(1, 1000000));
   app.add_option("--eval-episodes", eval_episodes)->check(CLI::Range(0, 10000));
   app.add_option("--seed", seed, "training starts and the agent's seed");
+  std::string puck_observation = "exact";
+  app.add_option("--puck-observation", puck_observation,
+                 "exact: the simulator's puck; camera: the DDS pipeline's (120 Hz frames, latency, noise, "
+                 "the estimator's filter; hitting_task::PuckObservationConfig)")
+      ->check(CLI::IsMember({"exact", "camera"}));
   app.add_option("--run-dir", run_dir, "write RUN/evaluations.csv (the campaign's format); the learner's state "
                  "(replay file, ledger, checkpoint) is kept in RUN/learner");
   app.add_option("--eval-seed", eval_seed, "the fixed evaluation starts");
@@ -142,6 +147,7 @@ int main(int argc, char** argv) {
 
   hitting_task::HittingTaskConfig task = hitting_task::load_task_config(lc.task_file);
   task.profile = profile;
+  task.puck_observation.mode = puck_observation;
   if (seed) task.seed = *seed;
   std::optional<campaign::RunFolder> folder;
   if (!run_dir.empty()) {
@@ -157,9 +163,9 @@ int main(int argc, char** argv) {
     out.open(csv);
     out << "episode,phase,block,success,hit,steps,return,max_constraint,alpha\n";
   }
-  std::printf("finetune_probe: profile %s, learner %s (starting from %s), collect %d, value %d x %d, finetune %d, "
-              "evaluation %d every %d\n",
-              profile.c_str(), learner_file.c_str(),
+  std::printf("finetune_probe: profile %s, puck observation %s, learner %s (starting from %s), collect %d, value %d x "
+              "%d, finetune %d, evaluation %d every %d\n",
+              profile.c_str(), puck_observation.c_str(), learner_file.c_str(),
               !lc.initial_agent.empty() ? lc.initial_agent.c_str() : lc.initial_policy.c_str(), collect, value_batches,
               value_steps, finetune, eval_episodes, eval_every);
   std::uint64_t id = 0;

@@ -7,7 +7,7 @@ get_filename_component(AIRHOCKEY_REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." A
 airhockey_add_library(hitting_task
   SOURCES src/task_config.cpp src/hitting_env.cpp src/scripted_striker.cpp src/estimated_referee.cpp
   PUBLIC_LIBS airhockey::physics airhockey::config airhockey::airhockey_constraints airhockey::observation
-    airhockey::iiwa_kinematics airhockey::safety
+    airhockey::iiwa_kinematics airhockey::safety airhockey::estimator
   PRIVATE_LIBS airhockey::atacom Eigen3::Eigen)
 
 # The pre-training loop (library, so the tests can reach its pieces) and the command.

@@ -512,9 +512,16 @@ RefereeReplay replay_referee(const std::vector<RefereeTraceRow>& rows, const hit
 }
 
 bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows, std::int64_t final_stamp_ns, std::int64_t window_ns) {
-  return std::any_of(rows.begin(), rows.end(), [&](const RefereeTraceRow& r) {
-    return r.truth_event == "goal_opponent" && (final_stamp_ns < 0 || r.stamp_ns <= final_stamp_ns + window_ns);
-  });
+  bool clear = false;  // a row without the event first: the previous episode's can still be latched
+  for (const RefereeTraceRow& r : rows) {
+    if (!r.truth_valid) continue;
+    if (r.truth_event != "goal_opponent") {
+      clear = true;
+      continue;
+    }
+    if (clear && (final_stamp_ns < 0 || r.stamp_ns <= final_stamp_ns + window_ns)) return true;
+  }
+  return false;
 }
 
 ConstraintGroup group_of_row(int row) {

@@ -272,7 +272,7 @@ void Coordinator::start_episode(std::int64_t wall_ns) {
   row_best_ = -1e9;
   last_world_wall_ns_ = wall_ns;
   first_stamp_ns_ = last_stamp_ns_ = stop_stamp_ns_ = -1;
-  truth_seen_ = truth_goal_ = false;
+  truth_seen_ = truth_goal_ = truth_clear_seen_ = false;
   truth_goal_stamp_ns_ = final_stamp_ns_ = -1;
   trace_.clear();
   trace_.reserve(static_cast<std::size_t>(config_.horizon_steps) + 64);
@@ -480,8 +480,14 @@ void Coordinator::on_truth(const TruthIn& t) {
   if (first_stamp_ns_ < 0 || t.stamp_ns < first_stamp_ns_) return;
   truth_seen_ = true;
   truth_stamp_ns_ = std::max(truth_stamp_ns_, t.stamp_ns);
-  if (t.goal_opponent && !truth_goal_) truth_goal_stamp_ns_ = t.stamp_ns;
-  truth_goal_ = truth_goal_ || t.goal_opponent;
+  // A goal of this episode: after a sample without one (the simulator's event of the previous
+  // episode can still be latched in the first samples after the START: in a real-world campaign 2
+  // of 380 episodes were counted as goals that way).
+  if (!t.goal_opponent) truth_clear_seen_ = true;
+  if (t.goal_opponent && truth_clear_seen_ && !truth_goal_) {
+    truth_goal_stamp_ns_ = t.stamp_ns;
+    truth_goal_ = true;
+  }
   last_truth_ = t;
   have_truth_sample_ = true;
   // After the STOP the trace goes on with the ground truth alone (one row per 20 ms of plant
@@ -525,10 +531,10 @@ void Coordinator::try_record(std::int64_t wall_ns) {
   }
   if (!truth_done) return;
   // A goal of the plant counts up to truth_window_s after the episode's last world state (the
-  // estimate crosses the line up to a few steps before or after the puck does); a later one, after
-  // the horizon, is the next thing that happened, not this episode's success.
-  const bool goal_in_time =
-      truth_goal_ && (final_stamp_ns_ < 0 || truth_goal_stamp_ns_ <= final_stamp_ns_ + wall(config_.timeouts.truth_window_s));
+  // estimate crosses the line up to a few steps before or after the puck does); at the horizon
+  // only up to it: a goal after the horizon is the next thing that happened, as in process.
+  const double window_s = record_.termination == "horizon" ? 0.0 : config_.timeouts.truth_window_s;
+  const bool goal_in_time = truth_goal_ && (final_stamp_ns_ < 0 || truth_goal_stamp_ns_ <= final_stamp_ns_ + wall(window_s));
   record_.success_truth = truth_seen_ ? (goal_in_time ? 1 : 0) : -1;
   const bool disagrees = record_.success_truth >= 0 && record_.success_truth != (record_.success ? 1 : 0);
   if (disagrees) ++state_.referee_disagreements;

@@ -490,8 +490,14 @@ TEST(RefereeTrace, RoundTripAndReplay) {
   std::vector<RefereeTraceRow> goal = back;
   goal[9].truth_event = "goal_opponent";
   EXPECT_TRUE(trace_truth_goal(goal));
-  EXPECT_FALSE(trace_truth_goal(goal, back[2].stamp_ns)) << "140 ms after the crossing: not this episode's";
-  EXPECT_TRUE(trace_truth_goal(goal, back[6].stamp_ns));
+  EXPECT_TRUE(trace_truth_goal(goal, back[2].stamp_ns)) << "140 ms after the crossing: within the 0.5 s";
+  EXPECT_FALSE(trace_truth_goal(goal, back[2].stamp_ns, 100'000'000)) << "beyond a 0.1 s window";
+  EXPECT_TRUE(trace_truth_goal(goal, back[6].stamp_ns, 100'000'000));
+  EXPECT_FALSE(trace_truth_goal(goal, back[2].stamp_ns, 0)) << "at the horizon: not after it";
+  // The previous episode's goal still latched in the first rows is not this episode's.
+  std::vector<RefereeTraceRow> latched = back;
+  latched[0].truth_event = latched[1].truth_event = "goal_opponent";
+  EXPECT_FALSE(trace_truth_goal(latched));
   // Damage.
   std::ofstream(path, std::ios::app) << "world,1,2,3\n";
   try {

@@ -691,7 +691,8 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
   const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
   c.on_truth({2000 * kMs, false});
   w.play(25, 0);  // the referee says horizon
-  c.on_truth({(121 + 2) * 20 * kMs, true});  // the simulator saw it go in, within truth_window_s
+  c.on_truth({(121 - 10) * 20 * kMs, false});  // this episode's puck on the table ...
+  c.on_truth({(121 - 3) * 20 * kMs, true});    // ... then the simulator saw it go in, before the horizon
   w.learner_takes(id, false);
   w.tick();
   EXPECT_TRUE(io.episodes.empty()) << "waits for truth_grace_s of plant time";
@@ -721,7 +722,7 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
     }
   }
   EXPECT_EQ(world_rows, tiny().horizon_steps);
-  EXPECT_EQ(truth_rows, 2) << "the two ground-truth samples after the STOP, 20 ms apart or more";
+  EXPECT_EQ(truth_rows, 3) << "the three ground-truth samples after the STOP, 20 ms apart or more";
   EXPECT_NE(last_world.find(",horizon,"), std::string::npos) << last_world;
 
   // The next episode: the previous one's latched goal arrives after the START, before the first

@@ -39,8 +39,9 @@ Termination EstimatedReferee::update(const RefereeInput& in) {
   // A pending goal: confirmed by a lost track or by time, cancelled by the puck seen back.
   if (pending_ != Termination::kNone) {
     const double sign = pending_ == Termination::kSuccess ? 1.0 : -1.0;
-    const bool seen_back = !in.puck_lost && !in.puck_stale && sign * in.puck_x < c.goal_line_x - c.goal_return_margin &&
-                           sign * in.puck_vx < -c.return_speed;
+    // Seen back: a fresh estimate inside the line again. A puck that went in leaves the table; one
+    // off a post or the rim comes back, or slides along the line across the mouth (vx near 0).
+    const bool seen_back = !in.puck_lost && !in.puck_stale && sign * in.puck_x < c.goal_line_x - c.goal_return_margin;
     if (in.puck_lost || (!seen_back && step_ - pending_step_ >= c.goal_confirm_steps)) {
       verdict_lag_ = step_ - pending_step_;
       return verdict_ = pending_;

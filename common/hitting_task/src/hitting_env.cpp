@@ -79,7 +79,10 @@ physics::SimulationConfig make_sim_config(const HittingTaskConfig& c,
 }  // namespace
 
 HittingEnv::HittingEnv(const HittingTaskConfig& config)
-    : config_(config), reward_(config.reward), ws_(std::make_unique<Workspace>()) {
+    : config_(config), reward_(config.reward), ws_(std::make_unique<Workspace>()),
+      camera_rng_(config.puck_observation.seed) {
+  if (config_.puck_observation.mode == "camera")
+    puck_filter_ = std::make_unique<estimator::PuckFilter>(config_.puck_observation.filter);
   if (config_.safety_config.empty()) {
     config_.safety_config = safety::default_config_path();
     config_.safety = safety::default_config();
@@ -127,6 +130,17 @@ Observation HittingEnv::reset(double puck_x, double puck_y) {
       std::abs(puck_y) > t.half_width - t.puck_radius)
     throw std::invalid_argument("hitting_task: puck start outside the table");
   sim_->reset(puck_x, puck_y);
+  if (puck_filter_) {
+    // The estimator has tracked the resting puck through the reset: a quarter second of frames.
+    puck_filter_->reset();
+    pending_measurements_.clear();
+    const physics::Simulation::CameraTiming c = sim_->camera_timing();
+    const std::int64_t now = sim_->time_ns();
+    std::normal_distribution<double> noise(0.0, config_.puck_observation.position_std_m);
+    for (int k = 30; k >= 1; --k)
+      puck_filter_->update({now - k * c.period_ns, puck_x + noise(camera_rng_), puck_y + noise(camera_rng_), 0.0, false});
+    next_exposure_ns_ = now;
+  }
   // The clock starts over: a new stream of stamps for the timing estimator, which keeps its fit.
   timing_->new_stream();
   path_->atacom().reset();
@@ -243,9 +257,54 @@ std::array<double, 21> HittingEnv::constraint_values() const {
   return out;
 }
 
+physics::PuckState HittingEnv::observed_puck() const {
+  if (!puck_filter_) return sim_->physics().puck_state();
+  const estimator::PuckEstimate e = puck_filter_->predict(sim_->joint_state().stamp_ns);
+  physics::PuckState p;
+  p.x = e.state[0];
+  p.y = e.state[1];
+  p.yaw = e.state[2];
+  p.vx = e.state[3];
+  p.vy = e.state[4];
+  p.yaw_rate = e.state[5];
+  return p;
+}
+
+void HittingEnv::camera_tick() {
+  const physics::Simulation::CameraTiming c = sim_->camera_timing();
+  const std::int64_t now = sim_->time_ns();
+  // An exposure whose middle has passed: the puck then, with the detector's noise.
+  if (now >= next_exposure_ns_ + c.exposure_ns / 2) {
+    const physics::PuckState p = sim_->physics().puck_state();
+    std::normal_distribution<double> noise(0.0, config_.puck_observation.position_std_m);
+    std::normal_distribution<double> yaw_noise(0.0, config_.puck_observation.filter.yaw_std);
+    PendingMeasurement pm;
+    pm.m = {next_exposure_ns_ + c.exposure_ns / 2, p.x + noise(camera_rng_), p.y + noise(camera_rng_),
+            p.yaw + yaw_noise(camera_rng_), true};
+    pm.due_ns = next_exposure_ns_ + c.exposure_ns + c.latency_ns;
+    if (std::abs(p.x) <= sim_->physics().table().half_length + 0.05 && std::abs(p.y) <= sim_->physics().table().half_width + 0.05)
+      pending_measurements_.push_back(pm);
+    next_exposure_ns_ += c.period_ns;
+  }
+  // The mallet of the published joint state, as every joint state gives it to the estimator.
+  const physics::JointStateSample& js = sim_->joint_state();
+  kinematics::JointVector q, qd;
+  for (int i = 0; i < 7; ++i) {
+    q[i] = js.q[static_cast<std::size_t>(i)];
+    qd[i] = js.qd[static_cast<std::size_t>(i)];
+  }
+  const Eigen::Vector3d m = kinematics::robot_to_table(kinematics_->mallet_position(q));
+  const Eigen::Vector3d mv = kinematics_->mallet_jacobian(q) * qd;
+  puck_filter_->set_mallet(js.stamp_ns, m[0], m[1], mv[0], mv[1]);
+  while (!pending_measurements_.empty() && pending_measurements_.front().due_ns <= now) {
+    puck_filter_->update(pending_measurements_.front().m);
+    pending_measurements_.pop_front();
+  }
+}
+
 void HittingEnv::build_observation() {
   const physics::JointStateSample& js = sim_->joint_state();
-  const physics::PuckState p = sim_->physics().puck_state();
+  const physics::PuckState p = observed_puck();
   kinematics::JointVector q, qd;
   for (int i = 0; i < 7; ++i) {
     q[i] = js.q[static_cast<std::size_t>(i)];
@@ -309,6 +368,7 @@ StepResult HittingEnv::step(const Action& action) {
     const double x_before = sim_->physics().puck_state().x;
     sim_->step();
     if (identify) timing_->on_joint_state(sim_->joint_state().stamp_ns, sim_->joint_state().q);
+    if (puck_filter_) camera_tick();
     measure_constraints();
     const physics::PuckState p = sim_->physics().puck_state();
     if (stats_.puck_speed_at_midline < 0.0 && x_before <= 0.0 && p.x > 0.0)
@@ -330,16 +390,17 @@ StepResult HittingEnv::step(const Action& action) {
   }
 
   StepResult out;
-  const physics::PuckState p = sim_->physics().puck_state();
+  const physics::PuckState truth = sim_->physics().puck_state();
   const physics::RefereeEvents& ev = sim_->physics().events();
   stats_.mallet_hits = ev.mallet_hits;
-  out.termination = classify(ev, p);
+  out.termination = classify(ev, truth);
   out.terminal = out.termination != Termination::kNone;
   if (!out.terminal && stats_.steps >= config_.horizon) out.termination = Termination::kHorizon;
   out.done = out.termination != Termination::kNone;
 
   build_observation();
   out.observation = observation_;
+  const physics::PuckState p = observed_puck();
   out.terms = reward_.step(p.x, p.y, p.vx, mallet_[0], mallet_[1], out.terminal);
   out.reward = out.terms.total();
   stats_.episode_return += out.reward;

@@ -37,6 +37,22 @@ void read_config(config::Node& n, RewardConfig& c) {
   n.optional("gamma", c.gamma, config::Range{0.0, 0.9999});
 }
 
+void read_config(config::Node& n, PuckObservationConfig& c) {
+  n.optional("mode", c.mode, config::OneOf{{"exact", "camera"}});
+  n.optional("position_std_m", c.position_std_m, config::Range{0.0, 0.1});
+  n.optional("seed", c.seed);
+  std::string file;
+  n.optional("estimator_config", file);
+  c.estimator_config = file.empty() ? config::data_path("configs/estimator/estimator.yaml")
+                                    : resolve(n, file);
+  if (!fs::exists(c.estimator_config)) n.fail("estimator_config", "no such file: " + c.estimator_config);
+  // The estimator's own filter block (its file has the service's keys beside it).
+  const YAML::Node y = config::parse_yaml_file(c.estimator_config);
+  if (!y["world_state"] || !y["world_state"]["filter"])
+    n.fail("estimator_config", c.estimator_config + " has no world_state.filter");
+  c.filter = config::load_config_node<estimator::PuckFilterConfig>(y["world_state"]["filter"], c.estimator_config);
+}
+
 void read_config(config::Node& n, HittingTaskConfig& c) {
   n.optional("profile", c.profile);
   if (c.profile.empty()) n.fail("profile", "must not be empty");
@@ -56,6 +72,7 @@ void read_config(config::Node& n, HittingTaskConfig& c) {
   n.optional("reward", c.reward);
   n.optional("violation_tolerance", c.violation_tolerance, config::Range{0.0, 1.0});
   n.optional("seed", c.seed);
+  n.optional("puck_observation", c.puck_observation);
 }
 
 HittingTaskConfig load_task_config(const std::string& path) {

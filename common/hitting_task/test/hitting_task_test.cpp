@@ -92,6 +92,63 @@ TEST(HittingEnv, ObservationMatchesTheSimulationAfterResetAndSteps) {
   EXPECT_GT(std::abs(env.observation()[6] - home[0]), 1e-3);
 }
 
+// puck_observation camera: the puck the agent sees is the estimator's filter on noisy frames at the
+// camera's rate and latency, predicted to the published joint state's stamp. Over 200 random
+// starts with the puck sent at 1-2.5 m/s in random directions: at rest within 2 mm and 0.05 m/s of
+// the truth; in flight a median below 5 mm and a 99th percentile below 10 cm (after a rim impact the
+// filter's model of the profile's rim is off for a few frames until the track restarts: over DDS
+// in a real-world campaign's traces the estimate was 1.3 mm off in flight at the median and 47 mm
+// at the 99th percentile); the same seed gives the same observations, and "exact" observes the
+// simulator's puck.
+TEST(HittingEnv, CameraObservationIsTheFilterOnTheFrames) {
+  ht::HittingTaskConfig c = repo_config();
+  c.profile = "real_world";
+  c.puck_observation.mode = "camera";
+  ht::HittingEnv env(c), twin(c);
+  c.puck_observation.mode = "exact";
+  ht::HittingEnv exact(c);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> speed(1.0, 2.5), angle(-3.14159, 3.14159);
+  namespace ob = airhockey::observation::obs;
+  double rest_err = 0, rest_v = 0, flight_err = 0;
+  std::vector<double> flight;
+  for (int e = 0; e < 200; ++e) {
+    const auto s = env.sample_start(rng);
+    const ht::Observation o = env.reset(s[0], s[1]);
+    const ht::Observation o2 = twin.reset(s[0], s[1]);
+    exact.reset(s[0], s[1]);
+    ASSERT_EQ(o, o2) << "the same seed, the same observation";
+    rest_err = std::max(rest_err, std::hypot(o[ob::kPuckPose] - s[0], o[ob::kPuckPose + 1] - s[1]));
+    rest_v = std::max(rest_v, std::hypot(o[ob::kPuckVelocity], o[ob::kPuckVelocity + 1]));
+    const double a = angle(rng), v = speed(rng);
+    for (ht::HittingEnv* x : {&env, &twin, &exact})
+      x->simulation().set_puck_state(physics::PuckState{s[0], s[1], 0.0, v * std::cos(a), v * std::sin(a), 0.0});
+    for (int k = 0; k < 15 && !env.done(); ++k) {
+      const ht::StepResult r = env.step(ht::Action{});
+      const ht::StepResult r2 = twin.step(ht::Action{});
+      exact.step(ht::Action{});
+      ASSERT_EQ(r.observation, r2.observation);
+      const physics::PuckState p = env.simulation().physics().puck_state();
+      const double err = std::hypot(r.observation[ob::kPuckPose] - p.x, r.observation[ob::kPuckPose + 1] - p.y);
+      flight.push_back(err);
+      flight_err = std::max(flight_err, err);
+      const physics::PuckState q = exact.simulation().physics().puck_state();
+      EXPECT_EQ(exact.observation()[ob::kPuckPose], q.x);
+      if (exact.done()) break;
+    }
+  }
+  std::sort(flight.begin(), flight.end());
+  std::printf("camera observation: at rest within %.2f mm and %.3f m/s; in flight median %.2f mm, p99 %.2f mm, "
+              "largest %.1f mm\n",
+              rest_err * 1e3, rest_v, flight[flight.size() / 2] * 1e3, flight[flight.size() * 99 / 100] * 1e3,
+              flight_err * 1e3);
+  EXPECT_LT(rest_err, 0.002);
+  EXPECT_LT(rest_v, 0.05);
+  EXPECT_LT(flight[flight.size() / 2], 0.005);
+  EXPECT_GT(flight[flight.size() / 2], 1e-5) << "not the exact puck";
+  EXPECT_LT(flight[flight.size() * 99 / 100], 0.10);
+}
+
 TEST(HittingReward, TermsFollowAppendixA) {
   ht::RewardConfig rc;
   rc.gamma = 0.99;

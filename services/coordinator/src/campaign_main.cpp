@@ -339,9 +339,10 @@ int referee_check(const std::string& run_dir, std::optional<int> confirm_steps, 
       const campaign::RefereeReplay replay = campaign::replay_referee(rows, config, horizon_steps);
       const ht::Termination t = replay.termination;
       const std::uint32_t step = replay.final_step;
-      // The plant's goal up to 0.1 s after the episode's last world state (the coordinator's
-      // truth_window_s); the recorded verdict against a goal at any time in the trace.
-      const bool truth = campaign::trace_truth_goal(rows, replay.final_stamp_ns);
+      // The plant's goal up to 0.5 s after the episode's last world state, at the horizon up to it
+      // (the coordinator's truth_window_s); the recorded verdict against a goal at any time.
+      const bool truth = campaign::trace_truth_goal(rows, replay.final_stamp_ns,
+                                                    t == ht::Termination::kHorizon ? 0 : 500'000'000);
       const bool recorded_truth = campaign::trace_truth_goal(rows);
       const bool success = t == ht::Termination::kSuccess;
       goals += truth ? 1 : 0;

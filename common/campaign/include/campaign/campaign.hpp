@@ -29,7 +29,9 @@ struct CampaignTimeouts {
   double episode_wall_s = 300.0;      ///< an episode running longer than this: abort
   double record_wall_s = 30.0;        ///< the learner's "stored" for an ended episode
   double truth_grace_s = 0.5;         ///< ground truth looked at this long (plant time) after STOP
-  double truth_window_s = 0.1;        ///< a plant goal counts this long after the last world state
+  /// A plant goal counts this long after the episode's last world state (a slow puck crosses the
+  /// line up to 0.12 s after its estimate was seen to), and at the horizon not after it.
+  double truth_window_s = 0.5;
 };
 
 struct CampaignConfig {
@@ -202,9 +204,10 @@ struct RefereeReplay {
 RefereeReplay replay_referee(const std::vector<RefereeTraceRow>& rows, const hitting_task::EstimatedRefereeConfig& config,
                              int horizon_steps);
 /// The ground truth of a trace: a goal in the opponent's goal ("goal_opponent") in a row stamped
-/// at most `window_ns` after `final_stamp_ns` (any row when final_stamp_ns < 0).
+/// at most `window_ns` after `final_stamp_ns` (any row when final_stamp_ns < 0), after a row
+/// without it (the previous episode's event can be latched in the first rows).
 bool trace_truth_goal(const std::vector<RefereeTraceRow>& rows, std::int64_t final_stamp_ns = -1,
-                      std::int64_t window_ns = 100'000'000);
+                      std::int64_t window_ns = 500'000'000);
 
 /// The campaign folder's files.
 struct RunFolder {

@@ -238,7 +238,7 @@ class Coordinator {
   TruthIn last_truth_;
   bool have_truth_sample_ = false;
   std::int64_t last_truth_row_ns_ = -1;
-  bool truth_seen_ = false, truth_goal_ = false;
+  bool truth_seen_ = false, truth_goal_ = false, truth_clear_seen_ = false;
   std::int64_t truth_goal_stamp_ns_ = -1;  ///< the plant's first goal of the episode [plant ns]
   std::int64_t final_stamp_ns_ = -1;       ///< the stamp of the episode's last world state [plant ns]
 

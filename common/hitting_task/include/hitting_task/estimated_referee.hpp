@@ -7,8 +7,7 @@
 // Rules, in this order, every one absorbing (table frame, metres, seconds):
 //  - goal:        the estimate crosses x >= goal_line_x within |y| <= goal_half_width: a goal
 //                 is pending, judged with hindsight. The puck seen back on the table (a fresh
-//                 estimate goal_return_margin inside the line, moving away from the goal) cancels
-//                 it: a shot off a post or the rim beside the mouth, which the estimate, predicted
+//                 estimate goal_return_margin inside the line) cancels it: a shot off a post or the rim beside the mouth, which the estimate, predicted
 //                 ahead by the camera's latency, runs past the line (in the first 1200-episode
 //                 real-world campaign 33 false goals, all at |y| 0.10-0.12 m). The track lost, or
 //                 goal_confirm_steps without the puck seen back, confirm it -> success (own goal:
@@ -45,7 +44,7 @@ struct EstimatedRefereeConfig {
   int hit_confirm_steps = 10;        ///< control steps after the first hit before "stopped" applies
   double hit_speed = 0.2;            ///< the puck moved this fast after a close pass: it was hit [m/s]
   int goal_confirm_steps = 6;        ///< a pending goal is confirmed after this many steps [control steps]
-  double goal_return_margin = 0.02;  ///< seen back: this far inside the goal line [m]
+  double goal_return_margin = 0.015; ///< seen back: a fresh estimate this far inside the goal line [m]
 };
 void read_config(config::Node& node, EstimatedRefereeConfig& c);
 

@@ -18,6 +18,7 @@
 
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <random>
 #include <string>
@@ -205,6 +206,12 @@ class HittingEnv {
  private:
   void build_observation();
   void measure_constraints();
+  /// puck_observation camera: a frame's measurement at its exposure, delivered when due, and the
+  /// mallet for the filter's hit model, at every tick.
+  void camera_tick();
+  /// The puck the agent sees (and the reward reads): the simulator's, or the filter's estimate
+  /// predicted to the published joint state's stamp.
+  physics::PuckState observed_puck() const;
   /// Takes the identified command timing into the action path (every few steps); throws
   /// std::runtime_error when it lies beyond the safety file's bounds (the path refuses to run).
   void update_timing();
@@ -229,6 +236,15 @@ class HittingEnv {
   std::int64_t first_hit_ns_ = -1;  // simulation time of the first hit's onset; -1 none yet
   struct Workspace;
   std::unique_ptr<Workspace> ws_;
+  // puck_observation camera
+  struct PendingMeasurement {
+    std::int64_t due_ns;
+    estimator::PuckMeasurement m;
+  };
+  std::unique_ptr<estimator::PuckFilter> puck_filter_;
+  std::deque<PendingMeasurement> pending_measurements_;
+  std::int64_t next_exposure_ns_ = 0;
+  std::mt19937_64 camera_rng_;
 };
 
 }  // namespace airhockey::hitting_task

@@ -12,6 +12,7 @@
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "config/config.hpp"
+#include "estimator/puck_filter.hpp"
 #include "physics/simulation.hpp"
 #include "safety/safety_config.hpp"
 
@@ -39,6 +40,22 @@ struct RewardConfig {
   double gamma = 0.99;
 };
 
+/// What the agent sees of the puck. "exact": the simulator's puck (pre-training). "camera": what
+/// the DDS pipeline gives the learner: measurements of the puck at the camera's rate, stamped
+/// mid-exposure, delivered after half the exposure and the profile's camera latency, with
+/// Gaussian noise of position_std_m per axis, through the estimator's puck filter
+/// (estimator_config's world_state.filter, with the mallet from the published joint states),
+/// predicted to the published joint state's stamp, as the estimator's world state does. The
+/// reward then reads the estimate too; the referee stays the simulator's. Camera timing: the
+/// simulation's (camera.yaml rate and exposure, the profile's camera_latency_s).
+struct PuckObservationConfig {
+  std::string mode = "exact";       ///< exact | camera
+  double position_std_m = 0.0008;   ///< the detector's noise [m] (the filter's position_std)
+  std::uint64_t seed = 5;           ///< the measurement noise
+  std::string estimator_config;     ///< empty: the repository's configs/estimator/estimator.yaml
+  estimator::PuckFilterConfig filter;  ///< read from estimator_config
+};
+
 struct HittingTaskConfig {
   /// The simulation profile ("nominal" or "real_world"), read from sim_config_dir:
   /// <profile>.yaml, driver.yaml, camera.yaml, pa10.yaml.
@@ -59,10 +76,12 @@ struct HittingTaskConfig {
   double violation_tolerance = 1e-4;
   /// Seed of the training puck starts (episode e draws its start from seed and e).
   std::uint64_t seed = 0;
+  PuckObservationConfig puck_observation;
 };
 
 void read_config(config::Node& node, StartRegion& c);
 void read_config(config::Node& node, RewardConfig& c);
+void read_config(config::Node& node, PuckObservationConfig& c);
 void read_config(config::Node& node, HittingTaskConfig& c);
 
 /// Absolute path of configs/hitting_task in the source tree.
