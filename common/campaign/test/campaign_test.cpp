@@ -1,6 +1,8 @@
 // The campaign file, plan, records and state on disk; the referee of the estimated puck.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -507,6 +509,46 @@ TEST(RefereeTrace, RoundTripAndReplay) {
     EXPECT_NE(std::string(e.what()).find(":13: expected 19 columns"), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+
+// The referee on real traces (test/data/real_world_traces/referee: a real-world campaign over DDS,
+// frame synchronisation on): 12 shots off the posts or the rim beside the mouth whose estimate ran
+// past the goal line (the crossing alone judged each a goal; the plant did not score), and 4 goals
+// that entered close to a post (|y| 0.09-0.11 m at the crossing). With hindsight every one is
+// judged as the plant's ground truth says; the goals end at their crossing.
+TEST(RefereeTrace, RealShotsOffThePostsAndGoalsBesideThemAreJudgedRight) {
+  const fs::path dir = fs::path(AIRHOCKEY_SOURCE_DIR) / "common/campaign/test/data/real_world_traces/referee";
+  hitting_task::EstimatedRefereeConfig at_once;
+  at_once.goal_confirm_steps = 0;
+  int traces = 0, goals = 0, wrong_at_once = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const auto rows = read_referee_trace(e.path().string());
+    ASSERT_FALSE(rows.empty()) << e.path();
+    ++traces;
+    const RefereeReplay r = replay_referee(rows, {}, 150);
+    const bool truth =
+        trace_truth_goal(rows, r.final_stamp_ns, r.termination == Termination::kHorizon ? 0 : 500'000'000);
+    goals += truth ? 1 : 0;
+    EXPECT_EQ(r.termination == Termination::kSuccess, truth)
+        << e.path().filename() << ": " << hitting_task::to_string(r.termination) << " at step " << r.final_step;
+    if (r.termination == Termination::kSuccess) {
+      // The last world state of a goal is its crossing: the estimate at the line, inside the mouth.
+      const auto at = std::find_if(rows.begin(), rows.end(), [&](const RefereeTraceRow& x) {
+        return (x.kind == "world" || x.kind == "after") && x.step == r.final_step;
+      });
+      ASSERT_NE(at, rows.end());
+      EXPECT_GE(at->in.puck_x, 0.974);
+      EXPECT_LT(at->in.puck_x, 1.05);
+    }
+    const RefereeReplay old = replay_referee(rows, at_once, 150);
+    wrong_at_once += (old.termination == Termination::kSuccess) != truth ? 1 : 0;
+  }
+  std::printf("real traces: %d (%d goals); the crossing alone judged %d wrong, with hindsight 0\n", traces, goals,
+              wrong_at_once);
+  EXPECT_EQ(traces, 16);
+  EXPECT_EQ(goals, 4);
+  EXPECT_EQ(wrong_at_once, 12) << "the traces are the hard cases";
 }
 
 }  // namespace
