@@ -16,3 +16,4 @@ violation_tolerance: 1.0e-4
 max_attempts: 5
 operator_clear_after_s: 5.0
 operator_max_clears: 3
+frame_sync: true

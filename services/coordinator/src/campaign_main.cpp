@@ -6,8 +6,9 @@
 //       simulator in lock-step, vision, estimator, safety, reset, learner, coordinator), each a
 //       separate process under the launcher's supervision (restart on failure), with the simulator
 //       on the campaign's profile, the learner's state in RUN/learner and the logs in RUN/logs (a
-//       lock-step simulator: the vision processes every frame, --queue-frames 8, and the estimator
-//       holds each world state until its frame is detected, --frame-sync-age from the profile);
+//       lock-step simulator and `frame_sync: true` in the campaign file: the vision processes every
+//       frame, --queue-frames 8, and the estimator holds each world state until its frame is
+//       detected, --frame-sync-age from the profile);
 //       prints the coordinator's progress lines; when the coordinator reports the campaign done,
 //       stops everything and prints where the report is. Run it again on the same folder to resume.
 //   airhockey campaign report RUN [--no-plot]
@@ -137,7 +138,7 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
   }
   // Lock-step: every camera frame is detected before the world state of its tick goes out
   // (estimator::FrameSyncConfig), as a camera pipeline that keeps up in real time gives.
-  if (frame_age_s) {
+  if (frame_age_s && cfg.frame_sync) {
     for (auto& s : manifest.services) {
       if (s.executable == "airhockey-vision") s.args.insert(s.args.end(), {"--queue-frames", "8"});
       if (s.executable == "airhockey-estimator")
