@@ -341,7 +341,14 @@ bool Runner::lock_step_cycle(std::int64_t timeout_ns) {
     const auto now = Clock::now();
     if (now >= deadline) {
       if (config_.on_timeout == TimeoutAction::kHold) return false;
-      ++stats_.lock_step_timeouts;
+      const auto timeouts = ++stats_.lock_step_timeouts;
+      // Where the loop waited in vain: the first 20, then every 100th (a lock-step campaign's
+      // timeouts in an episode let the plant run a period on the old command).
+      if (timeouts <= 20 || timeouts % 100 == 0)
+        spdlog::info("lock-step: no command within {:.0f} ms at t={:.3f} s (last command stamped {:.3f} s); "
+                     "advancing a period on the old one ({} timeouts so far)",
+                     static_cast<double>(timeout_ns) * 1e-6, static_cast<double>(sim_.time_ns()) * 1e-9,
+                     static_cast<double>(last_advance_stamp_ns_) * 1e-9, timeouts);
       advance_period();
       return true;
     }
