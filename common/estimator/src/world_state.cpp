@@ -221,7 +221,9 @@ InputStatus WorldStateAssembler::on_action(const ActionInput& in) {
 
 void WorldStateAssembler::start_episode(std::uint64_t episode_id) {
   episode_id_ = episode_id;
-  step_ = 0;
+  // An episode's steps count from 1: the first world state after START is the learner's first
+  // observation (the coordinator's horizon, the learner and the STOP's final_step count from 1).
+  step_ = 1;
   action_filter_.reset();
   episode_active_ = true;
   awaited_action_ns_ = last_action_ns_ = -1;
@@ -235,8 +237,8 @@ WorldState WorldStateAssembler::assemble(std::int64_t stamp_ns) {
   w.episode_id = episode_id_;
   w.step = step_++;
   tick_pending_ = false;
-  // The learner answers this world state (from step 1 on): the next one waits for it.
-  if (episode_active_ && w.step >= 1) awaited_action_ns_ = stamp_ns;
+  // The learner answers every world state of an episode: the next one waits for it.
+  if (episode_active_) awaited_action_ns_ = stamp_ns;
   w.puck = filter_.predict(stamp_ns);
   w.puck_lost = w.puck.status == TrackStatus::kLost;
   w.puck_stale = last_detection_ns_ < 0 ||

@@ -94,7 +94,7 @@ TEST(WorldState, ObservationLayoutAndMalletFromForwardKinematics) {
   const auto w = a.assemble(a.now_ns());
   const auto& o = w.observation;
   EXPECT_EQ(w.episode_id, 7u);
-  EXPECT_EQ(w.step, 0u);
+  EXPECT_EQ(w.step, 1u) << "an episode's steps count from 1";
   EXPECT_NEAR(o[0], 0.2, 1e-9);
   EXPECT_NEAR(o[1], -0.1, 1e-9);
   for (std::size_t i = 0; i < 7; ++i) {
@@ -111,11 +111,11 @@ TEST(WorldState, ObservationLayoutAndMalletFromForwardKinematics) {
   // A second action: u = 0.3 a + 0.7 u_prev.
   ASSERT_EQ(a.on_action(act), InputStatus::kAccepted);
   const auto w1 = a.assemble(a.now_ns());
-  EXPECT_EQ(w1.step, 1u);
+  EXPECT_EQ(w1.step, 2u);
   for (std::size_t i = 0; i < 7; ++i) EXPECT_NEAR(w1.observation[26 + i], 0.51 * act.action[i], 1e-12);
   a.start_episode(8);
   const auto w8 = a.assemble(a.now_ns());
-  EXPECT_EQ(w8.step, 0u);
+  EXPECT_EQ(w8.step, 1u);
   EXPECT_EQ(w8.observation[26], 0.0) << "the previous action starts at zero";
 }
 
@@ -272,8 +272,8 @@ TEST(WorldState, FrameSyncWaitsForTheNewestDeliveredFrame) {
   EXPECT_TRUE(off.frames_ready(off.now_ns()));
 }
 
-// Lock-step: during an episode the world state of step k + 1 (k >= 1) waits for the learner's
-// action on step k; an action of another episode or an older stamp does not count; STOP ends the
+// Lock-step: during an episode the world state of step k + 1 waits for the learner's action on
+// step k (from the first, step 1); an action of another episode or an older stamp does not count; STOP ends the
 // waiting; a timed-out action wait is counted apart from the frames and suspends nothing.
 TEST(WorldState, FrameSyncWaitsForTheActionOnThePreviousWorldState) {
   WorldStateConfig c;
@@ -292,21 +292,23 @@ TEST(WorldState, FrameSyncWaitsForTheActionOnThePreviousWorldState) {
   ASSERT_EQ(a.on_joint_state(joints(1'000'000'000, 1)), InputStatus::kAccepted);
   a.on_detection(detection(995'000'000, 1, -0.5, 0.1));
   a.start_episode(7);
-  EXPECT_TRUE(a.action_ready()) << "step 0: nothing to wait for";
-  EXPECT_EQ(a.assemble(1'000'000'000).step, 0u);
-  EXPECT_TRUE(a.action_ready()) << "the learner does not act on step 0";
-  ASSERT_EQ(a.on_joint_state(joints(1'020'000'000, 2)), InputStatus::kAccepted);
-  EXPECT_EQ(a.assemble(1'020'000'000).step, 1u);
+  EXPECT_TRUE(a.action_ready()) << "the first world state: nothing to wait for";
+  EXPECT_EQ(a.assemble(1'000'000'000).step, 1u);
   EXPECT_FALSE(a.action_ready()) << "step 2 waits for the action on step 1";
-  EXPECT_EQ(action(6, 1'020'000'000, 1), InputStatus::kStale);
+  EXPECT_EQ(action(7, 1'000'000'000, 1), InputStatus::kAccepted);
+  EXPECT_TRUE(a.action_ready()) << "the action on step 1";
+  ASSERT_EQ(a.on_joint_state(joints(1'020'000'000, 2)), InputStatus::kAccepted);
+  EXPECT_EQ(a.assemble(1'020'000'000).step, 2u);
+  EXPECT_FALSE(a.action_ready()) << "step 3 waits for the action on step 2";
+  EXPECT_EQ(action(6, 1'020'000'000, 2), InputStatus::kStale);
   EXPECT_FALSE(a.action_ready()) << "an earlier episode's action";
-  EXPECT_EQ(action(7, 1'000'000'000, 2), InputStatus::kAccepted);
+  EXPECT_EQ(action(7, 1'000'000'000, 3), InputStatus::kAccepted);
   EXPECT_FALSE(a.action_ready()) << "an older stamp";
-  EXPECT_EQ(action(7, 1'020'000'000, 3), InputStatus::kAccepted);
+  EXPECT_EQ(action(7, 1'020'000'000, 4), InputStatus::kAccepted);
   EXPECT_TRUE(a.action_ready());
-  const auto ws2 = a.assemble(1'040'000'000);
-  // Both actions through the filter (r_u 0.3): 0.03, then 0.3 x 0.1 + 0.7 x 0.03.
-  EXPECT_NEAR(ws2.observation[observation::obs::kPreviousAction], 0.051, 1e-12) << "the filtered action";
+  const auto ws3 = a.assemble(1'040'000'000);
+  // The three accepted actions through the filter (r_u 0.3): 0.03, 0.051, 0.3 x 0.1 + 0.7 x 0.051.
+  EXPECT_NEAR(ws3.observation[observation::obs::kPreviousAction], 0.0657, 1e-12) << "the filtered action";
   EXPECT_FALSE(a.action_ready());
   // A learner that does not answer: the wait times out, counted as the action's.
   a.frame_wait_timed_out(1'040'000'000);

@@ -359,7 +359,20 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
       break;
     case EpisodeCommand::stop:
     case EpisodeCommand::abort:
-      if ((status_.mode == Mode::episode && episode_id == status_.episode_id) || status_.mode == Mode::homing) {
+      if (status_.mode == Mode::episode && episode_id == status_.episode_id) {
+        status_.mode = Mode::idle;
+        // The STOP came before the action on the newest world state (the coordinator decided on
+        // it first): that control period has no command yet. Idle's command goes now; waiting
+        // for the next grid boundary would leave a lock-step simulator waiting out its timeout.
+        if (status_.have_joint_state && period_ns_ > 0) {
+          std::int64_t period_start = js_.stamp_ns / period_ns_;
+          if (js_.stamp_ns % period_ns_ < 0) --period_start;
+          if (period_start * period_ns_ > last_command_stamp_) {
+            ++status_.stop_commands_at_once;
+            return reference_moving() ? braking_hold_command() : hold_command();
+          }
+        }
+      } else if (status_.mode == Mode::homing) {
         status_.mode = Mode::idle;
       } else if (status_.mode != Mode::fault) {
         count(Guard::unknown_episode);

@@ -101,6 +101,45 @@ TEST_F(SafetyTest, ActionLowPassFilterAndPlainMapping) {
   EXPECT_EQ(safety_->status().actions_accepted, 2u);
 }
 
+// A STOP that comes before the action on the newest control period (the coordinator decided on
+// that world state before the learner's action arrived) sends idle's command with it, stamped for
+// that period: a lock-step simulator waits for a command there and would otherwise run out its
+// timeout. A STOP after the period's action sends nothing; idle's hold comes at the next boundary.
+TEST_F(SafetyTest, StopBeforeThePeriodsActionSendsIdlesCommandAtOnce) {
+  const std::vector<double> a{0.5, -0.2, 0.1, 0.3, -0.4, 0.2, 0.1};
+  start(1);
+  ASSERT_TRUE(act(1, 1, a).publish);
+  const std::int64_t first = t_;
+  const int after_action = commands_;
+  ticks(20);  // the simulator ran the period and waits at the next boundary for its command
+  ASSERT_EQ(t_, first + 20 * kMs);
+  ASSERT_EQ(commands_, after_action) << "within the late guard's 30 ms: no command";
+  Command c = safety_->on_episode_control(EpisodeCommand::stop, 1);
+  take(c);
+  ASSERT_TRUE(c.publish) << "the period at the STOP has no command yet";
+  EXPECT_EQ(c.stamp_ns, t_);
+  EXPECT_TRUE(c.fallback == Fallback::hold) << "idle holds (a braking hold is a hold)";
+  EXPECT_EQ(safety_->status().stop_commands_at_once, 1u);
+  EXPECT_EQ(safety_->status().mode, Mode::idle);
+  // The learner's late action on that world state is another episode's now; idle keeps its grid.
+  EXPECT_FALSE(act(1, 2, a).publish);
+  for (int i = 0; i < 19; ++i) EXPECT_FALSE(tick().publish) << "no command before the next boundary";
+  EXPECT_TRUE(tick().publish) << "idle's hold on the boundary";
+
+  // The period's action first, then the STOP: nothing extra.
+  safety_->on_episode_control(EpisodeCommand::start, 2);
+  ticks(20);
+  ASSERT_TRUE(act(2, 1, a).publish);
+  ticks(20);
+  ASSERT_TRUE(act(2, 2, a).publish);
+  const int before = commands_;
+  c = safety_->on_episode_control(EpisodeCommand::stop, 2);
+  EXPECT_FALSE(c.publish) << "the period already has its command";
+  EXPECT_EQ(safety_->status().stop_commands_at_once, 1u);
+  ticks(20);
+  EXPECT_EQ(commands_ - before, 1) << "idle's hold at the next boundary only";
+}
+
 // An action stamped after the newest joint state (the learner heard that joint state first, as
 // in lock-step, where the simulator publishes a period's joint states at once) waits for it: its
 // command is computed at the state the action was chosen for and carries that stamp. Without the

@@ -3,8 +3,8 @@
 //   airhockey-estimator --config configs/estimator/estimator.yaml [common service options]
 //
 // Subscribes to the puck detections (of camera_id), the joint states, the agent's actions (the
-// previous action of the observation) and the episode control (START: new episode id, step 0,
-// previous action zero). Every sample was validated by the DDS layer (finite, enums, sizes) and
+// previous action of the observation) and the episode control (START: new episode id, the next
+// world state is its step 1, previous action zero). Every sample was validated by the DDS layer (finite, enums, sizes) and
 // is checked again by estimator::WorldStateAssembler (ranges, stamps from the future, stale,
 // sequence gaps); rejections are counted and shown in the heartbeat.
 // Publishes:

@@ -51,7 +51,7 @@ using JointArray = std::array<double, kinematics::kNumJoints>;
 // period (the campaign computes it from the simulator's profile). A wait longer than timeout_s
 // (wall) publishes anyway and suspends the waiting until the next detection arrives (a camera that
 // stopped does not slow the loop down more than once). During an episode the world state of step
-// k + 1 (k >= 1) also waits for the learner's action on step k (stamped with world state k's
+// k + 1 also waits for the learner's action on step k (stamped with world state k's
 // stamp), so that its previous-action block holds it, as the real-time loop's 20 ms give it:
 // in lock-step the plant answers at once and 3.3 % of the transitions of a real-world campaign
 // missed the action. A timed-out action wait is counted and publishes; it suspends nothing.
@@ -141,7 +141,7 @@ class WorldStateAssembler {
   /// Feeds the filter; the filter's verdict (accepted, outlier, ...) in *result when given.
   InputStatus on_detection(const DetectionInput& in, UpdateResult* result = nullptr);
   InputStatus on_action(const ActionInput& in);
-  /// A new episode: step counter and previous action to zero.
+  /// A new episode: the previous action to zero, and its first world state is step 1.
   void start_episode(std::uint64_t episode_id);
 
   /// Newest accepted joint-state stamp (-1 before the first).
@@ -168,7 +168,7 @@ class WorldStateAssembler {
   /// detection (if it was the frame that was missing; a missing action is only counted).
   void frame_wait_timed_out(std::int64_t stamp_ns);
   /// Frame synchronisation: true unless an episode runs and the learner's action on the last
-  /// world state of it (from its step 1 on) has not arrived.
+  /// world state of it has not arrived.
   bool action_ready() const;
   /// The episode ended (STOP or ABORT): no action is waited for until the next START.
   void end_episode() { episode_active_ = false; }

@@ -116,6 +116,9 @@ struct Status {
   std::uint64_t actions_deferred = 0;
   /// Times the driver model was set to the measured velocity because the two disagreed.
   std::uint64_t reference_resyncs = 0;
+  /// STOPs or ABORTs that came before the action on the newest control period: idle's command was
+  /// sent with them, not at the next grid boundary.
+  std::uint64_t stop_commands_at_once = 0;
   std::string fault_reason;
   bool have_joint_state = false;
   bool pa10_in_workspace = false;               ///< the newest PA10 report: in the shared workspace
