@@ -213,6 +213,8 @@ bool ResetSequencer::pickable_region(double x, double y) const {
 }
 
 void ResetSequencer::enter(Phase p) {
+  if (have_request_ && phase_start_ns_ >= 0 && now_ > phase_start_ns_)
+    status_.phase_s[static_cast<std::size_t>(status_.phase)] += static_cast<double>(now_ - phase_start_ns_) * 1e-9;
   status_.phase = p;
   phase_start_ns_ = now_;
   rest_since_ns_ = -1;
@@ -459,6 +461,8 @@ Output ResetSequencer::update(std::int64_t now_ns, const Observations& obs) {
       status_.request_faults = 0;
       status_.off_target = false;
       status_.elapsed_s = 0.0;
+      status_.phase_s.fill(0.0);
+      phase_start_ns_ = now_;
       request_start_ns_ = now_;
       strict_rest_ = false;
       enter(Phase::homing_robot);
@@ -592,7 +596,9 @@ void ResetSequencer::step_phase(const Observations& obs, Output& out) {
         if (release) {
           set_operator(false, "", out);
           operator_confirmed_ = false;
-          phase_start_ns_ = now_;  // the rest timeout starts again
+          // The rest timeout starts again (the time so far stays the phase's).
+          status_.phase_s[static_cast<std::size_t>(status_.phase)] += static_cast<double>(now_ - phase_start_ns_) * 1e-9;
+          phase_start_ns_ = now_;
           unreachable_since_ns_ = reach ? -1 : now_;
         } else if (config_.operator_mode == "simulator" && config_.operator_timeout_s > 0.0 &&
                    now_ - operator_since_ns_ > to_ns(config_.operator_timeout_s)) {

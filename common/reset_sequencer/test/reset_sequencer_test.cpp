@@ -210,12 +210,22 @@ TEST_F(ResetTest, PutsThePuckAtTheTargetThroughEveryPhaseInOrder) {
   EXPECT_DOUBLE_EQ(st().puck_x, -0.5);
   EXPECT_DOUBLE_EQ(st().puck_y, -0.1);
   EXPECT_EQ(st().counters.done, 1u);
+  // The plant time by phase: every phase of the sequence had some, and they add up to the request's.
+  double sum = 0.0;
+  for (std::size_t i = 0; i < kNumPhases; ++i) sum += st().phase_s[i];
+  EXPECT_NEAR(sum, st().elapsed_s, 1e-9);
+  for (Phase p : {Phase::waiting_puck_rest, Phase::picking, Phase::placing, Phase::retracting, Phase::verifying})
+    EXPECT_GT(st().phase_s[static_cast<std::size_t>(p)], 0.0) << to_string(p);
+  EXPECT_GT(st().elapsed_s, 1.0);
   // Done stays done; the next request starts again.
   run_until([] { return false; }, 1.0);
   EXPECT_EQ(st().phase, Phase::done);
   request(-0.2, 0.1, 0.01, 43);
   ASSERT_TRUE(run_until_phase(Phase::done, 20.0)) << st().fault_reason;
   EXPECT_EQ(st().request_id, 43u);
+  sum = 0.0;
+  for (std::size_t i = 0; i < kNumPhases; ++i) sum += st().phase_s[i];
+  EXPECT_NEAR(sum, st().elapsed_s, 1e-9) << "the second request's own times";
   EXPECT_DOUBLE_EQ(plant_->puck_x, -0.2);
   EXPECT_EQ(sent_.size(), 2u);
   EXPECT_EQ(sent_[1].command_id, 101u);

@@ -50,6 +50,19 @@ struct ServiceConfig {
 
 std::string g_state_dir;  // --state-dir
 
+// "homing_robot 2.10 s, waiting_puck_rest 4.02 s, ...": the request's plant time by phase.
+std::string phase_times(const rs::Status& st) {
+  std::string out;
+  char buf[64];
+  for (std::size_t i = 0; i < rs::kNumPhases; ++i) {
+    if (st.phase_s[i] <= 0.0) continue;
+    std::snprintf(buf, sizeof(buf), "%s%s %.2f s", out.empty() ? "" : ", ", rs::to_string(static_cast<rs::Phase>(i)),
+                  st.phase_s[i]);
+    out += buf;
+  }
+  return out;
+}
+
 void read_config(config::Node& n, ServiceConfig& c) {
   n.optional("domain_id", c.domain_id, Range{0, 232});
   n.optional("sequencer", c.sequencer);
@@ -292,6 +305,9 @@ class ResetNode {
     status_writer_->write(status_);
     if (st.phase == rs::Phase::fault)
       spdlog::error("request {}: fault: {}", st.request_id, st.fault_reason);
+    else if (st.phase == rs::Phase::done)
+      spdlog::info("request {}: done (attempt {}) in {:.2f} s of plant time{}: {}", st.request_id, st.attempts,
+                   st.elapsed_s, st.off_target ? ", off target" : "", phase_times(st));
     else
       spdlog::info("request {}: {} (attempt {}){}{}", st.request_id, rs::to_string(st.phase), st.attempts,
                    st.waiting_for_operator ? ", waiting for the operator: " : "", st.operator_reason);

@@ -127,6 +127,7 @@ void validate(const ResetConfig& c);
 
 /// ResetPhase of idl/reset.idl, in the same order.
 enum class Phase { idle, homing_robot, waiting_puck_rest, picking, placing, retracting, verifying, done, fault };
+constexpr std::size_t kNumPhases = 9;
 const char* to_string(Phase p);
 
 enum class FaultKind {
@@ -225,6 +226,9 @@ struct Status {
   double puck_x = 0.0, puck_y = 0.0;     ///< last estimated puck position
   double puck_vx = 0.0, puck_vy = 0.0;   ///< and velocity [m/s]
   double elapsed_s = 0.0;                ///< plant time since the request was accepted (frozen at DONE)
+  /// Plant time [s] this request spent in each phase (indexed by Phase), up to its last phase
+  /// change: at DONE they add up to elapsed_s.
+  std::array<double, kNumPhases> phase_s{};
   std::uint32_t request_operator_calls = 0;  ///< operator calls during this request
   std::uint32_t request_faults = 0;      ///< faults latched during this request
   /// DONE with the puck where it is, outside the tolerance: the target cannot hold it, or the
