@@ -48,4 +48,8 @@ evaluation:
   nominal_mallet_speed_at_hit_m_s: {median: 1.63, p10: 1.26, p90: 2.00}
   real_world_success: 0.39       # the same on the real-world profile (paper, real robot: 0.12)
   real_world_largest_constraint_m: 1.6e-3   # mallet_z_max, 35 of 100 episodes above 1e-4
+  # shipped_policy_test's exact figures (the first 50 of those starts, on today's path; the policy
+  # and the simulator are deterministic: a change here is a change of the policy or the path). On
+  # 2026-12-24 the 100 starts of the command above gave 0.99 (99 of 100), mallet at the hit 1.632 m/s.
+  test_first_50: {successes: 50, hits: 50, mallet_speed_at_hit_median_m_s: 1.675}
   run1_agent_on_this_path: {nominal_success: 0.86, nominal_largest_constraint_m: 3.9e-4}

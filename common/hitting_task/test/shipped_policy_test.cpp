@@ -25,7 +25,6 @@ std::string policy_dir() { return std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/
 TEST(ShippedPolicy, ScoresOnNominalEvaluationStarts) {
   const YAML::Node provenance = YAML::LoadFile(policy_dir() + "/pretrained_nominal.yaml");
   const int episodes = 50;
-  // The bound is the provenance's own evaluation figure less a margin for these 50 starts.
   const double expected = provenance["evaluation"]["nominal_success"].as<double>();
   const airhockey::sac::Policy policy = airhockey::sac::Policy::load(policy_dir() + "/pretrained_nominal.pt");
   ASSERT_EQ(policy.obs_dim(), static_cast<std::int64_t>(ht::kObservationSize));
@@ -58,8 +57,16 @@ TEST(ShippedPolicy, ScoresOnNominalEvaluationStarts) {
   std::printf("shipped policy: success %.2f over %d nominal starts (provenance: %.2f over 100), %d hits, mallet at "
               "the hit %.3f m/s median, largest constraint %+.3e\n",
               rate, episodes, expected, hits, median_speed, worst);
-  EXPECT_GE(rate, expected - 0.15);
-  EXPECT_GE(rate, 0.3);  // it scores: the untrained policy and the session-10 path scored 0
+  // A deterministic policy on a deterministic simulator: the evaluation has one answer, recorded
+  // in the provenance (evaluation.test_first_50). Only a change of the policy or of the path moves
+  // it; such a change updates the record with the command's new figures.
+  const YAML::Node exact = provenance["evaluation"]["test_first_50"];
+  ASSERT_TRUE(exact) << "pretrained_nominal.yaml: evaluation.test_first_50 missing";
+  EXPECT_EQ(successes, exact["successes"].as<int>());
+  EXPECT_EQ(hits, exact["hits"].as<int>());
+  // Printed with 3 decimals in the record.
+  EXPECT_NEAR(median_speed, exact["mallet_speed_at_hit_median_m_s"].as<double>(), 5e-4);
+  EXPECT_GE(rate, expected - 0.1) << "against the 100-start figure of the provenance";
   // The README's figure for the learned policy: 1.63 m/s median at the hit (goal >= 1.5 m/s).
   EXPECT_GE(median_speed, 1.5);
   // The project's 1 mm goal (measured -2.4e-3: the residual margin keeps it inside).
