@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <map>
 #include <mutex>
+#include <thread>
 
 #include "dds/participant.hpp"
 #include "launcher/shm_cleanup.hpp"
@@ -173,14 +174,25 @@ TEST(CycloneInterop, CycloneDiscoversEveryEndpointReadsEveryTopicAndCommandsThro
   EXPECT_GE(testing::result_value(out, "action_writer_matched"), 1.0) << "the safety service's action reader";
   EXPECT_EQ(testing::result_value(out, "actions_sent"), static_cast<double>(kActions));
   EXPECT_EQ(testing::result_value(out, "write_failures"), 0.0);
-  EXPECT_GE(testing::result_value(out, "actions_accepted"), 0.9 * kActions);
-  EXPECT_GE(testing::result_value(out, "commands_for_actions"), 0.9 * kActions);
+  // Every action: the probe paces them on the joint clock, one per period, reliably written; a
+  // lost or replaced one is a defect of the wire, not load.
+  EXPECT_EQ(testing::result_value(out, "actions_accepted"), static_cast<double>(kActions));
+  EXPECT_EQ(testing::result_value(out, "commands_for_actions"), static_cast<double>(kActions));
   EXPECT_EQ(testing::result_value(out, "guards_seen"), 1.0);
   EXPECT_EQ(testing::result_value(out, "unknown_episode"), 0.0);
   EXPECT_EQ(testing::result_value(out, "malformed_action"), 0.0);
   EXPECT_EQ(testing::result_value(out, "out_of_order"), 0.0);
 
-  // The safety service's own account: Cyclone's actions arrived valid.
+  // The safety service's own account: Cyclone's actions arrived valid (its 1 Hz heartbeat may
+  // predate the last ones: wait for one that counts them all).
+  const auto safety_counts_all = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!heartbeats.count("safety")) return false;
+    for (const auto& t : heartbeats.at("safety").topics())
+      if (t.topic() == dds::topics::kAgentAction.name && !t.is_writer() && t.messages() >= kActions) return true;
+    return false;
+  };
+  for (int i = 0; i < 40 && !safety_counts_all(); ++i) std::this_thread::sleep_for(100ms);
   {
     std::lock_guard<std::mutex> lock(mutex);
     ASSERT_TRUE(heartbeats.count("safety"));
@@ -188,7 +200,7 @@ TEST(CycloneInterop, CycloneDiscoversEveryEndpointReadsEveryTopicAndCommandsThro
     for (const auto& t : heartbeats.at("safety").topics()) {
       if (t.topic() != dds::topics::kAgentAction.name || t.is_writer()) continue;
       found = true;
-      EXPECT_GE(t.messages(), static_cast<std::uint64_t>(0.9 * kActions));
+      EXPECT_EQ(t.messages(), static_cast<std::uint64_t>(kActions));
       EXPECT_EQ(t.rejected(), 0u);
     }
     EXPECT_TRUE(found) << "the safety heartbeat lists its action reader";
