@@ -4,14 +4,15 @@
 //
 //   - the secured safety loop runs: airhockey-safety and its test client (robot, learner and
 //     coordinator), both secured, every action mapped to a command;
-//   - a participant without credentials (the plain profile) receives none of a secured
-//     simulator's joint states, and its joint velocity command writer never matches the driver;
+//   - a participant without credentials (the plain profile) sees no writer and receives none of a
+//     secured simulator's joint states, and its joint velocity command writer never matches the
+//     driver, which the lab's safety identity's writer does match (the control);
 //   - a valid lab identity whose permissions do not allow it (vision's) cannot create a writer of
 //     the joint velocity command or of the agent action (and can create its own topic's);
-//   - a certificate from another CA, and an expired certificate of the lab's CA, get no data
-//     (Fast DDS refuses them when the participant is created), and another lab's whole PKI
-//     starts but is refused by the lab's participants;
-//     the lab's own monitor identity, as a control, gets the joint states at their rate.
+//   - a certificate from another CA, and an expired certificate of the lab's CA, are refused when
+//     the participant is created, and another lab's whole PKI starts but is refused by the lab's
+//     participants (no writer seen, no data);
+//     the lab's own monitor identity, as a control, gets every joint state at 1 kHz.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -114,6 +115,15 @@ class Security : public ::testing::Test {
     return hz.output();
   }
 
+  /// The lab's monitor identity got every joint state of the secured simulator: 1 kHz of stamps,
+  /// none lost.
+  static void expect_every_joint_state(const std::string& hz, const std::string& sim_log) {
+    ASSERT_NE(hz.find("RESULT"), std::string::npos) << hz << "\n" << sim_log;
+    EXPECT_GE(result_value(hz, "stamp_rate_hz"), 950.0) << hz << "\n" << sim_log;
+    EXPECT_GE(result_value(hz, "rate_hz"), 950.0) << hz << "\n" << sim_log;
+    EXPECT_EQ(result_value(hz, "lost"), 0.0) << hz;
+  }
+
   static std::string* dir_;
   static bool ok_;
   std::string domain_, run_dir_;
@@ -138,7 +148,12 @@ TEST_F(Security, SecuredSafetyLoopMapsEveryAction) {
   const std::string r = client.output();
   std::printf("secured loop: %s", testing::result_line(r).c_str());
   EXPECT_GT(result_value(r, "commands"), 10.0) << r;
-  EXPECT_GE(result_value(r, "fb_none"), 55.0) << r;
+  // The client's 60 actions (scenario normal), each mapped by ATACOM: no fallback, none late,
+  // unknown or out of order.
+  EXPECT_EQ(result_value(r, "fb_none"), 60.0) << r;
+  EXPECT_EQ(result_value(r, "late"), 0.0) << r;
+  EXPECT_EQ(result_value(r, "unknown"), 0.0) << r;
+  EXPECT_EQ(result_value(r, "order"), 0.0) << r;
   EXPECT_EQ(result_value(r, "nonfinite"), 0.0) << r;
   EXPECT_EQ(result_value(r, "over_limit"), 0.0) << r;
   EXPECT_EQ(result_value(r, "malformed"), 0.0) << r;
@@ -146,12 +161,26 @@ TEST_F(Security, SecuredSafetyLoopMapsEveryAction) {
 
 TEST_F(Security, ParticipantWithoutCredentialsGetsNothingAndCommandsNothing) {
   auto sim = secured_simulator();
-  // Control: the lab's monitor identity sees the secured joint states.
+  // Control: the lab's monitor identity sees the secured joint states, every one at 1 kHz.
   const std::string control = joint_state_rate(secure(lab()), "hz_monitor");
-  EXPECT_GT(result_value(control, "rate_hz"), 500.0) << control << "\n" << sim.output();
-  // The plain profile: no samples.
+  expect_every_joint_state(control, sim.output());
+  // The plain profile: no samples, and no writer seen at all (discovery itself is protected).
   const std::string plain = joint_state_rate({}, "hz_plain");
+  ASSERT_NE(plain.find("RESULT"), std::string::npos) << plain;
   EXPECT_EQ(result_value(plain, "samples"), 0.0) << plain;
+  EXPECT_EQ(result_value(plain, "writers"), 0.0) << plain;
+  // Control for the command check below: the lab's safety identity, which may write the joint
+  // velocity command, is matched by the simulator's driver reader.
+  {
+    std::vector<std::string> argv{bin("airhockey-dds-peer"), "--role", "pub", "--topic",
+                                  "airhockey/robot/joint_velocity_command", "--count", "1", "--wait-readers", "1",
+                                  "--wait-readers-s", "20", "--domain", domain_, "--dds-identity", "safety"};
+    for (const auto& a : secure(lab())) argv.push_back(a);
+    auto permitted = start(argv, "safety_command");
+    const auto exit = permitted.process.wait_for(60s);
+    ASSERT_TRUE(exit.has_value()) << permitted.output();
+    EXPECT_TRUE(exit->success()) << "the permitted writer matched no reader:\n" << permitted.output();
+  }
   // Its joint velocity commands: the driver's reader never matches, so none can reach it.
   auto pub = start({bin("airhockey-dds-peer"), "--role", "pub", "--topic", "airhockey/robot/joint_velocity_command",
                     "--count", "10", "--wait-readers", "1", "--wait-readers-s", "8", "--domain", domain_},
@@ -186,17 +215,15 @@ TEST_F(Security, LabIdentityWithoutThePermissionCannotWriteCommandsOrActions) {
 TEST_F(Security, CertificatesOfAnotherCaOrExpiredGetNothing) {
   auto sim = secured_simulator();
   const std::string control = joint_state_rate(secure(lab()), "hz_monitor");
-  EXPECT_GT(result_value(control, "rate_hz"), 500.0) << control << "\n" << sim.output();
+  expect_every_joint_state(control, sim.output());
   for (const auto& [folder, name] : {std::make_pair(foreign(), std::string("hz_foreign_ca")),
                                      std::make_pair(expired(), std::string("hz_expired"))}) {
     // Fast DDS refuses such a certificate when the participant is created (it checks its own
-    // certificate against the folder's identity CA and its dates): no RESULT then. Either way no
-    // joint state may arrive.
+    // certificate against the folder's identity CA and its dates): the tool exits without a
+    // RESULT line, having received nothing.
     const std::string out = joint_state_rate(secure(folder), name, 4);
-    const bool refused_at_start = out.find("cannot create a DDS participant") != std::string::npos;
-    const bool got_nothing = out.find("RESULT") != std::string::npos && result_value(out, "samples") == 0.0;
-    EXPECT_TRUE(refused_at_start || got_nothing) << name << "\n" << out;
-    std::printf("%s: %s\n", name.c_str(), refused_at_start ? "refused at participant creation" : "no samples");
+    EXPECT_NE(out.find("cannot create a DDS participant"), std::string::npos) << name << "\n" << out;
+    EXPECT_EQ(out.find("RESULT"), std::string::npos) << name << ": it ran\n" << out;
   }
   // Another lab's whole folder (its own CAs, governance and permissions): its participant starts,
   // but the lab's participants refuse its handshake (its certificate is not of the lab's CA).
