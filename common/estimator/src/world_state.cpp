@@ -83,6 +83,8 @@ void WorldStateAssembler::track_sequence(InputCounters& c, const std::string& ke
 void WorldStateAssembler::restart() {
   filter_.reset();
   joints_.reset();
+  tick_joints_.reset();
+  crossed_tick_ = false;
   now_ns_ = -1;
   tick_pending_ = false;
   last_detection_ns_ = -1;
@@ -130,9 +132,11 @@ InputStatus WorldStateAssembler::on_joint_state(const JointInput& in) {
   count(joint_counters_, status);
   if (status != InputStatus::kAccepted && status != InputStatus::kClockReset) return status;
   future_joint_count_ = 0;
-  if (now_ns_ < 0 || in.stamp_ns >= next_tick_ns_) {
+  crossed_tick_ = now_ns_ < 0 || in.stamp_ns >= next_tick_ns_;
+  if (crossed_tick_) {
     tick_pending_ = true;
     next_tick_ns_ = (in.stamp_ns / period_ns_) * period_ns_ + period_ns_;
+    tick_joints_ = in;
   }
   now_ns_ = in.stamp_ns;
   joints_ = in;
@@ -243,10 +247,13 @@ WorldState WorldStateAssembler::assemble(std::int64_t stamp_ns) {
   w.puck_lost = w.puck.status == TrackStatus::kLost;
   w.puck_stale = last_detection_ns_ < 0 ||
                  static_cast<double>(stamp_ns - last_detection_ns_) * 1e-9 > config_.puck_stale_s;
-  if (joints_) {
-    w.q = joints_->q;
-    w.qd = joints_->qd;
-    w.joints_stale = static_cast<double>(stamp_ns - joints_->stamp_ns) * 1e-9 > config_.joints_stale_s;
+  const JointInput* j = tick_joints_ && tick_joints_->stamp_ns == stamp_ns ? &*tick_joints_
+                        : joints_                                        ? &*joints_
+                                                                         : nullptr;
+  if (j) {
+    w.q = j->q;
+    w.qd = j->qd;
+    w.joints_stale = static_cast<double>(stamp_ns - j->stamp_ns) * 1e-9 > config_.joints_stale_s;
   }
   const kinematics::JointVector q = Eigen::Map<const kinematics::JointVector>(w.q.data());
   const kinematics::JointVector qd = Eigen::Map<const kinematics::JointVector>(w.qd.data());

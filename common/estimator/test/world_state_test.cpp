@@ -328,3 +328,36 @@ TEST(WorldState, FrameSyncWaitsForTheActionOnThePreviousWorldState) {
 
 }  // namespace airhockey::estimator
 
+
+namespace airhockey::estimator {
+
+// A world state that waits for its frame while the joint states of the same period go on (in
+// lock-step the simulator publishes a few past the boundary before it waits for the command):
+// those joint states are not a new tick, and the world state keeps its tick's joints.
+TEST(WorldState, JointStatesAfterTheTickAreNotATickAndTheWorldStateKeepsItsTicksJoints) {
+  WorldStateAssembler a;
+  const JointArray q_tick{0, 0.5, 0, -1.2, 0, 1.0, 0};
+  const JointArray q_after{0.01, 0.5, 0, -1.2, 0, 1.0, 0};
+  ASSERT_EQ(a.on_joint_state(joints(1'000'000'000, 1, q_tick)), InputStatus::kAccepted);
+  EXPECT_TRUE(a.joint_state_crossed_tick());
+  EXPECT_TRUE(a.due());
+  ASSERT_EQ(a.on_joint_state(joints(1'001'000'000, 2, q_after)), InputStatus::kAccepted);
+  EXPECT_FALSE(a.joint_state_crossed_tick()) << "1 ms after the tick: the same period";
+  EXPECT_TRUE(a.due()) << "the tick's world state is still to be assembled";
+  const auto w = a.assemble(1'000'000'000);
+  EXPECT_EQ(w.stamp_ns, 1'000'000'000);
+  EXPECT_EQ(w.q, q_tick) << "the joints of the tick, not the newest";
+  EXPECT_FALSE(a.due());
+  // Assembled at the newest joint state's stamp: its joints.
+  EXPECT_EQ(a.assemble(1'001'000'000).q, q_after);
+  // Up to the next boundary nothing is a tick; the boundary is.
+  for (std::int64_t t = 2; t < 20; ++t) {
+    ASSERT_EQ(a.on_joint_state(joints(1'000'000'000 + t * 1'000'000, static_cast<std::uint64_t>(t + 1))),
+              InputStatus::kAccepted);
+    EXPECT_FALSE(a.joint_state_crossed_tick()) << t;
+  }
+  ASSERT_EQ(a.on_joint_state(joints(1'020'000'000, 21)), InputStatus::kAccepted);
+  EXPECT_TRUE(a.joint_state_crossed_tick());
+}
+
+}  // namespace airhockey::estimator

@@ -138,6 +138,12 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
     last_joint_wall = runtime::monotonic_ns();
     if (status == estimator::InputStatus::kClockReset) spdlog::info("joint clock restarted at {} ns", in.stamp_ns);
     if (!assembler.due()) return;
+    // A world state waiting for its frame: the joint states after its tick, up to the next tick,
+    // change nothing (in lock-step the simulator publishes a few past the boundary before it
+    // waits for the command). Treating them as ticks published the waiting world state without
+    // its frame and then a second one a millisecond later: two actions, and two commands, for
+    // one period.
+    if (waiting_stamp >= 0 && !assembler.joint_state_crossed_tick()) return;
     // A world state still waiting when the next tick comes goes out first, as it is.
     if (waiting_stamp >= 0) {
       if (assembler.episode_active() && assembler.frame_wait_overtaken_in_episode() < 20)

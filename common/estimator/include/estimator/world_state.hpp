@@ -149,7 +149,13 @@ class WorldStateAssembler {
   /// True when a control tick was crossed since the last assemble(); the world state is then
   /// assembled at now_ns().
   bool due() const;
-  /// The world state at `stamp_ns` (normally now_ns()); advances the step counter.
+  /// True when the newest accepted joint state crossed a control tick (due() stays true after it
+  /// until assemble(): a world state waiting for its frame sees later joint states of the same
+  /// period, which are not a new tick).
+  bool joint_state_crossed_tick() const { return crossed_tick_; }
+  /// The world state at `stamp_ns` (normally now_ns()); advances the step counter. The joints are
+  /// the joint state stamped `stamp_ns` when it was the newest tick's (a world state that waited
+  /// for its frame keeps its tick's joints), else the newest joint state.
   WorldState assemble(std::int64_t stamp_ns);
   /// The puck predicted to `stamp_ns`.
   PuckEstimate puck_at(std::int64_t stamp_ns) const { return filter_.predict(stamp_ns); }
@@ -205,6 +211,8 @@ class WorldStateAssembler {
   std::int64_t next_tick_ns_ = 0;
   bool tick_pending_ = false;
   std::optional<JointInput> joints_;
+  std::optional<JointInput> tick_joints_;  ///< the joint state that crossed the newest tick
+  bool crossed_tick_ = false;
   int future_joint_count_ = 0;
   std::int64_t future_joint_last_ = 0;
   std::int64_t last_detection_ns_ = -1;
