@@ -215,13 +215,18 @@ bool ResetSequencer::pickable_region(double x, double y) const {
 void ResetSequencer::enter(Phase p) {
   if (have_request_ && phase_start_ns_ >= 0 && now_ > phase_start_ns_)
     status_.phase_s[static_cast<std::size_t>(status_.phase)] += static_cast<double>(now_ - phase_start_ns_) * 1e-9;
+  // The puck's track is watched while the iiwa homes too (nothing of ours touches the puck then),
+  // so that a puck already at rest is picked as soon as the arm is home; it starts afresh after
+  // anything else (a pick, a placement).
+  const auto watching = [](Phase x) { return x == Phase::homing_robot || x == Phase::waiting_puck_rest; };
+  const bool keep_track = have_request_ && watching(status_.phase) && watching(p);
   status_.phase = p;
   phase_start_ns_ = now_;
   rest_since_ns_ = -1;
   pick_since_ns_ = -1;
   in_place_since_ns_ = -1;
   unreachable_since_ns_ = -1;
-  track_.clear();
+  if (!keep_track) track_.clear();
 }
 
 void ResetSequencer::feed_drift_map(const Observations& obs) {
@@ -477,10 +482,11 @@ Output ResetSequencer::update(std::int64_t now_ns, const Observations& obs) {
   }
 
   feed_drift_map(obs);
-  // The puck's recent track while waiting: the tracked estimates by their own stamps (a late one
-  // still belongs to it; a coasting estimate is a prediction, left out). A gap of kTrackGapS
-  // without a tracked estimate starts it afresh.
-  if (status_.phase == Phase::waiting_puck_rest && obs.puck.valid && obs.puck.tracking && std::isfinite(obs.puck.x) &&
+  // The puck's recent track while waiting (and while the iiwa homes): the tracked estimates by
+  // their own stamps (a late one still belongs to it; a coasting estimate is a prediction, left
+  // out). A gap of kTrackGapS without a tracked estimate starts it afresh.
+  const bool watching = status_.phase == Phase::waiting_puck_rest || status_.phase == Phase::homing_robot;
+  if (watching && obs.puck.valid && obs.puck.tracking && std::isfinite(obs.puck.x) &&
       std::isfinite(obs.puck.y)) {
     const double t = static_cast<double>(obs.puck.stamp_ns) * 1e-9;
     if (track_.empty() || t > track_.back()[0]) {

@@ -298,6 +298,24 @@ TEST_F(ResetTest, AnInvalidRequestFaultsAndAClearGoesIdle) {
   EXPECT_TRUE(sent_.empty());
 }
 
+// The puck is watched while the iiwa homes: a puck at rest all along is picked as soon as the arm
+// is home and the steadiness has held for rest_hold_s, without a whole new fit window after it.
+TEST_F(ResetTest, APuckAtRestWhileTheIiwaHomesIsPickedAsSoonAsItIsHome) {
+  plant_->homed = false;
+  request();
+  run_until([] { return false; }, 3.0);
+  EXPECT_EQ(st().phase, Phase::homing_robot);
+  EXPECT_TRUE(sent_.empty());
+  plant_->homed = true;
+  ASSERT_TRUE(run_until_phase(Phase::picking, 5.0)) << to_string(st().phase);
+  const double waited = st().phase_s[static_cast<std::size_t>(Phase::waiting_puck_rest)];
+  std::printf("waiting for the puck after the arm was home: %.3f s (fit window %.2f s, hold %.2f s)\n", waited,
+              cfg_.pick_fit_s, cfg_.rest_hold_s);
+  EXPECT_LT(waited, cfg_.pick_fit_s) << "the fit window filled while the arm homed";
+  EXPECT_LE(waited, cfg_.rest_hold_s + 0.1);
+  EXPECT_TRUE(homed_at_send_.at(0)) << "still never sent before the arm is home";
+}
+
 // ---- the interlock, this side ----
 
 TEST_F(ResetTest, NeverSendsThePa10InWhileTheIiwaIsNotHomedAndHolding) {
