@@ -251,6 +251,19 @@ Command SafetyController::on_action(const ActionInput& a, std::int64_t wall_ns) 
     count(Guard::out_of_order);
     return {};
   }
+  // Decided on a world state whose control period is over: the newest joint state is at or past
+  // the next boundary, so that period ran on another command (idle's hold before the START reached
+  // us, the late guard's fallback, a lock-step simulator's timeout). Applied now it would stand
+  // for the current period, whose own action is on its way: in lock-step every later action then
+  // runs a period after its world state, for the rest of the episode. Dropped, the current period
+  // waits for its own action (in real time the late guard holds the arm meanwhile).
+  if (status_.have_joint_state && a.stamp_ns + period_ns_ <= js_.stamp_ns) {
+    ++status_.actions_expired;
+    have_step_ = true;
+    last_step_ = a.step;
+    last_action_stamp_ = a.stamp_ns;
+    return {};
+  }
   if (have_step_ && a.step > last_step_ + 1) {
     // Missing steps the late guard did not already cover.
     const std::uint64_t gap = a.step - last_step_ - 1;

@@ -101,6 +101,31 @@ TEST_F(SafetyTest, ActionLowPassFilterAndPlainMapping) {
   EXPECT_EQ(safety_->status().actions_accepted, 2u);
 }
 
+// An action decided on a world state whose control period is over when it comes (the newest
+// joint state at or past the next boundary: that period ran on another command) is dropped and
+// counted; the current period's own action is applied. Applying it for the current period left a
+// lock-step loop a period behind for the rest of the episode.
+TEST_F(SafetyTest, AnActionWhosePeriodIsOverIsDroppedAndTheCurrentOneApplies) {
+  const std::vector<double> a{0.5, -0.2, 0.1, 0.3, -0.4, 0.2, 0.1};
+  start(1);
+  const std::int64_t first_tick = t_;
+  ticks(20);  // the period of the first world state ran (on idle's hold before the START came)
+  Command c = act(1, 1, a, first_tick);
+  EXPECT_FALSE(c.publish) << "decided on a world state whose period is over";
+  EXPECT_EQ(safety_->status().actions_expired, 1u);
+  EXPECT_EQ(safety_->status().actions_accepted, 0u);
+  c = act(1, 2, a, t_);
+  ASSERT_TRUE(c.publish) << "the current period's own action";
+  EXPECT_EQ(c.stamp_ns, t_);
+  EXPECT_EQ(c.step, 2u);
+  EXPECT_EQ(c.fallback, Fallback::none);
+  // Within its period an action still applies, however late in it.
+  ticks(19);
+  c = act(1, 3, a, t_ - 19 * kMs + 1);
+  EXPECT_TRUE(c.publish) << "19 ms into its period";
+  EXPECT_EQ(safety_->status().actions_expired, 1u);
+}
+
 // A STOP that comes before the action on the newest control period (the coordinator decided on
 // that world state before the learner's action arrived) sends idle's command with it, stamped for
 // that period: a lock-step simulator waits for a command there and would otherwise run out its

@@ -205,7 +205,10 @@ class SafetyNode {
     std::printf("GUARDS");
     for (int i = 0; i < safety::kNumGuards; ++i)
       std::printf(" %s=%llu", safety::to_string(static_cast<safety::Guard>(i)), static_cast<unsigned long long>(g[static_cast<std::size_t>(i)]));
-    std::printf(" pa10_interlock_holds=%llu\n", static_cast<unsigned long long>(controller_.status().pa10_interlock_holds));
+    std::printf(" pa10_interlock_holds=%llu actions_expired=%llu stop_commands_at_once=%llu\n",
+                static_cast<unsigned long long>(controller_.status().pa10_interlock_holds),
+                static_cast<unsigned long long>(controller_.status().actions_expired),
+                static_cast<unsigned long long>(controller_.status().stop_commands_at_once));
     const auto& st = controller_.status();
     std::printf("TIMING identified=%d latency_ms=%.3f lag_ms=%.3f fit_latency_ms=%.3f fit_lag_ms=%.3f contrast=%.3f "
                 "informative=%llu\n",

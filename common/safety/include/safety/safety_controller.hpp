@@ -116,6 +116,9 @@ struct Status {
   std::uint64_t actions_deferred = 0;
   /// Times the driver model was set to the measured velocity because the two disagreed.
   std::uint64_t reference_resyncs = 0;
+  /// Actions dropped because the control period of their world state was over when they came
+  /// (the newest joint state at or past its next boundary).
+  std::uint64_t actions_expired = 0;
   /// STOPs or ABORTs that came before the action on the newest control period: idle's command was
   /// sent with them, not at the next grid boundary.
   std::uint64_t stop_commands_at_once = 0;
