@@ -134,9 +134,13 @@ void Coordinator::on_operator_clear(std::int64_t wall_ns) {
   clear_sent_wall_ns_ = wall_ns;
 }
 
-bool Coordinator::learner_caught_up() const {
+bool Coordinator::learner_caught_up(std::int64_t wall_ns) const {
+  // A fresh status only (within half the staleness limit of an episode): the last status of a
+  // learner that died while ready would start episodes the running stage then aborts one after
+  // another until the restarted learner reports.
   return learner_ && learner_->state == LearnerIn::State::kReady && learner_->last_stored >= last_stored_needed_ &&
-         learner_->last_updated >= last_stored_needed_;
+         learner_->last_updated >= last_stored_needed_ &&
+         wall_ns - learner_wall_ns_ <= wall(config_.timeouts.learner_stale_wall_s) / 2;
 }
 
 bool Coordinator::locate() {
@@ -689,7 +693,7 @@ void Coordinator::tick(std::int64_t wall_ns) {
       return;
     }
     case Stage::kWaitLearner: {
-      if (learner_caught_up()) {
+      if (learner_caught_up(wall_ns)) {
         if (paused_ && pause_reason_.rfind("learner", 0) == 0) {
           paused_ = false;
           pause_reason_.clear();

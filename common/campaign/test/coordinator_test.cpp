@@ -639,6 +639,32 @@ TEST(Coordinator, WaitsForTheLearnersUpdateBeforeTheNextStart) {
   EXPECT_EQ(io.count(ControlCommand::kStart), starts + 1);
 }
 
+// A learner that died while ready leaves its last status behind: no START on it once it is older
+// than half the episode's staleness limit (the running stage would abort the episode at once);
+// the restarted learner's fresh status starts it.
+TEST(Coordinator, NoStartOnAStaleLearnerStatus) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  Coordinator c(tiny(), RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  w.episode(0);
+  const int starts = io.count(ControlCommand::kStart);
+  // The learner's last status, then silence (killed): the reset finishes 2 s later.
+  w.now += 2000 * kMs;
+  c.tick(w.now);
+  w.finish_reset();
+  for (int i = 0; i < 50; ++i) {
+    w.now += 10 * kMs;
+    c.tick(w.now);
+  }
+  EXPECT_EQ(io.count(ControlCommand::kStart), starts) << "started on a learner status 2.5 s old";
+  EXPECT_EQ(io.count(ControlCommand::kAbort), 0);
+  // The restarted learner reports, ready, with what it had stored: the episode starts.
+  w.tick();
+  EXPECT_EQ(io.count(ControlCommand::kStart), starts + 1);
+}
+
 TEST(Coordinator, ConstraintFiguresFromTheSafetyStatus) {
   const std::string dir = temp_dir();
   FakeIo io;

@@ -164,7 +164,7 @@ class Coordinator {
   void pause(const std::string& why);
   void save();
   const PlanStep& current() const { return plan_[static_cast<std::size_t>(plan_pos_)]; }
-  bool learner_caught_up() const;
+  bool learner_caught_up(std::int64_t wall_ns) const;
   void fill_truth(RefereeTraceRow& row) const;
   void start_reset_tally();                    // a reset begins: its figures from 0
   void tally_reset(const ResetIn& r);          // a status of one of its requests
