@@ -62,8 +62,9 @@ struct CampaignConfig {
   std::string referee_traces = "disagreements";
   /// `airhockey campaign run` on a lock-step simulator: every camera frame detected before the world
   /// state of its tick, and the learner's action on the previous one (estimator::FrameSyncConfig).
-  /// Off by default: the two long real-world campaigns with it had 6 of 380 and 9 of 600 episodes
-  /// above 1e-4 (mallet z, up to 6.7 mm), the 1200-episode campaign without it 0 (docs/campaign.md).
+  /// Off by default until a long campaign on a quiet machine confirms it: with the lock-step chain
+  /// fixed its constraint and task figures equal those without it, but a 600-episode real-world
+  /// campaign under heavy load had 8 reset faults in its first 137 episodes (docs/campaign.md).
   bool frame_sync = false;
   /// A reset fault pauses the campaign until the operator's EPISODE_CLEAR_FAULT. Against the
   /// simulator nobody watches: > 0 makes the coordinator play the lab's operator and clear it after
