@@ -361,6 +361,15 @@ struct Watch {
   std::int64_t action_stamp_at_kill = -1;
   std::int64_t last_used_stamp = -1;  // the last status that used an action (one in flight at the kill)
   std::uint64_t moved_while_down = 0;
+  // The same at the plant: the commands as they reach the simulator's host, in the plant's time
+  // (the newest joint state's stamp). A command with a step above the episode's last came from an
+  // action; one that repeats it is a fallback.
+  std::int64_t plant_ns = -1;
+  std::uint64_t command_episode = 0;
+  std::uint32_t command_step = 0;
+  std::int64_t last_action_command_plant_ns = -1;
+  std::int64_t plant_fallback_ns = -1;    // the first fallback command of the watched episode
+  std::int64_t plant_last_used_ns = -1;   // the last action's command before it
   // After a kill outside an episode, until the next episode has started (the coordinator's
   // reliable episode control): statuses of an episode begun before the kill with an action used.
   bool watching_hold = false;
@@ -447,6 +456,26 @@ class WatchedCampaign {
         w.killed_in_update = true;
       }
     });
+    joints_ = participant_.create_reader(dds::topics::kJointState, [this](const msgs::JointState& m) {
+      std::lock_guard<std::mutex> lock(w.mutex);
+      w.plant_ns = m.header().stamp_ns();
+    });
+    commands_ = participant_.create_reader(dds::topics::kJointVelocityCommand, [this](const msgs::JointVelocityCommand& m) {
+      std::lock_guard<std::mutex> lock(w.mutex);
+      if (m.episode_id() != w.command_episode) {
+        w.command_episode = m.episode_id();
+        w.command_step = 0;
+        w.last_action_command_plant_ns = -1;
+      }
+      if (m.step() == 0) return;  // before the episode's first action
+      if (m.step() > w.command_step) {
+        w.command_step = m.step();
+        w.last_action_command_plant_ns = w.plant_ns;
+      } else if (m.episode_id() == w.watched_episode && w.plant_fallback_ns < 0 && w.last_action_command_plant_ns >= 0) {
+        w.plant_fallback_ns = w.plant_ns;
+        w.plant_last_used_ns = w.last_action_command_plant_ns;
+      }
+    });
     world_ = participant_.create_reader(dds::topics::kWorldState, [this](const msgs::WorldState& m) {
       const ObsKey k = key_of(m.observation().data());
       std::lock_guard<std::mutex> lock(w.mutex);
@@ -520,8 +549,15 @@ class WatchedCampaign {
     return s;
   }
 
-  // Kills `exe` `periods` actions into the next episode of `kind`; returns the guard time [plant ns].
-  std::int64_t kill_mid_episode(const std::string& exe, msgs::EpisodeKind kind, int periods) {
+  // The guard time after a kill [plant ns]: in the safety service's status, and at the plant (the
+  // commands as they reached the simulator's host); -1 where no fallback was seen.
+  struct GuardTimes {
+    std::int64_t status_ns = -1;
+    std::int64_t plant_ns = -1;
+  };
+
+  // Kills `exe` `periods` actions into the next episode of `kind`; returns the guard times.
+  GuardTimes kill_mid_episode(const std::string& exe, msgs::EpisodeKind kind, int periods) {
     const std::size_t n = controls();
     std::uint64_t id = 0;
     EXPECT_TRUE(wait([&] { return (id = started_after(n, kind)) != 0; }, 300s))
@@ -539,18 +575,25 @@ class WatchedCampaign {
       w.moved_while_down = 0;
       w.action_stamp_at_kill = w.last_action_stamp;
       w.last_used_stamp = w.last_action_stamp;
+      w.plant_fallback_ns = -1;
+      w.plant_last_used_ns = -1;
     }
     EXPECT_TRUE(kill_service(exe, domain));
     EXPECT_TRUE(wait([&] { return aborted(id); }, 60s)) << exe << ": episode " << id << " not aborted\n" << logs();
     std::lock_guard<std::mutex> lock(w.mutex);
     // From the last action the safety service used (the newest the test saw, or one in flight).
     const std::int64_t guard = w.fallback_stamp - std::max(w.action_stamp_at_kill, w.last_used_stamp);
+    const std::int64_t plant_guard = w.plant_fallback_ns - w.plant_last_used_ns;
     std::printf("%s killed in episode %llu: the safety service's fallback %.1f ms (plant time) after the last action used; "
+                "at the plant the first fallback command %.1f ms after the last action's; "
                 "%llu statuses with an action in flight at the kill; the episode aborted\n",
                 exe.c_str(), static_cast<unsigned long long>(id), static_cast<double>(guard) * 1e-6,
-                static_cast<unsigned long long>(w.moved_while_down));
+                static_cast<double>(plant_guard) * 1e-6, static_cast<unsigned long long>(w.moved_while_down));
     w.watched_episode = 0;
-    return w.fallback_stamp < 0 ? -1 : guard;
+    GuardTimes g;
+    if (w.fallback_stamp >= 0) g.status_ns = guard;
+    if (w.plant_fallback_ns >= 0) g.plant_ns = plant_guard;
+    return g;
   }
 
   // Kills `exe` while the reset sequencer is in `phase` (RESET_PICKING or RESET_PLACING: the PA10
@@ -749,6 +792,8 @@ class WatchedCampaign {
   std::unique_ptr<dds::Reader<msgs::SafetyStatus>> safety_;
   std::unique_ptr<dds::Reader<msgs::LearnerStatus>> learner_;
   std::unique_ptr<dds::Reader<msgs::WorldState>> world_;
+  std::unique_ptr<dds::Reader<msgs::JointState>> joints_;
+  std::unique_ptr<dds::Reader<msgs::JointVelocityCommand>> commands_;
 };
 
 // Never an action used while the PA10 was in the shared workspace, kills or not (the PA10 was
@@ -790,14 +835,19 @@ TEST(CampaignIntegration, FaultsDuringTheCampaignLoseNothing) {
   // The learner 15 actions in: the coordinator aborts 5 world states without its action later,
   // well before the pre-trained policy's goal (about 50 steps; at 40 a goal sometimes ended the
   // episode first, and it was stopped, not aborted).
-  const std::int64_t learner_guard = c.kill_mid_episode("airhockey-learner", msgs::EPISODE_COLLECT, 15);
-  EXPECT_GT(learner_guard, 0);
-  EXPECT_LE(learner_guard, guard_limit);
+  // Each in the safety service's status and at the plant.
+  const auto learner_guard = c.kill_mid_episode("airhockey-learner", msgs::EPISODE_COLLECT, 15);
+  EXPECT_GT(learner_guard.status_ns, 0);
+  EXPECT_LE(learner_guard.status_ns, guard_limit);
+  EXPECT_GT(learner_guard.plant_ns, 0);
+  EXPECT_LE(learner_guard.plant_ns, guard_limit);
   c.kill_mid_reset("airhockey-coordinator", msgs::RESET_PICKING);
   c.kill_mid_reset("airhockey-reset", msgs::RESET_PICKING);
-  const std::int64_t estimator_guard = c.kill_mid_episode("airhockey-estimator", msgs::EPISODE_TRAIN, 15);
-  EXPECT_GT(estimator_guard, 0);
-  EXPECT_LE(estimator_guard, guard_limit);
+  const auto estimator_guard = c.kill_mid_episode("airhockey-estimator", msgs::EPISODE_TRAIN, 15);
+  EXPECT_GT(estimator_guard.status_ns, 0);
+  EXPECT_LE(estimator_guard.status_ns, guard_limit);
+  EXPECT_GT(estimator_guard.plant_ns, 0);
+  EXPECT_LE(estimator_guard.plant_ns, guard_limit);
 
   const auto exit = c.proc.process.wait_for(std::chrono::milliseconds(900000));
   ASSERT_TRUE(exit.has_value()) << "the campaign did not end within 900 s\n" << c.logs();

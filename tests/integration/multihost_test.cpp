@@ -620,6 +620,22 @@ TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) 
   EXPECT_LE(outage_ms, 10000.0) << g;
   EXPECT_EQ(testing::line_value(g, "GUARD", "resumed"), 1.0) << g;
   EXPECT_GE(testing::line_value(g, "GUARD", "held_statuses"), 50.0) << "about 100 statuses at 50 Hz in 2 s\n" << g;
+  // The same outage at the plant, not in the safety service's word: the commands as they reached
+  // the robot host, timed by the plant's joint states. The first fallback command came within the
+  // guard time of the last one computed from an action, and the arm was at rest meanwhile.
+  const double plant_guard_ms = testing::line_value(g, "AT_PLANT", "guard_ms");
+  std::printf("at the plant: the first fallback command %.1f ms after the last action's, the longest hold %.0f ms, "
+              "joint speeds from 0.5 s into it below %.2e rad/s\n",
+              plant_guard_ms, testing::line_value(g, "AT_PLANT", "outage_ms"),
+              testing::line_value(g, "AT_PLANT", "held_speed_rad_s"));
+  EXPECT_GT(plant_guard_ms, 0.0) << g;
+  EXPECT_LE(plant_guard_ms, 50.0) << g;
+  EXPECT_GE(testing::line_value(g, "AT_PLANT", "outage_ms"), 1500.0) << g;
+  EXPECT_EQ(testing::line_value(g, "AT_PLANT", "resumed"), 1.0) << g;
+  EXPECT_GE(testing::line_value(g, "AT_PLANT", "held_commands"), 50.0) << g;
+  EXPECT_GE(testing::line_value(g, "AT_PLANT", "held_speed_rad_s"), 0.0) << "no joint state in the hold\n" << g;
+  // At rest: below 1e-3 rad/s on every joint (measured 2026-12-24: 2.2e-4, the drift compensation).
+  EXPECT_LT(testing::line_value(g, "AT_PLANT", "held_speed_rad_s"), 1e-3) << "the arm moved in the hold\n" << g;
 }
 
 TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {

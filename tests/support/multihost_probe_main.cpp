@@ -15,12 +15,20 @@
 //   GUARD outages=<n> outage_ms=<plant time from the last status that used an action to the next
 //     one that did> guard_ms=<from that last status that used an action to the first that held>
 //     held_statuses=<statuses in the outage> resumed=<1 if actions were used again after it>
-// (plant time: the statuses' header stamps; the safety service steps once per 20 ms), and, while
-// listening, "EPISODE id=<n> running" once per episode when its step 50 is seen (so that a test
-// can break something mid-episode).
+// (plant time: the statuses' header stamps; the safety service steps once per 20 ms), and the same
+// seen at the plant, from the commands as they reach the robot's host rather than the safety
+// service's word:
+//   AT_PLANT outages=<n> outage_ms=.. guard_ms=.. held_commands=.. resumed=..
+//     held_speed_rad_s=<largest joint speed of the joint states from 0.5 s into the outage to its end>
+// where a command of an episode with a step above the last one came from an action and one that
+// repeats the step is a fallback, each timed by the newest joint state's stamp when it arrived
+// (the plant's clock, 1 ms); and, while listening, "EPISODE id=<n> running" once per episode when
+// its step 50 is seen (so that a test can break something mid-episode).
 // With --timeline TOPIC it prints the samples of that topic in each second of the listening:
 //   TIMELINE name=<topic> per_s=<c0,c1,...>
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -54,30 +62,25 @@ struct Outage {
   std::uint64_t held = 0;
 };
 
-struct Guard {
+// Runs of held periods between periods that used an action, within one episode.
+struct Outages {
   std::int64_t last_used = -1;
   std::uint64_t last_episode = 0;
-  std::set<std::uint64_t> announced;
   std::optional<Outage> open;
   std::vector<Outage> done;
 
-  void on_status(const msgs::SafetyStatus& s) {
-    if (s.mode() != msgs::SAFETY_EPISODE) {
-      if (open) done.push_back(*open);  // ended with the episode: not resumed
-      open.reset();
-      last_used = -1;
-      return;
+  void end_episode() {
+    if (open) done.push_back(*open);  // ended with the episode: not resumed
+    open.reset();
+    last_used = -1;
+  }
+  // One period of `episode` at `stamp` [ns]: it used an action, or it held.
+  void on_period(std::uint64_t episode, bool used, std::int64_t stamp) {
+    if (episode != last_episode) {
+      end_episode();
+      last_episode = episode;
     }
-    if (s.episode_id() != last_episode) {
-      last_episode = s.episode_id();
-      last_used = -1;
-    }
-    if (s.step() >= 50 && announced.insert(s.episode_id()).second) {
-      std::printf("EPISODE id=%llu running\n", static_cast<unsigned long long>(s.episode_id()));
-      std::fflush(stdout);
-    }
-    const std::int64_t stamp = s.header().stamp_ns();
-    if (s.fallback() == msgs::FALLBACK_NONE) {
+    if (used) {
       if (open) {
         open->resumed = stamp;
         done.push_back(*open);
@@ -88,6 +91,77 @@ struct Guard {
       if (!open) open = Outage{last_used, stamp, -1, 0};
       ++open->held;
     }
+  }
+  // The longest outage, open or closed; nullptr when there was none.
+  std::optional<Outage> longest() const {
+    std::vector<Outage> all = done;
+    if (open) all.push_back(*open);
+    std::optional<Outage> best;
+    for (const auto& o : all)
+      if (!best || length(o) > length(*best)) best = o;
+    return best;
+  }
+  std::size_t count() const { return done.size() + (open ? 1 : 0); }
+  static std::int64_t length(const Outage& o) { return (o.resumed >= 0 ? o.resumed : o.first_held) - o.last_used; }
+};
+
+// The outages in the safety service's status.
+struct Guard {
+  Outages outages;
+  std::set<std::uint64_t> announced;
+
+  void on_status(const msgs::SafetyStatus& s) {
+    if (s.mode() != msgs::SAFETY_EPISODE) {
+      outages.end_episode();
+      return;
+    }
+    if (s.step() >= 50 && announced.insert(s.episode_id()).second) {
+      std::printf("EPISODE id=%llu running\n", static_cast<unsigned long long>(s.episode_id()));
+      std::fflush(stdout);
+    }
+    outages.on_period(s.episode_id(), s.fallback() == msgs::FALLBACK_NONE, s.header().stamp_ns());
+  }
+};
+
+// The outages at the plant: the commands as they arrive, in the plant's time (the newest joint
+// state's stamp), and the joint speeds meanwhile.
+struct PlantGuard {
+  Outages outages;
+  std::uint64_t episode = 0;
+  std::uint32_t step = 0;
+  std::int64_t plant_ns = -1;  // the newest joint state's stamp
+  struct Speed {
+    std::int64_t stamp;
+    double speed;
+  };
+  std::vector<Speed> speeds;  // the largest joint speed of every joint state
+
+  void on_joint_state(const msgs::JointState& m) {
+    plant_ns = m.header().stamp_ns();
+    double v = 0.0;
+    for (double x : m.velocity_rad_s()) v = std::max(v, std::abs(x));
+    speeds.push_back({plant_ns, v});
+  }
+  void on_command(const msgs::JointVelocityCommand& c) {
+    if (plant_ns < 0) return;
+    if (c.episode_id() != episode) {
+      episode = c.episode_id();
+      step = 0;
+    }
+    // Step 0 is the START's before any action (idle's hold, the late guard before the first).
+    if (c.step() == 0) return;
+    const bool used = c.step() > step;
+    step = std::max(step, c.step());
+    outages.on_period(c.episode_id(), used, plant_ns);
+  }
+  // The largest joint speed from 0.5 s into `o` to its end (or the last joint state).
+  double held_speed(const Outage& o) const {
+    const std::int64_t from = o.first_held + 500'000'000;
+    const std::int64_t to = o.resumed >= 0 ? o.resumed : std::numeric_limits<std::int64_t>::max();
+    double v = -1.0;
+    for (const auto& s : speeds)
+      if (s.stamp >= from && s.stamp < to) v = std::max(v, s.speed);
+    return v;
   }
 };
 
@@ -116,6 +190,7 @@ int run(int argc, char** argv) {
   std::mutex mutex;
   std::map<std::string, TopicCount> counts;
   Guard guard;
+  PlantGuard plant;
   std::vector<std::shared_ptr<void>> readers;
   std::vector<std::string> names;
   std::vector<std::uint64_t> timeline;
@@ -140,6 +215,12 @@ int run(int argc, char** argv) {
       }
       if constexpr (std::is_same_v<Msg, msgs::SafetyStatus>) {
         if (guard_mode) guard.on_status(m);
+      }
+      if constexpr (std::is_same_v<Msg, msgs::JointState>) {
+        if (guard_mode) plant.on_joint_state(m);
+      }
+      if constexpr (std::is_same_v<Msg, msgs::JointVelocityCommand>) {
+        if (guard_mode) plant.on_command(m);
       }
     })));
   });
@@ -172,19 +253,22 @@ int run(int argc, char** argv) {
     std::printf("TIMELINE name=%s per_s=%s\n", timeline_topic.c_str(), per_s.c_str());
   }
   if (guard_mode) {
-    std::vector<Outage> all = guard.done;
-    if (guard.open) all.push_back(*guard.open);
-    const Outage* longest = nullptr;
-    const auto length = [](const Outage& o) { return (o.resumed >= 0 ? o.resumed : o.first_held) - o.last_used; };
-    for (const auto& o : all)
-      if (!longest || length(o) > length(*longest)) longest = &o;
-    if (longest)
-      std::printf("GUARD outages=%zu outage_ms=%.1f guard_ms=%.1f held_statuses=%llu resumed=%d\n", all.size(),
-                  static_cast<double>(length(*longest)) * 1e-6,
-                  static_cast<double>(longest->first_held - longest->last_used) * 1e-6,
+    const auto print = [](const char* tag, const Outages& outages, const char* held_name, double held_speed) {
+      const auto longest = outages.longest();
+      if (!longest) {
+        std::printf("%s outages=0\n", tag);
+        return;
+      }
+      std::printf("%s outages=%zu outage_ms=%.1f guard_ms=%.1f %s=%llu resumed=%d", tag, outages.count(),
+                  static_cast<double>(Outages::length(*longest)) * 1e-6,
+                  static_cast<double>(longest->first_held - longest->last_used) * 1e-6, held_name,
                   static_cast<unsigned long long>(longest->held), longest->resumed >= 0 ? 1 : 0);
-    else
-      std::printf("GUARD outages=0\n");
+      if (held_speed > -2.0) std::printf(" held_speed_rad_s=%.6f", held_speed);
+      std::printf("\n");
+    };
+    print("GUARD", guard.outages, "held_statuses", -3.0);
+    const auto plant_longest = plant.outages.longest();
+    print("AT_PLANT", plant.outages, "held_commands", plant_longest ? plant.held_speed(*plant_longest) : -1.0);
   }
   std::printf("RESULT topics_seen=%d listen_s=%.1f\n", seen, listen_s);
   std::fflush(stdout);

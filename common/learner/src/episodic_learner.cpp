@@ -1,5 +1,7 @@
 #include "learner/episodic_learner.hpp"
 
+#include <algorithm>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -196,7 +198,28 @@ void EpisodicLearner::append_ledger(const std::string& line) {
   if (config_.fsync) sync_fd(ledger_fd_);
 }
 
+void EpisodicLearner::keep_early(std::uint64_t episode_id, const WorldInput& in) {
+  if (episode_id <= highest_started_ || episode_id < early_episode_) return;
+  if (episode_id != early_episode_) {
+    early_episode_ = episode_id;
+    early_.clear();
+  }
+  for (const auto& e : early_)
+    if (e.step == in.step) return;
+  if (early_.size() < kMaxEarlyWorldStates) early_.push_back(in);
+}
+
+std::vector<WorldInput> EpisodicLearner::take_early() {
+  std::vector<WorldInput> out;
+  if (in_episode_ && early_episode_ == episode_id_) out.swap(early_);
+  early_.clear();
+  std::sort(out.begin(), out.end(), [](const WorldInput& a, const WorldInput& b) { return a.step < b.step; });
+  early_total_ += out.size();
+  return out;
+}
+
 void EpisodicLearner::start_episode(std::uint64_t episode_id, EpisodeKind kind) {
+  highest_started_ = std::max(highest_started_, episode_id);
   if (in_episode_) abort_episode();
   in_episode_ = true;
   episode_id_ = episode_id;

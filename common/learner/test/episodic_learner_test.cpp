@@ -125,6 +125,46 @@ TEST(EpisodicLearner, HorizonEndBootstrapsAndStaleStatesAreRefused) {
   EXPECT_FALSE(l.act(world(11, rng), a, t)) << "no episode runs";
 }
 
+// The estimator's world state and the coordinator's START race: a world state that comes before
+// its episode's START is acted on at the START, so that the episode keeps every transition.
+TEST(EpisodicLearner, WorldStatesBeforeTheirStartAreActedOnAtTheStart) {
+  const std::string dir = temp_dir();
+  EpisodicLearner l(make_config(dir));
+  std::mt19937_64 rng(5);
+  play(l, 3, EpisodeKind::kCollect, 5, rng);
+  l.end_episode(5, false);
+  std::array<double, 7> a{}, t{};
+  // Of the stopped episode 3 (a state after its STOP) and of an older one: not kept.
+  l.keep_early(3, world(6, rng));
+  l.keep_early(2, world(1, rng));
+  // Episode 4 first, then episode 5 (4 was never started): only 5's are kept, each step once.
+  l.keep_early(4, world(1, rng));
+  const WorldInput s2 = world(2, rng), s1 = world(1, rng);
+  l.keep_early(5, s2);
+  l.keep_early(5, s1);
+  l.keep_early(5, s1);
+  l.keep_early(4, world(2, rng));  // older than the newest early episode
+  l.start_episode(5, EpisodeKind::kTrain);
+  const auto early = l.take_early();
+  ASSERT_EQ(early.size(), 2u);
+  EXPECT_EQ(early[0].step, 1u);
+  EXPECT_EQ(early[1].step, 2u);
+  EXPECT_EQ(early[0].observation, s1.observation);
+  EXPECT_TRUE(l.take_early().empty()) << "handed over once";
+  for (const auto& w : early) EXPECT_TRUE(l.act(w, a, t));
+  for (std::uint32_t k = 3; k <= 10; ++k) EXPECT_TRUE(l.act(world(k, rng), a, t));
+  const EpisodeOutcome out = l.end_episode(10, false);
+  EXPECT_EQ(out.transitions, 9u) << "every step of the episode, the early ones included";
+  EXPECT_EQ(l.early_world_states(), 2u);
+  EXPECT_FLOAT_EQ(l.agent().replay().obs_at(4)[0], static_cast<float>(s1.observation[0]));
+  // At most kMaxEarlyWorldStates kept; none for an episode started without them.
+  for (std::uint32_t k = 1; k <= 20; ++k) l.keep_early(6, world(k, rng));
+  l.start_episode(6, EpisodeKind::kEval);
+  EXPECT_EQ(l.take_early().size(), EpisodicLearner::kMaxEarlyWorldStates);
+  l.start_episode(7, EpisodeKind::kEval);
+  EXPECT_TRUE(l.take_early().empty());
+}
+
 TEST(EpisodicLearner, EvaluationIsDeterministicAndNotStoredAbortDropsEverything) {
   const std::string dir = temp_dir();
   EpisodicLearner l(make_config(dir));

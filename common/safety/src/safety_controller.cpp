@@ -395,6 +395,7 @@ Command SafetyController::on_episode_control(EpisodeCommand command, std::uint64
       if (status_.mode == Mode::fault) break;
       status_.mode = Mode::homing;
       status_.episode_id = episode_id;
+      status_.step = 0;  // the homing's commands are no action's (not the last episode's step)
       status_.violations_episode = 0;
       status_.max_constraint_episode = status_.have_joint_state ? status_.max_constraint_current : -1e9;
       homing_start_ns_ = js_.stamp_ns;

@@ -475,6 +475,28 @@ TEST_F(SafetyTest, HomingThroughTheSafeController) {
   }
 }
 
+// HOME names the next episode; its commands carry step 0, not the last episode's step, so that a
+// reader of the commands (a plant's log, the campaign test) never takes them for that episode's
+// actions.
+TEST_F(SafetyTest, HomingCommandsCarryTheNextEpisodeAndNoStep) {
+  make(default_config());
+  start(4);
+  for (std::uint32_t s = 1; s <= 5; ++s) {
+    act(4, s, {0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0});
+    ticks(20);
+  }
+  EXPECT_EQ(last_.step, 5u);
+  safety_->on_episode_control(EpisodeCommand::stop, 4);
+  ticks(20);
+  safety_->on_episode_control(EpisodeCommand::home, 5);
+  const int before = commands_;
+  ticks(60);
+  ASSERT_GT(commands_, before);
+  EXPECT_EQ(last_.episode_id, 5u);
+  EXPECT_EQ(last_.step, 0u);
+  EXPECT_EQ(safety_->status().step, 0u);
+}
+
 // Whatever arrives, every command is finite and within the true velocity limits.
 TEST(SafetyFuzz, CommandsFiniteAndWithinLimitsForGarbageInput) {
   // With the acceleration-aware scaling off too: then the commands reach the final clamp.

@@ -6,7 +6,7 @@
 //       simulator in lock-step, vision, estimator, safety, reset, learner, coordinator), each a
 //       separate process under the launcher's supervision (restart on failure), with the simulator
 //       on the campaign's profile, the learner's state in RUN/learner and the logs in RUN/logs (a
-//       lock-step simulator and `frame_sync: true` in the campaign file: the vision processes every
+//       lock-step simulator and `frame_sync: true`, the default, in the campaign file: the vision processes every
 //       frame, --queue-frames 8, and the estimator holds each world state until its frame is
 //       detected, --frame-sync-age from the profile);
 //       prints the coordinator's progress lines; when the coordinator reports the campaign done,

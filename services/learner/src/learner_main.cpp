@@ -114,7 +114,6 @@ class LearnerService {
   void on_world(const msgs::WorldState& m) {
     const std::int64_t arrival = runtime::monotonic_ns();
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!learner_->in_episode() || m.episode_id() != learner_->episode_id()) return;
     learner::WorldInput in;
     in.step = m.step();
     std::copy(m.observation().begin(), m.observation().end(), in.observation.begin());
@@ -123,11 +122,21 @@ class LearnerService {
     in.puck_vx = m.puck().vx_m_s();
     in.mallet_x = m.mallet_position_m().x();
     in.mallet_y = m.mallet_position_m().y();
+    in.stamp_ns = m.header().stamp_ns();
+    // A world state before its episode's START (they race): kept, acted on at the START.
+    if (!learner_->in_episode() || m.episode_id() != learner_->episode_id()) {
+      learner_->keep_early(m.episode_id(), in);
+      return;
+    }
+    act_locked(in, arrival);
+  }
+
+  void act_locked(const learner::WorldInput& in, std::int64_t arrival) {
     std::array<double, 7> agent{}, tangent{};
     if (!learner_->act(in, agent, tangent)) return;
-    action_.header().stamp_ns(m.header().stamp_ns());
-    action_.episode_id(m.episode_id());
-    action_.step(m.step());
+    action_.header().stamp_ns(in.stamp_ns);
+    action_.episode_id(learner_->episode_id());
+    action_.step(in.step);
     action_.action().assign(tangent.begin(), tangent.end());
     action_writer_->write(action_);
     ++actions_;
@@ -139,11 +148,16 @@ class LearnerService {
   void on_control(const msgs::EpisodeControl& m) {
     std::lock_guard<std::mutex> lock(mutex_);
     switch (m.command()) {
-      case msgs::EPISODE_START:
+      case msgs::EPISODE_START: {
         learner_->start_episode(m.episode_id(), kind_of(m.kind()));
-        spdlog::info("episode {} ({}) started", m.episode_id(), learner::to_string(kind_of(m.kind())));
+        const auto early = learner_->take_early();
+        spdlog::info("episode {} ({}) started{}", m.episode_id(), learner::to_string(kind_of(m.kind())),
+                     early.empty() ? "" : "; acting on " + std::to_string(early.size()) + " world states that came before it");
         publish_status_locked(msgs::LEARNER_ACTING, "episode " + std::to_string(m.episode_id()));
+        const std::int64_t now = runtime::monotonic_ns();
+        for (const auto& in : early) act_locked(in, now);
         break;
+      }
       case msgs::EPISODE_STOP: {
         if (!learner_->in_episode() || m.episode_id() != learner_->episode_id()) return;
         const auto out = learner_->end_episode(m.final_step(), absorbing(m.termination()));

@@ -62,10 +62,10 @@ struct CampaignConfig {
   std::string referee_traces = "disagreements";
   /// `airhockey campaign run` on a lock-step simulator: every camera frame detected before the world
   /// state of its tick, and the learner's action on the previous one (estimator::FrameSyncConfig).
-  /// Off by default until a long campaign on a quiet machine confirms it: with the lock-step chain
-  /// fixed its constraint and task figures equal those without it, but a 600-episode real-world
-  /// campaign under heavy load had 8 reset faults in its first 137 episodes (docs/campaign.md).
-  bool frame_sync = false;
+  /// On by default: without it a lock-step simulator's camera outruns the vision and a quarter of
+  /// the frames are never detected; with it 1000 real-world evaluation episodes had 0 referee
+  /// errors, 0 episodes above 1e-4 and 0 reset faults (docs/campaign.md). Ignored in real time.
+  bool frame_sync = true;
   /// A reset fault pauses the campaign until the operator's EPISODE_CLEAR_FAULT. Against the
   /// simulator nobody watches: > 0 makes the coordinator play the lab's operator and clear it after
   /// this long [wall s], at most operator_max_clears times in a row (0: wait for a person).

@@ -70,6 +70,7 @@ struct WorldInput {
   std::array<double, hitting_task::kObservationSize> observation{};
   double puck_x = 0, puck_y = 0, puck_vx = 0;          ///< estimated puck [m, m/s]
   double mallet_x = 0, mallet_y = 0;                   ///< universal joint [m]
+  std::int64_t stamp_ns = 0;                           ///< the world state's stamp (its action carries it) [ns]
 };
 
 /// What ending an episode did.
@@ -103,6 +104,17 @@ class EpisodicLearner {
   bool in_episode() const { return in_episode_; }
   std::uint64_t episode_id() const { return episode_id_; }
   EpisodeKind episode_kind() const { return kind_; }
+
+  /// A world state of an episode that has not started here: the estimator's world state and the
+  /// coordinator's START race, and the START can come second. Kept, at most kMaxEarlyWorldStates,
+  /// for the newest such episode above every episode started so far (an older one's, or one of an
+  /// episode already begun, is dropped); start_episode of that episode hands them over.
+  void keep_early(std::uint64_t episode_id, const WorldInput& in);
+  /// After start_episode: the kept world states of the episode now running, in step order, to be
+  /// acted on at once; forgets every kept one.
+  std::vector<WorldInput> take_early();
+  static constexpr std::size_t kMaxEarlyWorldStates = 8;
+  std::uint64_t early_world_states() const { return early_total_; }  ///< kept and handed over
 
   /// The action for one world state of the running episode: agent action in [-1, 1]^7 into
   /// `agent_action`, the tangent-space action ATACOM takes (agent action x action gain, rad/s)
@@ -166,6 +178,11 @@ class EpisodicLearner {
   std::vector<float> obs_, actions_, rewards_;   // per received world state / action
   std::vector<std::uint32_t> steps_;
   std::vector<WorldInput> inputs_;               // puck and mallet per world state (reward)
+  // World states before their episode's START (keep_early).
+  std::uint64_t highest_started_ = 0;
+  std::uint64_t early_episode_ = 0;
+  std::vector<WorldInput> early_;
+  std::uint64_t early_total_ = 0;
 
   // Progress (the ledger and the checkpoint's extra counters).
   std::int64_t ledger_seq_ = 0;          // last ledger sequence number used
