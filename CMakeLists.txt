@@ -23,6 +23,18 @@ if(AIRHOCKEY_SANITIZE)
   add_link_options(-fsanitize=${AIRHOCKEY_SANITIZE})
 endif()
 
+# Compile through ccache when it is installed (deploy/install-deps.sh), with paths under the source
+# folder hashed relative to it: a rebuild, or another clone on the same machine, takes unchanged
+# files from the cache. Before any target, which takes the launcher when it is created.
+option(AIRHOCKEY_CCACHE "Compile through ccache when it is installed" ON)
+if(AIRHOCKEY_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(AIRHOCKEY_CCACHE_PROGRAM ccache)
+  if(AIRHOCKEY_CCACHE_PROGRAM)
+    set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} ${AIRHOCKEY_CCACHE_PROGRAM})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} ${AIRHOCKEY_CCACHE_PROGRAM})
+  endif()
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AirhockeyHelpers)
 

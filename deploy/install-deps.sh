@@ -7,6 +7,8 @@ set -euo pipefail
 packages=(
   # build tools
   build-essential cmake ninja-build pkg-config git
+  # the compiler cache: a rebuild, or another clone on the same machine, recompiles only what changed
+  ccache
   # DDS: Fast DDS 2.9, Fast CDR, the IDL code generator and the fastdds CLI
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools libtinyxml2-dev libasio-dev libssl-dev
   # another vendor's DDS (Cyclone DDS: C library and idlc), for the interoperability test
