@@ -14,6 +14,7 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include "dds/participant.hpp"
@@ -160,11 +161,17 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
 
   // --- The replay into a fresh vision + estimator (domain B).
   PuckStates replayed;
+  std::set<std::int64_t> replay_detections;  // the frames the replay's vision detected the puck in (stamps)
+  std::string vision_b_output;
   {
     auto participant = make_participant(domain_b, src, "record_replay_test");
     auto puck_reader = participant->create_reader(dds::topics::kPuckState, [&](const msgs::PuckState& m) {
       std::lock_guard<std::mutex> lock(replayed.mutex);
       replayed.by_measurement[m.last_measurement_ns()] = m;
+    });
+    auto detection_reader = participant->create_reader(dds::topics::kPuckDetection, [&](const msgs::PuckDetection& m) {
+      std::lock_guard<std::mutex> lock(replayed.mutex);
+      if (m.detected()) replay_detections.insert(m.header().stamp_ns());
     });
     const std::string b = std::to_string(domain_b);
     auto vision = testing::start_logged(
@@ -172,6 +179,9 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     auto estimator = testing::start_logged(
         {testing::bin("airhockey-estimator"), "--config", src + "/configs/estimator/estimator.yaml", "--domain", b}, dir,
         "estimator_b");
+    // The estimator hears the fresh vision before the replay starts (a late match loses the first
+    // second of detections, and with it the push, on a loaded machine).
+    ASSERT_TRUE(estimator.wait_for_output("puck detections: 1 writers matched", 30s)) << estimator.output() << vision.output();
     auto player = testing::start_logged({testing::bin("airhockey-replay"), recording, "--domain", b, "--topics",
                                          "camera_frame,joint_state", "--wait-readers-s", "30"},
                                         dir, "replay");
@@ -184,15 +194,19 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     EXPECT_GT(testing::result_value(out, "vision/camera_frame"), 140.0);
     std::this_thread::sleep_for(500ms);
     for (auto* p : {&estimator, &vision}) stop(*p);
-    std::printf("replay's vision: %s\n", line_with(vision.output(), "table pose from").c_str());
+    vision_b_output = vision.output();
+    std::printf("replay's vision: %s\n%s\n", line_with(vision_b_output, "table pose from").c_str(),
+                line_with(vision_b_output, "final:").c_str());
   }
 
   // The replayed puck states against the recorded ones, by measurement stamp, from 0.5 s after
   // the first common one (the fresh filter starts from its first detection).
   std::map<std::int64_t, msgs::PuckState> again;
+  std::set<std::int64_t> detected_again;
   {
     std::lock_guard<std::mutex> lock(replayed.mutex);
     again = replayed.by_measurement;
+    detected_again = replay_detections;
   }
   std::int64_t first_common = -1;
   for (const auto& [t, s] : again)
@@ -207,9 +221,15 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   // estimate is the filter's at the measurement: both runs' states are compared there, each taken
   // back to its measurement stamp with its own velocity (the filter's constant-velocity
   // prediction over the few to some tens of milliseconds in between). The published positions'
-  // difference is printed beside, not bounded. The mallet contact (push start to 0.6 s after it
-  // ended: the filter restarts its track from the mallet's state at the detection's stamp) is
-  // reported on its own and held to the same bound.
+  // difference is printed beside; what is bounded of the published states is their agreement at
+  // one time: the replayed state predicted to the recorded one's present with its own velocity
+  // (so that the velocity estimates are compared too). The mallet contact (push start to 0.6 s
+  // after it ended: the filter restarts its track from the mallet's state at the detection's
+  // stamp) is reported on its own and held to the same bounds.
+  // A recorded state without a replayed one is either a frame the replay's vision never detected
+  // (skipped, processing behind under load, or its detection not seen by this test's best-effort
+  // reader): printed and counted; or a frame it detected whose state did not come: a disagreement,
+  // of which there must be none.
   const std::int64_t contact_from = push_start_ns, contact_to = push_end_ns + 600'000'000;
   auto at_measurement = [](const msgs::PuckState& m) {
     const double dt = 1e-9 * static_cast<double>(m.header().stamp_ns() - m.last_measurement_ns());
@@ -217,7 +237,8 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   };
   struct Figures {
     std::size_t compared = 0, expected = 0;
-    double largest_m = 0, sum_sq = 0, largest_published_m = 0;
+    double largest_m = 0, sum_sq = 0, largest_published_m = 0, largest_aligned_m = 0, largest_dv_m_s = 0;
+    std::size_t not_detected = 0, detected_without_state = 0;
     long long present_shift_ns = 0;
     std::vector<double> d;
   } free_puck, contact;
@@ -226,7 +247,10 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     Figures& f = (t >= contact_from && t <= contact_to) ? contact : free_puck;
     ++f.expected;
     const auto it = again.find(t);
-    if (it == again.end()) continue;
+    if (it == again.end()) {
+      ++(detected_again.count(t) ? f.detected_without_state : f.not_detected);
+      continue;
+    }
     const auto [xa, ya] = at_measurement(s);
     const auto [xb, yb] = at_measurement(it->second);
     const double d = std::hypot(xb - xa, yb - ya);
@@ -236,16 +260,25 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     f.largest_published_m = std::max(
         f.largest_published_m, std::hypot(it->second.puck().x_m() - s.puck().x_m(), it->second.puck().y_m() - s.puck().y_m()));
     f.present_shift_ns = std::max(f.present_shift_ns, std::llabs(it->second.header().stamp_ns() - s.header().stamp_ns()));
+    const auto& b = it->second;
+    const double shift_s = 1e-9 * static_cast<double>(s.header().stamp_ns() - b.header().stamp_ns());
+    f.largest_aligned_m = std::max(f.largest_aligned_m, std::hypot(b.puck().x_m() + b.puck().vx_m_s() * shift_s - s.puck().x_m(),
+                                                                   b.puck().y_m() + b.puck().vy_m_s() * shift_s - s.puck().y_m()));
+    f.largest_dv_m_s = std::max(f.largest_dv_m_s,
+                                std::hypot(b.puck().vx_m_s() - s.puck().vx_m_s(), b.puck().vy_m_s() - s.puck().vy_m_s()));
     ++f.compared;
   }
   auto print = [](const char* what, Figures& f) {
     std::sort(f.d.begin(), f.d.end());
     std::printf("%s: %zu of %zu recorded puck states compared; at the measurement RMS %.4f mm, p50 %.4f mm, "
-                "largest %.4f mm (bound 1 mm); as published (presents up to %.1f ms apart) largest %.4f mm\n",
+                "largest %.4f mm (bound 1 mm); as published (presents up to %.1f ms apart) largest %.4f mm, "
+                "at one present largest %.4f mm (bound 1 mm); velocity largest difference %.4f m/s; not compared: "
+                "%zu frames the replay's vision did not detect, %zu detected without a state\n",
                 what, f.compared, f.expected,
                 f.compared ? 1e3 * std::sqrt(f.sum_sq / static_cast<double>(f.compared)) : 0.0,
                 f.d.empty() ? 0.0 : 1e3 * f.d[f.d.size() / 2], 1e3 * f.largest_m,
-                1e-6 * static_cast<double>(f.present_shift_ns), 1e3 * f.largest_published_m);
+                1e-6 * static_cast<double>(f.present_shift_ns), 1e3 * f.largest_published_m, 1e3 * f.largest_aligned_m,
+                f.largest_dv_m_s, f.not_detected, f.detected_without_state);
   };
   std::printf("puck states: %zu recorded (top speed %.2f m/s), %zu replayed\n", original.size(), top_speed, again.size());
   print("at rest and sliding free", free_puck);
@@ -257,6 +290,12 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   // Issue 16: every replayed state within 1 mm of the recorded one.
   EXPECT_LE(free_puck.largest_m, 1e-3);
   EXPECT_LE(contact.largest_m, 1e-3);
+  // The published states agree at one present, and every frame the replay's vision detected gave
+  // its state.
+  EXPECT_LE(free_puck.largest_aligned_m, 1e-3);
+  EXPECT_LE(contact.largest_aligned_m, 1e-3);
+  EXPECT_EQ(free_puck.detected_without_state, 0u);
+  EXPECT_EQ(contact.detected_without_state, 0u);
 
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_a).empty());
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_b).empty());

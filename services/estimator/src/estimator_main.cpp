@@ -276,7 +276,13 @@ int run(dds::ServiceContext& ctx, EstimatorServiceConfig cfg) {
   }
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, "waiting for joint states");
   std::int64_t next_report = runtime::monotonic_ns() + runtime::s_to_ns(cfg.report_period_s);
+  std::size_t detection_writers = 0;
   while (!ctx.shutdown.wait_for(std::chrono::milliseconds(500))) {
+    // Which vision services this estimator hears (a replay or a test waits for the match).
+    if (const std::size_t w = detection_reader->matched_writers(); w != detection_writers) {
+      spdlog::info("puck detections: {} writers matched (was {})", w, detection_writers);
+      detection_writers = w;
+    }
     std::string detail;
     bool degraded = false;
     {

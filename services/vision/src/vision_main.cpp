@@ -297,7 +297,7 @@ int run(dds::ServiceContext& ctx, VisionServiceConfig cfg) {
     }
   }
   if (video_thread.joinable()) video_thread.join();
-  spdlog::info("final: {}", diagnostics.snapshot().summary());
+  spdlog::info("final: {}; {} frames skipped (processing behind)", diagnostics.snapshot().summary(), replaced.load());
   return 0;
 }
 
