@@ -137,7 +137,7 @@ add_subdirectory(interop)
 # a fresh pair on another domain; the puck states agree.
 if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
   airhockey_add_test(record_replay_test SOURCES integration/record_replay_test.cpp
-    LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 300)
+    LIBS airhockey_test_support airhockey::dds yaml-cpp LABELS "integration" TIMEOUT 300)
   add_dependencies(record_replay_test airhockey-record airhockey-replay airhockey-simulator airhockey-vision
     airhockey-estimator)
   # A real-time camera stream and a /dev/shm check: nothing else may run beside it.

@@ -17,6 +17,8 @@
 #include <set>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "dds/participant.hpp"
 #include "test_env.hpp"
 
@@ -231,6 +233,15 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   // reader): printed and counted; or a frame it detected whose state did not come: a disagreement,
   // of which there must be none.
   const std::int64_t contact_from = push_start_ns, contact_to = push_end_ns + 600'000'000;
+  // The puck centre's rim limits of the estimator's filter (configs/estimator/estimator.yaml): a
+  // state predicted from its measurement to its present across a rim impact (the filter reflects
+  // it there) cannot be taken back to the measurement along its velocity; such a state is one whose
+  // straight-line way back leaves the table, or whose run's velocity points the other way from the
+  // other run's (one bounced within its prediction, the other not). Counted and printed, not
+  // compared; a few per push at most.
+  const YAML::Node table = YAML::LoadFile(src + "/configs/estimator/estimator.yaml")["world_state"]["filter"]["table"];
+  const double x_limit = table["half_length"].as<double>() - table["puck_radius"].as<double>();
+  const double y_limit = table["half_width"].as<double>() - table["puck_radius"].as<double>();
   auto at_measurement = [](const msgs::PuckState& m) {
     const double dt = 1e-9 * static_cast<double>(m.header().stamp_ns() - m.last_measurement_ns());
     return std::pair<double, double>{m.puck().x_m() - m.puck().vx_m_s() * dt, m.puck().y_m() - m.puck().vy_m_s() * dt};
@@ -238,7 +249,8 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   struct Figures {
     std::size_t compared = 0, expected = 0;
     double largest_m = 0, sum_sq = 0, largest_published_m = 0, largest_aligned_m = 0, largest_dv_m_s = 0;
-    std::size_t not_detected = 0, detected_without_state = 0;
+    std::size_t not_detected = 0, detected_without_state = 0, across_rim = 0;
+    std::size_t compared_or_across = 0;
     long long present_shift_ns = 0;
     std::vector<double> d;
   } free_puck, contact;
@@ -253,6 +265,13 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
     }
     const auto [xa, ya] = at_measurement(s);
     const auto [xb, yb] = at_measurement(it->second);
+    const auto off_table = [&](double x, double y) { return std::abs(x) > x_limit || std::abs(y) > y_limit; };
+    const auto& r = it->second.puck();
+    if (off_table(xa, ya) || off_table(xb, yb) || s.puck().vx_m_s() * r.vx_m_s() < -1e-4 ||
+        s.puck().vy_m_s() * r.vy_m_s() < -1e-4) {
+      ++f.across_rim;
+      continue;
+    }
     const double d = std::hypot(xb - xa, yb - ya);
     f.largest_m = std::max(f.largest_m, d);
     f.sum_sq += d * d;
@@ -268,24 +287,26 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
                                 std::hypot(b.puck().vx_m_s() - s.puck().vx_m_s(), b.puck().vy_m_s() - s.puck().vy_m_s()));
     ++f.compared;
   }
+  // A state not compared for a rim impact counts as compared for the share matched.
+  for (Figures* f : {&free_puck, &contact}) f->compared_or_across = f->compared + f->across_rim;
   auto print = [](const char* what, Figures& f) {
     std::sort(f.d.begin(), f.d.end());
     std::printf("%s: %zu of %zu recorded puck states compared; at the measurement RMS %.4f mm, p50 %.4f mm, "
                 "largest %.4f mm (bound 1 mm); as published (presents up to %.1f ms apart) largest %.4f mm, "
                 "at one present largest %.4f mm (bound 1 mm); velocity largest difference %.4f m/s; not compared: "
-                "%zu frames the replay's vision did not detect, %zu detected without a state\n",
+                "%zu frames the replay's vision did not detect, %zu detected without a state, %zu predicted across a rim impact\n",
                 what, f.compared, f.expected,
                 f.compared ? 1e3 * std::sqrt(f.sum_sq / static_cast<double>(f.compared)) : 0.0,
                 f.d.empty() ? 0.0 : 1e3 * f.d[f.d.size() / 2], 1e3 * f.largest_m,
                 1e-6 * static_cast<double>(f.present_shift_ns), 1e3 * f.largest_published_m, 1e3 * f.largest_aligned_m,
-                f.largest_dv_m_s, f.not_detected, f.detected_without_state);
+                f.largest_dv_m_s, f.not_detected, f.detected_without_state, f.across_rim);
   };
   std::printf("puck states: %zu recorded (top speed %.2f m/s), %zu replayed\n", original.size(), top_speed, again.size());
   print("at rest and sliding free", free_puck);
   print("mallet contact", contact);
-  EXPECT_GE(free_puck.compared, free_puck.expected * 9 / 10) << "the replayed frames reached the fresh vision";
+  EXPECT_GE(free_puck.compared_or_across, free_puck.expected * 9 / 10) << "the replayed frames reached the fresh vision";
   EXPECT_GT(free_puck.compared, 40u);
-  EXPECT_GE(contact.compared, contact.expected * 9 / 10) << "the replayed frames of the contact reached the fresh vision";
+  EXPECT_GE(contact.compared_or_across, contact.expected * 9 / 10) << "the replayed frames of the contact reached the fresh vision";
   EXPECT_GT(contact.compared, 5u);
   // Issue 16: every replayed state within 1 mm of the recorded one.
   EXPECT_LE(free_puck.largest_m, 1e-3);
@@ -296,6 +317,7 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   EXPECT_LE(contact.largest_aligned_m, 1e-3);
   EXPECT_EQ(free_puck.detected_without_state, 0u);
   EXPECT_EQ(contact.detected_without_state, 0u);
+  EXPECT_LE(free_puck.across_rim + contact.across_rim, 4u) << "one rim impact after the push, a state or two on either side";
 
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_a).empty());
   EXPECT_TRUE(testing::shm_files_left(shm_before, domain_b).empty());
