@@ -194,13 +194,16 @@ class ResetLoop {
   }
 
   /// Waits for a status of request `id` in `phase`; returns it.
-  std::optional<msgs::ResetStatus> wait_status(std::uint64_t id, msgs::ResetPhase phase, std::chrono::seconds timeout) {
+  /// The first status of request `id` in `phase`; with `or_fault`, also its first RESET_FAULT
+  /// (the caller tells them apart), so that a latched fault ends the wait at once.
+  std::optional<msgs::ResetStatus> wait_status(std::uint64_t id, msgs::ResetPhase phase, std::chrono::seconds timeout,
+                                               bool or_fault = false) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
       {
         std::lock_guard<std::mutex> lock(rx_.mutex);
         for (const auto& s : rx_.status)
-          if (s.request_id() == id && s.phase() == phase) return s;
+          if (s.request_id() == id && (s.phase() == phase || (or_fault && s.phase() == msgs::RESET_FAULT))) return s;
       }
       std::this_thread::sleep_for(20ms);
     }
@@ -439,8 +442,11 @@ TEST(ResetIntegration, ResetsInARowOnTheRealWorldProfileWithoutAnOperator) {
     }
     const double x = ux(rng), y = uy(rng);
     loop.send_request(static_cast<std::uint64_t>(1000 + i), x, y, 0.06);
-    const auto done = loop.wait_status(static_cast<std::uint64_t>(1000 + i), msgs::RESET_DONE, 120s);
-    ASSERT_TRUE(done.has_value()) << "reset " << i << " of " << n << " to (" << x << ", " << y << ")\n" << loop.logs();
+    const auto done = loop.wait_status(static_cast<std::uint64_t>(1000 + i), msgs::RESET_DONE, 120s, /*or_fault=*/true);
+    ASSERT_TRUE(done.has_value()) << "reset " << i << " of " << n << " to (" << x << ", " << y
+                                  << "): neither DONE nor a fault within 120 s\n" << loop.logs();
+    ASSERT_EQ(done->phase(), msgs::RESET_DONE) << "reset " << i << " of " << n << " to (" << x << ", " << y
+                                               << "): fault " << done->fault_reason().to_string() << "\n" << loop.logs();
     elapsed.push_back(done->elapsed_s());
     attempts += static_cast<int>(done->attempts());
     more_than_one += done->attempts() > 1;
