@@ -4,7 +4,7 @@ find_package(yaml-cpp REQUIRED)
 airhockey_add_library(campaign
   SOURCES src/campaign.cpp src/coordinator.cpp
   PUBLIC_LIBS airhockey::hitting_task airhockey::config
-  PRIVATE_LIBS airhockey::airhockey_constraints yaml-cpp)
+  PRIVATE_LIBS airhockey::airhockey_constraints airhockey::runtime yaml-cpp)
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(campaign_test SOURCES test/campaign_test.cpp test/coordinator_test.cpp

@@ -11,7 +11,7 @@ airhockey_add_library(sac
     src/agent.cpp
     src/policy.cpp
   PUBLIC_LIBS airhockey::config
-  PRIVATE_LIBS ${TORCH_LIBRARIES})
+  PRIVATE_LIBS airhockey::runtime ${TORCH_LIBRARIES})
 # The fused step's loops (sqrt in Adam) vectorise only without errno semantics.
 set_source_files_properties(src/fused_step.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 # Torch headers are only used in .cpp files; SYSTEM keeps their warnings out of ours.

@@ -176,7 +176,10 @@ TEST(CycloneInterop, CycloneDiscoversEveryEndpointReadsEveryTopicAndCommandsThro
   EXPECT_EQ(testing::result_value(out, "write_failures"), 0.0);
   // Every action: the probe paces them on the joint clock, one per period, reliably written; a
   // lost or replaced one is a defect of the wire, not load.
-  EXPECT_EQ(testing::result_value(out, "actions_accepted"), static_cast<double>(kActions));
+  // (late_action: periods the safety service ran without an action in time, printed so that a
+  // failure tells a late delivery from a lost one: 99 of 100 once, beside a heavy build.)
+  EXPECT_EQ(testing::result_value(out, "actions_accepted"), static_cast<double>(kActions))
+      << "late_action=" << testing::result_value(out, "late_action");
   EXPECT_EQ(testing::result_value(out, "commands_for_actions"), static_cast<double>(kActions));
   EXPECT_EQ(testing::result_value(out, "guards_seen"), 1.0);
   EXPECT_EQ(testing::result_value(out, "unknown_episode"), 0.0);

@@ -783,7 +783,7 @@ int run(const Args& args) {
       "joint_states=%llu joint_states_published=%llu joint_state_fraction=%.4f joint_state_rate_hz=%.1f "
       "world_states=%llu heartbeats=%llu episode_controls=%llu episode_id=%llu action_writer_matched=%d "
       "actions_sent=%zu actions_accepted=%zu commands_for_actions=%zu write_failures=%llu guards_seen=%d "
-      "unknown_episode=%llu malformed_action=%llu out_of_order=%llu camera_frame_writers=%llu camera_frames=%llu "
+      "unknown_episode=%llu malformed_action=%llu out_of_order=%llu late_action=%llu camera_frame_writers=%llu camera_frames=%llu "
       "topics_with_writers=%zu topics_read=%zu invalid=%llu\n",
       args.services.size(), services_seen.size(), discovery.remote_participants(), declared_total, matched_total,
       missing.size(), type_mismatches, qos_mismatches, unknown_topics, discovery_s,
@@ -794,7 +794,7 @@ int run(const Args& args) {
       st.accepted_steps.size(), st.commanded_steps.size(), static_cast<unsigned long long>(write_failures),
       st.have_guards ? 1 : 0, static_cast<unsigned long long>(st.guards.unknown_episode),
       static_cast<unsigned long long>(st.guards.malformed_action), static_cast<unsigned long long>(st.guards.out_of_order),
-      static_cast<unsigned long long>(frame_writers), static_cast<unsigned long long>(frames), topics_written, topics_read,
+      static_cast<unsigned long long>(st.guards.late_action), static_cast<unsigned long long>(frame_writers), static_cast<unsigned long long>(frames), topics_written, topics_read,
       static_cast<unsigned long long>(invalid_total));
   std::fflush(stdout);
   readers.clear();

@@ -13,6 +13,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "runtime/durable_file.hpp"
+
 namespace airhockey::campaign {
 
 namespace fs = std::filesystem;
@@ -284,14 +286,6 @@ EvaluationRecord summarize_evaluation(int evaluation, int finetune_episodes, con
   return e;
 }
 
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp);
-  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && ::fsync(fd) == 0;
-  ::close(fd);
-  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot write " + path);
-}
 
 void append_line_durably(const std::string& path, const std::string& header, const std::string& line) {
   std::error_code ec;
@@ -336,7 +330,7 @@ void save_state(const std::string& path, const CampaignState& s) {
   e << YAML::Key << "operator_clears" << YAML::Value << s.operator_clears;
   e << YAML::Key << "referee_disagreements" << YAML::Value << s.referee_disagreements;
   e << YAML::EndMap;
-  write_file_atomically(path, std::string(e.c_str()) + "\n");
+  runtime::write_file_durably(path, std::string(e.c_str()) + "\n");
 }
 
 CampaignState load_state(const std::string& path) {
@@ -418,7 +412,7 @@ void RunFolder::append_episode(const EpisodeRecord& r) const {
   if (header == kEpisodesHeaderWithoutReset) {
     std::string text = std::string(kEpisodesHeader) + "\n";
     for (const EpisodeRecord& old : read_episodes()) text += to_csv(old) + "\n";
-    write_file_atomically(episodes_csv(), text);
+    runtime::write_file_durably(episodes_csv(), text);
   }
   append_line_durably(episodes_csv(), kEpisodesHeader, to_csv(r));
 }
@@ -441,7 +435,7 @@ std::string RunFolder::write_referee_trace(std::uint64_t episode_id, const std::
       << num(r.truth_vy) << ',' << (r.truth_on_table ? 1 : 0) << ',' << r.truth_event << '\n';
   }
   const std::string path = (folder / ("episode_" + std::to_string(episode_id) + ".csv")).string();
-  write_file_atomically(path, o.str());
+  runtime::write_file_durably(path, o.str());
   return path;
 }
 

@@ -16,6 +16,8 @@
 #include <tuple>
 #include <utility>
 
+#include "runtime/durable_file.hpp"
+
 namespace airhockey::campaign_report {
 namespace {
 
@@ -183,20 +185,7 @@ std::vector<Row> read_table(const std::string& path, const std::vector<std::stri
 // Files: written to NAME.tmp and renamed.
 
 void write_atomically(const fs::path& path, const std::string& content) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("campaign_report: cannot write " + tmp.string());
-    out << content;
-    out.flush();
-    if (!out) throw std::runtime_error("campaign_report: cannot write " + tmp.string());
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("campaign_report: cannot rename " + tmp.string() + " to " + path.string());
-  }
+  runtime::write_file_durably(path.string(), content);
 }
 
 // A word for /bin/sh: single-quoted.

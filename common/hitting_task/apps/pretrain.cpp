@@ -21,6 +21,7 @@
 
 #include "airhockey_constraints/airhockey_constraints.hpp"
 #include "hitting_task/hitting_env.hpp"
+#include "runtime/durable_file.hpp"
 #include "sac/agent.hpp"
 
 namespace airhockey::hitting_task {
@@ -88,21 +89,7 @@ std::vector<std::string> read_complete_lines(const std::string& path) {
   return lines;
 }
 
-void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("pretrain: cannot write " + tmp);
-  }
-  const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-  fs::rename(tmp, path);
-}
+void write_atomically(const std::string& path, const std::string& text) { runtime::write_file_durably(path, text); }
 
 // An append-only text file whose every line reaches the disk before append() returns.
 class DurableLog {

@@ -38,6 +38,13 @@ void write_file_durably(const std::string& path, const std::string& text) {
     }
     done += static_cast<std::size_t>(n);
   }
+  ::close(fd);
+  rename_durably(tmp, path);
+}
+
+void rename_durably(const std::string& tmp, const std::string& path) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail("open", tmp);
   if (::fsync(fd) != 0) {
     const int e = errno;
     ::close(fd);

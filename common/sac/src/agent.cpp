@@ -10,6 +10,7 @@
 
 #include "fused_step.hpp"
 #include "nets.hpp"
+#include "runtime/durable_file.hpp"
 
 namespace airhockey::sac {
 
@@ -105,8 +106,7 @@ void atomic_save(torch::serialize::OutputArchive& ar, const std::string& path) {
   } catch (const c10::Error& e) {
     throw std::runtime_error("cannot write " + tmp + ": " + e.what_without_backtrace());
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw std::runtime_error("cannot rename " + tmp + " to " + path);
+  runtime::rename_durably(tmp, path);
 }
 
 void load_archive(torch::serialize::InputArchive& ar, const std::string& path) {

@@ -238,8 +238,6 @@ struct RunFolder {
 /// Appends `line` + newline to `path` (creating it with `header` first) and fdatasyncs it;
 /// a torn last line left by a crash is cut before appending.
 void append_line_durably(const std::string& path, const std::string& header, const std::string& line);
-/// Writes `text` to path + ".tmp", fsyncs, renames over path.
-void write_file_atomically(const std::string& path, const std::string& text);
 
 /// Constraint group of a row of the 21 (0-13 joint limits, 14-16 mallet x/y, 17-18 mallet z,
 /// 19-20 wrist / elbow height).
