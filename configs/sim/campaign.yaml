@@ -11,6 +11,9 @@ clock:
   lock_step_timeout_s: 0.2         # lock_step: no command for this long (wall) ...
   lock_step_on_timeout: advance    # ... advance one control period anyway | hold
   lock_step_republish_s: 0.25      # lock_step: repeat the newest state while waiting (late joiners)
+  lock_step_vision_lag_s: 0.045    # lock_step: a tick waits until the newest puck detection is at most this old
+                                   # (below the estimator's coast_after_s); 0: off. Starts with the first detection.
+  lock_step_vision_wait_s: 0.25    # ... for at most this long (wall); then unpaced until the next detection
   max_lag_s: 0.05         # real_time/scaled: further behind than this -> new time base, no burst
   realtime_priority: 10   # real_time: SCHED_FIFO priority of the physics thread; 0: normal scheduling.
                           # Without CAP_SYS_NICE a warning is logged and it runs normally.

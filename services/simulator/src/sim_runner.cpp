@@ -71,6 +71,8 @@ RunnerConfig make_runner_config(const SimulatorServiceConfig& c) {
   r.lock_step_timeout_ns = runtime::s_to_ns(c.clock.lock_step_timeout_s);
   r.on_timeout = c.clock.lock_step_on_timeout == "hold" ? TimeoutAction::kHold : TimeoutAction::kAdvance;
   r.republish_ns = runtime::s_to_ns(c.clock.lock_step_republish_s);
+  r.vision_lag_ns = runtime::s_to_ns(c.clock.lock_step_vision_lag_s);
+  r.vision_wait_ns = runtime::s_to_ns(c.clock.lock_step_vision_wait_s);
   r.max_lag_ns = runtime::s_to_ns(c.clock.max_lag_s);
   r.realtime_priority = c.clock.realtime_priority;
   r.pa10 = c.pa10;
@@ -134,12 +136,46 @@ void Runner::post_operator_request(bool waiting) {
   push_input(in);
 }
 
+void Runner::post_detection(std::int64_t frame_stamp_ns) {
+  {
+    std::lock_guard<std::mutex> lock(vision_mutex_);
+    newest_detection_ns_ = std::max(newest_detection_ns_, frame_stamp_ns);
+    ++detections_;
+  }
+  vision_cv_.notify_all();
+}
+
 void Runner::stop() {
   {
     std::lock_guard<std::mutex> lock(input_mutex_);
     stop_ = true;
   }
   input_cv_.notify_all();
+  {
+    std::lock_guard<std::mutex> lock(vision_mutex_);
+  }
+  vision_cv_.notify_all();
+}
+
+void Runner::pace_to_vision(std::int64_t tick_ns) {
+  if (config_.vision_lag_ns <= 0) return;
+  const std::int64_t needed = tick_ns - config_.vision_lag_ns;
+  std::unique_lock<std::mutex> lock(vision_mutex_);
+  // No vision heard yet, or none since the last wait in vain: the clock runs unpaced.
+  if (newest_detection_ns_ >= needed || detections_ == paused_at_detections_) return;
+  const auto start = std::chrono::steady_clock::now();
+  const bool caught_up = vision_cv_.wait_for(lock, std::chrono::nanoseconds(config_.vision_wait_ns),
+                                             [&] { return stop_ || newest_detection_ns_ >= needed; });
+  ++stats_.vision_waits;
+  stats_.vision_wait_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count();
+  if (caught_up) return;
+  paused_at_detections_ = detections_;
+  const auto timeouts = ++stats_.vision_wait_timeouts;
+  if (timeouts <= 20 || timeouts % 100 == 0)
+    spdlog::info("lock-step: no puck detection of a frame after {:.3f} s within {:.0f} ms at t={:.3f} s (newest {:.3f} s); "
+                 "running unpaced until the next detection ({} such waits so far)",
+                 static_cast<double>(needed) * 1e-9, static_cast<double>(config_.vision_wait_ns) * 1e-6,
+                 static_cast<double>(sim_.time_ns()) * 1e-9, static_cast<double>(newest_detection_ns_) * 1e-9, timeouts);
 }
 
 bool Runner::apply(const Input& in) {
@@ -302,6 +338,7 @@ void Runner::advance_period() {
   const std::int64_t target = (sim_.joint_state().stamp_ns / control_period_ns_ + 1) * control_period_ns_;
   int ticks = 0;
   while (!stop_ && (sim_.joint_state().stamp_ns < target || ticks == 0) && ticks < 2 * ticks_per_period_ + 1000) {
+    pace_to_vision(sim_.time_ns() + tick_ns_);
     step_and_publish(true);
     ++ticks;
   }

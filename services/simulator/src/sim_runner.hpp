@@ -21,7 +21,10 @@
 //    timeout: advance one period anyway, or hold (config). While waiting, the newest joint state
 //    and ground truth are published again every republish period (same stamps, so a late joiner
 //    can start the exchange). Frames are never dropped in lock-step (the loop waits for the
-//    camera thread when it is behind), so a lock-step run is reproducible.
+//    camera thread when it is behind), so a lock-step run is reproducible. Vision pacing: a tick
+//    waits (bounded) until the newest puck detection is at most vision_lag_ns behind it, so the
+//    clock never outruns the camera pipeline (a loaded machine; between episodes nothing else
+//    gates the clock to the frames).
 //
 // Published: a joint state every tick; a ground truth every control period (with the latched
 // referee event); the PA10 state on every change and every state period; camera frames as the
@@ -161,6 +164,8 @@ struct RunnerConfig {
   std::int64_t lock_step_timeout_ns = 200'000'000;
   TimeoutAction on_timeout = TimeoutAction::kAdvance;
   std::int64_t republish_ns = 250'000'000;  ///< 0: never
+  std::int64_t vision_lag_ns = 0;            ///< lock-step vision pacing (ClockConfig); 0: off
+  std::int64_t vision_wait_ns = 250'000'000;
   std::int64_t max_lag_ns = 50'000'000;
   int realtime_priority = 0;
   Pa10ServiceConfig pa10;
@@ -184,6 +189,9 @@ struct RunnerStats {
   /// already ran), dropped so that commands never queue up behind the clock
   std::atomic<std::uint64_t> lock_step_late{0};
   std::atomic<std::uint64_t> lock_step_timeouts{0};    ///< periods advanced without a command
+  std::atomic<std::uint64_t> vision_waits{0};          ///< lock-step ticks that waited for a detection
+  std::atomic<std::int64_t> vision_wait_ns{0};         ///< wall time spent in those waits
+  std::atomic<std::uint64_t> vision_wait_timeouts{0};  ///< waits that ended without it (pacing paused)
   std::atomic<std::uint64_t> pa10_accepted{0}, pa10_refused{0};
   std::atomic<std::uint64_t> episode_starts{0};
   std::atomic<std::uint64_t> operator_placements{0};  ///< pucks the operator put back
@@ -217,6 +225,9 @@ class Runner {
   void post_episode_start(std::uint64_t episode_id);
   /// The reset sequencer's status: it waits (or no longer waits) for the operator (SimOperator).
   void post_operator_request(bool waiting);
+  /// A puck detection of this camera's frame stamped frame_stamp_ns (simulated time): lock-step
+  /// vision pacing (RunnerConfig::vision_lag_ns).
+  void post_detection(std::int64_t frame_stamp_ns);
   /// Makes run() return (from any thread).
   void stop();
 
@@ -260,6 +271,9 @@ class Runner {
   /// The table's goal return puts a scored puck back when due (control-period boundaries).
   void run_goal_return();
   void take_exposure(bool wait);
+  /// Lock-step vision pacing: waits until the newest detection is at most vision_lag_ns older
+  /// than tick_ns (bounded; paused after a wait in vain until the next detection).
+  void pace_to_vision(std::int64_t tick_ns);
   void record_period(std::int64_t wake_ns, std::int64_t deadline_ns);
 
   physics::Simulation& sim_;
@@ -286,6 +300,14 @@ class Runner {
   std::int64_t pa10_period_ns_ = 50'000'000;
   std::int64_t last_advance_stamp_ns_ = -1;
   RunnerStats stats_;
+
+  // Vision pacing: the newest detection's frame stamp and the detections heard (DDS thread, under
+  // vision_mutex_); pacing is paused while no detection came since the last wait in vain.
+  std::mutex vision_mutex_;
+  std::condition_variable vision_cv_;
+  std::int64_t newest_detection_ns_ = -1;
+  std::uint64_t detections_ = 0;
+  std::uint64_t paused_at_detections_ = 0;
 
   // Timing: period histograms in 1 us bins up to 20 ms, owned by the physics thread; it hands a
   // report of the latest second over under timing_mutex_ with try_lock (it never waits on it).

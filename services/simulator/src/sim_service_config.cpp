@@ -29,6 +29,8 @@ void read_config(config::Node& n, ClockConfig& c) {
   n.optional("lock_step_timeout_s", c.lock_step_timeout_s, config::Range{0.001, 3600.0});
   n.optional("lock_step_on_timeout", c.lock_step_on_timeout, config::OneOf{{"advance", "hold"}});
   n.optional("lock_step_republish_s", c.lock_step_republish_s, config::Range{0.0, 3600.0});
+  n.optional("lock_step_vision_lag_s", c.lock_step_vision_lag_s, config::Range{0.0, 10.0});
+  n.optional("lock_step_vision_wait_s", c.lock_step_vision_wait_s, config::Range{0.001, 60.0});
   n.optional("max_lag_s", c.max_lag_s, config::Range{0.002, 10.0});
   n.optional("realtime_priority", c.realtime_priority, config::Range{0, 99});
   if (c.mode == "real_time" && c.time_scale != 1.0)

@@ -43,6 +43,17 @@ struct ClockConfig {
   /// lock_step: while waiting, the newest joint state and ground truth are published again
   /// this often (same stamps), so that a late joiner can start the exchange [s]; 0: never.
   double lock_step_republish_s = 0.25;
+  /// lock_step: the clock never runs further ahead of the vision than this: before a tick, the
+  /// newest puck detection (its frame's exposure stamp) must be at most this old at the tick's
+  /// time, or the loop waits for it (lock_step_vision_wait_s at most) [s]; 0: off. Keep it below
+  /// the estimator's coast_after_s (0.05): a clock that outruns the camera pipeline (a loaded
+  /// machine, between episodes where no frame synchronisation gates the clock) leaves the puck
+  /// track coasting, and the reset sequencer never sees the puck at rest. Pacing starts with the
+  /// first detection heard (no vision: no pacing).
+  double lock_step_vision_lag_s = 0.045;
+  /// lock_step: the longest wait (wall) for a detection before a tick; after one, pacing pauses
+  /// until the next detection arrives (a vision that stopped or restarts) [s].
+  double lock_step_vision_wait_s = 0.25;
   /// real_time / scaled: when the loop falls further behind its deadlines than this (a stalled
   /// machine) it starts a new time base instead of running a burst to catch up [s].
   double max_lag_s = 0.05;

@@ -105,6 +105,13 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
       });
   auto reset_reader = ctx.participant.create_reader(dds::topics::kResetStatus,
       [&](const msgs::ResetStatus& m) { runner.post_operator_request(m.waiting_for_operator()); });
+  // Lock-step vision pacing (clock.lock_step_vision_lag_s): the detections of this camera's frames.
+  std::unique_ptr<dds::Reader<msgs::PuckDetection>> detection_reader;
+  if (cfg.camera.enabled && runner_config.mode == ClockMode::kLockStep && runner_config.vision_lag_ns > 0)
+    detection_reader = ctx.participant.create_reader(dds::topics::kPuckDetection,
+        [&](const msgs::PuckDetection& m) {
+          if (m.camera_id().to_string() == cfg.camera.camera_id) runner.post_detection(m.header().stamp_ns());
+        });
 
   spdlog::info("simulator: profile {}, clock {} (time scale {:.3g}), camera {}, puck at ({:.3f}, {:.3f}), config {}",
                cfg.profile, to_string(runner_config.mode), runner_config.time_scale,
@@ -136,12 +143,13 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     const TimingReport t = runner.take_timing();
     if (t.samples > 0) timing = t;
     const std::uint64_t dds_rejected = command_reader->counters().rejected + pa10_reader->counters().rejected +
-                                       episode_reader->counters().rejected + reset_reader->counters().rejected;
+                                       episode_reader->counters().rejected + reset_reader->counters().rejected +
+                                       (detection_reader ? detection_reader->counters().rejected.load() : 0);
     const std::uint64_t rejected = st.rejected() + dds_rejected + sim.driver_status().commands_rejected;
-    char detail[256];
+    char detail[384];
     std::snprintf(detail, sizeof(detail),
                   "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu/%llu "
-                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu drv %s age %.0f ms tmo %llu",
+                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu drv %s age %.0f ms tmo %llu vis %llu/%llu %.0f ms",
                   to_string(runner_config.mode), cfg.profile.c_str(), runtime::ns_to_s(simt), scale,
                   static_cast<unsigned long long>(st.commands_accepted.load()),
                   static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(dds_rejected),
@@ -161,7 +169,10 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                   sim.driver_status().last_command_stamp_ns < 0
                       ? -1.0
                       : static_cast<double>(simt - sim.driver_status().last_command_stamp_ns) * 1e-6,
-                  static_cast<unsigned long long>(sim.driver_status().command_timeouts));
+                  static_cast<unsigned long long>(sim.driver_status().command_timeouts),
+                  static_cast<unsigned long long>(st.vision_waits.load()),
+                  static_cast<unsigned long long>(st.vision_wait_timeouts.load()),
+                  static_cast<double>(st.vision_wait_ns.load()) * 1e-6);
     // Commands that keep coming but too late for the driver (it stops the arm: "drv stopping|stopped",
     // their age at "age") are a degraded robot, as rejected ones are: a controller that lags its
     // joint states, a loaded machine, a clock that is not the simulator's.

@@ -217,6 +217,111 @@ TEST(Runner, LockStepPublishesEveryCameraFrameInOrderAtItsDueTime) {
   }
 }
 
+// Lock-step vision pacing: a vision slower than the clock (15 ms of wall time per frame, every
+// frame processed) holds each tick until the newest detection is at most the configured lag
+// behind it; unpaced, the same clock runs far ahead (the control). A vision that stops costs one
+// bounded wait, then the clock runs unpaced; the next detection resumes the pacing.
+struct PacingRun {
+  std::int64_t max_lag_ns = 0;      // over the ticks after the first detection
+  std::uint64_t detections = 0, waits = 0, timeouts = 0;
+};
+
+PacingRun run_paced(std::int64_t lag_ns, int periods) {
+  physics::Simulation sim(sim_config(false));
+  struct LagRecording : Outputs {
+    std::atomic<std::int64_t>* newest = nullptr;
+    std::int64_t max_lag_ns = 0;
+    void joint_state(const physics::JointStateSample& s) override {
+      const std::int64_t n = newest->load();
+      if (n >= 0) max_lag_ns = std::max(max_lag_ns, s.stamp_ns - n);
+    }
+    void ground_truth(const GroundTruthSample&) override {}
+    void pa10_state(const Pa10Sample&) override {}
+  } out;
+  std::atomic<std::int64_t> newest{-1};
+  out.newest = &newest;
+  CameraJobQueue jobs(2);
+  RunnerConfig rc = lock_step(TimeoutAction::kAdvance);
+  rc.vision_lag_ns = lag_ns;
+  rc.vision_wait_ns = 200 * kMs;
+  Runner runner(sim, rc, out, &jobs, sim.camera_timing());
+  // The "vision": every frame, 15 ms of wall time each, then its detection.
+  BoundedQueue<std::int64_t> frames(1000);
+  CameraPublisher camera(sim.camera_config(), jobs, [&](camera_model::CameraFrame& f) { frames.push(f.stamp_ns, false); });
+  std::atomic<bool> done{false};
+  std::atomic<std::uint64_t> detections{0};
+  std::thread camera_thread([&] { camera.run(done, runner.stats().sim_time_ns); });
+  std::thread vision([&] {
+    std::int64_t stamp = 0;
+    while (!done) {
+      if (!frames.pop(stamp, std::chrono::milliseconds(20))) continue;
+      std::this_thread::sleep_for(std::chrono::milliseconds(15));
+      newest = std::max(newest.load(), stamp);  // first: a tick between the two is not the pacing's
+      runner.post_detection(stamp);
+      ++detections;
+    }
+  });
+  // The vision is up before the clock starts (a detection of t = 0): pacing from the first tick.
+  newest = 0;
+  runner.post_detection(0);
+  runner.publish_initial();
+  for (int k = 0; k < periods; ++k) EXPECT_TRUE(runner.lock_step_cycle(1 * kMs));
+  done = true;
+  frames.close();
+  vision.join();
+  camera_thread.join();
+  PacingRun r;
+  r.max_lag_ns = out.max_lag_ns;
+  r.detections = detections.load();
+  r.waits = runner.stats().vision_waits.load();
+  r.timeouts = runner.stats().vision_wait_timeouts.load();
+  return r;
+}
+
+TEST(Runner, LockStepTicksWaitForTheVisionWithinTheConfiguredLag) {
+  const PacingRun unpaced = run_paced(0, 30);
+  const PacingRun paced = run_paced(45 * kMs, 30);
+  std::printf("vision 15 ms/frame, 600 ms simulated: unpaced max lag %.1f ms (%llu detections), paced %.1f ms "
+              "(%llu detections, %llu waits, %llu in vain)\n",
+              static_cast<double>(unpaced.max_lag_ns) * 1e-6, static_cast<unsigned long long>(unpaced.detections),
+              static_cast<double>(paced.max_lag_ns) * 1e-6, static_cast<unsigned long long>(paced.detections),
+              static_cast<unsigned long long>(paced.waits), static_cast<unsigned long long>(paced.timeouts));
+  EXPECT_GT(unpaced.max_lag_ns, 150 * kMs) << "the control: an unpaced clock outruns this vision";
+  EXPECT_EQ(unpaced.waits, 0u);
+  EXPECT_GT(paced.waits, 10u);
+  EXPECT_EQ(paced.timeouts, 0u);
+  // The tick after the wait: at most the lag and one tick (the detection's stamp is its frame's).
+  EXPECT_LE(paced.max_lag_ns, 46 * kMs);
+}
+
+TEST(Runner, LockStepVisionPacingPausesWhenTheVisionStopsAndResumes) {
+  physics::Simulation sim(sim_config(false));
+  Recording out;
+  RunnerConfig rc = lock_step(TimeoutAction::kAdvance);
+  rc.vision_lag_ns = 45 * kMs;
+  rc.vision_wait_ns = 100 * kMs;
+  Runner runner(sim, rc, out, nullptr);
+  runner.publish_initial();
+  // No detection ever heard: no pacing.
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
+  EXPECT_EQ(runner.stats().vision_waits.load(), 0u);
+  // One detection at 100 ms: the clock (at 100 ms) may run to 145 ms, then waits once in vain
+  // and runs on unpaced.
+  runner.post_detection(100 * kMs);
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < 10; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(runner.stats().sim_time_ns.load(), 300 * kMs);
+  EXPECT_EQ(runner.stats().vision_waits.load(), 1u);
+  EXPECT_EQ(runner.stats().vision_wait_timeouts.load(), 1u);
+  EXPECT_GE(waited_s, 0.09);
+  // A detection again (the vision restarted): paced again, and a second wait in vain.
+  runner.post_detection(310 * kMs);
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(runner.lock_step_cycle(1 * kMs));
+  EXPECT_EQ(runner.stats().vision_waits.load(), 2u);
+  EXPECT_EQ(runner.stats().vision_wait_timeouts.load(), 2u);
+}
+
 TEST(Runner, RealTimeLoopPublishesEveryTickInOrder) {
   physics::Simulation sim(sim_config(false));
   Recording out;
