@@ -38,9 +38,9 @@ snapshot:
   alpha: 0.0215    # the temperature at the snapshot
   wall_s: 2675     # run 1 2274 (2-core VM shared with builds and tests) + run 2 401 (quiet VM: 712-787 steps/s)
   selection: >-
-    run 2's last checkpoint (its evaluations: docs/pretrain_s14_continue_eval.csv; 0.86 at 0 steps,
+    run 2's last checkpoint (its evaluations: docs/measurements/2026-12-19-pretrain-continue/eval.csv; 0.86 at 0 steps,
     0.63 at 25 000 after the fresh replay, 0.82-0.99 from 50 000 on, 0.98 at the end). Run 1's
-    evaluations: docs/pretrain_s11_eval.csv.
+    evaluations: docs/measurements/2026-12-15-pretrain/eval.csv.
 evaluation:
   # build/bin/scripted_striker --policy configs/policy/pretrained_nominal.pt --episodes 100 --seed 1000 [--profile real_world]
   nominal_success: 0.98          # 100 evaluation starts, deterministic policy
