@@ -1,4 +1,4 @@
-# ATACOM benchmark and the paper's low-dimensional experiments (issue 3).
+# ATACOM benchmark and the paper's low-dimensional experiments.
 if(TARGET airhockey_atacom AND TARGET airhockey_airhockey_constraints)
   add_executable(atacom_bench ${CMAKE_SOURCE_DIR}/bench/atacom/atacom_bench.cpp)
   target_link_libraries(atacom_bench PRIVATE airhockey::airhockey_constraints benchmark::benchmark

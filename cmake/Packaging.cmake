@@ -1,4 +1,4 @@
-# Install rules and the Debian package (CPack), issue 17.
+# Install rules and the Debian package (CPack).
 #
 #   cmake --build build && (cd build && cpack -G DEB)      -> build/airhockey_<version>_amd64.deb
 #

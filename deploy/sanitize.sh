@@ -24,7 +24,7 @@ mapfile -t unit_tests < <(cd "$build_dir" && ctest -N -L unit | sed -n 's/^ *Tes
 cmake --build "$build_dir" -j "${JOBS:-$(nproc)}" --target "${unit_tests[@]}" dds_exchange_test airhockey-dds-peer
 # new_delete_type_mismatch=0: Fast DDS 2.9 (Debian's, not ours) deletes its statistics writer
 # (StatisticsWriterImpl, allocated with its own size) through RTPSWriter's sized delete at every
-# DataWriter's deletion; ASan reports that in every DDS test before it reaches our code (session 15).
+# DataWriter's deletion; ASan reports that in every DDS test before it reaches our code (2026-12-22).
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1:new_delete_type_mismatch=0"
 # The closed loop's 2000 episodes per loop take more than its 600 s under the instrumentation: the
 # sanitizer run checks 200 (the test prints a NOTE saying so); the 2000 are the normal suite's.

@@ -10,7 +10,7 @@
 # A reader then saw one service as several instances: Fast DDS 2.9's reader keeps every instance it
 # has seen (max_instances), and once the table was full it refused the heartbeats of services it
 # already knew under another handle ("History has reached the maximum number of instances"): the
-# multi-host status case's LOST services (docs/deployment.md, session 18).
+# multi-host status case's LOST services (docs/deployment.md, 2026-12-22).
 # After this script, getKey() serializes into a zeroed buffer of the calling thread's own and hashes
 # with an MD5 of its own: the key hash of RTPS (the key's CDR, zero-padded), the same in every
 # process and on every vendor.

@@ -4,7 +4,7 @@
 # registered under the qualified name) and writes into Fast DDS's process-wide TypeObjectFactory
 # without a lock around the whole: two threads constructing messages at once (a reader created
 # while a listener thread copies a sample) crashed airhockey-status and airhockey-vision in
-# TypeIdentifier::operator= (docs/interop.md, session 17). The type objects are registered once,
+# TypeIdentifier::operator= (docs/interop.md, 2026-12-22). The type objects are registered once,
 # before any participant exists, by dds::Participant (common/dds/src/participant.cpp).
 # Inputs: GEN_DIR (the folder of the generated .cxx files), IDL_FILES (names, ';'-separated).
 foreach(idl IN LISTS IDL_FILES)

@@ -32,7 +32,7 @@ add_dependencies(launch_integration_test airhockey-dds-peer airhockey-launch air
 # It checks /dev/shm before and after, so nothing else may run beside it.
 set_tests_properties(launch_integration_test PROPERTIES RUN_SERIAL TRUE)
 
-# The topic tools (issue 16): `airhockey topics` and `airhockey hz` against airhockey-dds-peer.
+# The topic tools: `airhockey topics` and `airhockey hz` against airhockey-dds-peer.
 airhockey_add_test(topic_tools_test SOURCES integration/topic_tools_test.cpp
   LIBS airhockey_test_support LABELS "integration" TIMEOUT 300)
 add_dependencies(topic_tools_test airhockey-dds-peer airhockey airhockey-topics airhockey-hz airhockey-echo airhockey-health)
@@ -62,7 +62,7 @@ if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-e
   set_tests_properties(vision_estimator_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The safety service (issue 6): a client that plays robot, learner and coordinator against a
+# The safety service: a client that plays robot, learner and coordinator against a
 # real airhockey-safety process, and one test per guard.
 if(TARGET airhockey-safety)
   add_executable(airhockey-safety-client support/safety_client_main.cpp)
@@ -75,7 +75,7 @@ if(TARGET airhockey-safety)
   set_tests_properties(safety_guard_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The closed loop through DDS against the simulator (issue 6): 200 random-action episodes.
+# The closed loop through DDS against the simulator: 200 random-action episodes.
 if(TARGET airhockey-safety AND TARGET airhockey-simulator)
   airhockey_add_test(safety_closed_loop_test SOURCES integration/safety_closed_loop_test.cpp
     LIBS airhockey_test_support LABELS "integration;slow" TIMEOUT 1800)
@@ -86,7 +86,7 @@ if(TARGET airhockey-safety AND TARGET airhockey-simulator)
   set_tests_properties(safety_closed_loop_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The PA10 reset over DDS (issue 13): simulator, vision, estimator, safety and the reset sequencer
+# The PA10 reset over DDS: simulator, vision, estimator, safety and the reset sequencer
 # as processes; a reset to RESET_DONE within tolerance, and the interlock broken on purpose.
 if(TARGET airhockey-reset AND TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator
    AND TARGET airhockey-safety)
@@ -96,7 +96,7 @@ if(TARGET airhockey-reset AND TARGET airhockey-simulator AND TARGET airhockey-vi
     airhockey-safety)
 endif()
 
-# The fine-tuning campaign over DDS (issue 13): every service a process under `airhockey campaign
+# The fine-tuning campaign over DDS: every service a process under `airhockey campaign
 # run`; a small campaign completes with every episode once, and faults (SIGKILL of the learner,
 # coordinator, reset sequencer, estimator) lose nothing.
 if(TARGET airhockey-campaign AND TARGET airhockey-learner AND TARGET airhockey-coordinator)
@@ -106,7 +106,7 @@ if(TARGET airhockey-campaign AND TARGET airhockey-learner AND TARGET airhockey-c
     airhockey-simulator airhockey-vision airhockey-estimator airhockey-safety)
 endif()
 
-# The lab across hosts (issue 17): network namespaces as the robot, vision, learner hosts and an
+# The lab across hosts: network namespaces as the robot, vision, learner hosts and an
 # operator console, the lab manifest (configs/launch/lab.yaml) with its discovery servers, the
 # topics between hosts, `airhockey status` from the console, the safety loop with the learner's
 # link down for 2 s, the discovery servers killed and restarted. Needs root (skips, saying why,
@@ -130,10 +130,10 @@ if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-
     SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()
 
-# Another vendor on the wire (issue 16): a Cyclone DDS program from our IDL against a running set.
+# Another vendor on the wire: a Cyclone DDS program from our IDL against a running set.
 add_subdirectory(interop)
 
-# Recording and replay (issue 16): record a vision + estimator run, replay its camera frames into
+# Recording and replay: record a vision + estimator run, replay its camera frames into
 # a fresh pair on another domain; the puck states agree.
 if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-estimator)
   airhockey_add_test(record_replay_test SOURCES integration/record_replay_test.cpp
@@ -144,7 +144,7 @@ if(TARGET airhockey-simulator AND TARGET airhockey-vision AND TARGET airhockey-e
   set_tests_properties(record_replay_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The health monitor's Prometheus endpoint scraped on a running set (issue 16).
+# The health monitor's Prometheus endpoint scraped on a running set.
 if(TARGET airhockey-simulator AND TARGET airhockey-safety)
   airhockey_add_test(health_metrics_integration_test SOURCES integration/metrics_test.cpp
     LIBS airhockey_test_support airhockey::dds LABELS "integration" TIMEOUT 300)
@@ -153,12 +153,12 @@ if(TARGET airhockey-simulator AND TARGET airhockey-safety)
   set_tests_properties(health_metrics_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The service units of deploy/systemd (issue 17): systemd-analyze verify.
+# The service units of deploy/systemd: systemd-analyze verify.
 airhockey_add_test(systemd_units_test SOURCES integration/systemd_units_test.cpp
   LIBS airhockey_test_support LABELS "unit" TIMEOUT 120)
 add_dependencies(systemd_units_test airhockey)
 
-# DDS Security (issue 17): the lab's PKI (deploy/security/make-pki.sh, openssl), the secured safety
+# DDS Security: the lab's PKI (deploy/security/make-pki.sh, openssl), the secured safety
 # loop, and participants without credentials, with the wrong identity, another CA's or an expired
 # certificate.
 if(TARGET airhockey-simulator AND TARGET airhockey-safety)
@@ -170,7 +170,7 @@ if(TARGET airhockey-simulator AND TARGET airhockey-safety)
   set_tests_properties(security_integration_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 
-# The Debian package (issue 17): cpack from this build, its dependencies, contents, and the demo
+# The Debian package: cpack from this build, its dependencies, contents, and the demo
 # set run from the unpacked package alone.
 airhockey_add_test(package_test SOURCES integration/package_test.cpp
   LIBS airhockey_test_support LABELS "integration;package;slow" TIMEOUT 900)

@@ -169,7 +169,7 @@ int main(int argc, char** argv) {
     settings.push_back(a);
     for (double scale : {1.0, 0.6}) {
       Setting b{"braking_distance, braking at " + std::to_string(scale).substr(0, 4) + " a_max" +
-                    (scale == 1.0 ? " (session 13)" : ""),
+                    (scale == 1.0 ? " (2026-12-15)" : ""),
                 a.config};
       b.config.nominal.braking_acceleration_scale = scale;
       settings.push_back(b);
@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
     gentle.config.nominal.acceleration_per_velocity = 7.0;
     settings.push_back(gentle);
     for (double c : {1.0, 2.0}) {
-      Setting d{"drift_cap c = " + std::to_string(static_cast<int>(c)) + (c == 1.0 ? " (session 10)" : ""), base};
+      Setting d{"drift_cap c = " + std::to_string(static_cast<int>(c)) + (c == 1.0 ? " (2026-12-12)" : ""), base};
       d.config.nominal.reach_rule = safety::ReachRule::drift_cap;
       d.config.nominal.drift_reach_factor = c;
       settings.push_back(d);

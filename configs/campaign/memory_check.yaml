@@ -1,4 +1,4 @@
-# The memory check of issue 13: 1000 fine-tuning episodes on the real-world profile from the
+# The memory check: 1000 fine-tuning episodes on the real-world profile from the
 # shipped pre-trained policy, with every phase of the long campaign but short collection, value
 # pre-training and evaluation blocks (about 1060 episodes, ~1 h on a quiet 2-core VM). Its
 # RUN/memory.csv (every service's resident memory every 30 s) is the figure in docs/campaign.md.

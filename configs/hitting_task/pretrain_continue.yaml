@@ -1,6 +1,6 @@
 # Continued pre-training: the shipped agent (networks and temperature) trained on through the
 # current action path, on the nominal profile, with Table V's SAC (fresh replay, initial replay
-# and warm-up 10 000). Used when the action path changes under a trained agent (session 14:
+# and warm-up 10 000). Used when the action path changes under a trained agent (2026-12-19:
 # braking_acceleration_scale 0.75, docs/sac.md).
 #   build/bin/airhockey pretrain --config configs/hitting_task/pretrain_continue.yaml --out runs/pretrain_continue
 task_file: task.yaml

@@ -10,10 +10,10 @@ file: pretrained_nominal.pt
 sha256: 75770d381ccb91fec253059e7209cbbadc14d1f25364f166c48a5b1d3d3f7a7b
 agent_file: pretrained_nominal_agent.ckpt
 agent_sha256: c25419eba186dedd33911a91275ce1531be7b1b2ed3a41969219eae0ec7bb615
-# Two runs. (1) Session 11: 827 043 steps from random networks on the action path of that time
+# Two runs. (1) 2026-12-15: 827 043 steps from random networks on the action path of that time
 # (braking_distance, braking ramp predicted at the driver's whole acceleration):
 #   build/bin/airhockey-pretrain --config configs/hitting_task/pretrain_long.yaml --out <run1> --no-progress
-# (2) Session 14: the action path's (B) now predicts the braking ramp at 0.75 of the driver's
+# (2) 2026-12-19: the action path's (B) now predicts the braking ramp at 0.75 of the driver's
 # acceleration (braking_acceleration_scale, docs/safety.md), under which run 1's agent scored
 # 0.86 nominal; its networks and temperature trained on for 300 050 steps (fresh replay, Table V):
 #   build/bin/airhockey-pretrain --config configs/hitting_task/pretrain_continue.yaml --out <run2> --no-progress
@@ -29,7 +29,7 @@ seeds:
   task: 0          # training starts (episode e from (0, e))
   sac: 0           # SacConfig default
   evaluation: 1000 # the 100 fixed evaluation starts
-commit: 182bbb7    # run 1 (session 11); run 2 from session 14's working tree on top of 47f7e9f (the commit that ships it)
+commit: 182bbb7    # run 1 (2026-12-15); run 2 from the 2026-12-19 working tree on top of 47f7e9f (the commit that ships it)
 snapshot:
   env_steps: 1127093   # 827 043 (run 1) + 300 050 (run 2)
   run2_env_steps: 300050

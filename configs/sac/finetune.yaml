@@ -12,7 +12,7 @@ critic_loss: huber
 # about 225 and r_pg up to hundreds): the critic adapts slowly to the real-world data while the
 # actor follows it, and the in-process fine-tuning on the real-world profile fell from 0.52 to
 # 0.24-0.28 evaluation success within 400-500 episodes (2 seeds); with 10.0: 0.36-0.68 (3 seeds,
-# dips and recovers). build/bin/finetune_probe, docs/campaign.md (session 13).
+# dips and recovers). build/bin/finetune_probe, docs/campaign.md (2026-12-15).
 huber_delta: 10.0
 target_entropy: {type: linear, start: -2.0, end: -7.0, steps: 3000, unit: episodes}
 initial_replay_size: 4096

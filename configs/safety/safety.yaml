@@ -18,7 +18,7 @@ nominal_model:
   acceleration_per_velocity: 9.5   # the driver's reference acceleration: 0.95 x 10 x the velocity limit [1/s]
   reference_velocity_scale: 0.95   # the driver's reference velocity: 0.95 x the velocity limit
   # Step 4's rule: braking_distance (the fastest reachable command on ATACOM's line from which
-  # the arm can still brake before every bound) or drift_cap (session 10: within
+  # the arm can still brake before every bound) or drift_cap (2026-12-12: within
   # drift_reach_factor x one period's reach of the contraction command; slow). docs/safety.md.
   reach_rule: braking_distance
   braking_distance_fraction: 0.5   # (B) may use this fraction of each row's distance to its bound

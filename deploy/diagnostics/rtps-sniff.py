@@ -6,7 +6,7 @@
 One line per DATA, HEARTBEAT, GAP and ACKNACK submessage (incoming and outgoing): time, direction,
 peer, UDP port, the sender's GUID prefix (bytes 4-7: the process part in Fast DDS), and per kind: the sequence number, the
 first/last of a HEARTBEAT, the missing sequence numbers an ACKNACK asks for, the INFO_DST prefix.
-What found the heartbeat instance-key bug (docs/deployment.md, "Measured", session 18): every
+What found the heartbeat instance-key bug (docs/deployment.md, "Measured", 2026-12-22): every
 heartbeat arrived and was acknowledged with nothing missing, so the loss was in the reader's
 history, not on the wire. Run it inside a host's namespace (`ip netns exec NS ...`) for the
 multi-host test's hosts. Needs root (an AF_PACKET socket); Python 3 standard library only.

@@ -10,13 +10,13 @@ target_link_libraries(airhockey-status PRIVATE airhockey::dds airhockey::health 
 add_executable(airhockey-latency src/latency_main.cpp)
 target_link_libraries(airhockey-latency PRIVATE airhockey::dds airhockey::health airhockey_warnings)
 
-# Topic tools (issue 16): `airhockey hz TOPIC`, `airhockey topics`.
+# Topic tools: `airhockey hz TOPIC`, `airhockey topics`.
 add_executable(airhockey-hz src/hz_main.cpp)
 target_link_libraries(airhockey-hz PRIVATE airhockey::dds airhockey::health airhockey_warnings)
 add_executable(airhockey-topics src/topics_main.cpp)
 target_link_libraries(airhockey-topics PRIVATE airhockey::dds airhockey::health airhockey_warnings)
 
-# Recording and replay (issue 16): `airhockey record`, `airhockey replay` (common/recording).
+# Recording and replay: `airhockey record`, `airhockey replay` (common/recording).
 set(idl_sources_cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_sources.cpp)
 set(idl_inputs)
 list(JOIN AIRHOCKEY_IDL_FILES "," idl_names)

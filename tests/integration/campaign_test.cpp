@@ -1,4 +1,4 @@
-// A fine-tuning campaign over DDS, every service a process (issue 13): `airhockey-campaign run`
+// A fine-tuning campaign over DDS, every service a process: `airhockey-campaign run`
 // starts the simulator (lock-step, camera on, nominal profile), vision, estimator, safety, reset,
 // learner and coordinator under the launcher, on this test's own domain.
 //  - ASmallCampaignCompletesEveryEpisodeOnce: every phase (collection, value pre-training,
@@ -14,7 +14,7 @@
 //    fallback follows the last action within its guard time, measured in plant time), an
 //    interrupted episode is aborted and repeated, the campaign completes, and nothing completed is
 //    lost or counted twice.
-//  - LearnerKilledInAnUpdateAndBetweenEpisodesLosesNothing (issue 31): the faults where they hurt
+//  - LearnerKilledInAnUpdateAndBetweenEpisodesLosesNothing: the faults where they hurt
 //    the learner's records. Its learner starts update batches at 64 stored transitions (the shipped
 //    4096 are never reached by a campaign this small, whose update batches would do no gradient
 //    step). 1 collection episode, 5 fine-tuning ones, 2 evaluation ones: about 40 s. SIGKILL of

@@ -1,4 +1,4 @@
-// Another vendor on the wire (issue 16). A running set (health monitor, simulator in real time with
+// Another vendor on the wire. A running set (health monitor, simulator in real time with
 // its camera, vision, estimator, safety) on a test domain, and airhockey-cyclone-probe, a Cyclone
 // DDS program whose types idlc generated from our idl/, as another vendor's tool would be:
 //  - it discovers every endpoint the services declare in their heartbeats, with the type names

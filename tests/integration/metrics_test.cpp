@@ -1,4 +1,4 @@
-// The health monitor's Prometheus endpoint on a running set (issue 16): the simulator (real time),
+// The health monitor's Prometheus endpoint on a running set: the simulator (real time),
 // the safety service and airhockey-health with metrics_listen_address (port 0: any free port,
 // logged); this test publishes a campaign status as the coordinator would. A scrape over HTTP
 // holds every service as up and running, the joint-state rate, the safety service's figures and

@@ -1,4 +1,4 @@
-// The lab across hosts (issue 17), with Linux network namespaces as the hosts: a switch namespace
+// The lab across hosts, with Linux network namespaces as the hosts: a switch namespace
 // holding a bridge, and one namespace per host joined to it by a veth pair (10.217.0.1 robot,
 // .2 vision, .3 learner, .4 an operator console). Each host namespace has a UTS namespace of its
 // own (its host name is "robot", "vision", ...), so every heartbeat names its host as on real

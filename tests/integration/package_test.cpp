@@ -1,4 +1,4 @@
-// The Debian package (issue 17, cmake/Packaging.cmake): CPack builds it from this build; its
+// The Debian package (cmake/Packaging.cmake): CPack builds it from this build; its
 // control data declares Debian dependencies that this Debian 12 machine satisfies; it holds the
 // programs, the data files, the shipped policy, the units and the security script; and, unpacked
 // into a folder of its own (dpkg-deb -x: the files of `dpkg -i` without touching this machine's

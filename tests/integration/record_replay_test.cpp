@@ -1,4 +1,4 @@
-// airhockey record / replay (issue 16). A set (simulator in real time with its camera at 30 Hz, vision,
+// airhockey record / replay. A set (simulator in real time with its camera at 30 Hz, vision,
 // estimator) on one domain; the arm pushes the puck; `airhockey record` takes the camera frames,
 // joint states and puck states. Then a fresh vision + estimator pair on another domain gets the
 // recorded camera frames and joint states from `airhockey replay`: its puck states agree with
@@ -308,7 +308,7 @@ TEST(RecordReplay, ReplayedCameraFramesGiveTheRecordedPuckStates) {
   EXPECT_GT(free_puck.compared, 40u);
   EXPECT_GE(contact.compared_or_across, contact.expected * 9 / 10) << "the replayed frames of the contact reached the fresh vision";
   EXPECT_GT(contact.compared, 5u);
-  // Issue 16: every replayed state within 1 mm of the recorded one.
+  // Every replayed state within 1 mm of the recorded one.
   EXPECT_LE(free_puck.largest_m, 1e-3);
   EXPECT_LE(contact.largest_m, 1e-3);
   // The published states agree at one present, and every frame the replay's vision detected gave

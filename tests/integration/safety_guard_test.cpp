@@ -79,7 +79,7 @@ TEST_F(SafetyGuards, UnknownEpisodeIsIgnored) {
   const auto r = run("unknown_episode");
   EXPECT_EQ(result_value(r, "unknown"), 5.0) << r;
   // The real episode's actions kept flowing: none late, or one where the VM stalled the loop past
-  // the 30 ms action timeout (seen in the session-14 fresh-clone run: round trip p99 16 ms, one
+  // the 30 ms action timeout (seen in the 2026-12-19 fresh-clone run: round trip p99 16 ms, one
   // late); the unknown episode's five did not count as the real one's.
   EXPECT_LE(result_value(r, "late"), 1.0) << r;
   EXPECT_GE(result_value(r, "fb_none"), 55.0) << r;

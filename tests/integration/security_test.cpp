@@ -1,4 +1,4 @@
-// DDS Security over real processes (issue 17): the lab's PKI from deploy/security/make-pki.sh, the
+// DDS Security over real processes: the lab's PKI from deploy/security/make-pki.sh, the
 // services with the secure profile (airhockey.participant.secure), and participants without lab
 // credentials, with the wrong identity, with a certificate of another CA and with an expired one.
 //

@@ -1,4 +1,4 @@
-// The service units of deploy/systemd (issue 17): `systemd-analyze verify` accepts the launcher
+// The service units of deploy/systemd: `systemd-analyze verify` accepts the launcher
 // unit template for every host of the lab manifest, with the robot PC's real-time drop-in, and
 // prints no warning about them (an unknown key is a warning, not an error, so the output is
 // checked too); a unit with a misspelt key or a missing executable is refused, so the check can

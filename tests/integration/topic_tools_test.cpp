@@ -1,4 +1,4 @@
-// The topic tools against running processes (issue 16): a 1 kHz joint-state writer and a reader
+// The topic tools against running processes: a 1 kHz joint-state writer and a reader
 // (airhockey-dds-peer) on a test domain;
 //  - `airhockey topics` lists the topic with its type, QoS class, one writer and one reader, each
 //    with its service and host (from the heartbeats), and the heartbeat topic with both writers;

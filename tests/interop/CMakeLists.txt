@@ -1,9 +1,9 @@
-# Another vendor on the wire (issue 16): a Cyclone DDS program built from our idl/ with Cyclone's
+# Another vendor on the wire: a Cyclone DDS program built from our idl/ with Cyclone's
 # own generator (idlc, C), and the integration test that runs it against a running service set.
 # Cyclone DDS is a test dependency (deploy/install-deps.sh installs cyclonedds-dev and
 # cyclonedds-tools). With the option below and without Cyclone the test is still registered, and
 # fails, saying why: it never passes by not running.
-# The test runs the set with AIRHOCKEY_DDS_TYPE_INFORMATION=off. Until session 17 Fast DDS then
+# The test runs the set with AIRHOCKEY_DDS_TYPE_INFORMATION=off. Until 2026-12-22 Fast DDS then
 # "sometimes failed to match its own endpoints" (3 of 4 runs passed): that was a crash of ours in
 # the generated type-object registration (docs/interop.md; idl/strip_type_registration.cmake), so
 # the test is part of the suite now. -DAIRHOCKEY_INTEROP_TEST=OFF leaves it out. The probe is

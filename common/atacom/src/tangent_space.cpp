@@ -9,7 +9,7 @@ namespace airhockey::atacom {
 TangentSpaceSolver::TangentSpaceSolver(int m, int n, int basis_dim)
     // The eigen solver is constructed in place: Eigen leaves its status uninitialised until the
     // first compute(), and assigning a fresh one copied that indeterminate value (UBSan: "load of
-    // value ... not a valid value for type 'ComputationInfo'", deploy/sanitize.sh, session 15).
+    // value ... not a valid value for type 'ComputationInfo'", deploy/sanitize.sh, 2026-12-22).
     : m_(m), n_(n), p_(basis_dim), eig_(std::max(basis_dim, 1)) {
   if (m < 0 || basis_dim < 1 || m + basis_dim > n)
     throw std::invalid_argument("TangentSpaceSolver: need m >= 0, basis_dim >= 1 and m + basis_dim <= n");

@@ -435,7 +435,7 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
   if (stage_ != Stage::kReset) return;
   tally_reset(r);
   // A latched fault blocks the sequencer whichever request it was working on (it refuses new ones
-  // until cleared): pause for it, also when it is an earlier request's. Until session 13 only our
+  // until cleared): pause for it, also when it is an earlier request's. Until 2026-12-15 only our
   // own request's fault paused, and a fault of a request sent before a resend deadlocked the
   // campaign (resending every reset_wall_s, forever). Statuses within 2 s of a clear may still
   // be the cleared fault's.
@@ -479,7 +479,7 @@ void Coordinator::on_truth(const TruthIn& t) {
   if (stage_ != Stage::kRunning && stage_ != Stage::kStopped) return;
   // Only samples of this episode: the simulator's referee event stays latched from the last
   // episode until it starts this one, and such a sample can arrive after the START (a goal of the
-  // previous episode was counted for the next one until session 13). The episode begins with its
+  // previous episode was counted for the next one until 2026-12-15). The episode begins with its
   // first world state.
   if (first_stamp_ns_ < 0 || t.stamp_ns < first_stamp_ns_) return;
   truth_seen_ = true;

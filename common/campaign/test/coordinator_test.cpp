@@ -395,7 +395,7 @@ TEST(Coordinator, ALostResetRequestIsSentAgain) {
   EXPECT_EQ(io.resets[1].episode_id, io.resets[0].episode_id);
 }
 
-// The sequencer latched a fault on the request before a resend (seen in session 13: a homing
+// The sequencer latched a fault on the request before a resend (seen on 2026-12-15: a homing
 // timeout on request 16 while the coordinator had resent as 17): it refuses every request until
 // cleared, so the campaign pauses with its reason rather than resending forever, and the
 // operator's clear lets it go on.
@@ -752,7 +752,7 @@ TEST(Coordinator, GroundTruthSuccessIsRecordedBesideTheRefereesVerdict) {
   EXPECT_NE(last_world.find(",horizon,"), std::string::npos) << last_world;
 
   // The next episode: the previous one's latched goal arrives after the START, before the first
-  // world state, and is not this episode's (it was counted until session 13); one stamped before
+  // world state, and is not this episode's (it was counted until 2026-12-15); one stamped before
   // the first world state neither. Its verdict agrees with the ground truth: no trace.
   w.tick(1000);
   w.finish_reset();

@@ -56,7 +56,7 @@ namespace {
 // Cyclone DDS 0.10's validity check, and Cyclone drops the whole endpoint ("invalid parameter list
 // ... pid 75 (TYPE_INFORMATION) invalid"). Without it every vendor matches our endpoints by topic
 // and type name, but Fast DDS 2.9 then fails to match some endpoints between its own processes
-// (measured session 14: simulator + vision started together, vision got no frames or went unseen
+// (measured 2026-12-19: simulator + vision started together, vision got no frames or went unseen
 // in 2 of 6 starts; 0 of 12 with type information). So it stays on, and
 // AIRHOCKEY_DDS_TYPE_INFORMATION=off switches it off for a set that another vendor must discover
 // (docs/interop.md).

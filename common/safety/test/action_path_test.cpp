@@ -211,7 +211,7 @@ TEST(ActionPath, ZeroTangentCommandBrakesAlongTheLineWhenOutOfReach) {
   for (int i = 0; i < 7; ++i) EXPECT_NEAR(v[static_cast<std::size_t>(i)], p.drift_command()[i], 1e-15);
 }
 
-// drift_cap (the session-10 rule, kept for comparison) below; braking_distance (the default) after.
+// drift_cap (the 2026-12-12 rule, kept for comparison) below; braking_distance (the default) after.
 // The scaled command against an independent computation: u_full from a path without the scaling,
 // u_drift from a separate zero-action step; u must be u_drift + s (u_full - u_drift) with the
 // largest s in [0, 1] that keeps every joint within one period's reach of v_ref and of u_drift,
@@ -436,8 +436,8 @@ TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) 
 
 // A held saturating action from rest, away from the bounds: braking_distance ramps the command by
 // one period's reach every period up to ATACOM's command (within the driver's reference velocity
-// limit) and holds it (no stutter); drift_cap with factor 1 and the session-10 acceleration model
-// (the driver's own 9.5 x v_max) alternates between its cap and braking, as measured in issue 12.
+// limit) and holds it (no stutter); drift_cap with factor 1 and the 2026-12-12 acceleration model
+// (the driver's own 9.5 x v_max) alternates between its cap and braking, as measured (docs/safety.md, "Step 4").
 TEST(ActionPath, AHeldSaturatingActionGivesASteadyCommand) {
   Fixture f;
   const SafetyController home(f.cfg);

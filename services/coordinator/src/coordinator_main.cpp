@@ -205,7 +205,7 @@ class Shell : public cp::CoordinatorIo {
     }
     // The report reads the whole episodes.csv; glibc keeps the freed pages (its trim threshold
     // grows with large frees), which showed as a step of up to 0.6 MB of resident memory at
-    // every evaluation of the session-14 campaign. Give them back.
+    // every evaluation of the 2026-12-19 campaign. Give them back.
     malloc_trim(0);
   }
 

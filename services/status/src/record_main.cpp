@@ -133,7 +133,7 @@ int run(dds::ServiceContext& ctx, const RecordConfig&) {
         queue.push_back(std::move(s));
       });
       // The counters belong to the participant (they outlive the reader, which is deleted
-      // before the RESULT line is printed): until session 15 this read them through the deleted
+      // before the RESULT line is printed): until 2026-12-22 this read them through the deleted
       // reader, and the recorder crashed at its end now and then.
       const dds::EndpointCounters* counters = &r->counters();
       rejected.push_back([counters] { return counters->rejected.load(); });
@@ -205,7 +205,7 @@ int run(dds::ServiceContext& ctx, const RecordConfig&) {
 int main(int argc, char** argv) {
   using namespace airhockey::status;
   // Without camera frames the recorder takes UDP only (airhockey.participant.udp) unless told
-  // otherwise: measured on a real-time demo set (session 15), 34 us of CPU per sample against
+  // otherwise: measured on a real-time demo set (2026-12-22), 34 us of CPU per sample against
   // 52 us with the default shared memory + UDP participant (4.4 % of a core against 7.2 %).
   std::vector<char*> args(argv, argv + argc);
   bool has_participant = false, frames = false;

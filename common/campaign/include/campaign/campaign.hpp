@@ -168,7 +168,7 @@ struct CampaignState {
   int attempt = 1;
   std::uint64_t reset_request_id = 0;
   EpisodeRecord stopped;             ///< stage stopped: the record as it was at STOP
-  // Counts over the whole campaign, across restarts (0 in files from before session 13).
+  // Counts over the whole campaign, across restarts (0 in files from before 2026-12-15).
   std::uint64_t aborted = 0;                ///< episodes aborted and repeated
   std::uint64_t operator_clears = 0;        ///< reset faults the simulated operator cleared
   std::uint64_t referee_disagreements = 0;  ///< referee verdicts that the ground truth contradicted

@@ -41,7 +41,7 @@
 //                   the driver's velocity stays a convex combination of commands that satisfy
 //                   the linearised constraints.
 //
-//                   drift_cap (the session-10 rule, kept for comparison): the largest s with (R)
+//                   drift_cap (the 2026-12-12 rule, kept for comparison): the largest s with (R)
 //                   and |u_i - u_drift,i| <= c a_max,i T (c = drift_reach_factor), i.e. the arm
 //                   stays within one period of the contraction command. Safe but slow: away from
 //                   the bounds u_drift = 0 and no joint exceeds ~0.19 of its velocity limit, and

@@ -22,7 +22,7 @@ using JointArray = std::array<double, kNumJoints>;
 /// Step 4 of the action path (safety/action_path.hpp): how the command is kept reachable.
 enum class ReachRule {
   braking_distance,  ///< (R) and the braking-distance condition (B) per constraint row
-  drift_cap,         ///< (R) and |u - u_drift| <= drift_reach_factor a_max T (session 10)
+  drift_cap,         ///< (R) and |u - u_drift| <= drift_reach_factor a_max T (2026-12-12)
 };
 const char* to_string(ReachRule r);
 /// "braking_distance" | "drift_cap"; throws std::invalid_argument otherwise.
