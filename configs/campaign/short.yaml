@@ -12,6 +12,7 @@ eval_every: 2               # an evaluation block after every 2 fine-tuning epis
 eval_episodes: 2            # deterministic policy, the fixed evaluation starts
 eval_before_finetune: true  # evaluation 0: the policy after value pre-training
 eval_seed: 1000             # the evaluation starts (the pre-training command's)
+warmup_transitions: 128     # the learner's replay warm-up (the SAC file's 4096 would hold this campaign's updates back)
 start: {x_min: -0.7, x_max: -0.2, y_max: 0.39105}
 reset_tolerance_m: 0.03
 violation_tolerance: 1.0e-4

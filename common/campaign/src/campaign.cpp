@@ -53,6 +53,7 @@ void read_config(config::Node& n, CampaignConfig& c) {
   n.optional("training_window", c.training_window, Range{1, 100000});
   n.optional("referee_traces", c.referee_traces, config::OneOf{{"disagreements", "all"}});
   n.optional("frame_sync", c.frame_sync);
+  n.optional("warmup_transitions", c.warmup_transitions, Range{64, 10000000});
   n.optional("operator_clear_after_s", c.operator_clear_after_s, Range{0.0, 1e6});
   n.optional("operator_max_clears", c.operator_max_clears, Range{0, 1000});
   n.optional("referee", c.referee);

@@ -86,7 +86,18 @@ TEST(CampaignFile, TheShippedFilesLoadAndErrorsNameTheFileAndKey) {
   EXPECT_EQ(paper.finetune_episodes, 3000);
   EXPECT_EQ(paper.eval_every, 500);
   EXPECT_EQ(paper.eval_episodes, 100);
+  EXPECT_FALSE(paper.warmup_transitions) << "the paper's campaign keeps the SAC file's warm-up";
+  const CampaignConfig short_job = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/short.yaml");
+  ASSERT_TRUE(short_job.warmup_transitions);
+  EXPECT_EQ(*short_job.warmup_transitions, 128);
   const std::string dir = temp_dir();
+  std::ofstream(dir + "/warmup.yaml") << "name: x\nwarmup_transitions: 10\n";
+  try {
+    load_campaign_config(dir + "/warmup.yaml");
+    FAIL();
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("warmup_transitions"), std::string::npos) << e.what();
+  }
   std::ofstream(dir + "/bad.yaml") << "name: x\nhorizon_steps: 1\n";
   try {
     load_campaign_config(dir + "/bad.yaml");

@@ -69,6 +69,7 @@ EpisodicLearner::EpisodicLearner(const LearnerConfig& config) : config_(config) 
   task_ = hitting_task::load_task_config(config.task_file);
   sac::SacConfig sc = config::load_config_file<sac::SacConfig>(config.sac_file);
   sc.seed = config.seed;
+  if (config.warmup_override >= 0) sc.initial_replay_size = sc.warmup_transitions = config.warmup_override;
   sc.obs_dim = static_cast<std::int64_t>(hitting_task::kObservationSize);
   sc.act_dim = static_cast<std::int64_t>(hitting_task::kActionSize);
   task_.reward.gamma = sc.gamma;

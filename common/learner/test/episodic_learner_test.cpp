@@ -294,6 +294,33 @@ TEST(EpisodicLearner, ValueBatchesTrainOnlyTheCriticsAndSurviveARestart) {
   EXPECT_EQ(critic, l.agent().parameters(sac::Agent::Net::Critic1));
 }
 
+// A campaign's warm-up replaces the SAC file's: the file's 20 transitions hold the batches back
+// after a 16-step episode (15 transitions), the override's 64 behind 41 transitions too, and 64
+// lets them run once the replay holds 80.
+TEST(EpisodicLearner, AWarmupOverrideReplacesTheSacFilesWarmup) {
+  std::mt19937_64 rng(9);
+  {
+    const std::string dir = temp_dir();
+    EpisodicLearner l(make_config(dir));
+    play(l, 1, EpisodeKind::kCollect, 16, rng);
+    l.end_episode(16, false);
+    EXPECT_EQ(l.run_value_batch(10).steps, 0) << "15 transitions, below the file's 20";
+    play(l, 2, EpisodeKind::kCollect, 16, rng);
+    l.end_episode(16, false);
+    EXPECT_EQ(l.run_value_batch(10).steps, 10) << "30 transitions, above the file's 20";
+  }
+  const std::string dir = temp_dir();
+  LearnerConfig c = make_config(dir);
+  c.warmup_override = 64;
+  EpisodicLearner l(c);
+  play(l, 1, EpisodeKind::kCollect, 41, rng);
+  l.end_episode(41, false);
+  EXPECT_EQ(l.run_value_batch(10).steps, 0) << "40 transitions, below the override's 64";
+  play(l, 2, EpisodeKind::kCollect, 41, rng);
+  l.end_episode(41, false);
+  EXPECT_EQ(l.run_value_batch(10).steps, 10) << "80 transitions, above the override's 64";
+}
+
 // The shipped learner configuration starts from the pre-training's whole agent: the policy it acts
 // with is the shipped policy file bit for bit, the critics and the temperature are the checkpoint's.
 TEST(EpisodicLearner, ShippedAgentIsTheShippedPolicy) {

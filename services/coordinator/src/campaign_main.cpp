@@ -146,7 +146,11 @@ int run_campaign(const std::string& campaign_file, std::string run_dir, std::opt
     }
   }
   for (auto& s : manifest.services) {
-    if (s.executable == "airhockey-learner") s.args.insert(s.args.end(), {"--state-dir", (run / "learner").string()});
+    if (s.executable == "airhockey-learner") {
+      s.args.insert(s.args.end(), {"--state-dir", (run / "learner").string()});
+      if (cfg.warmup_transitions)
+        s.args.insert(s.args.end(), {"--warmup-transitions", std::to_string(*cfg.warmup_transitions)});
+    }
     if (s.executable == "airhockey-reset") s.args.insert(s.args.end(), {"--state-dir", (run / "reset").string()});
     if (s.executable == "airhockey-coordinator") {
       s.args.insert(s.args.end(), {"--campaign", campaign_abs, "--run-dir", run.string()});

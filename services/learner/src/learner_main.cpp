@@ -272,9 +272,11 @@ class LearnerService {
 };
 
 std::string g_state_dir;
+std::int64_t g_warmup_transitions = -1;
 
 int run(dds::ServiceContext& ctx, ServiceConfig cfg) {
   if (!g_state_dir.empty()) cfg.learner.state_dir = g_state_dir;
+  if (g_warmup_transitions >= 0) cfg.learner.warmup_override = g_warmup_transitions;
   LearnerService service(ctx, cfg);
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, service.heartbeat_detail());
   const auto period = std::chrono::milliseconds(static_cast<int>(cfg.status_period_s * 1000));
@@ -297,5 +299,8 @@ int main(int argc, char** argv) {
       [](CLI::App& app) {
         app.add_option("--state-dir", ls::g_state_dir,
                        "folder of the replay file, ledger and checkpoint (overrides the config's state_dir)");
+        app.add_option("--warmup-transitions", ls::g_warmup_transitions,
+                       "replay warm-up: replaces the SAC file's initial_replay_size and warmup_transitions")
+            ->check(CLI::Range(std::int64_t{64}, std::int64_t{10000000}));
       });
 }

@@ -66,6 +66,11 @@ struct CampaignConfig {
   /// the frames are never detected; with it 1000 real-world evaluation episodes had 0 referee
   /// errors, 0 episodes above 1e-4 and 0 reset faults (docs/campaign.md). Ignored in real time.
   bool frame_sync = true;
+  /// The learner's replay warm-up for this campaign: its SAC file's initial_replay_size and
+  /// warmup_transitions both replaced (`airhockey campaign run` passes it to the learner). Left
+  /// out: the SAC file's (configs/sac/finetune.yaml: 4096, the paper's Table VI). A short campaign
+  /// sets it low so that its fine-tuning episodes update the agent.
+  std::optional<int> warmup_transitions;
   /// A reset fault pauses the campaign until the operator's EPISODE_CLEAR_FAULT. Against the
   /// simulator nobody watches: > 0 makes the coordinator play the lab's operator and clear it after
   /// this long [wall s], at most operator_max_clears times in a row (0: wait for a person).

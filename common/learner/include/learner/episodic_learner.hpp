@@ -55,6 +55,9 @@ struct LearnerConfig {
   bool fsync = true;               ///< fdatasync the replay file and the ledger
   int latency_window = 2000;       ///< action latencies kept for the median / p99
   std::uint64_t seed = 0;          ///< the agent's seed (acting noise, minibatches)
+  /// >= 0: replaces the SAC file's initial_replay_size and warmup_transitions (a short campaign's
+  /// `warmup_transitions`; not a key of the learner file: the learner service's command line).
+  std::int64_t warmup_override = -1;
   /// Relative paths in the YAML file are resolved against its folder.
 };
 void read_config(config::Node& node, LearnerConfig& c);
