@@ -35,7 +35,7 @@ install(FILES deploy/systemd/airhockey@robot.service.d/realtime.conf
         DESTINATION lib/systemd/system/airhockey@robot.service.d COMPONENT airhockey)
 install(FILES deploy/systemd/airhockey.env DESTINATION /etc/airhockey COMPONENT airhockey)
 install(FILES deploy/sysctl/60-airhockey-dds.conf DESTINATION lib/sysctl.d COMPONENT airhockey)
-install(FILES README.md docs/deployment.md docs/monitoring.md docs/topics.md docs/campaign.md
+install(FILES README.md docs/architecture.md docs/figures.md docs/deployment.md docs/monitoring.md docs/topics.md docs/campaign.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT airhockey)
 
 set(CPACK_GENERATOR DEB)
