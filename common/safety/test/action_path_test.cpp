@@ -437,7 +437,7 @@ TEST(ActionPath, BrakingDistanceCommandIsTheFastestReachableSafePointOfTheLine) 
 // A held saturating action from rest, away from the bounds: braking_distance ramps the command by
 // one period's reach every period up to ATACOM's command (within the driver's reference velocity
 // limit) and holds it (no stutter); drift_cap with factor 1 and the 2026-12-12 acceleration model
-// (the driver's own 9.5 x v_max) alternates between its cap and braking, as measured (docs/safety.md, "Step 4").
+// (the driver's own 9.5 x v_max) alternates between its cap and braking, as measured (docs/measurements/2026-12-24-safety-history.md, "Step 4").
 TEST(ActionPath, AHeldSaturatingActionGivesASteadyCommand) {
   Fixture f;
   const SafetyController home(f.cfg);

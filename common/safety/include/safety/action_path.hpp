@@ -29,7 +29,8 @@
 //                       over one period at u; L = braking_lag_periods, the plant's lag behind the
 //                       reference) stays within braking_distance_fraction x the distance -k_j
 //                       (0 once the row is violated). Defaults L = 1, fraction 0.5: measured
-//                       side by side in docs/safety.md (safety_experiments --study reach).
+//                       side by side in docs/measurements/2026-12-24-safety-history.md
+//                       (safety_experiments --study reach).
 //                   Far from every bound (B) is slack and the arm accelerates along the line up
 //                   to the full ATACOM command (a held action gives a steady ramp, no stutter);
 //                   near a bound (B) caps the speed towards it at about sqrt(2 a d). When no
@@ -92,7 +93,8 @@ struct ActionPathConfig {
   JointArray reference_velocity_limit{};  ///< the driver clamps its reference to this [rad/s]
   /// Step 4's second condition: |u_i - u_drift,i| <= this x a_max,i T. 1: the contraction
   /// command is always one period away (the safe default); 2 and above: no cap beyond the reach
-  /// of this period (faster arm, about 4 x the overshoot under persistent pushes, docs/safety.md).
+  /// of this period (faster arm, about 4 x the overshoot under persistent pushes,
+  /// docs/measurements/2026-12-24-safety-history.md, "Step 4").
   double drift_reach_factor = 1.0;
   ReachRule reach_rule = ReachRule::braking_distance;
   /// braking_distance's (B): the predicted rise of a row while braking may use this fraction of
