@@ -55,11 +55,12 @@ namespace {
 // XTypes TypeInformation: Fast DDS 2.9 puts one in its discovery data (parameter 0x75) that fails
 // Cyclone DDS 0.10's validity check, and Cyclone drops the whole endpoint ("invalid parameter list
 // ... pid 75 (TYPE_INFORMATION) invalid"). Without it every vendor matches our endpoints by topic
-// and type name, but Fast DDS 2.9 then fails to match some endpoints between its own processes
-// (measured 2026-12-19: simulator + vision started together, vision got no frames or went unseen
-// in 2 of 6 starts; 0 of 12 with type information). So it stays on, and
-// AIRHOCKEY_DDS_TYPE_INFORMATION=off switches it off for a set that another vendor must discover
-// (docs/interop.md).
+// and type name (Fast DDS 2.9's EDP::checkTypeValidation falls back to the name when neither side
+// sends a type object, identifier or information). The starts that failed that way (2026-12-19)
+// were a crash of ours in the generated type-object registration, fixed 2026-12-22 (above;
+// docs/interop.md). It stays on by default until bench/dds/self_match_starts.sh has shown clean
+// starts without it; AIRHOCKEY_DDS_TYPE_INFORMATION=off switches it off for a set that another
+// vendor must discover.
 bool type_information_enabled() {
   static const bool enabled = [] {
     const char* v = std::getenv("AIRHOCKEY_DDS_TYPE_INFORMATION");
