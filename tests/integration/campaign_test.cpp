@@ -36,7 +36,8 @@
 // apart by its observations, matched against the world states the test received from the
 // estimator: the records are the completed training and collection episodes of episodes.csv, each
 // exactly once and in order, with steps - 1 transitions each (every world state up to the
-// referee's final step), no aborted episode among them; the learner's ledger names the same
+// referee's final step) less those the learner's ledger counts lost (a best-effort world state it
+// never received: at most 1 in 50, none bridged), no aborted episode among them; the learner's ledger names the same
 // episodes with the same sizes; the learner's counters as episodes.csv recorded them (transitions,
 // gradient steps at every evaluation episode) agree with the replay file's.
 #include <gtest/gtest.h>
@@ -194,6 +195,7 @@ void check_folder(const std::string& run, const std::string& campaign_file, cons
     std::size_t size = 0, states = 0, matched = 0;
     std::uint32_t last_step = 0;   // the step of its last s' (0: that world state not seen)
     bool one_episode = true, in_order = true;
+    std::size_t bridged = 0;       // transitions whose s' (both seen) is not the step after s's
   };
   std::vector<Record> told;
   std::vector<std::uint64_t> records;
@@ -214,18 +216,56 @@ void check_folder(const std::string& run, const std::string& campaign_file, cons
       prev_step = it->second.step;
       if (j == e.size()) rec.last_step = it->second.step;
     }
+    for (std::size_t j = 0; j < e.size(); ++j) {
+      const auto a = seen_dds.states.find(key_of(&e.obs[j * e.obs_dim]));
+      const auto b = seen_dds.states.find(key_of(&e.next_obs[j * e.obs_dim]));
+      if (a == seen_dds.states.end() || b == seen_dds.states.end() || a->second.episode_id == 0 ||
+          b->second.episode_id == 0)
+        continue;
+      if (b->second.step != a->second.step + 1) ++rec.bridged;
+    }
     told.push_back(rec);
   });
   EXPECT_FALSE(report.torn_tail()) << report.tail_problem;
   EXPECT_EQ(records, expected);
   EXPECT_EQ(report.transitions, before);
   for (auto n : records) EXPECT_GT(n, 10u) << "an episode's transitions";
+  // The learner's ledger: one stored entry per record, the same episodes and sizes.
+  std::vector<std::pair<std::uint64_t, std::size_t>> ledger_stored, from_records;
+  std::size_t ledger_dropped = 0;
+  // Per stored episode: the transitions it lost (a best-effort world state the learner never got).
+  std::map<std::uint64_t, std::size_t> lost_of;
+  {
+    std::istringstream in(testing::read_file(run + "/learner/ledger.txt"));
+    std::map<std::int64_t, std::pair<std::uint64_t, std::size_t>> pending;
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream ls(line);
+      std::string what, kind;
+      std::int64_t seq = 0;
+      ls >> what >> seq;
+      if (what == "pending") {
+        std::uint64_t id = 0, total_before = 0;
+        std::size_t n = 0, lost = 0;
+        ls >> id >> kind >> n >> total_before >> lost;
+        EXPECT_TRUE(ls) << "ledger.txt: malformed pending line '" << line << "'";
+        pending[seq] = {id, n};
+        lost_of[id] = lost;
+      } else if (what == "stored") {
+        ledger_stored.push_back(pending[seq]);
+      } else if (what == "dropped") {
+        ++ledger_dropped;
+      } else {
+        ADD_FAILURE() << "ledger.txt: unknown line '" << line << "'";
+      }
+    }
+  }
   // Ground truth: whose records they are.
   std::map<std::uint64_t, const campaign::EpisodeRecord*> row_of;
   for (const auto& r : rows) row_of[r.episode_id] = &r;
   std::vector<std::uint64_t> record_ids, training_ids;
   for (const auto* r : training) training_ids.push_back(r->episode_id);
-  std::size_t matched = 0, states = 0, exact = 0;
+  std::size_t matched = 0, states = 0, exact = 0, lost_total = 0;
   std::map<std::uint64_t, int> times;
   for (std::size_t i = 0; i < told.size(); ++i) {
     const Record& rec = told[i];
@@ -244,11 +284,15 @@ void check_folder(const std::string& run, const std::string& campaign_file, cons
       continue;
     }
     EXPECT_NE(row->second->phase, campaign::Phase::kEvaluate) << "evaluation episode " << rec.episode_id << " stored";
-    // Every world state of the episode up to the referee's final step: steps - 1 transitions.
-    EXPECT_EQ(rec.size + 1, static_cast<std::size_t>(row->second->steps))
+    // Every world state of the episode up to the referee's final step: steps - 1 transitions, less
+    // those the learner counted lost (a world state it never received); none bridges a lost one.
+    const std::size_t lost = lost_of.count(rec.episode_id) ? lost_of[rec.episode_id] : 0;
+    lost_total += lost;
+    EXPECT_EQ(rec.size + 1 + lost, static_cast<std::size_t>(row->second->steps))
         << "episode " << rec.episode_id << " (plan index " << row->second->index << "): " << rec.size
-        << " transitions stored, episodes.csv records " << row->second->steps << " steps";
-    if (rec.last_step != 0) {
+        << " transitions stored, " << lost << " lost, episodes.csv records " << row->second->steps << " steps";
+    EXPECT_EQ(rec.bridged, 0u) << "episode " << rec.episode_id << ": transitions across a world state not received";
+    if (rec.last_step != 0 && lost == 0) {
       EXPECT_EQ(rec.last_step, static_cast<std::uint32_t>(row->second->steps))
           << "episode " << rec.episode_id << ": its record ends at another world state than the referee's final step";
     }
@@ -256,32 +300,6 @@ void check_folder(const std::string& run, const std::string& campaign_file, cons
   }
   EXPECT_EQ(record_ids, training_ids) << "the replay file's episodes (told by their observations) are not the completed "
                                          "training and collection episodes of episodes.csv, each once, in order";
-  // The learner's ledger: one stored entry per record, the same episodes and sizes.
-  std::vector<std::pair<std::uint64_t, std::size_t>> ledger_stored, from_records;
-  std::size_t ledger_dropped = 0;
-  {
-    std::istringstream in(testing::read_file(run + "/learner/ledger.txt"));
-    std::map<std::int64_t, std::pair<std::uint64_t, std::size_t>> pending;
-    std::string line;
-    while (std::getline(in, line)) {
-      std::istringstream ls(line);
-      std::string what, kind;
-      std::int64_t seq = 0;
-      ls >> what >> seq;
-      if (what == "pending") {
-        std::uint64_t id = 0;
-        std::size_t n = 0;
-        ls >> id >> kind >> n;
-        pending[seq] = {id, n};
-      } else if (what == "stored") {
-        ledger_stored.push_back(pending[seq]);
-      } else if (what == "dropped") {
-        ++ledger_dropped;
-      } else {
-        ADD_FAILURE() << "ledger.txt: unknown line '" << line << "'";
-      }
-    }
-  }
   for (const auto& rec : told) from_records.emplace_back(rec.episode_id, rec.size);
   EXPECT_EQ(ledger_stored, from_records) << "the ledger's stored episodes differ from the replay file's";
   // The gradient steps: one update batch per stored fine-tuning episode (as many steps as its
@@ -324,10 +342,14 @@ void check_folder(const std::string& run, const std::string& campaign_file, cons
   std::printf("campaign folder: %zu episodes (%zu training ones, %llu transitions in the replay file)\n", rows.size(),
               records.size(), static_cast<unsigned long long>(report.transitions));
   std::printf("replay file against the world states seen: %zu records told by %zu of their %zu observations (of %llu "
-              "world states received); %zu with steps - 1 transitions; ledger: %zu stored, %zu dropped; %zu aborted "
-              "episodes, none stored\n",
-              told.size(), matched, states, static_cast<unsigned long long>(seen_dds.world_states), exact,
+              "world states received); %zu with steps - 1 transitions, %zu transitions lost (world states the "
+              "learner never received), none bridged; ledger: %zu stored, %zu dropped; %zu aborted episodes, none "
+              "stored\n",
+              told.size(), matched, states, static_cast<unsigned long long>(seen_dds.world_states), exact, lost_total,
               ledger_stored.size(), ledger_dropped, seen_dds.aborted.size());
+  // Best-effort world states on one host: a rare loss, never a systematic one (at most 1 in 50).
+  EXPECT_LE(lost_total * 50, static_cast<std::size_t>(report.transitions))
+      << lost_total << " transitions lost of " << report.transitions;
   EXPECT_TRUE(fs::exists(run + "/report/report.md"));
   EXPECT_TRUE(fs::exists(run + "/report/learning_curve.png"));
   EXPECT_TRUE(fs::exists(run + "/report/success_by_region.png"));

@@ -275,11 +275,17 @@ EpisodeOutcome EpisodicLearner::end_episode(std::uint32_t final_step, bool absor
       // r_pg only when the referee ended it at this very state.
       const bool last = i == m - 1 && absorbing && reached_final;
       const auto r = reward_.step(w.puck_x, w.puck_y, w.puck_vx, w.mallet_x, w.mallet_y, last);
+      // Consecutive steps only (a world state between them never arrived: see end_episode).
+      if (steps_[i] != steps_[i - 1] + 1) continue;
       ep.add(&obs_[(i - 1) * O], &actions_[(i - 1) * A], static_cast<float>(r.total()), &obs_[i * O], last);
       out.episode_return += r.total();
     }
   }
   out.transitions = ep.size();
+  // Steps 1..final step make final step - 1 transitions; those not formed were lost.
+  const std::size_t last_step = final_step > 0 ? final_step : (m > 0 ? steps_[m - 1] : 0);
+  out.lost = last_step > 1 + ep.size() ? last_step - 1 - ep.size() : 0;
+  lost_ += out.lost;
   dropped_ += out.dropped;
   last_return_ = out.episode_return;
   last_transitions_ = out.transitions;
@@ -289,7 +295,8 @@ EpisodeOutcome EpisodicLearner::end_episode(std::uint32_t final_step, bool absor
   const std::int64_t seq = ++ledger_seq_;
   const char* kind = kind_ == EpisodeKind::kTrain ? "train" : "collect";
   append_ledger("pending " + std::to_string(seq) + " " + std::to_string(episode_id_) + " " + kind + " " +
-                std::to_string(ep.size()) + " " + std::to_string(agent_->replay().total_added()));
+                std::to_string(ep.size()) + " " + std::to_string(agent_->replay().total_added()) + " " +
+                std::to_string(out.lost));
   agent_->add_episode(ep);
   append_ledger("stored " + std::to_string(seq));
   out.stored = true;

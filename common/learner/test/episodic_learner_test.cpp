@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include <yaml-cpp/yaml.h>
 
@@ -123,6 +124,77 @@ TEST(EpisodicLearner, HorizonEndBootstrapsAndStaleStatesAreRefused) {
   for (std::size_t i = 0; i < 9; ++i) EXPECT_FALSE(l.agent().replay().terminal_at(i));
   EXPECT_EQ(l.last_updated_episode_id(), 1u);
   EXPECT_FALSE(l.act(world(11, rng), a, t)) << "no episode runs";
+}
+
+// A best-effort world state that never arrives: no transition bridges it (s' two periods after
+// s, the step between without the agent's action); the ones lost are counted, in the ledger too.
+TEST(EpisodicLearner, WorldStatesThatNeverArrivedAreNotBridgedAndCounted) {
+  const std::string dir = temp_dir();
+  std::mt19937_64 rng(9);
+  std::uniform_int_distribution<int> coin(0, 9);
+  std::size_t lost_sum = 0;
+  {
+    EpisodicLearner l(make_config(dir));
+    std::array<double, 7> a{}, t{};
+    // 40 episodes of 30 steps, each world state lost with probability 1/10 (step 1 and the final
+    // step included).
+    for (std::uint64_t id = 1; id <= 40; ++id) {
+      l.start_episode(id, EpisodeKind::kCollect);
+      std::vector<std::uint32_t> got;
+      std::vector<WorldInput> in;
+      for (std::uint32_t k = 1; k <= 30; ++k) {
+        const WorldInput w = world(k, rng);
+        if (coin(rng) == 0) continue;
+        ASSERT_TRUE(l.act(w, a, t));
+        got.push_back(k);
+        in.push_back(w);
+      }
+      std::size_t pairs = 0;
+      for (std::size_t i = 1; i < got.size(); ++i) pairs += got[i] == got[i - 1] + 1 ? 1 : 0;
+      const std::size_t before = l.agent().replay().size();
+      const EpisodeOutcome out = l.end_episode(30, true);
+      EXPECT_EQ(out.transitions, pairs) << "episode " << id;
+      EXPECT_EQ(out.lost, 29 - pairs) << "episode " << id;
+      lost_sum += out.lost;
+      // Each stored transition joins the observations of two consecutive received steps.
+      const auto& rb = l.agent().replay();
+      ASSERT_EQ(rb.size(), before + pairs);
+      std::size_t j = before;
+      for (std::size_t i = 1; i < got.size(); ++i) {
+        if (got[i] != got[i - 1] + 1) continue;
+        EXPECT_FLOAT_EQ(rb.obs_at(j)[0], static_cast<float>(in[i - 1].observation[0]));
+        EXPECT_FLOAT_EQ(rb.next_obs_at(j)[0], static_cast<float>(in[i].observation[0]));
+        // r_pg (absorbing) only where the final step itself arrived and ends this transition.
+        EXPECT_EQ(rb.terminal_at(j), got[i] == 30u) << "episode " << id << " step " << got[i];
+        ++j;
+      }
+    }
+    EXPECT_EQ(l.lost_transitions(), lost_sum);
+    EXPECT_GT(lost_sum, 100u) << "the draw loses world states";
+    std::printf("40 episodes of 30 steps, 1 in 10 world states lost: %zu of 1160 transitions lost, none bridged\n",
+                lost_sum);
+  }
+  // The ledger's pending lines carry them.
+  std::ifstream ledger(dir + "/state/ledger.txt");
+  std::string what;
+  std::size_t from_ledger = 0, lines = 0;
+  for (std::string line; std::getline(ledger, line);) {
+    std::istringstream ls(line);
+    std::int64_t seq = 0, total = 0;
+    std::uint64_t id = 0, n = 0, lost = 0;
+    std::string kind;
+    ls >> what;
+    if (what != "pending") continue;
+    ls >> seq >> id >> kind >> n >> total >> lost;
+    ASSERT_TRUE(ls) << line;
+    from_ledger += lost;
+    ++lines;
+  }
+  EXPECT_EQ(from_ledger, lost_sum);
+  EXPECT_GT(lines, 30u);
+  // And the ledger still loads.
+  EpisodicLearner again(make_config(dir));
+  EXPECT_EQ(again.episodes_stored(), lines);
 }
 
 // The estimator's world state and the coordinator's START race: a world state that comes before

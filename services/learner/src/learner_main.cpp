@@ -12,9 +12,13 @@
 //    episode, an update batch of as many gradient steps in the worker thread (the reset runs
 //    meanwhile), then the checkpoint; the status says when (last_updated_episode_id).
 //  - ABORT: the episode's transitions are dropped and counted.
-//  - At start-up: the state folder's checkpoint (or the initial policy), the replay file, and the
-//    update batches a crash left undone, before it reports READY.
+//  - At start-up: the state folder's checkpoint (or the initial policy), the replay file, the
+//    update batches a crash left undone, and a world state received, the episode control reader
+//    and the action writer matched, before it reports READY.
+//  - A world state that never arrives (best effort) costs the transitions touching it: counted
+//    as lost (log, heartbeat, the ledger's pending line), never bridged.
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <condition_variable>
 #include <deque>
@@ -64,7 +68,6 @@ class LearnerService {
                  cfg.learner.state_dir, learner_->episodes_stored(), learner_->transitions_stored(),
                  learner_->value_batches_done(), learner_->pending_updates().size());
     action_writer_ = ctx.participant.create_writer(dds::topics::kAgentAction);
-    worker_ = std::thread([this] { work(); });
     control_reader_ = ctx.participant.create_reader(dds::topics::kEpisodeControl,
                                                     [this](const msgs::EpisodeControl& m) { on_control(m); });
     command_reader_ = ctx.participant.create_reader(dds::topics::kLearnerCommand, [this](const msgs::LearnerCommand& m) {
@@ -75,6 +78,30 @@ class LearnerService {
     });
     world_reader_ = ctx.participant.create_reader(dds::topics::kWorldState,
                                                   [this](const msgs::WorldState& m) { on_world(m); });
+    worker_ = std::thread([this] { work(); });
+  }
+
+  /// Blocks until a world state has arrived (the estimator publishes one every control period,
+  /// between episodes too), the episode control reader has matched a writer and the action writer
+  /// a reader (checked every 10 ms), then lets the learner report READY; false if `stop` came
+  /// first. Before, a START (volatile), the episode's world states (best effort) or its actions
+  /// would be lost: a restarted learner that reported READY at once got STARTs of episodes whose
+  /// world states had not yet found it (discovery took 2 s), and the coordinator aborted them.
+  template <typename Stop>
+  bool wait_for_inputs(Stop&& stop) {
+    // Outside mutex_: the match status takes the endpoint's own lock, which the DDS thread holds
+    // while it delivers a sample to a callback that takes mutex_.
+    const std::int64_t t0 = runtime::monotonic_ns();
+    while (world_states_seen_.load() == 0 || control_reader_->matched_writers() == 0 ||
+           action_writer_->matched_readers() == 0) {
+      if (stop(std::chrono::milliseconds(10))) return false;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    inputs_matched_ = true;
+    spdlog::info("world states arriving, episode control and action readers matched after {:.2f} s",
+                 static_cast<double>(runtime::monotonic_ns() - t0) * 1e-9);
+    if (state_ == msgs::LEARNER_STARTING) publish_status_locked(next_state_locked(), "ready");
+    return true;
   }
 
   ~LearnerService() {
@@ -107,12 +134,14 @@ class LearnerService {
     std::lock_guard<std::mutex> lock(mutex_);
     return detail_ + "; episodes stored " + std::to_string(learner_->episodes_stored()) + ", transitions " +
            std::to_string(learner_->transitions_stored()) + ", aborted " + std::to_string(learner_->aborted_episodes()) +
+           ", lost (world states not received) " + std::to_string(learner_->lost_transitions()) +
            ", actions " + std::to_string(actions_);
   }
 
  private:
   void on_world(const msgs::WorldState& m) {
     const std::int64_t arrival = runtime::monotonic_ns();
+    world_states_seen_.fetch_add(1);
     std::lock_guard<std::mutex> lock(mutex_);
     learner::WorldInput in;
     in.step = m.step();
@@ -161,8 +190,9 @@ class LearnerService {
       case msgs::EPISODE_STOP: {
         if (!learner_->in_episode() || m.episode_id() != learner_->episode_id()) return;
         const auto out = learner_->end_episode(m.final_step(), absorbing(m.termination()));
-        spdlog::info("episode {} stopped at step {}: {} transitions{}, return {:.1f}, {} dropped", out.episode_id,
-                     m.final_step(), out.transitions, out.stored ? " stored" : "", out.episode_return, out.dropped);
+        spdlog::info("episode {} stopped at step {}: {} transitions{}, return {:.1f}, {} dropped, {} lost", out.episode_id,
+                     m.final_step(), out.transitions, out.stored ? " stored" : "", out.episode_return, out.dropped,
+                     out.lost);
         if (out.update_due) wake_.notify_all();
         publish_status_locked(out.update_due ? msgs::LEARNER_UPDATING : msgs::LEARNER_READY,
                               "episode " + std::to_string(out.episode_id) + " ended");
@@ -181,6 +211,7 @@ class LearnerService {
 
   msgs::LearnerState next_state_locked() const {
     if (learner_->in_episode()) return msgs::LEARNER_ACTING;
+    if (!inputs_matched_) return msgs::LEARNER_STARTING;
     if (!learner_->pending_updates().empty() || learner_->value_batches_done() < value_target_) return msgs::LEARNER_UPDATING;
     return msgs::LEARNER_READY;
   }
@@ -190,7 +221,7 @@ class LearnerService {
     std::unique_lock<std::mutex> lock(mutex_);
     if (!learner_->pending_updates().empty())
       spdlog::info("redoing {} update batches left by a crash", learner_->pending_updates().size());
-    publish_status_locked(next_state_locked(), "ready");
+    publish_status_locked(next_state_locked(), inputs_matched_ ? "ready" : "waiting for world states and the episode control");
     while (!stopping_) {
       if (!learner_->pending_updates().empty()) {
         publish_status_locked(msgs::LEARNER_UPDATING, "update batch");
@@ -257,6 +288,8 @@ class LearnerService {
   std::unique_ptr<learner::EpisodicLearner> learner_;
   std::thread worker_;
   bool stopping_ = false;
+  bool inputs_matched_ = false;  // wait_for_inputs: READY only after it
+  std::atomic<std::uint64_t> world_states_seen_{0};
   std::int64_t value_target_ = 0, value_steps_ = 150;
   msgs::LearnerState state_ = msgs::LEARNER_STARTING;
   std::string detail_;
@@ -279,6 +312,7 @@ int run(dds::ServiceContext& ctx, ServiceConfig cfg) {
   if (g_warmup_transitions >= 0) cfg.learner.warmup_override = g_warmup_transitions;
   LearnerService service(ctx, cfg);
   ctx.heartbeat.set_state(msgs::SERVICE_RUNNING, service.heartbeat_detail());
+  if (!service.wait_for_inputs([&](std::chrono::milliseconds d) { return ctx.shutdown.wait_for(d); })) return 0;
   const auto period = std::chrono::milliseconds(static_cast<int>(cfg.status_period_s * 1000));
   while (!ctx.shutdown.wait_for(period)) {
     service.publish_periodic();

@@ -82,6 +82,9 @@ struct EpisodeOutcome {
   EpisodeKind kind = EpisodeKind::kTrain;
   std::size_t transitions = 0;   ///< kept (stored unless evaluation)
   std::size_t dropped = 0;       ///< world states after the final step, or a whole aborted episode
+  /// Transitions of steps 1..final step not formed because a world state of theirs never arrived
+  /// (the world state is best effort): final step - 1 - transitions (0 when all arrived).
+  std::size_t lost = 0;
   double episode_return = 0;
   bool stored = false;           ///< in the replay file now
   bool update_due = false;       ///< a training episode: run_update(transitions) next
@@ -127,6 +130,10 @@ class EpisodicLearner {
 
   /// STOP: keeps the transitions up to world state final_step (absorbing: the referee ended it;
   /// r_pg is added to the last one), stores them unless evaluation. final_step 0: all received.
+  /// A transition joins two consecutive steps only: across a world state that never arrived, s'
+  /// would be two control periods after s, and the step between ran without the agent's action
+  /// (the safety service's fallback), so both transitions touching it are left out and counted
+  /// (EpisodeOutcome::lost, lost_transitions(), the ledger's pending line).
   EpisodeOutcome end_episode(std::uint32_t final_step, bool absorbing);
   /// ABORT: drops the episode's transitions.
   EpisodeOutcome abort_episode();
@@ -148,6 +155,7 @@ class EpisodicLearner {
   std::uint64_t transitions_stored() const;
   std::uint64_t aborted_episodes() const { return aborted_; }
   std::uint64_t dropped_transitions() const { return dropped_; }
+  std::uint64_t lost_transitions() const { return lost_; }  ///< EpisodeOutcome::lost, summed
   std::int64_t value_batches_done() const { return value_batches_done_; }
   std::uint64_t checkpoints_written() const { return checkpoints_; }
   double last_critic_loss() const { return last_critic_loss_; }
@@ -192,7 +200,7 @@ class EpisodicLearner {
   std::int64_t processed_seq_ = 0;       // in the checkpoint
   std::int64_t value_batches_done_ = 0;  // in the checkpoint
   std::uint64_t last_stored_id_ = 0, last_updated_id_ = 0, episodes_stored_ = 0;
-  std::uint64_t aborted_ = 0, dropped_ = 0, checkpoints_ = 0;
+  std::uint64_t aborted_ = 0, dropped_ = 0, lost_ = 0, checkpoints_ = 0;
   std::vector<std::int64_t> pending_updates_;
   std::vector<std::pair<std::int64_t, std::uint64_t>> pending_update_ids_;  // (seq, episode id)
   double last_critic_loss_ = 0, last_return_ = 0;
