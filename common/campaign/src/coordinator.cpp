@@ -120,6 +120,7 @@ void Coordinator::pause(const std::string& why) {
   if (!paused_) io_.log("campaign paused: " + why);
   paused_ = true;
   paused_by_reset_ = false;
+  paused_by_aborts_ = false;
   pause_wall_ns_ = last_tick_wall_ns_;
   pause_reason_ = why;
 }
@@ -128,6 +129,7 @@ void Coordinator::on_operator_clear(std::int64_t wall_ns) {
   if (!paused_) return;
   io_.log("operator cleared the pause (" + pause_reason_ + ")");
   paused_ = false;
+  paused_by_aborts_ = false;
   pause_reason_.clear();
   stage_wall_ns_ = wall_ns;
   reset_sent_wall_ns_ = wall_ns;
@@ -324,10 +326,13 @@ void Coordinator::abort_episode(const std::string& why, std::int64_t wall_ns) {
   c.fault = true;
   io_.send_control(c);
   ++state_.attempt;
-  if (state_.attempt > config_.max_attempts) {
+  // Every max_attempts aborts of one plan index: the reset still runs, but no START until an
+  // operator clears the pause (the attempts go on counting, so the row says how many it took).
+  if ((state_.attempt - 1) % config_.max_attempts == 0) {
     pause("episode index " + std::to_string(current().index) + " aborted " + std::to_string(state_.attempt - 1) +
           " times, last: " + why);
-    state_.attempt = 1;
+    paused_by_aborts_ = true;
+    pause_wall_ns_ = wall_ns;
   }
   enter_reset(wall_ns, true);
 }
@@ -440,7 +445,9 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
   // campaign (resending every reset_wall_s, forever). Statuses within 2 s of a clear may still
   // be the cleared fault's.
   if (r.phase == ResetIn::Phase::kFault) {
-    if (!paused_ && wall_ns - clear_sent_wall_ns_ > 2 * kSecond) {
+    // Under a pause for aborts the fault takes its place: one clear (the reset's) ends both.
+    if ((!paused_ || paused_by_aborts_) && wall_ns - clear_sent_wall_ns_ > 2 * kSecond) {
+      paused_ = false;
       pause("reset fault: " + r.fault_reason);
       paused_by_reset_ = true;
       pause_wall_ns_ = wall_ns;
@@ -463,7 +470,7 @@ void Coordinator::on_reset(const ResetIn& r, std::int64_t wall_ns) {
     reset_off_target_ = r.off_target;
     stage_ = Stage::kWaitLearner;
     stage_wall_ns_ = wall_ns;
-    if (paused_) {
+    if (paused_ && !paused_by_aborts_) {
       paused_ = false;
       pause_reason_.clear();
     }
@@ -570,6 +577,7 @@ void Coordinator::try_record(std::int64_t wall_ns) {
       finetune_recent_.erase(finetune_recent_.begin());
   }
   io_.episode_recorded(record_);
+  abort_clears_in_a_row_ = 0;
   state_.next_index = record_.index + 1;
   state_.attempt = 1;
   state_.stage = "none";
@@ -671,7 +679,7 @@ void Coordinator::tick(std::int64_t wall_ns) {
         reset_sent_wall_ns_ = wall_ns;
         clear_sent_wall_ns_ = wall_ns;
       }
-      if (paused_) return;
+      if (paused_ && !paused_by_aborts_) return;
       // The iiwa idle away from home (a homing that faulted and was cleared, a HOME lost): the
       // sequencer waits for it homed, so ask again.
       if (safety_ && safety_->mode == SafetyIn::Mode::kIdle && !safety_->homed &&
@@ -693,6 +701,20 @@ void Coordinator::tick(std::int64_t wall_ns) {
       return;
     }
     case Stage::kWaitLearner: {
+      if (paused_ && paused_by_aborts_) {
+        // The simulated lab's operator, as for a reset fault: after operator_clear_after_s, at
+        // most operator_max_clears times before an episode completes; else a person decides.
+        if (config_.operator_clear_after_s <= 0 || abort_clears_in_a_row_ >= config_.operator_max_clears ||
+            wall_ns - pause_wall_ns_ < wall(config_.operator_clear_after_s))
+          return;
+        ++abort_clears_in_a_row_;
+        ++state_.operator_clears;
+        io_.log("operator (simulated) clears the pause: " + pause_reason_);
+        paused_ = false;
+        paused_by_aborts_ = false;
+        pause_reason_.clear();
+        stage_wall_ns_ = wall_ns;
+      }
       if (learner_caught_up(wall_ns)) {
         if (paused_ && pause_reason_.rfind("learner", 0) == 0) {
           paused_ = false;

@@ -289,6 +289,79 @@ TEST(Coordinator, TooManyAbortsPauseTheCampaignWithItsReason) {
   EXPECT_TRUE(c.paused());
   EXPECT_EQ(c.progress().phase, ProgressPhase::kPaused);
   EXPECT_NE(c.progress().detail.find("aborted 2 times"), std::string::npos) << c.progress().detail;
+  // The reset still runs; its end does not end the pause: no START for 200 s, a person decides.
+  const int starts = io.count(ControlCommand::kStart);
+  w.tick();
+  w.finish_reset();
+  for (int i = 0; i < 2000; ++i) w.tick(100);
+  EXPECT_TRUE(c.paused()) << "a reset done is no clear";
+  EXPECT_EQ(io.count(ControlCommand::kStart), starts);
+  c.on_operator_clear(w.now);
+  EXPECT_FALSE(c.paused());
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), starts + 1);
+  const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
+  w.play(30, 0);
+  w.learner_takes(id, false);
+  w.tick();
+  w.tick();
+  ASSERT_FALSE(io.episodes.empty());
+  EXPECT_EQ(io.episodes.back().episode_id, id);
+  EXPECT_EQ(io.episodes.back().attempt, 3) << "the row counts the attempts before the pause";
+}
+
+// Against the simulator the coordinator clears a pause for aborts as the lab's operator would,
+// after operator_clear_after_s, at most operator_max_clears times before an episode completes.
+TEST(Coordinator, TheSimulatedOperatorClearsAPauseForAbortsAFewTimesInARow) {
+  const std::string dir = temp_dir();
+  FakeIo io;
+  CampaignConfig cfg = tiny();
+  cfg.max_attempts = 2;
+  cfg.operator_clear_after_s = 5.0;
+  cfg.operator_max_clears = 2;
+  Coordinator c(cfg, RunFolder(dir), io);
+  World w(c, io);
+  w.ready();
+  int starts = 0;
+  // A reset, its START, and the episode aborted (the learner does not act).
+  const auto start_and_abort = [&] {
+    w.tick();
+    w.finish_reset();
+    w.tick();
+    ASSERT_EQ(io.count(ControlCommand::kStart), ++starts);
+    w.play(10, 0, false);
+  };
+  start_and_abort();
+  start_and_abort();
+  ASSERT_TRUE(c.paused());
+  for (int clear = 1; clear <= 3; ++clear) {
+    w.tick();
+    w.finish_reset();
+    for (int i = 0; i < 45; ++i) w.tick(100);
+    EXPECT_TRUE(c.paused()) << "clear " << clear << ": not before operator_clear_after_s";
+    for (int i = 0; i < 10; ++i) w.tick(100);
+    if (clear > 2) {
+      EXPECT_TRUE(c.paused()) << "at most operator_max_clears in a row, then a person decides";
+      EXPECT_EQ(io.count(ControlCommand::kStart), starts);
+      break;
+    }
+    ASSERT_FALSE(c.paused()) << "clear " << clear;
+    ASSERT_EQ(io.count(ControlCommand::kStart), ++starts) << "the START right after the clear";
+    w.play(10, 0, false);
+    start_and_abort();
+    ASSERT_TRUE(c.paused()) << "2 more aborts, the next pause";
+  }
+  EXPECT_EQ(c.progress().operator_clears, 2);
+  c.on_operator_clear(w.now);
+  w.tick();
+  ASSERT_EQ(io.count(ControlCommand::kStart), ++starts);
+  const std::uint64_t id = io.last(ControlCommand::kStart)->episode_id;
+  w.play(30, 0);
+  w.learner_takes(id, false);
+  w.tick();
+  w.tick();
+  ASSERT_FALSE(io.episodes.empty());
+  EXPECT_EQ(io.episodes.back().attempt, 7) << "six aborted attempts before it";
 }
 
 TEST(Coordinator, AResetFaultPausesUntilTheOperatorClearsIt) {

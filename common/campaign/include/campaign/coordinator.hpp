@@ -64,7 +64,7 @@ struct Progress {
   double last_eval_success = -1;       ///< -1: no evaluation yet
   int evaluations = 0;
   std::uint64_t aborted = 0;
-  std::uint64_t operator_clears = 0;   ///< reset faults the coordinator cleared as the operator
+  std::uint64_t operator_clears = 0;   ///< reset faults and pauses for aborts the coordinator cleared as the operator
   std::string detail;
 };
 
@@ -179,6 +179,8 @@ class Coordinator {
   int plan_pos_ = 0;
   bool paused_ = false;
   bool paused_by_reset_ = false;         // a reset fault: the (simulated) operator may clear it
+  bool paused_by_aborts_ = false;        // max_attempts aborts: the reset runs, no START until cleared
+  int abort_clears_in_a_row_ = 0;        // the simulated operator's clears of those since an episode
   std::int64_t pause_wall_ns_ = 0;
   std::int64_t clear_sent_wall_ns_ = -1'000'000'000'000;  // the last EPISODE_CLEAR_FAULT sent [wall ns]
   int operator_clears_in_a_row_ = 0;
