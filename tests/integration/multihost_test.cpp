@@ -688,9 +688,10 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   const double down_in_window_s = std::chrono::duration<double>(probe_end - killed_at).count();
   EXPECT_GE(down_in_window_s, 3.0) << "the probe ended too soon after the kill to show anything";
   // Every second of the probe's 20 from the one the servers died in had the whole joint-state
-  // stream: at least 950 of the nominal 1000 (measured 2026-12-24: 996-1009). The seconds before are
-  // the probe's own discovery (its first second holds the matching: 1-5 samples), not what this case
-  // is about.
+  // stream: at least 950 of the nominal 1000 (measured 2026-12-24: 996-1009), seconds of the
+  // samples' stamps (a probe the CPU left behind counts them in the second they were sent; by
+  // arrival a loaded run once showed 538). The seconds before are the probe's own discovery (its
+  // first second holds the matching: 1-5 samples), not what this case is about.
   const auto per_s = timeline(kept);
   EXPECT_EQ(per_s.size(), 20u) << kept;
   const auto kill_second = static_cast<std::size_t>(std::chrono::duration<double>(killed_at - probe_ready).count());

@@ -19,12 +19,17 @@
 // seen at the plant, from the commands as they reach the robot's host rather than the safety
 // service's word:
 //   AT_PLANT outages=<n> outage_ms=.. guard_ms=.. held_commands=.. resumed=..
-//     held_speed_rad_s=<largest joint speed of the joint states from 0.5 s into the outage to its end>
+//     held_speed_rad_s=<largest joint speed of the joint states from 0.5 s into the outage to its end:
+//       the resuming command's own stamp or its arrival, the earlier>
 // where a command of an episode with a step above the last one came from an action and one that
 // repeats the step is a fallback, each timed by the newest joint state's stamp when it arrived
 // (the plant's clock, 1 ms); and, while listening, "EPISODE id=<n> running" once per episode when
 // its step 50 is seen (so that a test can break something mid-episode).
-// With --timeline TOPIC it prints the samples of that topic in each second of the listening:
+// With --timeline TOPIC it prints the samples of that topic in each second of the listening,
+// binned by the samples' own stamps (the writer's clock, anchored at the first sample's arrival),
+// so that a probe starved of the CPU counts a sample that arrived late in the second it was sent:
+// a second short of samples is samples lost, not a slow reader (it listens 0.5 s longer for the
+// last second's).
 //   TIMELINE name=<topic> per_s=<c0,c1,...>
 #include <algorithm>
 #include <cmath>
@@ -59,6 +64,7 @@ struct Outage {
   std::int64_t last_used = -1;   // stamp of the last status that used an action before it
   std::int64_t first_held = -1;  // stamp of its first holding status
   std::int64_t resumed = -1;     // stamp of the first status that used an action after it
+  std::int64_t resumed_own = -1; // that period's own stamp, where it has one (a command's)
   std::uint64_t held = 0;
 };
 
@@ -74,8 +80,9 @@ struct Outages {
     open.reset();
     last_used = -1;
   }
-  // One period of `episode` at `stamp` [ns]: it used an action, or it held.
-  void on_period(std::uint64_t episode, bool used, std::int64_t stamp) {
+  // One period of `episode` at `stamp` [ns]: it used an action, or it held. `own_stamp`: the
+  // period's own stamp, where it differs from `stamp` (-1: none).
+  void on_period(std::uint64_t episode, bool used, std::int64_t stamp, std::int64_t own_stamp = -1) {
     if (episode != last_episode) {
       end_episode();
       last_episode = episode;
@@ -83,12 +90,13 @@ struct Outages {
     if (used) {
       if (open) {
         open->resumed = stamp;
+        open->resumed_own = own_stamp;
         done.push_back(*open);
         open.reset();
       }
       last_used = stamp;
     } else if (last_used >= 0) {  // a hold after actions were used in this episode
-      if (!open) open = Outage{last_used, stamp, -1, 0};
+      if (!open) open = Outage{last_used, stamp, -1, -1, 0};
       ++open->held;
     }
   }
@@ -152,12 +160,17 @@ struct PlantGuard {
     if (c.step() == 0) return;
     const bool used = c.step() > step;
     step = std::max(step, c.step());
-    outages.on_period(c.episode_id(), used, plant_ns);
+    outages.on_period(c.episode_id(), used, plant_ns, c.header().stamp_ns());
   }
-  // The largest joint speed from 0.5 s into `o` to its end (or the last joint state).
+  // The largest joint speed from 0.5 s into `o` to its end (or the last joint state). The end is
+  // the resuming command's own stamp (the world state its action answered, plant time) where
+  // that is earlier than its arrival: a command delivered after the joint states that followed it
+  // (one reader's thread behind another's on a loaded machine) would count the arm moving again
+  // as moving in the hold.
   double held_speed(const Outage& o) const {
     const std::int64_t from = o.first_held + 500'000'000;
-    const std::int64_t to = o.resumed >= 0 ? o.resumed : std::numeric_limits<std::int64_t>::max();
+    std::int64_t to = o.resumed >= 0 ? o.resumed : std::numeric_limits<std::int64_t>::max();
+    if (o.resumed_own >= 0) to = std::min(to, o.resumed_own);
     double v = -1.0;
     for (const auto& s : speeds)
       if (s.stamp >= from && s.stamp < to) v = std::max(v, s.speed);
@@ -195,6 +208,7 @@ int run(int argc, char** argv) {
   std::vector<std::string> names;
   std::vector<std::uint64_t> timeline;
   std::int64_t start_ns = 0;
+  std::int64_t timeline_anchor_stamp_ns = -1, timeline_anchor_ns = 0;  // the first timeline sample
   dds::for_each_topic([&](const auto& spec) {
     using Msg = typename std::decay_t<decltype(spec)>::Message;
     names.emplace_back(spec.name);
@@ -209,9 +223,17 @@ int run(int argc, char** argv) {
       ++c.count;
       c.sources.insert(m.header().source().to_string());
       if (name == timeline_topic && start_ns > 0) {
-        const auto second = static_cast<std::size_t>((now - start_ns) / 1'000'000'000);
-        if (timeline.size() <= second) timeline.resize(second + 1, 0);
-        ++timeline[second];
+        const std::int64_t stamp = m.header().stamp_ns();
+        if (timeline_anchor_stamp_ns < 0) {
+          timeline_anchor_stamp_ns = stamp;
+          timeline_anchor_ns = now - start_ns;
+        }
+        const std::int64_t at = timeline_anchor_ns + (stamp - timeline_anchor_stamp_ns);
+        if (at >= 0) {
+          const auto second = static_cast<std::size_t>(at / 1'000'000'000);
+          if (timeline.size() <= second) timeline.resize(second + 1, 0);
+          ++timeline[second];
+        }
       }
       if constexpr (std::is_same_v<Msg, msgs::SafetyStatus>) {
         if (guard_mode) guard.on_status(m);
@@ -232,6 +254,9 @@ int run(int argc, char** argv) {
   std::fflush(stdout);
   // Ctrl-C / SIGTERM ends the listening early; what arrived until then is reported all the same.
   shutdown.wait_for(std::chrono::milliseconds(static_cast<int>(listen_s * 1000)));
+  // The timeline's last second: samples sent in it may still be on their way (or waiting for
+  // this process to be scheduled); half a second more for them, later seconds are cut off below.
+  if (!timeline_topic.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(500));
 
   std::lock_guard<std::mutex> lock(mutex);
   int seen = 0;
