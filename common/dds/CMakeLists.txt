@@ -1,6 +1,7 @@
 airhockey_add_library(dds
   SOURCES src/participant.cpp src/validation.cpp src/heartbeat.cpp src/service.cpp src/access.cpp
-  PUBLIC_LIBS airhockey::msgs airhockey::runtime airhockey::config)
+    src/stream_watch.cpp
+  PUBLIC_LIBS airhockey::msgs airhockey::runtime airhockey::config airhockey::health)
 
 if(AIRHOCKEY_BUILD_TESTS)
   airhockey_add_test(dds_serialization_test SOURCES test/serialization_test.cpp

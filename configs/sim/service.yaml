@@ -38,3 +38,7 @@ goal_return:              # the table's return chute: a scored puck drops throug
                              # real-world air flow is below the puck's sliding friction
 initial_puck: [-0.5, 0.0] # puck at rest here at start, table frame [m]
 report_period_s: 10.0     # timing statistics in the log this often
+command_watchdog:         # the joint velocity command stream (docs/simulator.md, "A command stream that stops")
+  stall_after_s: 1.0      # no command this long while their writer's heartbeat says it wrote more: stalled
+  retry_after_s: 2.0      # the reader re-created at once, again every this long while it lasts
+  min_samples_ahead: 5    # the writer at least this many commands past the last one received

@@ -3,7 +3,7 @@
 add_library(airhockey_simulator_core STATIC
   src/sim_service_config.cpp src/sim_events.cpp src/sim_runner.cpp)
 target_include_directories(airhockey_simulator_core PUBLIC src)
-target_link_libraries(airhockey_simulator_core PUBLIC airhockey::physics airhockey::config airhockey::runtime
+target_link_libraries(airhockey_simulator_core PUBLIC airhockey::physics airhockey::config airhockey::runtime airhockey::health
   PRIVATE airhockey_warnings)
 
 add_executable(airhockey-simulator src/simulator_main.cpp src/sim_messages.cpp)

@@ -61,6 +61,7 @@ void HeartbeatPublisher::publish_now() {
     counter.is_writer(c->is_writer);
     counter.messages(c->messages.load(std::memory_order_relaxed));
     counter.rejected(c->rejected.load(std::memory_order_relaxed));
+    counter.stalls(c->stalls.load(std::memory_order_relaxed));
     hb.topics().push_back(counter);
   }
   std::lock_guard<std::mutex> lock(write_mutex_);

@@ -59,17 +59,21 @@ std::vector<MetricFamily> build_metrics(const MetricsInput& in) {
   auto writers = gauge_family("airhockey_topic_writers", "live writers of the topic");
   auto readers = gauge_family("airhockey_topic_readers", "live readers of the topic");
   auto rejected = gauge_family("airhockey_topic_rejected", "samples of the topic its readers rejected (validation)");
+  auto stalls = gauge_family("airhockey_topic_stalls",
+                             "times a reader's stream of the topic stopped while a writer went on writing (re-created)");
   for (const auto& t : in.topics) {
     const std::vector<ClientMetric::Label> labels{{"topic", t.topic}};
     add(rate, labels, t.publish_rate_hz);
     add(writers, labels, t.writers);
     add(readers, labels, t.readers);
     add(rejected, labels, static_cast<double>(t.rejected));
+    add(stalls, labels, static_cast<double>(t.stalls));
   }
   out.push_back(std::move(rate));
   out.push_back(std::move(writers));
   out.push_back(std::move(readers));
   out.push_back(std::move(rejected));
+  out.push_back(std::move(stalls));
 
   if (in.safety) {
     const SafetyFigures& s = *in.safety;

@@ -87,7 +87,7 @@ ServiceView HealthMonitor::view(const Record& r, std::int64_t now_ns) const {
   v.since_last_s = static_cast<double>(now_ns - r.received_ns) * 1e-9;
   v.detail = r.last.detail;
   for (const auto& t : r.last.topics) {
-    TopicRate rate{t.topic, t.is_writer, t.messages, t.rejected, std::nullopt};
+    TopicRate rate{t.topic, t.is_writer, t.messages, t.rejected, t.stalls, std::nullopt};
     if (r.previous) {
       const double dt = static_cast<double>(r.last.sender_monotonic_ns - r.previous->sender_monotonic_ns) * 1e-9;
       for (const auto& p : r.previous->topics) {
@@ -121,6 +121,7 @@ std::vector<TopicView> HealthMonitor::topics(std::int64_t now_ns) const {
       } else {
         ++v.readers;
         v.rejected += t.rejected;
+        v.stalls += t.stalls;
       }
     }
   }

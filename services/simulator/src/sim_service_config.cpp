@@ -76,6 +76,7 @@ void read_config(config::Node& n, SimulatorServiceConfig& c) {
   n.optional("goal_return", c.goal_return);
   n.optional("initial_puck", c.initial_puck, config::Range{-1.0, 1.0});
   n.optional("report_period_s", c.report_period_s, config::Range{0.5, 3600.0});
+  n.optional("command_watchdog", c.command_watchdog);
   if (c.profile.empty() || c.profile.find('/') != std::string::npos)
     n.fail("profile", "must be a profile name in the config folder (nominal, real_world)");
   c.file_dir = std::filesystem::absolute(std::filesystem::path(n.file())).parent_path().string();

@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "health/stream_watchdog.hpp"
 #include "physics/simulation.hpp"
 
 namespace airhockey::config {
@@ -118,6 +119,10 @@ struct SimulatorServiceConfig {
   GoalReturnConfig goal_return;
   std::array<double, 2> initial_puck{-0.5, 0.0};  ///< puck at rest here at start (table frame) [m]
   double report_period_s = 10.0;     ///< timing statistics logged this often (wall time)
+  /// The joint velocity command stream's watchdog (dds/stream_watch.hpp): no command for
+  /// stall_after_s while the commands' writer says it wrote more -> the reader is re-created,
+  /// the stall counted and the heartbeat DEGRADED while it lasts. Key "command_watchdog".
+  health::StreamWatchdogConfig command_watchdog;
 
   std::string file_dir;  ///< folder of the loaded file (set by read_config, not a key)
 };

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "dds/service.hpp"
+#include "dds/stream_watch.hpp"
 #include "runtime/time.hpp"
 #include "sim_messages.hpp"
 
@@ -27,6 +28,7 @@ namespace {
 std::string cli_profile;
 std::string cli_clock;
 double cli_time_scale = 0.0;
+std::int64_t cli_deaf_commands_after = -1;  // fault injection (tests): Reader::stop_accepting_after
 
 /// The Runner's products onto DDS (physics thread only; each writer has one user).
 class DdsOutputs : public Outputs {
@@ -97,6 +99,16 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
       [&](const msgs::JointVelocityCommand& m) {
         runner.post_joint_velocity(m.velocity_rad_s(), m.header().stamp_ns(), m.period_s());
       });
+  if (cli_deaf_commands_after >= 0) {
+    spdlog::warn("fault injection: the command reader goes deaf after {} commands", cli_deaf_commands_after);
+    command_reader->stop_accepting_after(cli_deaf_commands_after);
+  }
+  // A command stream that stops while the safety service goes on writing it (seen once in
+  // lock-step): found within command_watchdog.stall_after_s, the reader re-created.
+  dds::WriterCounts writer_counts(ctx.participant);
+  dds::StreamWatch<msgs::JointVelocityCommand> command_watch(*command_reader, writer_counts,
+                                                             dds::topics::kJointVelocityCommand.name,
+                                                             cfg.command_watchdog);
   auto pa10_reader = ctx.participant.create_reader(dds::topics::kPa10Command,
       [&](const msgs::Pa10Command& m) { runner.post_pa10(from_msg(m)); });
   auto episode_reader = ctx.participant.create_reader(dds::topics::kEpisodeControl,
@@ -134,8 +146,25 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
   std::int64_t last_wall = runtime::monotonic_ns(), last_sim = st.sim_time_ns.load();
   std::int64_t next_report = last_wall + runtime::s_to_ns(cfg.report_period_s);
   TimingReport timing;
-  std::uint64_t last_accepted = 0, last_timeouts = 0;
-  while (!ctx.shutdown.wait_for(std::chrono::seconds(1))) {
+  std::uint64_t last_accepted = 0, last_timeouts = 0, reported_recovered = 0;
+  std::int64_t next_status = runtime::monotonic_ns() + runtime::kNsPerSecond;
+  while (!ctx.shutdown.wait_for(std::chrono::milliseconds(100))) {
+    // The command stream's watchdog every 0.1 s; the heartbeat and the log every second.
+    const std::int64_t now = runtime::monotonic_ns();
+    const auto verdict = command_watch.check(now);
+    if (verdict == health::StreamWatchdog::Verdict::kRecover)
+      spdlog::warn("joint velocity commands: none for {:.1f} s while their writer wrote {} more: the command reader "
+                   "is re-created (stall {}, recovery {})",
+                   static_cast<double>(now - std::max<std::int64_t>(command_reader->last_sample_ns(), 0)) * 1e-9,
+                   command_watch.last_samples_ahead(), command_watch.watchdog().stalls(),
+                   command_watch.watchdog().recoveries());
+    else if (verdict == health::StreamWatchdog::Verdict::kOk && command_watch.watchdog().recovered() > reported_recovered) {
+      reported_recovered = command_watch.watchdog().recovered();
+      spdlog::info("joint velocity commands arrive again after the stall ({} stalls, longest {:.1f} s)",
+                   command_watch.watchdog().stalls(), command_watch.watchdog().longest_stall_s());
+    }
+    if (now < next_status) continue;
+    next_status = now + runtime::kNsPerSecond;
     const std::int64_t wall = runtime::monotonic_ns(), simt = st.sim_time_ns.load();
     const double scale = static_cast<double>(simt - last_sim) / static_cast<double>(std::max<std::int64_t>(wall - last_wall, 1));
     last_wall = wall;
@@ -146,10 +175,11 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                                        episode_reader->counters().rejected + reset_reader->counters().rejected +
                                        (detection_reader ? detection_reader->counters().rejected.load() : 0);
     const std::uint64_t rejected = st.rejected() + dds_rejected + sim.driver_status().commands_rejected;
-    char detail[384];
+    char detail[448];
     std::snprintf(detail, sizeof(detail),
                   "%s %s t=%.2fs x%.2f cmd %llu ok %llu rej (dds %llu per %llu fut %llu stale %llu) dup %llu/%llu "
-                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu drv %s age %.0f ms tmo %llu vis %llu/%llu %.0f ms",
+                  "to %llu pa10 %llu/%llu frm %llu drop %llu T p50/p99/max %.0f/%.0f/%.0f us miss %llu drv %s age %.0f ms tmo %llu vis %llu/%llu %.0f ms"
+                  " cmd stalls %llu%s",
                   to_string(runner_config.mode), cfg.profile.c_str(), runtime::ns_to_s(simt), scale,
                   static_cast<unsigned long long>(st.commands_accepted.load()),
                   static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(dds_rejected),
@@ -172,7 +202,9 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
                   static_cast<unsigned long long>(sim.driver_status().command_timeouts),
                   static_cast<unsigned long long>(st.vision_waits.load()),
                   static_cast<unsigned long long>(st.vision_wait_timeouts.load()),
-                  static_cast<double>(st.vision_wait_ns.load()) * 1e-6);
+                  static_cast<double>(st.vision_wait_ns.load()) * 1e-6,
+                  static_cast<unsigned long long>(command_watch.watchdog().stalls()),
+                  command_watch.watchdog().stalled() ? " STALLED" : "");
     // Commands that keep coming but too late for the driver (it stops the arm: "drv stopping|stopped",
     // their age at "age") are a degraded robot, as rejected ones are: a controller that lags its
     // joint states, a loaded machine, a clock that is not the simulator's.
@@ -180,7 +212,9 @@ int run(dds::ServiceContext& ctx, const SimulatorServiceConfig& file_config) {
     const bool late_commands = accepted > last_accepted && timeouts > last_timeouts;
     last_accepted = accepted;
     last_timeouts = timeouts;
-    ctx.heartbeat.set_state(rejected || late_commands ? msgs::SERVICE_DEGRADED : msgs::SERVICE_RUNNING, detail);
+    ctx.heartbeat.set_state(rejected || late_commands || command_watch.watchdog().stalled() ? msgs::SERVICE_DEGRADED
+                                                                                           : msgs::SERVICE_RUNNING,
+                            detail);
     if (wall >= next_report) {
       next_report = wall + runtime::s_to_ns(cfg.report_period_s);
       spdlog::info("{} | resyncs {} | wake lag max {:.0f} us | operator placements {} | goal returns {}", detail,
@@ -216,6 +250,10 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"real_time", "scaled", "lock_step"}));
         app.add_option("--time-scale", cli_time_scale, "simulated seconds per wall second (scaled clock)")
             ->check(CLI::Range(0.01, 1000.0));
+        app.add_option("--test-deaf-commands-after", cli_deaf_commands_after,
+                       "fault injection for tests: after N commands the command reader discards everything until "
+                       "its watchdog re-creates it")
+            ->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
       },
       /*config_required=*/false);
 }

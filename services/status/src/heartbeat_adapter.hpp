@@ -15,7 +15,7 @@ inline health::HeartbeatInfo to_info(const msgs::Heartbeat& hb) {
   info.sender_monotonic_ns = hb.monotonic_ns();
   info.detail = hb.detail().to_string();
   for (const auto& t : hb.topics())
-    info.topics.push_back(health::TopicCount{t.topic().to_string(), t.is_writer(), t.messages(), t.rejected()});
+    info.topics.push_back(health::TopicCount{t.topic().to_string(), t.is_writer(), t.messages(), t.rejected(), t.stalls()});
   return info;
 }
 

@@ -37,6 +37,9 @@ struct EndpointCounters {
   std::atomic<std::uint64_t> messages{0};  ///< written, or accepted
   std::atomic<std::uint64_t> rejected{0};  ///< failed validation (readers) or failed writes
   std::atomic<std::uint64_t> seq_gaps{0};  ///< readers: samples missing by header.seq
+  std::atomic<std::uint64_t> stalls{0};    ///< readers: stalls found (and the reader re-created)
+  /// readers: monotonic time of the newest accepted sample [ns]; -1 none yet
+  std::atomic<std::int64_t> last_sample_ns{-1};
 };
 
 struct ParticipantOptions {
@@ -93,9 +96,14 @@ class Participant {
                                              std::common_type_t<Validator<Msg>> validator = default_validator<Msg>()) {
     auto counters = register_counters(spec.name, false);
     auto reader = std::unique_ptr<Reader<Msg>>(new Reader<Msg>(this, counters, std::move(validator), std::move(on_message)));
-    reader->reader_ = create_raw_reader(spec.name, MessageTraits<Msg>::type_name,
-                                        std::make_unique<typename MessageTraits<Msg>::PubSubType>(), spec.qos,
-                                        reader->listener());
+    const std::string name = spec.name;
+    const QosClass qos = spec.qos;
+    auto* listener = reader->listener();
+    reader->factory_ = [this, name, qos, listener] {
+      return create_raw_reader(name, MessageTraits<Msg>::type_name,
+                               std::make_unique<typename MessageTraits<Msg>::PubSubType>(), qos, listener);
+    };
+    reader->reader_ = reader->factory_();
     return reader;
   }
 
@@ -213,6 +221,37 @@ class Reader {
     return static_cast<std::size_t>(status.current_count);
   }
   const EndpointCounters& counters() const { return *counters_; }
+  /// Monotonic time of the newest accepted sample [ns] (CLOCK_MONOTONIC); -1 before the first.
+  std::int64_t last_sample_ns() const { return counters_->last_sample_ns.load(std::memory_order_relaxed); }
+
+  /// Replaces the DataReader by a new one on the same topic, QoS and listener: a fresh match with
+  /// every writer, the recovery of a stream that stopped delivering while its writer went on
+  /// (dds/stream_watch.hpp). The old one goes first (a sample written meanwhile is lost, none is
+  /// delivered twice); counters, validator and callback carry over. Call it from one thread, not
+  /// from this reader's callback nor beside take(). Throws DdsError if the new one cannot be made.
+  void recreate() {
+    owner_->delete_reader(reader_);
+    reader_ = nullptr;
+    deaf_after_.store(-1, std::memory_order_relaxed);
+    reader_ = factory_();
+  }
+
+  /// Counts a stall of this reader's stream (EndpointCounters::stalls; dds/stream_watch.hpp).
+  void count_stall() { counters_->stalls.fetch_add(1, std::memory_order_relaxed); }
+
+  /// Fault injection for the tests of that recovery: after `n` more accepted samples this
+  /// DataReader takes and discards everything (uncounted), as a stalled stream delivers nothing;
+  /// recreate() ends it.
+  void stop_accepting_after(std::int64_t n) { deaf_after_.store(n, std::memory_order_relaxed); }
+
+  /// The newest header.seq accepted from each writer (by header.source, the writer's service
+  /// name), its count of samples written when it wrote it.
+  std::map<std::string, std::uint64_t> last_seqs() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return last_seq_;
+  }
+  static constexpr std::uint64_t kRestartSeqDrop = 1000;
+
   /// The last reason a sample was rejected (empty if none).
   std::string last_rejection() const {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -259,9 +298,13 @@ class Reader {
       std::lock_guard<std::mutex> lock(mutex_);
       auto& last = last_seq_[source];
       if (last != 0 && seq > last + 1) counters_->seq_gaps.fetch_add(seq - last - 1, std::memory_order_relaxed);
-      if (seq > last) last = seq;
+      // Far below the newest: the writer restarted (its count began again), not a late sample.
+      if (seq > last || seq + kRestartSeqDrop < last) last = seq;
     }
     counters_->messages.fetch_add(1, std::memory_order_relaxed);
+    counters_->last_sample_ns.store(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::steady_clock::now().time_since_epoch()).count(),
+                                    std::memory_order_relaxed);
     return true;
   }
   void refused(const fastdds::dds::SampleRejectedStatus& status) {
@@ -277,7 +320,12 @@ class Reader {
   bool take_from(fastdds::dds::DataReader* reader, Msg& out, fastdds::dds::SampleInfo& info) {
     while (reader->take_next_sample(&out, &info) == fastrtps::types::ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;  // instance state changes carry no data
-      if (accept(out)) return true;
+      const std::int64_t deaf = deaf_after_.load(std::memory_order_relaxed);
+      if (deaf == 0) continue;  // stop_accepting_after: discarded
+      if (accept(out)) {
+        if (deaf > 0) deaf_after_.store(deaf - 1, std::memory_order_relaxed);
+        return true;
+      }
     }
     return false;
   }
@@ -290,6 +338,8 @@ class Reader {
 
   Participant* owner_;
   fastdds::dds::DataReader* reader_ = nullptr;
+  std::function<fastdds::dds::DataReader*()> factory_;  // a new DataReader of this topic (recreate)
+  std::atomic<std::int64_t> deaf_after_{-1};             // stop_accepting_after; -1: off
   std::shared_ptr<EndpointCounters> counters_;
   Validator<Msg> validator_;
   Callback callback_;

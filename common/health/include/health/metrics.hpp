@@ -9,6 +9,7 @@
 //   airhockey_topic_rate_hz{topic}                      publish rate, summed over the writers
 //   airhockey_topic_writers{topic}, airhockey_topic_readers{topic}
 //   airhockey_topic_rejected{topic}                     samples the readers rejected (validation)
+//   airhockey_topic_stalls{topic}                       times a reader's stream stopped while a writer wrote
 //   airhockey_safety_max_constraint_value               the latest safety status's largest k_i [m or rad]
 //   airhockey_safety_largest_constraint_value           the largest since this monitor started
 //   airhockey_safety_mode                               the safety mode's IDL value

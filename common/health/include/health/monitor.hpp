@@ -24,6 +24,7 @@ struct TopicCount {
   bool is_writer = false;
   std::uint64_t messages = 0;
   std::uint64_t rejected = 0;
+  std::uint64_t stalls = 0;  ///< readers: stalls their watchdog found
 };
 
 struct HeartbeatInfo {
@@ -51,6 +52,7 @@ struct TopicRate {
   bool is_writer = false;
   std::uint64_t messages = 0;
   std::uint64_t rejected = 0;
+  std::uint64_t stalls = 0;
   std::optional<double> rate_hz;  ///< unknown until two heartbeats have arrived
 };
 
@@ -73,6 +75,7 @@ struct TopicView {
   int readers = 0;
   double publish_rate_hz = 0.0;  ///< sum over writers with a known rate
   std::uint64_t rejected = 0;    ///< sum over readers
+  std::uint64_t stalls = 0;      ///< sum over readers: the stream stopped while a writer wrote
 };
 
 /// A change worth logging: a service appeared, was lost, stopped, or changed state.
