@@ -16,7 +16,10 @@ const std::vector<Identity>& identities() {
   static const std::vector<Identity> table = {
       {"simulator", {"simulator"},
        {t::kJointState.name, t::kGroundTruth.name, t::kCameraFrame.name, t::kPa10State.name},
-       {t::kJointVelocityCommand.name, t::kEpisodeControl.name, t::kPa10Command.name, t::kResetStatus.name},
+       // The detections pace its lock-step clock; the heartbeats tell its command watchdog what
+       // the command's writer wrote.
+       {t::kJointVelocityCommand.name, t::kEpisodeControl.name, t::kPa10Command.name, t::kResetStatus.name,
+        t::kPuckDetection.name, t::kHeartbeat.name},
        false, "the plant: robot driver, camera and PA10 driver (or the built-in simulator)"},
       {"vision", {"vision"}, {t::kPuckDetection.name}, {t::kCameraFrame.name}, false, "puck detection"},
       {"estimator", {"estimator"}, {t::kPuckState.name, t::kWorldState.name},
