@@ -38,6 +38,7 @@
 #include <sstream>
 
 #include "dds/participant.hpp"
+#include "launcher/shm_cleanup.hpp"
 #include "test_env.hpp"
 
 namespace airhockey {
@@ -230,6 +231,10 @@ class ResetLoop {
     control_writer_.reset();
     participant_.reset();
     std::this_thread::sleep_for(500ms);
+    // As the launcher does after a stop: a port file a late send re-created without a listener
+    // (Fast DDS 2.9; launcher/shm_cleanup.hpp) goes. Everything else held must be gone already.
+    const auto lockless = launcher::remove_lockless_ports(domain_id_);
+    if (!lockless.empty()) std::printf("removed %zu port files without a listener (a late send)\n", lockless.size());
     const auto after = testing::shm_files();
     for (const auto& f : held)
       EXPECT_EQ(after.count(f), 0u) << "/dev/shm/" << f << " left behind";
