@@ -96,8 +96,10 @@ EpisodicLearner::EpisodicLearner(const LearnerConfig& config) : config_(config) 
     value_batches_done_ = extra.count("value_batches_done") ? extra["value_batches_done"] : 0;
   } else if (!config.initial_agent.empty()) {
     agent_->load_networks(config.initial_agent, config.initial_agent_optimiser_states);
+    agent_->set_anchor_policy();  // the pre-trained policy: what policy_anchor pulls towards
   } else if (!config.initial_policy.empty()) {
     agent_->load_policy(config.initial_policy);
+    agent_->set_anchor_policy();
   }
   load_ledger();
 }

@@ -196,7 +196,17 @@ struct Agent::Impl {
     // The maths of the LibTorch autograd version (docs/sac.md) written out by hand: see
     // fused_step.hpp. Same order of RNG draws: batch, noise for a', then noise for the actor.
     const std::size_t B = static_cast<std::size_t>(cfg.batch_size);
-    replay.sample(update_rng, B, obs.data(), act.data(), rew.data(), next.data(), term.data());
+    float gamma = static_cast<float>(cfg.gamma);
+    if (cfg.n_step > 1) {
+      // n-step returns in `rew`, the bootstrap's discount gamma^m (0: absorbing) as 1 - term with
+      // gamma 1 in the fused target y = r + gamma (1 - term) (...).
+      replay.sample_n_step(update_rng, B, static_cast<std::size_t>(cfg.n_step), gamma, obs.data(),
+                           act.data(), rew.data(), next.data(), term.data());
+      for (auto& t : term) t = 1.0f - t;
+      gamma = 1.0f;
+    } else {
+      replay.sample(update_rng, B, obs.data(), act.data(), rew.data(), next.data(), term.data());
+    }
     scaling.apply(obs.data(), B);
     scaling.apply(next.data(), B);
     fill_gaussian(update_rng, eps_next);
@@ -206,7 +216,7 @@ struct Agent::Impl {
         actor_g.data.data_ptr<float>(), critic_g.data.data_ptr<float>(),
         target_g.data.data_ptr<float>(),
         {obs.data(), act.data(), rew.data(), next.data(), term.data()}, eps_next.data(), alpha,
-        static_cast<float>(cfg.gamma), cfg.critic_loss == "huber",
+        gamma, cfg.critic_loss == "huber",
         static_cast<float>(cfg.huber_delta), critic_g.grad.data_ptr<float>());
     critic_adam.step(critic_g.data, critic_g.grad);
     s.critic_loss += c.loss;
@@ -216,9 +226,14 @@ struct Agent::Impl {
 
     if (train_actor) {
       fill_gaussian(update_rng, eps);
+      detail::FusedSac::Anchor pull;
+      const double w = anchor_weight();
+      if (!anchor.empty() && w > 0.0) pull = {anchor.data(), static_cast<float>(w)};
       const auto a = fused.actor_gradient(actor_g.data.data_ptr<float>(),
                                           critic_g.data.data_ptr<float>(), obs.data(), eps.data(),
-                                          alpha, actor_g.grad.data_ptr<float>());
+                                          alpha, actor_g.grad.data_ptr<float>(),
+                                          pull.actor != nullptr ? &pull : nullptr);
+      s.anchor_distance += a.anchor_distance;
       actor_adam.step(actor_g.data, actor_g.grad);
       // Temperature: loss -mean(log_alpha (log pi + H*)), gradient -(mean log pi + H*).
       const double h_target = target_entropy();
@@ -234,6 +249,11 @@ struct Agent::Impl {
     detail::blend(target_g.data.data_ptr<float>(), critic_g.data.data_ptr<float>(),
                   target_g.data.numel(), static_cast<float>(cfg.tau),
                   static_cast<float>(1.0 - cfg.tau));
+  }
+
+  double anchor_weight() const {
+    const auto count = cfg.policy_anchor.unit == "episodes" ? counters.episodes : counters.actor_steps;
+    return cfg.policy_anchor.at(count);
   }
 
   std::vector<float> parameters(Net n) const {
@@ -259,6 +279,7 @@ struct Agent::Impl {
   detail::FusedSac fused;
   std::vector<float> obs, act, rew, next, term, eps_next, eps;  // one batch
   std::vector<float> act_obs;                                   // act()'s scaled observation
+  std::vector<float> anchor;  // the anchor policy's parameters (actor layout); empty: none
   detail::ObservationScaling scaling;
   torch::Tensor alpha_grad;
 };
@@ -315,7 +336,10 @@ UpdateStats Agent::update(std::int64_t n, UpdateMode mode) {
   if (ready()) {
     const bool actor = mode == UpdateMode::Full &&
                        static_cast<std::int64_t>(m.replay.size()) > m.cfg.warmup_transitions;
-    for (std::int64_t i = 0; i < n; ++i) m.step(actor, s);
+    for (std::int64_t i = 0; i < n; ++i) {
+      for (std::int64_t k = 1; k < m.cfg.critic_steps_per_update; ++k) m.step(false, s);
+      m.step(actor, s);
+    }
   }
   if (s.critic_steps > 0) {
     s.critic_loss /= static_cast<double>(s.critic_steps);
@@ -325,7 +349,9 @@ UpdateStats Agent::update(std::int64_t n, UpdateMode mode) {
     s.actor_loss /= static_cast<double>(s.actor_steps);
     s.alpha_loss /= static_cast<double>(s.actor_steps);
     s.entropy /= static_cast<double>(s.actor_steps);
+    s.anchor_distance /= static_cast<double>(s.actor_steps);
   }
+  s.anchor_weight = m.anchor.empty() ? 0.0 : m.anchor_weight();
   s.alpha = alpha();
   s.target_entropy = target_entropy();
   return s;
@@ -352,6 +378,10 @@ void Agent::save_checkpoint(const std::string& path, const std::map<std::string,
     ar.write(name, sub);
   }
   ar.write("log_alpha", m.log_alpha.detach().clone());
+  if (!m.anchor.empty())
+    ar.write("anchor_params", torch::from_blob(const_cast<float*>(m.anchor.data()),
+                                               {static_cast<std::int64_t>(m.anchor.size())},
+                                               torch::kFloat32).clone());
   ar.write("counters", torch::tensor(std::vector<std::int64_t>{m.counters.critic_steps,
                                                                m.counters.actor_steps,
                                                                m.counters.env_steps,
@@ -417,6 +447,15 @@ void Agent::load_checkpoint(const std::string& path, std::map<std::string, std::
     torch::Tensor la;
     ar.read("log_alpha", la);
     m.log_alpha.copy_(la);
+    torch::Tensor anchor;
+    if (ar.try_read("anchor_params", anchor)) {
+      if (anchor.numel() != m.actor_g.data.numel())
+        throw std::runtime_error(path + ": 'anchor_params' has the wrong size");
+      anchor = anchor.contiguous();
+      m.anchor.assign(anchor.data_ptr<float>(), anchor.data_ptr<float>() + anchor.numel());
+    } else {
+      m.anchor.clear();
+    }
     torch::Tensor c;
     ar.read("counters", c);
     m.counters.critic_steps = c[0].item<std::int64_t>();
@@ -541,6 +580,26 @@ void Agent::export_policy(const std::string& path) const {
   ar.write("actor_params", impl_->actor_g.data.clone());
   atomic_save(ar, path);
 }
+
+double Agent::q_value(const float* obs, const float* action) const {
+  auto& m = *impl_;
+  torch::NoGradGuard no_grad;
+  std::vector<float> o(obs, obs + m.cfg.obs_dim), a(action, action + m.cfg.act_dim);
+  m.scaling.apply(o.data(), 1);
+  auto q = m.critics->forward(torch::from_blob(o.data(), {1, m.cfg.obs_dim}, torch::kFloat32),
+                              torch::from_blob(a.data(), {1, m.cfg.act_dim}, torch::kFloat32));
+  return std::get<0>(q.min(0)).item<double>();
+}
+
+void Agent::set_anchor_policy() {
+  auto& m = *impl_;
+  const float* p = m.actor_g.data.data_ptr<float>();
+  m.anchor.assign(p, p + m.actor_g.data.numel());
+}
+
+bool Agent::has_anchor_policy() const { return !impl_->anchor.empty(); }
+
+double Agent::anchor_weight() const { return impl_->anchor.empty() ? 0.0 : impl_->anchor_weight(); }
 
 std::vector<float> Agent::parameters(Net net) const {
   return impl_->parameters(net);

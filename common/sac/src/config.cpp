@@ -6,7 +6,7 @@
 
 namespace airhockey::sac {
 
-double EntropyScheduleConfig::at(std::int64_t count) const {
+double ScheduleConfig::at(std::int64_t count) const {
   if (type == "constant") return start;
   if (count <= 0) return start;
   if (count >= steps) return end;
@@ -38,6 +38,16 @@ void SacConfig::validate() const {
   if (target_entropy.unit != "updates" && target_entropy.unit != "episodes")
     fail("target_entropy.unit must be updates or episodes");
   if (target_entropy.steps < 1) fail("target_entropy.steps must be >= 1");
+  if (critic_steps_per_update < 1) fail("critic_steps_per_update must be >= 1");
+  if (n_step < 1) fail("n_step must be >= 1");
+  if (policy_anchor.type != "constant" && policy_anchor.type != "linear")
+    fail("policy_anchor.type must be constant or linear");
+  if (policy_anchor.unit != "updates" && policy_anchor.unit != "episodes")
+    fail("policy_anchor.unit must be updates or episodes");
+  if (policy_anchor.steps < 1) fail("policy_anchor.steps must be >= 1");
+  if (!(policy_anchor.start >= 0 && policy_anchor.end >= 0 && std::isfinite(policy_anchor.start) &&
+        std::isfinite(policy_anchor.end)))
+    fail("policy_anchor.start and end must be finite and >= 0");
   if (num_threads < 1) fail("num_threads must be >= 1");
   if (blas_threads < 0) fail("blas_threads must be >= 0");
   if (observation_low.size() != observation_high.size() ||
@@ -49,7 +59,7 @@ void SacConfig::validate() const {
       fail("observation bound " + std::to_string(i) + ": high must be finite and above low");
 }
 
-void read_config(config::Node& n, EntropyScheduleConfig& c) {
+void read_config(config::Node& n, ScheduleConfig& c) {
   n.optional("type", c.type, config::OneOf{{"constant", "linear"}});
   n.optional("start", c.start);
   n.optional("end", c.end);
@@ -74,6 +84,9 @@ void read_config(config::Node& n, SacConfig& c) {
   n.optional("critic_loss", c.critic_loss, config::OneOf{{"mse", "huber"}});
   n.optional("huber_delta", c.huber_delta, config::Range{1e-12, 1e12});
   n.optional("target_entropy", c.target_entropy);
+  n.optional("critic_steps_per_update", c.critic_steps_per_update, config::Range{1, 1000});
+  n.optional("n_step", c.n_step, config::Range{1, 1000});
+  n.optional("policy_anchor", c.policy_anchor);
   n.optional("initial_replay_size", c.initial_replay_size, config::Range{1, 1e12});
   n.optional("warmup_transitions", c.warmup_transitions, config::Range{0, 1e12});
   n.optional("replay_capacity", c.replay_capacity, config::Range{1, 1e12});

@@ -151,6 +151,7 @@ FusedSac::FusedSac(std::int64_t obs_dim, std::int64_t act_dim,
     return b;
   };
   ah_ = buffers(actor_);
+  anchor_h_ = buffers(actor_);
   ch_[0] = buffers(critic_);
   ch_[1] = buffers(critic_);
   std::int64_t widest = 0;
@@ -299,7 +300,7 @@ FusedSac::CriticResult FusedSac::critic_gradient(const float* actor, const float
 
 FusedSac::ActorResult FusedSac::actor_gradient(const float* actor, const float* critics,
                                                const float* obs, const float* eps, float alpha,
-                                               float* actor_grad) {
+                                               float* actor_grad, const Anchor* anchor) {
   const std::int64_t C = O_ + A_;
   forward(actor_, actor, 0, obs, ah_);
   head(ah_.back().data(), eps);
@@ -327,6 +328,24 @@ FusedSac::ActorResult FusedSac::actor_gradient(const float* actor, const float* 
     std::copy(dq_[k].begin(), dq_[k].end(), g1_.begin());
     backward(critic_, critics, k, x_.data(), ch_[k], nullptr, O_, A_, da_.data(),
              k == 0 ? 0.0f : 1.0f);
+  }
+  // The anchor's pull: d/da of w S mean_b ||a - a_anchor||^2 / A, S = mean |min Q| (constant).
+  if (anchor != nullptr && anchor->actor != nullptr && anchor->weight > 0.0f) {
+    forward(actor_, anchor->actor, 0, obs, anchor_h_);
+    const float* out = anchor_h_.back().data();
+    double scale = 0.0, dist = 0.0;
+    for (std::int64_t b = 0; b < B_; ++b) scale += std::fabs(std::min(q0[b], q1[b]));
+    scale /= static_cast<double>(B_);
+    const float c = static_cast<float>(2.0 * anchor->weight * scale) / static_cast<float>(B_ * A_);
+    for (std::int64_t b = 0; b < B_; ++b)
+      for (std::int64_t i = 0; i < A_; ++i) {
+        const std::int64_t j = b * A_ + i;
+        const float d = a_[j] - std::tanh(out[b * 2 * A_ + i]);
+        dist += static_cast<double>(d) * d;
+        da_[j] += c * d;
+      }
+    r.anchor_distance = dist / static_cast<double>(B_ * A_);
+    r.loss += anchor->weight * scale * r.anchor_distance;
   }
   // Through a = tanh(u), u = mu + exp(ls) eps, log pi: dlogpi/du = 2 tanh(u), dlogpi/dls = -1
   // (direct), du/dls = exp(ls) eps; clamp passes the gradient inside [min, max] only.

@@ -41,8 +41,14 @@ class FusedSac {
     double mean_q1 = 0;  // mean of critic 1's Q on the batch
   };
   struct ActorResult {
-    double loss = 0;           // mean(alpha log pi - min(Q1, Q2))
+    double loss = 0;           // mean(alpha log pi - min(Q1, Q2)) (+ the anchor's term)
     double mean_log_prob = 0;  // mean(log pi)
+    double anchor_distance = 0;  // mean_b ||a - a_anchor||^2 / A (0 without an anchor)
+  };
+  /// The pull towards an anchor policy: parameters in the actor's layout, weight w (w > 0).
+  struct Anchor {
+    const float* actor = nullptr;
+    float weight = 0.0f;
   };
 
   /// TD target y = r + gamma (1 - term) (min(Q1', Q2')(s', a') - alpha log pi(a'|s')), a' from
@@ -54,9 +60,13 @@ class FusedSac {
                                bool huber, float huber_delta, float* critic_grad);
 
   /// Gradient of mean_b(alpha log pi(a|s) - min_k Q_k(s, a)), a = tanh(mu + sigma eps), w.r.t.
-  /// the actor parameters (critics frozen), written into `actor_grad`.
+  /// the actor parameters (critics frozen), written into `actor_grad`. With an anchor (non-null,
+  /// weight
+  /// w > 0) the loss gains w * S * mean_b ||a - tanh(mu_anchor(s))||^2 / A, S = mean_b |min_k Q_k|
+  /// held constant.
   ActorResult actor_gradient(const float* actor, const float* critics, const float* obs,
-                             const float* eps, float alpha, float* actor_grad);
+                             const float* eps, float alpha, float* actor_grad,
+                             const Anchor* anchor = nullptr);
 
   std::int64_t actor_size() const { return actor_.size; }
   std::int64_t critic_size() const { return critic_.size; }
@@ -90,7 +100,7 @@ class FusedSac {
   Spec actor_, critic_;
   void* sgemm_ = nullptr;
   // Scratch.
-  Buffers ah_, ch_[2];
+  Buffers ah_, anchor_h_, ch_[2];
   std::vector<float> x_, y_, dq_[2], g1_, g2_, a_, lp_, se_, mask_, da_, dout_;
 };
 

@@ -123,6 +123,7 @@ ReplayBuffer::ReplayBuffer(std::size_t obs_dim, std::size_t act_dim, std::size_t
   act_.resize(capacity * act_dim);
   rew_.resize(capacity);
   term_.resize(capacity);
+  last_.resize(capacity);
 }
 
 ReplayBuffer::~ReplayBuffer() { detach_file(); }
@@ -141,6 +142,7 @@ void ReplayBuffer::insert(const Episode& e) {
     std::memcpy(&act_[i * act_dim_], &e.actions[t * act_dim_], act_dim_ * sizeof(float));
     rew_[i] = e.rewards[t];
     term_[i] = e.terminals[t] ? 1.0f : 0.0f;
+    last_[i] = t + 1 == n ? 1 : 0;
     next_ = (next_ + 1) % capacity_;
     if (size_ < capacity_) ++size_;
   }
@@ -433,6 +435,37 @@ void ReplayBuffer::sample(std::mt19937_64& rng, std::size_t batch, float* obs, f
     std::memcpy(act + b * act_dim_, &act_[i * act_dim_], act_dim_ * sizeof(float));
     reward[b] = rew_[i];
     terminal[b] = term_[i];
+  }
+}
+
+void ReplayBuffer::sample_n_step(std::mt19937_64& rng, std::size_t batch, std::size_t n, float gamma,
+                                 float* obs, float* act, float* ret, float* next_obs,
+                                 float* discount) const {
+  if (size_ == 0) throw std::logic_error("ReplayBuffer::sample_n_step: the buffer is empty");
+  if (n < 1) throw std::invalid_argument("ReplayBuffer::sample_n_step: n must be >= 1");
+  std::uniform_int_distribution<std::size_t> pick(0, size_ - 1);
+  for (std::size_t b = 0; b < batch; ++b) {
+    const std::size_t i = pick(rng);
+    std::memcpy(obs + b * obs_dim_, &obs_[i * obs_dim_], obs_dim_ * sizeof(float));
+    std::memcpy(act + b * act_dim_, &act_[i * act_dim_], act_dim_ * sizeof(float));
+    // Walk forward while the run goes on: not absorbing, not the episode's last transition, a
+    // newer slot that exists, and whose state is this transition's next state (a world state
+    // the learner never received leaves a gap that must not be bridged).
+    double r = 0.0, g = 1.0;
+    std::size_t j = i;
+    for (std::size_t m = 1;; ++m) {
+      r += g * static_cast<double>(rew_[j]);
+      g *= static_cast<double>(gamma);
+      if (m == n || term_[j] != 0.0f || last_[j] != 0) break;
+      const std::size_t k = (j + 1) % capacity_;
+      if (k == next_ || (size_ < capacity_ && k >= size_)) break;
+      if (std::memcmp(&next_obs_[j * obs_dim_], &obs_[k * obs_dim_], obs_dim_ * sizeof(float)) != 0)
+        break;
+      j = k;
+    }
+    std::memcpy(next_obs + b * obs_dim_, &next_obs_[j * obs_dim_], obs_dim_ * sizeof(float));
+    ret[b] = static_cast<float>(r);
+    discount[b] = term_[j] != 0.0f ? 0.0f : static_cast<float>(g);
   }
 }
 

@@ -322,3 +322,134 @@ TEST(Policy, ExportedPolicyActsLikeTheAgent) {
   }
   EXPECT_THROW(sac::Policy::load(dir.file("nope.pt")), std::runtime_error);
 }
+
+// critic_steps_per_update: update(n) makes n * K critic steps and n actor steps.
+TEST(Agent, SeveralCriticStepsPerActorStep) {
+  auto c = small_config();
+  c.critic_steps_per_update = 3;
+  Agent a(c);
+  for (std::uint64_t e = 0; e < 5; ++e) a.add_episode(random_episode(c, 50, 200 + e));
+  const auto s = a.update(10);
+  EXPECT_EQ(s.critic_steps, 30);
+  EXPECT_EQ(s.actor_steps, 10);
+  EXPECT_EQ(a.counters().critic_steps, 30);
+  EXPECT_EQ(a.counters().actor_steps, 10);
+  const auto v = a.update(4, sac::UpdateMode::ValueOnly);
+  EXPECT_EQ(v.critic_steps, 12);
+  EXPECT_EQ(v.actor_steps, 0);
+}
+
+namespace {
+// A chain of `len` states, one-hot in the steps to go, reward 1 per step, absorbing at the end:
+// Q(s with k steps to go) = (1 - gamma^k) / (1 - gamma) for any action.
+sac::Episode countdown_episode(const sac::SacConfig& c, std::size_t len, std::mt19937_64& rng) {
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  sac::Episode e(static_cast<std::size_t>(c.obs_dim), static_cast<std::size_t>(c.act_dim));
+  auto state = [&](std::size_t to_go) {
+    std::vector<float> o(e.obs_dim, 0.0f);
+    o[to_go % e.obs_dim] = 1.0f;
+    return o;
+  };
+  std::vector<float> a(e.act_dim);
+  for (std::size_t t = 0; t < len; ++t) {
+    for (auto& x : a) x = U(rng);
+    e.add(state(len - t), a, 1.0f, state(len - t - 1), t + 1 == len);
+  }
+  return e;
+}
+
+// Mean |Q - Q*| over the chain's states after `steps` value-only steps with n-step targets.
+double countdown_error(std::int64_t n_step, std::int64_t steps) {
+  auto c = small_config();
+  c.obs_dim = 12;
+  c.gamma = 0.95;
+  c.initial_alpha = 1e-8;  // the entropy term out of the targets
+  c.n_step = n_step;
+  c.initial_replay_size = 64;
+  Agent a(c);
+  std::mt19937_64 rng(3);
+  for (int e = 0; e < 20; ++e) a.add_episode(countdown_episode(c, 11, rng));
+  a.update(steps, sac::UpdateMode::ValueOnly);
+  // Read Q through the replay: the critic's value at each stored (s, a) against Q*.
+  double err = 0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < a.replay().size(); ++i) {
+    const float* o = a.replay().obs_at(i);
+    const std::size_t to_go = static_cast<std::size_t>(std::max_element(o, o + c.obs_dim) - o);
+    const double q_star = (1.0 - std::pow(c.gamma, static_cast<double>(to_go))) / (1.0 - c.gamma);
+    err += std::abs(a.q_value(o, a.replay().action_at(i)) - q_star);
+    ++count;
+  }
+  return err / static_cast<double>(count);
+}
+}  // namespace
+
+// n-step targets carry the returns back n steps per backup: on a chain of 11 steps the critic is
+// nearer its fixed point after the same number of value steps with n = 5 than with n = 1.
+TEST(Agent, NStepTargetsPropagateTheReturnFaster) {
+  const double e1 = countdown_error(1, 600), e5 = countdown_error(5, 600);
+  std::printf("mean |Q - Q*| after 600 value steps on an 11-step chain: n=1 %.3f, n=5 %.3f\n", e1, e5);
+  EXPECT_LT(e5, 0.25 * e1);
+  EXPECT_LT(e5, 0.3);
+}
+
+// The anchor pull keeps the fine-tuned actor near the pre-trained one: after the same updates
+// on the same data, the actor's actions differ less from the anchor's with a large weight; the
+// weight follows its schedule and the anchor survives a checkpoint.
+TEST(Agent, AnchorPullKeepsTheActorNearTheAnchor) {
+  TempDir dir;
+  auto deviation = [&](double weight, Agent* keep) {
+    auto c = small_config();
+    c.policy_anchor.type = "linear";
+    c.policy_anchor.start = weight;
+    c.policy_anchor.end = 0.0;
+    c.policy_anchor.steps = 1000;
+    Agent a(c);
+    a.set_anchor_policy();
+    std::vector<std::vector<float>> probes;
+    std::mt19937_64 rng(9);
+    std::normal_distribution<float> N(0.0f, 1.0f);
+    for (int i = 0; i < 50; ++i) {
+      std::vector<float> o(5);
+      for (auto& x : o) x = N(rng);
+      probes.push_back(o);
+    }
+    std::vector<std::vector<float>> before;
+    for (const auto& o : probes) before.push_back(a.act(o, true));
+    for (std::uint64_t e = 0; e < 6; ++e) a.add_episode(random_episode(c, 50, 300 + e));
+    a.update(300);
+    double d = 0;
+    for (std::size_t i = 0; i < probes.size(); ++i) {
+      const auto after = a.act(probes[i], true);
+      for (std::size_t k = 0; k < after.size(); ++k) d += std::abs(after[k] - before[i][k]);
+    }
+    if (weight > 0) {
+      EXPECT_TRUE(a.has_anchor_policy());
+      // 300 - 100 actor steps (the warm-up of 200 transitions trained the critics only).
+      EXPECT_NEAR(a.anchor_weight(), weight * (1.0 - a.counters().actor_steps / 1000.0), 1e-9);
+    }
+    if (keep) *keep = std::move(a);
+    return d / static_cast<double>(probes.size());
+  };
+  auto c = small_config();
+  Agent pulled(c);
+  const double free = deviation(0.0, nullptr), held = deviation(20.0, &pulled);
+  std::printf("mean |a - a_anchor| over 50 probes after 300 updates: weight 0 %.4f, weight 20 %.4f\n",
+              free, held);
+  EXPECT_LT(held, 0.3 * free);
+
+  const auto ckpt = dir.file("anchored.pt");
+  pulled.save_checkpoint(ckpt);
+  auto c2 = small_config();
+  c2.policy_anchor = pulled.config().policy_anchor;
+  Agent restored(c2);
+  EXPECT_FALSE(restored.has_anchor_policy());
+  restored.load_checkpoint(ckpt);
+  EXPECT_TRUE(restored.has_anchor_policy());
+  EXPECT_DOUBLE_EQ(restored.anchor_weight(), pulled.anchor_weight());
+  // A checkpoint written without an anchor clears it.
+  Agent plain(small_config());
+  plain.save_checkpoint(dir.file("plain.pt"));
+  restored.load_checkpoint(dir.file("plain.pt"));
+  EXPECT_FALSE(restored.has_anchor_policy());
+}

@@ -87,3 +87,32 @@ TEST(SacConfig, ParsesNestedSchedule) {
   EXPECT_EQ(c.target_entropy.unit, "episodes");
   EXPECT_DOUBLE_EQ(c.target_entropy.at(5), -2.0);
 }
+
+TEST(SacConfig, ParsesTheFineTuningSettingsAndNamesTheirErrors) {
+  const auto c = cfg::load_config_string<sac::SacConfig>(
+      "critic_steps_per_update: 4\nn_step: 3\n"
+      "policy_anchor: {type: linear, start: 2.0, end: 0.0, steps: 400, unit: episodes}\n",
+      "inline.yaml");
+  EXPECT_EQ(c.critic_steps_per_update, 4);
+  EXPECT_EQ(c.n_step, 3);
+  EXPECT_EQ(c.policy_anchor.unit, "episodes");
+  EXPECT_DOUBLE_EQ(c.policy_anchor.at(100), 1.5);
+  EXPECT_DOUBLE_EQ(c.policy_anchor.at(1000), 0.0);
+  const sac::SacConfig plain;  // defaults: plain SAC
+  EXPECT_EQ(plain.critic_steps_per_update, 1);
+  EXPECT_EQ(plain.n_step, 1);
+  EXPECT_DOUBLE_EQ(plain.policy_anchor.at(0), 0.0);
+  EXPECT_DOUBLE_EQ(plain.target_entropy.start, -2.0);
+  for (const auto& [yaml, key] : std::vector<std::pair<std::string, std::string>>{
+           {"critic_steps_per_update: 0\n", "critic_steps_per_update"},
+           {"n_step: 0\n", "n_step"},
+           {"policy_anchor: {start: -1}\n", "policy_anchor.start"},
+           {"policy_anchor: {unit: minutes}\n", "policy_anchor.unit"}}) {
+    try {
+      cfg::load_config_string<sac::SacConfig>(yaml, "test.yaml");
+      ADD_FAILURE() << "accepted: " << yaml;
+    } catch (const cfg::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+}

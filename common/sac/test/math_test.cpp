@@ -288,3 +288,41 @@ TEST(FusedSac, ActorGradientMatchesAutograd) {
       expect_close(grad, c.ag.grad, "actor gradient");
     }
 }
+
+// The anchor's pull (policy_anchor) in the fused actor step against autograd: the loss gains
+// w * S * mean((a - tanh(mu_anchor))^2), S = mean |min Q| held constant.
+TEST(FusedSac, AnchorPullMatchesAutograd) {
+  for (const std::string act : {"selu", "relu"})
+    for (const float w : {0.5f, 4.0f}) {
+      SCOPED_TRACE(act + " w " + std::to_string(w));
+      FusedCase c(act, -20.0, 2.0);
+      torch::manual_seed(77);
+      sd::Actor anchor(c.O, c.A, c.hidden, act, c.ls_min, c.ls_max);  // another policy
+      auto anchor_g = sd::flatten(anchor->parameters(), false);
+      const float alpha = 0.3f;
+      for (auto& p : c.critics->parameters()) p.set_requires_grad(false);
+      auto [mu, ls] = c.actor->forward(c.obs);
+      auto [a, lp] = sd::sample_action(mu, ls, c.eps);
+      auto q_pi = std::get<0>(c.critics->forward(c.obs, a).min(0));
+      torch::Tensor a_anchor;
+      {
+        torch::NoGradGuard no_grad;
+        a_anchor = torch::tanh(std::get<0>(anchor->forward(c.obs)));
+      }
+      const auto scale = q_pi.abs().mean().detach();
+      auto loss = (alpha * lp - q_pi).mean() + w * scale * (a - a_anchor).pow(2).mean();
+      c.ag.grad.zero_();
+      loss.backward();
+
+      auto fused = c.fused();
+      auto grad = torch::full_like(c.ag.grad, -7.0f);
+      const sd::FusedSac::Anchor pull{anchor_g.data.data_ptr<float>(), w};
+      const auto r = fused.actor_gradient(c.ag.data.data_ptr<float>(), c.cg.data.data_ptr<float>(),
+                                          c.obs.data_ptr<float>(), c.eps.data_ptr<float>(), alpha,
+                                          grad.data_ptr<float>(), &pull);
+      EXPECT_NEAR(r.loss, loss.item<double>(), 1e-5 * std::max(1.0, std::abs(loss.item<double>())));
+      EXPECT_NEAR(r.anchor_distance, (a - a_anchor).pow(2).mean().item<double>(), 1e-6);
+      EXPECT_GT(r.anchor_distance, 1e-3);  // the two policies differ: the term is really there
+      expect_close(grad, c.ag.grad, "actor gradient with the anchor");
+    }
+}

@@ -6,9 +6,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "sac/replay_buffer.hpp"
 #include "test_util.hpp"
@@ -293,4 +296,94 @@ TEST(ReplayFile, CompactionPreservesTheRingExactly) {
   b.attach_file(path, opt);
   expect_same(a, b);
   EXPECT_FALSE(fs::exists(path + ".compact.tmp"));
+}
+
+namespace {
+// An episode whose transitions chain (s'_t = s_{t+1}) except after `gap` (a world state the
+// learner never received); its reward at step t is `base + t`.
+Episode chain_episode(std::size_t len, float base, bool absorbing_end, std::size_t gap,
+                      std::mt19937_64& rng) {
+  std::normal_distribution<float> N(0.0f, 1.0f);
+  Episode e(3, 2);
+  std::vector<float> s(3), next(3), a(2);
+  for (auto& x : s) x = N(rng);
+  for (std::size_t t = 0; t < len; ++t) {
+    for (auto& x : next) x = N(rng);
+    for (auto& x : a) x = N(rng);
+    e.add(s, a, base + static_cast<float>(t), next, absorbing_end && t + 1 == len);
+    s = next;
+    if (t == gap)
+      for (auto& x : s) x = N(rng);  // the next transition starts elsewhere
+  }
+  return e;
+}
+}  // namespace
+
+// n-step sampling over many random buffers (ring wrapped or not, episodes that end absorbing or
+// at the horizon, runs broken by a lost world state): every sampled return and discount equals
+// the one worked out from the episodes themselves, and the draws are sample()'s.
+TEST(ReplayBuffer, NStepReturnsFollowTheirEpisodeAndStopWhereItEnds) {
+  std::mt19937_64 rng(5);
+  std::size_t checked = 0, shortened = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t capacity = 20 + rng() % 60, n = 1 + rng() % 6;
+    const float gamma = 0.9f;
+    ReplayBuffer rb(3, 2, capacity);
+    // What each transition ever added is: its episode, its step, the episode's data.
+    struct Origin { std::size_t episode, t; };
+    std::vector<Episode> episodes;
+    std::vector<Origin> order;
+    const int count = 2 + static_cast<int>(rng() % 8);
+    for (int k = 0; k < count; ++k) {
+      const std::size_t len = 1 + rng() % 15;
+      const std::size_t gap = rng() % 3 == 0 ? rng() % len : len;  // a third have a gap
+      episodes.push_back(chain_episode(len, 100.0f * static_cast<float>(k), rng() % 2 == 0, gap, rng));
+      for (std::size_t t = 0; t < len; ++t) order.push_back({episodes.size() - 1, t});
+      rb.add_episode(episodes.back());
+    }
+    // Slot of the k-th transition ever added: k % capacity; the buffer holds the newest size().
+    const std::size_t total = order.size(), first = total - rb.size();
+    const std::size_t B = 32;
+    std::vector<float> o(B * 3), a(B * 2), r(B), nx(B * 3), d(B), o1(B * 3), a1(B * 2), r1(B),
+        nx1(B * 3), t1(B);
+    std::mt19937_64 draw(trial), draw1(trial);
+    rb.sample_n_step(draw, B, n, gamma, o.data(), a.data(), r.data(), nx.data(), d.data());
+    rb.sample(draw1, B, o1.data(), a1.data(), r1.data(), nx1.data(), t1.data());
+    EXPECT_EQ(o, o1) << "the same draws as sample()";
+    for (std::size_t b = 0; b < B; ++b) {
+      // Which transition was drawn: the held one whose state and action these are.
+      std::size_t k = first;
+      while (k < total && !(std::equal(o.begin() + 3 * b, o.begin() + 3 * b + 3, rb.obs_at(k % capacity)) &&
+                            std::equal(a.begin() + 2 * b, a.begin() + 2 * b + 2, rb.action_at(k % capacity))))
+        ++k;
+      ASSERT_LT(k, total);
+      const auto [ep, t0] = order[k];
+      const Episode& e = episodes[ep];
+      // Expected: follow the episode from t0 while held, chained, not absorbing, up to n steps.
+      double ret = 0, g = 1;
+      std::size_t t = t0, m = 0;
+      for (;;) {
+        ret += g * e.rewards[t];
+        g *= gamma;
+        ++m;
+        const bool chained = t + 1 < e.size() &&
+                             std::equal(e.next_obs.begin() + 3 * t, e.next_obs.begin() + 3 * t + 3,
+                                        e.obs.begin() + 3 * (t + 1));
+        if (m == n || e.terminals[t] || !chained) break;
+        ++t;
+      }
+      EXPECT_NEAR(r[b], ret, 1e-3 * std::max(1.0, std::abs(ret))) << "trial " << trial;
+      EXPECT_FLOAT_EQ(d[b], e.terminals[t] ? 0.0f : static_cast<float>(g));
+      EXPECT_TRUE(std::equal(nx.begin() + 3 * b, nx.begin() + 3 * b + 3, e.next_obs.begin() + 3 * t));
+      if (n == 1) {
+        EXPECT_EQ(r[b], r1[b]);
+        EXPECT_FLOAT_EQ(d[b], gamma * (1.0f - t1[b]));
+      }
+      ++checked;
+      shortened += m < n ? 1 : 0;
+    }
+  }
+  std::printf("n-step: %zu sampled transitions checked, %zu of them cut short by an episode's end, "
+              "an absorbing state or a gap\n", checked, shortened);
+  EXPECT_GT(shortened, checked / 10);
 }

@@ -6,7 +6,9 @@
 //  - twin critics Q1, Q2 with target copies updated softly (target <- tau * online + (1-tau) *
 //    target) after every gradient step; the TD target uses min(Q1', Q2') - alpha * log pi;
 //  - temperature alpha = exp(log_alpha) learned towards the target entropy (constant or linear);
-//  - critic loss MSE or Huber(delta); separate Adam optimisers for actor, critics, temperature.
+//  - critic loss MSE or Huber(delta); separate Adam optimisers for actor, critics, temperature;
+//  - fine-tuning settings (config.hpp): several critic steps per actor step, n-step targets, and
+//    a decaying pull of the actor towards an anchor policy (set_anchor_policy).
 //
 // Warm-up (MushroomRL's rules, as in the paper's tables): update(n) does nothing until the replay
 // holds initial_replay_size transitions; until it holds more than warmup_transitions, only the
@@ -43,6 +45,8 @@ struct UpdateStats {
   double entropy = 0;             // -mean(log pi) of the actor's fresh actions
   double alpha = 0;               // temperature after the call
   double target_entropy = 0;      // H* after the call
+  double anchor_distance = 0;     // mean ||a - a_anchor||^2 / act_dim on the actor's batches
+  double anchor_weight = 0;       // the anchor's weight after the call (0: none)
 };
 
 /// Counters saved in checkpoints.
@@ -110,6 +114,17 @@ class Agent {
   /// Writes the policy alone (for inference with sac::Policy): dimensions, layers, activation,
   /// actor parameters. Atomic like save_checkpoint.
   void export_policy(const std::string& path) const;
+
+  /// min(Q1, Q2)(s, a) of the online critics for one raw observation and action.
+  double q_value(const float* obs, const float* action) const;
+
+  /// Makes the current actor the anchor policy that config().policy_anchor pulls towards (e.g.
+  /// the pre-trained policy, right after load_networks). Saved in and restored from checkpoints;
+  /// a checkpoint without one clears it.
+  void set_anchor_policy();
+  bool has_anchor_policy() const;
+  /// The anchor's weight at the current counters (0 without an anchor).
+  double anchor_weight() const;
 
   /// Flat copies of parameters, for tests and diagnostics.
   enum class Net { Actor, Critic1, Critic2, Target1, Target2 };

@@ -11,21 +11,27 @@
 
 namespace airhockey::sac {
 
-/// Target entropy H* for the temperature loss, as a function of a counter.
-///  type "constant": H* = start.
-///  type "linear":   H* goes linearly from `start` to `end` over `steps` counts of `unit`
-///                   and stays at `end` afterwards (Table VI: -2 -> -7).
+/// A number that follows a counter: constant, or linear from `start` to `end` over `steps`
+/// counts of `unit`, then `end`.
 ///  unit "updates":  counter = actor updates done so far;
 ///  unit "episodes": counter = episodes added to the agent's replay buffer.
-struct EntropyScheduleConfig {
-  std::string type = "constant";
-  double start = -2.0;
-  double end = -7.0;
+struct ScheduleConfig {
+  std::string type = "constant";  // "constant" or "linear"
+  double start = 0.0;
+  double end = 0.0;
   std::int64_t steps = 1;
   std::string unit = "updates";
 
-  /// H* at counter value `count` (count >= 0).
+  /// The value at counter value `count` (count >= 0).
   double at(std::int64_t count) const;
+};
+
+/// Target entropy H* for the temperature loss (Table VI: linear -2 -> -7).
+struct EntropyScheduleConfig : ScheduleConfig {
+  EntropyScheduleConfig() {
+    start = -2.0;
+    end = -7.0;
+  }
 };
 
 struct SacConfig {
@@ -57,6 +63,19 @@ struct SacConfig {
   double huber_delta = 1.0;         // delta of the Huber loss (paper's L_delta)
   EntropyScheduleConfig target_entropy;
 
+  // Fine-tuning mechanisms (docs/sac.md, "Fine-tuning settings"); the defaults are plain SAC.
+  /// Critic gradient steps per actor step: update(n) makes n * critic_steps_per_update critic
+  /// steps and n actor steps (each actor step after its group of critic steps).
+  std::int64_t critic_steps_per_update = 1;
+  /// n-step TD targets: y = sum_{j<m} gamma^j r_{t+j} + gamma^m (Q' - alpha log pi)(s_{t+m}),
+  /// m = n_step or fewer where the episode (or the stored run of consecutive transitions) ends.
+  std::int64_t n_step = 1;
+  /// Weight w of the pull towards the anchor policy (set_anchor_policy): the actor's loss gains
+  /// w * mean|min Q| * mean_b ||a - tanh(mu_anchor(s))||^2 / act_dim, with |min Q| taken on the
+  /// batch and not differentiated (so that w is free of the returns' scale, as in TD3+BC).
+  /// 0 (the default): no pull.
+  ScheduleConfig policy_anchor;
+
   // Warm-up: no gradient step until the replay holds initial_replay_size transitions; only
   // the critics are trained until it holds more than warmup_transitions (MushroomRL's rule).
   std::int64_t initial_replay_size = 10000;
@@ -75,7 +94,7 @@ struct SacConfig {
   void validate() const;
 };
 
-void read_config(config::Node& node, EntropyScheduleConfig& c);
+void read_config(config::Node& node, ScheduleConfig& c);
 void read_config(config::Node& node, SacConfig& c);
 
 }  // namespace airhockey::sac

@@ -100,6 +100,15 @@ class ReplayBuffer {
   void sample(std::mt19937_64& rng, std::size_t batch, float* obs, float* act, float* reward,
               float* next_obs, float* terminal) const;
 
+  /// n-step sampling: draws batch start indices as sample() does (the same draws) and follows
+  /// each start's episode for up to n transitions t..t+m-1 (m < n where the episode ends, a
+  /// transition is absorbing, or the next stored transition does not start from this one's next
+  /// state). Writes obs and act of t, ret = sum_{j<m} gamma^j r_{t+j}, next_obs = s' of t+m-1,
+  /// and discount = gamma^m, or 0 when t+m-1 is absorbing. With n = 1: sample()'s transitions
+  /// with ret = r and discount = gamma (1 - terminal).
+  void sample_n_step(std::mt19937_64& rng, std::size_t batch, std::size_t n, float gamma,
+                     float* obs, float* act, float* ret, float* next_obs, float* discount) const;
+
   /// Transition i in storage order (0 <= i < size()), for inspection and tests.
   const float* obs_at(std::size_t i) const { return &obs_[i * obs_dim_]; }
   const float* action_at(std::size_t i) const { return &act_[i * act_dim_]; }
@@ -123,6 +132,7 @@ class ReplayBuffer {
   std::uint64_t total_added_ = 0;
   std::uint64_t episodes_added_ = 0;
   std::vector<float> obs_, act_, rew_, next_obs_, term_;
+  std::vector<std::uint8_t> last_;  // 1: the last transition of its episode
   // Lengths of the most recent episodes that still have transitions in memory (for compaction).
   std::deque<std::uint32_t> recent_lengths_;
   std::uint64_t recent_total_ = 0;
