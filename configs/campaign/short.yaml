@@ -1,7 +1,7 @@
 # The main job's campaign (deploy/run.sh): every phase of the paper's campaign, a few episodes
 # each, against the built-in simulator in lock-step. `airhockey campaign run configs/campaign/short.yaml`
 name: short
-profile: nominal            # the simulator's profile: nominal | real_world
+profile: nominal            # the simulator's profile: nominal | real_world | large_gap
 horizon_steps: 150          # the task's horizon (configs/hitting_task/task.yaml)
 seed: 0                     # training starts: plan index i from (seed, i)
 collect_episodes: 3         # data collection with the pre-trained policy

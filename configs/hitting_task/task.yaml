@@ -1,6 +1,6 @@
 # The air hockey hitting task (ATACOM paper, Sec. VII-D and Appendix A) over the in-process
 # simulation. Table frame, metres, seconds, radians. Loaded by hitting_task::load_task_config.
-profile: nominal                 # configs/sim/<profile>.yaml: nominal | real_world
+profile: nominal                 # configs/sim/<profile>.yaml: nominal | real_world | large_gap
 sim_config_dir: ../sim           # with driver.yaml, camera.yaml, pa10.yaml (camera disabled here)
 safety_config: ../safety/safety.yaml   # the safety service's file: filter, ATACOM and its constraints, step 4, command timing
 horizon: 150                     # control steps at 50 Hz: 3 s, one shot (set-up ~1 s, strike, ~1.5 s of puck travel);

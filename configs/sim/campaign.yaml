@@ -1,6 +1,6 @@
 # airhockey-simulator for a campaign (configs/launch/campaign.yaml): lock-step, camera on.
 # `airhockey campaign run` replaces profile by the campaign file's. Otherwise as configs/sim/service.yaml.
-profile: nominal          # nominal | real_world: <config_dir>/<profile>.yaml
+profile: nominal          # nominal | real_world | large_gap: <config_dir>/<profile>.yaml
 config_dir: .             # folder of the profile, driver.yaml, camera.yaml, pa10.yaml (relative to this file)
 # constraints_file: the constraints file whose striker block places the model's universal joint
 #   (relative to this file); left out: the source tree's configs/atacom/airhockey_constraints.yaml,

@@ -33,7 +33,7 @@ void read_config(config::Node& n, CampaignTimeouts& c) {
 
 void read_config(config::Node& n, CampaignConfig& c) {
   n.required("name", c.name);
-  n.optional("profile", c.profile, config::OneOf{{"nominal", "real_world"}});
+  n.optional("profile", c.profile, config::OneOf{{"nominal", "real_world", "large_gap"}});
   n.optional("launch", c.launch);
   n.optional("horizon_steps", c.horizon_steps, Range{2, 100000});
   n.optional("seed", c.seed);

@@ -2,7 +2,7 @@
 // evaluation starts, through the safety action path. Prints the success rate, the mallet speed at
 // the first hit, the puck speed after it and the safety figures. With --policy FILE the same for
 // an exported SAC policy (deterministic), e.g. the shipped one on the real-world profile.
-//   scripted_striker [--task configs/hitting_task/task.yaml] [--profile nominal|real_world]
+//   scripted_striker [--task configs/hitting_task/task.yaml] [--profile nominal|real_world|large_gap]
 //                    [--episodes 100] [--seed 1000] [--reach-rule braking_distance|drift_cap]
 //                    [--no-acceleration-aware] [--drift-reach-factor 1] [--csv FILE]
 //                    [--policy configs/policy/pretrained_nominal.pt]

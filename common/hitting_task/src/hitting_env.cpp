@@ -137,8 +137,10 @@ Observation HittingEnv::reset(double puck_x, double puck_y) {
     const physics::Simulation::CameraTiming c = sim_->camera_timing();
     const std::int64_t now = sim_->time_ns();
     std::normal_distribution<double> noise(0.0, config_.puck_observation.position_std_m);
+    const auto& bias = sim_->config().profile.sensors.camera_calibration_error_m;
     for (int k = 30; k >= 1; --k)
-      puck_filter_->update({now - k * c.period_ns, puck_x + noise(camera_rng_), puck_y + noise(camera_rng_), 0.0, false});
+      puck_filter_->update({now - k * c.period_ns, puck_x + bias[0] + noise(camera_rng_),
+                            puck_y + bias[1] + noise(camera_rng_), 0.0, false});
     next_exposure_ns_ = now;
   }
   // The clock starts over: a new stream of stamps for the timing estimator, which keeps its fit.
@@ -278,9 +280,11 @@ void HittingEnv::camera_tick() {
     const physics::PuckState p = sim_->physics().puck_state();
     std::normal_distribution<double> noise(0.0, config_.puck_observation.position_std_m);
     std::normal_distribution<double> yaw_noise(0.0, config_.puck_observation.filter.yaw_std);
+    // The calibration's error moves every measurement (the profile's camera_calibration_error_m).
+    const auto& bias = sim_->config().profile.sensors.camera_calibration_error_m;
     PendingMeasurement pm;
-    pm.m = {next_exposure_ns_ + c.exposure_ns / 2, p.x + noise(camera_rng_), p.y + noise(camera_rng_),
-            p.yaw + yaw_noise(camera_rng_), true};
+    pm.m = {next_exposure_ns_ + c.exposure_ns / 2, p.x + bias[0] + noise(camera_rng_),
+            p.y + bias[1] + noise(camera_rng_), p.yaw + yaw_noise(camera_rng_), true};
     pm.due_ns = next_exposure_ns_ + c.exposure_ns + c.latency_ns;
     if (std::abs(p.x) <= sim_->physics().table().half_length + 0.05 && std::abs(p.y) <= sim_->physics().table().half_width + 0.05)
       pending_measurements_.push_back(pm);

@@ -2,6 +2,8 @@
 // referee's terminations, starts, and that ATACOM keeps the 21 constraints under random actions.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -147,6 +149,53 @@ TEST(HittingEnv, CameraObservationIsTheFilterOnTheFrames) {
   EXPECT_LT(flight[flight.size() / 2], 0.005);
   EXPECT_GT(flight[flight.size() / 2], 1e-5) << "not the exact puck";
   EXPECT_LT(flight[flight.size() * 99 / 100], 0.10);
+}
+
+// The profile's camera_calibration_error_m moves every puck the camera observation gives, the
+// way a calibration off by that much moves the DDS pipeline's (docs/simulator.md): over random
+// resting starts the observed puck is the true one plus the error; "exact" stays the truth.
+TEST(HittingEnv, ACalibrationErrorMovesWhatTheCameraSees) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("calibration_error_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path sim = physics::default_config_dir();
+  for (const char* f : {"driver.yaml", "camera.yaml", "pa10.yaml", "nominal.yaml", "real_world.yaml"})
+    fs::copy_file(sim / f, dir / f, fs::copy_options::overwrite_existing);
+  {
+    std::ofstream p(dir / "off.yaml");
+    std::ifstream in(sim / "real_world.yaml");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("name:", 0) == 0) line = "name: off";
+      p << line << "\n";
+      if (line.rfind("sensors:", 0) == 0) p << "  camera_calibration_error_m: [0.02, -0.012]\n";
+    }
+  }
+  ht::HittingTaskConfig c = repo_config();
+  c.sim_config_dir = dir.string();
+  c.profile = "off";
+  c.puck_observation.mode = "camera";
+  ht::HittingEnv env(c);
+  c.puck_observation.mode = "exact";
+  ht::HittingEnv exact(c);
+  EXPECT_DOUBLE_EQ(env.simulation().config().profile.sensors.camera_calibration_error_m[0], 0.02);
+  namespace ob = airhockey::observation::obs;
+  std::mt19937_64 rng(8);
+  double worst = 0;
+  for (int e = 0; e < 50; ++e) {
+    const auto s = env.sample_start(rng);
+    env.reset(s[0], s[1]);
+    exact.reset(s[0], s[1]);
+    ht::Observation o{};
+    for (int k = 0; k < 3; ++k) o = env.step(ht::Action{}).observation;  // frames of the resting puck
+    const physics::PuckState p = env.simulation().physics().puck_state();
+    worst = std::max(worst, std::hypot(o[ob::kPuckPose] - (p.x + 0.02), o[ob::kPuckPose + 1] - (p.y - 0.012)));
+    EXPECT_EQ(exact.observation()[ob::kPuckPose], exact.simulation().physics().puck_state().x);
+  }
+  std::printf("calibration error (20, -12) mm: the observed resting puck within %.2f mm of truth + error\n",
+              worst * 1e3);
+  EXPECT_LT(worst, 0.002);
+  fs::remove_all(dir);
 }
 
 TEST(HittingReward, TermsFollowAppendixA) {

@@ -42,6 +42,7 @@ void read_config(config::Node& n, SensorProfile& c) {
   n.optional("camera_noise_std", c.camera_noise_std, Range{0.0, 50.0});
   n.optional("camera_latency_s", c.camera_latency_s, Range{0.0, 0.5});
   n.optional("camera_lighting_variation", c.camera_lighting_variation, Range{0.0, 0.5});
+  n.optional("camera_calibration_error_m", c.camera_calibration_error_m, Range{-0.1, 0.1});
 }
 
 void read_config(config::Node& n, Profile& c) {

@@ -39,6 +39,12 @@ Simulation::Simulation(const SimulationConfig& config)
   dynamics_ = std::make_unique<CoreDynamics>(*physics_);
   config_.camera.noise_std = config.profile.sensors.camera_noise_std;
   config_.camera.lighting_variation = config.profile.sensors.camera_lighting_variation;
+  // A calibration error e: the markers lie at surveyed - e, so the pose found from them (with the
+  // surveyed positions) puts every table point at its true position + e.
+  for (auto& m : config_.camera.markers) {
+    m.center[0] -= config.profile.sensors.camera_calibration_error_m[0];
+    m.center[1] -= config.profile.sensors.camera_calibration_error_m[1];
+  }
   if (config.camera_enabled) camera_ = std::make_unique<camera_model::CameraModel>(config_.camera);
   pa10_ = std::make_unique<pa10::Pa10Emulator>(config.pa10);
   if (!physics_->solve_mallet_ik(config.home_mallet_position, config.home_seed, home_q_))

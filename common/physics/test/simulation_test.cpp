@@ -111,3 +111,20 @@ TEST(Simulation, StopsTheArmWhenCommandsStopUnderTheRealWorldLag) {
   EXPECT_EQ(sim.driver_status().mode, airhockey::robot_driver::DriverMode::kStopped);
   for (double v : sim.ground_truth().robot.qd) EXPECT_LT(std::abs(v), 0.02);
 }
+
+// A calibration error e in the profile: the simulator draws the calibration markers at their
+// surveyed positions - e (what a pose found from them then puts at +e: vision's calibration test).
+TEST(Simulation, ACalibrationErrorDrawsTheMarkersOffTheirSurveyedPlaces) {
+  auto c = config("real_world", true);
+  const auto surveyed = c.camera.markers;
+  ASSERT_EQ(surveyed.size(), 4u);
+  c.profile.sensors.camera_calibration_error_m = {0.02, -0.012};
+  ph::Simulation sim(c);
+  ASSERT_EQ(sim.camera_config().markers.size(), 4u);
+  for (std::size_t i = 0; i < surveyed.size(); ++i) {
+    EXPECT_DOUBLE_EQ(sim.camera_config().markers[i].center[0], surveyed[i].center[0] - 0.02);
+    EXPECT_DOUBLE_EQ(sim.camera_config().markers[i].center[1], surveyed[i].center[1] + 0.012);
+  }
+  ph::Simulation plain(config("real_world", true));
+  EXPECT_DOUBLE_EQ(plain.camera_config().markers[0].center[0], surveyed[0].center[0]);
+}

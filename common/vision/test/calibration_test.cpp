@@ -79,6 +79,31 @@ TEST(Calibration, TablePoseFromTheMarkersRecoversTheCameraPose) {
   expect_pose_near(three.pose, cfg, "markers, 3 frames:");
 }
 
+// Markers that lie e off their surveyed places (a profile's camera_calibration_error_m, as the
+// simulator draws them) give a pose from the surveyed layout that is the true one moved by +e:
+// every table point the vision reports is then off by e.
+TEST(Calibration, MarkersOffTheirSurveyedPlacesMoveThePoseFoundFromThem) {
+  auto cfg = sim_camera();
+  const auto surveyed = layout_of(cfg);
+  const double ex = 0.02, ey = -0.012;
+  for (auto& m : cfg.markers) {
+    m.center[0] -= ex;
+    m.center[1] -= ey;
+  }
+  cm::CameraModel camera(cfg);
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat img;
+    camera.render(cm::SceneState{}, k * 8'333'333LL, img);
+    frames.push_back(img);
+  }
+  const auto r = calibrate_table_pose_markers(frames, surveyed, calibration_of(cfg).intrinsics, 1.0);
+  auto moved = cfg;
+  moved.position[0] += ex;
+  moved.position[1] += ey;
+  expect_pose_near(r.pose, moved, "markers off by -e:");
+}
+
 TEST(Calibration, TablePoseFromMeasuredCorners) {
   const auto cfg = sim_camera();
   cm::CameraModel camera(cfg);

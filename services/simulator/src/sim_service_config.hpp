@@ -104,7 +104,7 @@ struct GoalReturnConfig {
 
 struct SimulatorServiceConfig {
   std::optional<int> domain_id;
-  std::string profile = "nominal";   ///< nominal | real_world: <config_dir>/<profile>.yaml
+  std::string profile = "nominal";   ///< nominal | real_world | large_gap: <config_dir>/<profile>.yaml
   /// Folder with the profile, driver.yaml, camera.yaml and pa10.yaml; relative to the folder
   /// of this config file. Empty: the source tree's configs/sim.
   std::string config_dir;

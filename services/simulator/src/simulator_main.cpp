@@ -2,7 +2,7 @@
 // physics::Simulation (MuJoCo iiwa, table, puck, driver, camera, PA10) driven by the Runner
 // (sim_runner.hpp: clock modes, command checks, what is published when).
 //
-//   airhockey-simulator --config configs/sim/service.yaml [--profile nominal|real_world]
+//   airhockey-simulator --config configs/sim/service.yaml [--profile nominal|real_world|large_gap]
 //                       [--clock real_time|scaled|lock_step] [--time-scale X] [common options]
 //
 // Publishes joint states (1 kHz of simulated time), camera frames (camera rate), the PA10 state
@@ -245,7 +245,7 @@ int main(int argc, char** argv) {
   return airhockey::dds::run_service<SimulatorServiceConfig>(
       "simulator", argc, argv, run,
       [](CLI::App& app) {
-        app.add_option("--profile", cli_profile, "simulation profile (overrides the config): nominal | real_world");
+        app.add_option("--profile", cli_profile, "simulation profile (overrides the config): nominal | real_world | large_gap");
         app.add_option("--clock", cli_clock, "clock mode (overrides the config): real_time | scaled | lock_step")
             ->check(CLI::IsMember({"real_time", "scaled", "lock_step"}));
         app.add_option("--time-scale", cli_time_scale, "simulated seconds per wall second (scaled clock)")

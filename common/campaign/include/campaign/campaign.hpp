@@ -36,7 +36,7 @@ struct CampaignTimeouts {
 
 struct CampaignConfig {
   std::string name = "campaign";
-  /// The simulator's profile (nominal | real_world) and the services to run, for
+  /// The simulator's profile (nominal | real_world | large_gap) and the services to run, for
   /// `airhockey campaign run` (the coordinator itself does not read them).
   std::string profile = "nominal";
   std::string launch;                 ///< launch manifest; empty: configs/launch/campaign.yaml

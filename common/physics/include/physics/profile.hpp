@@ -60,6 +60,11 @@ struct SensorProfile {
   double camera_noise_std = 2.0;          ///< camera pixel noise, grey levels (0..255)
   double camera_latency_s = 0.0;          ///< delay from the end of exposure to delivery [s]
   double camera_lighting_variation = 0.05;  ///< relative amplitude of the lighting flicker
+  /// The camera calibration's error, table frame [m]: the vision's puck positions are the true
+  /// ones plus this. The calibration markers lie this much the other way from their surveyed
+  /// positions (the simulator draws them there), so the table pose found from them is off by it.
+  /// In process (hitting_task's camera observation) the measurements carry it. 0: a true pose.
+  std::array<double, 2> camera_calibration_error_m{0.0, 0.0};
 };
 
 struct Profile {
