@@ -1,5 +1,7 @@
-# Real-robot fine-tuning, Table VI of the ATACOM paper; other values as in pre-training (Table V).
-# The target entropy decays linearly from -2 to -7 over the 3000 fine-tuning episodes.
+# Real-robot fine-tuning, Table VI of the ATACOM paper; other values as in pre-training (Table V),
+# with two settings the paper does not have (the last lines, measured in docs/campaign.md,
+# "Fine-tuning settings"). The target entropy decays linearly from -2 to -7 over the 3000
+# fine-tuning episodes.
 hidden: [128, 128, 128]
 activation: selu
 tau: 0.001
@@ -24,3 +26,11 @@ replay_capacity: 150000
 # With the default 1.0 the first real-world campaign's policy collapsed within 3 fine-tuning
 # episodes; with 0.02 and fresh critics it held 14 (docs/campaign.md).
 initial_alpha: 0.02
+# Fine-tuning settings (docs/sac.md). In process with the camera's puck on real_world (3 seeds,
+# 200 fixed starts, 1000 fine-tuning episodes): Table VI alone fell from 0.85 to 0.5-0.7 and
+# stayed there; with these two every evaluation was 0.84-0.91 (docs/campaign.md).
+# 3-step targets: the goal's reward reaches the strike in a third of the backups.
+n_step: 3
+# The actor pulled towards the pre-trained policy the learner starts from, weight 1 in units of
+# the batch's mean |Q|, throughout (decayed, the policy fell when the pull had gone).
+policy_anchor: {type: constant, start: 1.0}

@@ -47,6 +47,12 @@ TEST(SacConfig, FinetuneYamlHasTableSix) {
   EXPECT_EQ(c.target_entropy.type, "linear");
   EXPECT_EQ(c.target_entropy.start, -2.0);
   EXPECT_EQ(c.target_entropy.end, -7.0);
+  // The fine-tuning settings measured in docs/campaign.md.
+  EXPECT_EQ(c.n_step, 3);
+  EXPECT_EQ(c.critic_steps_per_update, 1);
+  EXPECT_EQ(c.policy_anchor.type, "constant");
+  EXPECT_DOUBLE_EQ(c.policy_anchor.at(0), 1.0);
+  EXPECT_DOUBLE_EQ(c.policy_anchor.at(5000), 1.0);
 }
 
 TEST(SacConfig, PretrainYamlHasTableFive) {

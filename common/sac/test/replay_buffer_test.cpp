@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -183,23 +184,34 @@ TEST(ReplayFile, CorruptPayloadFailsTheChecksum) {
   EXPECT_EQ(rep.valid_bytes, size_one);
 }
 
-// A child process appends large episodes until it is SIGKILLed at a random moment; after each
-// append returns it reports the episode's index over a pipe. Every reported episode must be in
-// the file, exact, and at most one more. The parent kills when it sees the file end inside a
-// record, so torn tails occur and must be detected and dropped.
+// A child process appends large episodes and, after each append returns, reports the episode's
+// index over a pipe, until it dies by a signal inside a record: at a random byte of a random
+// record, set by its file size limit (SIGXFSZ), so that the kill lands mid-record whatever the
+// machine's load. Every reported episode must be in the file, exact, and no other; the torn tail
+// is detected, dropped to its first byte, and truncated by the next attach.
 TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
   TempDir dir;
   const std::size_t O = 33, A = 7, L = 3000;  // ~0.9 MB per record
+  const std::uint64_t record = 16 + 4 * L * (2 * O + A + 1) + L + (4 - L % 4) % 4 + 4;
   int torn_seen = 0;
   std::mt19937 rng(11);
   for (int trial = 0; trial < 6; ++trial) {
     const auto path = dir.file("kill" + std::to_string(trial) + ".bin");
+    // Where the writer dies: inside record `full` (after `full` complete ones), `cut` bytes in.
+    const std::uint64_t full = std::uniform_int_distribution<std::uint64_t>(3, 20)(rng);
+    const std::uint64_t cut = std::uniform_int_distribution<std::uint64_t>(1, record - 1)(rng);
     int fds[2];
     ASSERT_EQ(pipe(fds), 0);
     const pid_t pid = fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
+      // The writer dies by a signal at that byte, whatever the machine's load: the kernel writes
+      // up to the file size limit and then ends the process with SIGXFSZ (its default action;
+      // no core file). Each episode is acknowledged on the pipe once add_episode returned.
       close(fds[0]);
+      struct rlimit no_core{0, 0}, size{64 + full * record + cut, 64 + full * record + cut};
+      if (setrlimit(RLIMIT_CORE, &no_core) != 0 || setrlimit(RLIMIT_FSIZE, &size) != 0) _exit(4);
+      signal(SIGXFSZ, SIG_DFL);
       ReplayBuffer rb(O, A, 100000);
       rb.attach_file(path, {});
       for (std::uint64_t e = 0;; ++e) {
@@ -208,38 +220,20 @@ TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
       }
     }
     close(fds[1]);
-    std::uint64_t acked = 0, got = 0;
-    while (got < 3 && read(fds[0], &acked, sizeof acked) == sizeof acked) ++got;
-    // A kill that certainly lands inside a record: stop the writer (SIGSTOP takes effect between
-    // its write() calls, so the file's size is then what the kill leaves), look at the file, and
-    // kill it there if it ends inside a record; at a record boundary let it go on for a moment and
-    // look again. Before 30 records are in: the buffer holds 33 episodes of L, after which it
-    // wraps and the file starts again from the oldest kept episode.
-    const std::uint64_t record = 16 + 4 * L * (2 * O + A + 1) + L + (4 - L % 4) % 4 + 4;
     int status = 0;
-    bool inside = false;
-    int looks = 0;
-    for (; looks < 5000 && !inside; ++looks) {
-      ASSERT_EQ(kill(pid, SIGSTOP), 0);
-      ASSERT_EQ(waitpid(pid, &status, WUNTRACED), pid);
-      ASSERT_TRUE(WIFSTOPPED(status));
-      std::error_code ec;
-      const auto size = fs::file_size(path, ec);
-      ASSERT_FALSE(!ec && size >= 64 + 30 * record) << "trial " << trial << ": 30 records written without a stop inside one";
-      inside = !ec && size > 64 && (size - 64) % record != 0;
-      if (!inside) {
-        ASSERT_EQ(kill(pid, SIGCONT), 0);
-        usleep(std::uniform_int_distribution<unsigned>(0, 300)(rng));
-      }
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGXFSZ)
+        << "trial " << trial << ": the writer did not die at its byte (status " << status << ")";
+    std::error_code ec;
+    EXPECT_EQ(fs::file_size(path, ec), 64 + full * record + cut) << "the file ends inside the record";
+    std::uint64_t got = 0, v = 0;
+    while (read(fds[0], &v, sizeof v) == sizeof v) {
+      EXPECT_EQ(v, got) << "acknowledgements in order";
+      ++got;
     }
-    EXPECT_TRUE(inside) << "trial " << trial << ": no stop inside a record in " << looks << " looks";
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    ASSERT_TRUE(WIFSIGNALED(status));
-    std::uint64_t v;
-    while (read(fds[0], &v, sizeof v) == sizeof v) acked = v, ++got;
     close(fds[0]);
     const std::uint64_t completed = got;  // episodes 0..got-1 were acknowledged
+    EXPECT_EQ(completed, full) << "every complete record, and only those, was acknowledged";
 
     std::uint64_t index = 0;
     const auto rep = ReplayBuffer::read_file(path, [&](const Episode& e) {
@@ -253,6 +247,7 @@ TEST(ReplayFile, WriterKilledMidRecordLosesNoCompletedEpisode) {
     });
     EXPECT_GE(rep.episodes, completed) << "trial " << trial;
     EXPECT_LE(rep.episodes, completed + 1) << "trial " << trial;
+    EXPECT_EQ(rep.dropped_bytes, cut) << "the torn record is dropped, to its first byte";
     torn_seen += rep.torn_tail();
     std::printf("[ kill %d ] acknowledged %llu, loaded %llu, torn tail %llu bytes (%s)\n", trial,
                 static_cast<unsigned long long>(completed),

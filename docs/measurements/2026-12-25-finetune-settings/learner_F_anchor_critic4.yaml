@@ -1,0 +1,5 @@
+# F_anchor_critic4: weight-1 anchor throughout and four critic steps per actor step (finetune_probe --learner this file).
+task_file: ../../../configs/hitting_task/task.yaml
+sac_file: sac_F_anchor_critic4.yaml
+initial_agent: ../../../configs/policy/pretrained_nominal_agent.ckpt
+seed: 0
