@@ -33,10 +33,12 @@ struct ResetFile {
 void read_config(airhockey::config::Node& n, ResetFile& c) {
   std::int64_t domain = 0;
   double d = 0.0;
+  std::string text;
   n.optional("domain_id", domain);
   n.optional("sequencer", c.sequencer);
   n.optional("pa10_state_timeout_wall_s", d);
   n.optional("report_period_s", d);
+  n.optional("state_dir", text);
 }
 }  // namespace reset_probe
 
@@ -85,6 +87,8 @@ int main(int argc, char** argv) {
   app.add_option("--noise", noise_m, "camera position noise, one sigma [m]");
   app.add_option("--frame-drop", frame_drop, "fraction of camera frames lost (a loaded lock-step pipeline drops ~25 %)");
   app.add_option("--episode-s", episode_s, "plant time of each episode between resets [s]");
+  bool no_hits = false;
+  app.add_flag("--no-hits", no_hits, "no hit in the episodes: each reset starts where the last left the puck");
   app.add_flag("--verbose", verbose, "a line per reset");
   CLI11_PARSE(app, argc, argv);
 
@@ -231,7 +235,7 @@ int main(int argc, char** argv) {
     episode = true;
     const double a = uang(rng), v = uspeed(rng);
     const auto truth = sim.ground_truth();
-    if (!truth.puck_held && std::abs(truth.puck.x) < 0.974)
+    if (!no_hits && !truth.puck_held && std::abs(truth.puck.x) < 0.974)
       sim.set_puck_state(physics::PuckState{truth.puck.x, truth.puck.y, 0.0, v * std::cos(a), v * std::sin(a), 0.0});
     const std::int64_t end = sim.time_ns() + static_cast<std::int64_t>(episode_s * 1e9);
     while (sim.time_ns() < end) step_world(true);

@@ -8,7 +8,8 @@
 //  - it plays the learner: its agent actions are matched by the safety service, which maps them
 //    (safety status: mode EPISODE, fallback NONE, at the action's step) and commands the robot
 //    with them; no action counted unknown, malformed or out of order.
-// The set runs with AIRHOCKEY_DDS_TYPE_INFORMATION=off, the switch another vendor needs.
+// The set starts as shipped (AIRHOCKEY_DDS_TYPE_INFORMATION unset: no XTypes type information in
+// discovery, the default since 2026-12-25): another vendor needs no switch.
 // Every process is stopped and /dev/shm is left clean.
 #include <gtest/gtest.h>
 
@@ -41,9 +42,9 @@ TEST(CycloneInterop, CycloneDiscoversEveryEndpointReadsEveryTopicAndCommandsThro
   ASSERT_GE(domain_id, 0);
   const std::string domain = std::to_string(domain_id);
 
-  // The interop switch (docs/interop.md): no XTypes type information in discovery, for this
-  // process and every service it starts (they inherit the environment).
-  ASSERT_EQ(setenv("AIRHOCKEY_DDS_TYPE_INFORMATION", "off", 1), 0);
+  // A default start (docs/interop.md): nothing inherited may switch the type information on, for
+  // this process or the services it starts.
+  ASSERT_EQ(unsetenv("AIRHOCKEY_DDS_TYPE_INFORMATION"), 0);
 
   // This test's own participant: the services' heartbeats, and the coordinator's episode control.
   std::mutex mutex;

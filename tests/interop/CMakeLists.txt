@@ -3,10 +3,10 @@
 # Cyclone DDS is a test dependency (deploy/install-deps.sh installs cyclonedds-dev and
 # cyclonedds-tools). With the option below and without Cyclone the test is still registered, and
 # fails, saying why: it never passes by not running.
-# The test runs the set with AIRHOCKEY_DDS_TYPE_INFORMATION=off. Until 2026-12-22 Fast DDS then
-# "sometimes failed to match its own endpoints" (3 of 4 runs passed): that was a crash of ours in
-# the generated type-object registration (docs/interop.md; idl/strip_type_registration.cmake), so
-# the test is part of the suite now. -DAIRHOCKEY_INTEROP_TEST=OFF leaves it out. The probe is
+# The test runs the set as shipped: without XTypes type information in discovery (the default
+# since 2026-12-25). Until 2026-12-22 Fast DDS then "sometimes failed to match its own endpoints"
+# (3 of 4 runs passed): that was a crash of ours in the generated type-object registration
+# (docs/interop.md; idl/strip_type_registration.cmake), so the test is part of the suite now. -DAIRHOCKEY_INTEROP_TEST=OFF leaves it out. The probe is
 # always built.
 option(AIRHOCKEY_INTEROP_TEST "Register cyclone_interop_test (docs/interop.md)" ON)
 find_package(CycloneDDS CONFIG QUIET)

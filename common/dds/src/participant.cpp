@@ -58,13 +58,14 @@ namespace {
 // and type name (Fast DDS 2.9's EDP::checkTypeValidation falls back to the name when neither side
 // sends a type object, identifier or information). The starts that failed that way (2026-12-19)
 // were a crash of ours in the generated type-object registration, fixed 2026-12-22 (above;
-// docs/interop.md). It stays on by default until bench/dds/self_match_starts.sh has shown clean
-// starts without it; AIRHOCKEY_DDS_TYPE_INFORMATION=off switches it off for a set that another
-// vendor must discover.
+// docs/interop.md); without it, 50 of 50 starts of the demo set matched every endpoint
+// (bench/dds/self_match_starts.sh, 2026-12-25). So it is off by default: any vendor sees every
+// endpoint. AIRHOCKEY_DDS_TYPE_INFORMATION=on puts it back (a Fast DDS-only set whose tools want
+// XTypes type discovery).
 bool type_information_enabled() {
   static const bool enabled = [] {
     const char* v = std::getenv("AIRHOCKEY_DDS_TYPE_INFORMATION");
-    return v == nullptr || std::string(v) != "off";
+    return v != nullptr && std::string(v) == "on";
   }();
   return enabled;
 }

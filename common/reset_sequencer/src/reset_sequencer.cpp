@@ -317,7 +317,9 @@ bool ResetSequencer::pickable(const Observations& obs, double& x, double& y) {
   }
   // Where it will be when the gripper closes: from the newest estimate with the velocity at the
   // track's end and the change between the halves as a constant acceleration (the table's
-  // damping and friction slowing it), until it would stop.
+  // damping and friction slowing it), until it would stop. A puck speeding up is taken at its
+  // newest velocity: the air flow's push fades as the damping nears its drift speed (a constant
+  // acceleration over the 3.3 s lead overshot: 4 times the misses on the real-world profile).
   const double t_mid1 = 0.5 * (track_.front()[0] + track_[half - 1][0]);
   const double t_mid2 = 0.5 * (track_[half][0] + track_.back()[0]);
   double ax = (v2x - v1x) / std::max(1e-3, t_mid2 - t_mid1), ay = (v2y - v1y) / std::max(1e-3, t_mid2 - t_mid1);
@@ -336,7 +338,11 @@ bool ResetSequencer::pickable(const Observations& obs, double& x, double& y) {
   const double rim = config_.pick_half_width;
   if (std::abs(py) > rim) py = std::copysign(rim, py);
   const double travel = std::hypot(px - p.x, py - p.y), speed = std::hypot(vex, vey);
-  const bool rest_only = !(config_.pick_speed_m_s > 0.0);
+  // After a missed pick only a puck that stays where it is: the prediction was wrong once (a puck
+  // the air flow still speeds up, a bounce off the rim read as a motion, a puck that stopped),
+  // and a drifting puck comes to rest against the side rim it goes to (or gets the best-effort
+  // pick at the rest timeout). Three predicted picks missing in a row was a fault for a person.
+  const bool rest_only = !(config_.pick_speed_m_s > 0.0) || strict_rest_;
   const bool ok = rest_only ? travel <= config_.pick_rest_travel_m
                             : speed < config_.pick_speed_m_s && travel <= config_.pick_travel_max_m;
   if (!ok || !pickable_region(px, py)) {

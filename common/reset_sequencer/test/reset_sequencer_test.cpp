@@ -718,6 +718,24 @@ TEST_F(ResetTest, AMissedPickOfAMovingPuckIsRetriedWhereItStopped) {
   EXPECT_EQ(plant_->arm.state().sequences_failed, 1u);
 }
 
+TEST_F(ResetTest, AfterAMissedPickOnlyAPuckAtRestIsPicked) {
+  // Steady at 2 cm/s towards the +y rim, pickable where its line leads; the first pick misses
+  // (the puck knocked 5 cm aside as it arrives). The second waits until it rests against the rim.
+  plant_->integrate = true;
+  plant_->puck_x = -0.3;
+  plant_->puck_y = 0.2;
+  plant_->puck_vy = 0.02;
+  plant_->move_at_pick = {0.05};
+  request(-0.5, -0.1, 0.01, 1);
+  ASSERT_TRUE(run_until_phase(Phase::done, 40.0)) << st().fault_reason;
+  EXPECT_EQ(st().attempts, 2u);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_LT(sent_[0].pick_y, 0.45) << "the first where its line leads";
+  EXPECT_NEAR(sent_[1].pick_y, 0.487, 1e-3) << "the second where it rests, against the rim";
+  EXPECT_EQ(plant_->arm.state().sequences_failed, 1u);
+  EXPECT_EQ(st().counters.best_effort_picks, 0u);
+}
+
 TEST_F(ResetTest, WhereTheTableDriftsThePuckItIsPlacedUpstreamAndStartsOnTarget) {
   // The +y half pushes a free puck at 2 cm/s^2: released at the target, it is ~6 cm on when the
   // PA10 is out. The sequencer files that displacement and releases the next puck upstream.

@@ -94,8 +94,8 @@ struct ResetConfig {
   /// to the last pick_fit_s of estimates (positions: far less noisy than the estimator's
   /// velocity), whose two halves agree within pick_steady_m_s (a puck that is stopping, or
   /// starting to drift, waits). It must be slower than pick_speed_m_s and move at most
-  /// pick_travel_max_m until then (a side rim stops it), for rest_hold_s (after a missed pick
-  /// four times as long). At puck_rest_timeout_s a puck slower than pick_speed_m_s in reach gets
+  /// pick_travel_max_m until then (a side rim stops it), for rest_hold_s (after a missed pick:
+  /// only a puck that moves at most pick_rest_travel_m, for four times as long). At puck_rest_timeout_s a puck slower than pick_speed_m_s in reach gets
   /// one attempt where its fitted line leads, before the fault. pick_speed_m_s 0: only a puck that will move at most
   /// pick_rest_travel_m.
   double pick_speed_m_s = 0.025;
