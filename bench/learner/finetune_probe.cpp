@@ -135,6 +135,7 @@ int main(int argc, char** argv) {
     lc.initial_agent = path("initial_agent");
     lc.initial_policy = path("initial_policy");
     if (y["initial_agent_optimiser_states"]) lc.initial_agent_optimiser_states = y["initial_agent_optimiser_states"].as<bool>();
+    if (y["initial_agent_critics"]) lc.initial_agent_critics = y["initial_agent_critics"].as<bool>();
     if (y["seed"]) lc.seed = y["seed"].as<std::uint64_t>();
   }
   if (seed) lc.seed = *seed;

@@ -76,10 +76,15 @@ TEST(CampaignPlan, PhasesInThePapersOrderWithFixedEvaluationStarts) {
 }
 
 TEST(CampaignFile, TheShippedFilesLoadAndErrorsNameTheFileAndKey) {
-  for (const char* f : {"short.yaml", "paper.yaml", "real_world_long.yaml", "memory_check.yaml"}) {
-    const CampaignConfig c = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/" + f);
-    EXPECT_FALSE(make_plan(c).empty()) << f;
+  // Every campaign file shipped (the folder's other file is the coordinator service's own).
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign")) {
+    if (e.path().extension() != ".yaml" || e.path().filename() == "coordinator.yaml") continue;
+    const CampaignConfig c = load_campaign_config(e.path().string());
+    EXPECT_FALSE(make_plan(c).empty()) << e.path();
+    ++files;
   }
+  EXPECT_GE(files, 8);
   const CampaignConfig paper = load_campaign_config(std::string(AIRHOCKEY_SOURCE_DIR) + "/configs/campaign/paper.yaml");
   EXPECT_EQ(paper.collect_episodes, 100);
   EXPECT_EQ(paper.value_batches, 100);

@@ -26,6 +26,7 @@ void read_config(config::Node& n, LearnerConfig& c) {
   n.required("sac_file", c.sac_file);
   n.optional("initial_agent", c.initial_agent);
   n.optional("initial_agent_optimiser_states", c.initial_agent_optimiser_states);
+  n.optional("initial_agent_critics", c.initial_agent_critics);
   n.optional("initial_policy", c.initial_policy);
   n.optional("state_dir", c.state_dir);
   n.optional("fsync", c.fsync);
@@ -95,7 +96,8 @@ EpisodicLearner::EpisodicLearner(const LearnerConfig& config) : config_(config) 
     processed_seq_ = extra.count("processed_seq") ? extra["processed_seq"] : 0;
     value_batches_done_ = extra.count("value_batches_done") ? extra["value_batches_done"] : 0;
   } else if (!config.initial_agent.empty()) {
-    agent_->load_networks(config.initial_agent, config.initial_agent_optimiser_states);
+    agent_->load_networks(config.initial_agent, config.initial_agent_optimiser_states,
+                          config.initial_agent_critics);
     agent_->set_anchor_policy();  // the pre-trained policy: what policy_anchor pulls towards
   } else if (!config.initial_policy.empty()) {
     agent_->load_policy(config.initial_policy);

@@ -67,6 +67,7 @@ struct Meta {
   std::string activation;
   double log_std_min = 0, log_std_max = 0;
   std::vector<double> observation_low, observation_high;  ///< empty in files from before scaling
+  bool critic_layer_norm = false;  ///< checkpoints only; absent in files from before it
 };
 
 Meta read_meta(torch::serialize::InputArchive& ar, const std::string& path) {
@@ -93,6 +94,7 @@ Meta read_meta(torch::serialize::InputArchive& ar, const std::string& path) {
       for (std::int64_t i = 0; i < b.numel(); ++i) m.observation_low.push_back(b[i].item<double>());
     if (ar.try_read("observation_high", b))
       for (std::int64_t i = 0; i < b.numel(); ++i) m.observation_high.push_back(b[i].item<double>());
+    if (ar.try_read("critic_layer_norm", v)) m.critic_layer_norm = v.toBool();
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": missing or malformed metadata: " + e.what_without_backtrace());
   }
@@ -148,13 +150,13 @@ struct Agent::Impl {
         update_rng(mix_seed(c.seed, 0)),
         act_rng(mix_seed(c.seed, 1)),
         fused(c.obs_dim, c.act_dim, c.hidden, c.activation, c.batch_size, c.log_std_min,
-              c.log_std_max) {
+              c.log_std_max, c.critic_layer_norm) {
     torch::set_num_threads(static_cast<int>(c.num_threads));
     set_blas_threads(c.blas_threads);
     torch::manual_seed(c.seed);
     actor = Actor(c.obs_dim, c.act_dim, c.hidden, c.activation, c.log_std_min, c.log_std_max);
-    critics = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
-    targets = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation);
+    critics = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation, c.critic_layer_norm);
+    targets = detail::TwinCritic(c.obs_dim, c.act_dim, c.hidden, c.activation, c.critic_layer_norm);
     // Flat parameter groups (actor, critics, targets with the critics' layout): the fused step
     // reads them as raw buffers, Adam and the soft update are one pass per group.
     std::vector<torch::Tensor> cp = critics->parameters(), tp = targets->parameters();
@@ -228,7 +230,8 @@ struct Agent::Impl {
       fill_gaussian(update_rng, eps);
       detail::FusedSac::Anchor pull;
       const double w = anchor_weight();
-      if (!anchor.empty() && w > 0.0) pull = {anchor.data(), static_cast<float>(w)};
+      if (!anchor.empty() && w > 0.0)
+        pull = {anchor.data(), static_cast<float>(w), cfg.policy_anchor_action == "mean"};
       const auto a = fused.actor_gradient(actor_g.data.data_ptr<float>(),
                                           critic_g.data.data_ptr<float>(), obs.data(), eps.data(),
                                           alpha, actor_g.grad.data_ptr<float>(),
@@ -365,6 +368,7 @@ void Agent::save_checkpoint(const std::string& path, const std::map<std::string,
   auto& m = *impl_;
   torch::serialize::OutputArchive ar;
   write_meta(ar, m.cfg, kCheckpointFormat);
+  ar.write("critic_layer_norm", c10::IValue(m.cfg.critic_layer_norm));
   ar.write("actor_params", m.actor_g.data.clone());
   ar.write("critic_params", m.critic_g.data.clone());
   ar.write("target_params", m.target_g.data.clone());
@@ -413,9 +417,11 @@ void Agent::load_checkpoint(const std::string& path, std::map<std::string, std::
     throw std::runtime_error(path + ": not a SAC checkpoint (format '" + meta.format + "')");
   if (meta.obs_dim != m.cfg.obs_dim || meta.act_dim != m.cfg.act_dim ||
       meta.hidden != m.cfg.hidden || meta.activation != m.cfg.activation ||
-      meta.observation_low != m.cfg.observation_low || meta.observation_high != m.cfg.observation_high)
+      meta.observation_low != m.cfg.observation_low || meta.observation_high != m.cfg.observation_high ||
+      meta.critic_layer_norm != m.cfg.critic_layer_norm)
     throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden "
-                                    "layers, activation or observation scaling than this agent's config");
+                                    "layers, activation, observation scaling or critic form "
+                                    "(critic_layer_norm) than this agent's config");
   try {
     torch::NoGradGuard no_grad;
     auto read_into = [&](const char* key, torch::Tensor& dst) {
@@ -510,7 +516,7 @@ void Agent::load_policy(const std::string& path) {
   }
 }
 
-void Agent::load_networks(const std::string& path, bool optimiser_states) {
+void Agent::load_networks(const std::string& path, bool optimiser_states, bool critics) {
   auto& m = *impl_;
   torch::serialize::InputArchive ar;
   load_archive(ar, path);
@@ -523,19 +529,30 @@ void Agent::load_networks(const std::string& path, bool optimiser_states) {
       meta.log_std_max != m.cfg.log_std_max)
     throw std::runtime_error(path + ": checkpoint was written for other dimensions, hidden layers, activation, "
                                     "log-std bounds or observation scaling than this agent's config");
+  if (critics && meta.critic_layer_norm != m.cfg.critic_layer_norm)
+    throw std::runtime_error(path + ": its critics are " +
+                             (meta.critic_layer_norm ? "with" : "without") +
+                             " layer normalisation, this agent's (critic_layer_norm) " +
+                             (m.cfg.critic_layer_norm ? "with" : "without") +
+                             ": load its actor and temperature alone (the learner's "
+                             "initial_agent_critics: false)");
   try {
     torch::NoGradGuard no_grad;
-    // Read all four first, so that a malformed file changes nothing.
+    // Read everything first, so that a malformed file changes nothing.
     torch::Tensor actor, critic, target, log_alpha;
     ar.read("actor_params", actor);
-    ar.read("critic_params", critic);
-    ar.read("target_params", target);
     ar.read("log_alpha", log_alpha);
-    if (actor.sizes() != m.actor_g.data.sizes() || critic.sizes() != m.critic_g.data.sizes() ||
-        target.sizes() != m.target_g.data.sizes() || log_alpha.sizes() != m.log_alpha.sizes())
+    if (critics) {
+      ar.read("critic_params", critic);
+      ar.read("target_params", target);
+      if (critic.sizes() != m.critic_g.data.sizes() || target.sizes() != m.target_g.data.sizes())
+        throw std::runtime_error(path + ": network parameters of the wrong size");
+      if (!torch::isfinite(critic).all().item<bool>() || !torch::isfinite(target).all().item<bool>())
+        throw std::runtime_error(path + ": non-finite network parameters");
+    }
+    if (actor.sizes() != m.actor_g.data.sizes() || log_alpha.sizes() != m.log_alpha.sizes())
       throw std::runtime_error(path + ": network parameters of the wrong size");
-    if (!torch::isfinite(actor).all().item<bool>() || !torch::isfinite(critic).all().item<bool>() ||
-        !torch::isfinite(target).all().item<bool>() || !torch::isfinite(log_alpha).all().item<bool>())
+    if (!torch::isfinite(actor).all().item<bool>() || !torch::isfinite(log_alpha).all().item<bool>())
       throw std::runtime_error(path + ": non-finite network parameters");
     struct AdamState {
       torch::Tensor m, v;
@@ -543,8 +560,9 @@ void Agent::load_networks(const std::string& path, bool optimiser_states) {
     };
     std::vector<std::pair<detail::FlatAdam*, AdamState>> adam;
     if (optimiser_states) {
-      const std::pair<const char*, detail::FlatAdam*> opts[] = {
-          {"actor_adam", &m.actor_adam}, {"critic_adam", &m.critic_adam}, {"alpha_adam", &m.alpha_adam}};
+      std::vector<std::pair<const char*, detail::FlatAdam*>> opts = {
+          {"actor_adam", &m.actor_adam}, {"alpha_adam", &m.alpha_adam}};
+      if (critics) opts.emplace_back("critic_adam", &m.critic_adam);
       for (const auto& [name, opt] : opts) {
         torch::serialize::InputArchive sub;
         ar.read(name, sub);
@@ -566,8 +584,10 @@ void Agent::load_networks(const std::string& path, bool optimiser_states) {
       opt->t = st.t;
     }
     m.actor_g.data.copy_(actor);
-    m.critic_g.data.copy_(critic);
-    m.target_g.data.copy_(target);
+    if (critics) {
+      m.critic_g.data.copy_(critic);
+      m.target_g.data.copy_(target);
+    }
     m.log_alpha.copy_(log_alpha);
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": malformed checkpoint: " + e.what_without_backtrace());

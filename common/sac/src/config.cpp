@@ -45,6 +45,8 @@ void SacConfig::validate() const {
   if (policy_anchor.unit != "updates" && policy_anchor.unit != "episodes")
     fail("policy_anchor.unit must be updates or episodes");
   if (policy_anchor.steps < 1) fail("policy_anchor.steps must be >= 1");
+  if (policy_anchor_action != "sampled" && policy_anchor_action != "mean")
+    fail("policy_anchor_action must be sampled or mean");
   if (!(policy_anchor.start >= 0 && policy_anchor.end >= 0 && std::isfinite(policy_anchor.start) &&
         std::isfinite(policy_anchor.end)))
     fail("policy_anchor.start and end must be finite and >= 0");
@@ -87,6 +89,8 @@ void read_config(config::Node& n, SacConfig& c) {
   n.optional("critic_steps_per_update", c.critic_steps_per_update, config::Range{1, 1000});
   n.optional("n_step", c.n_step, config::Range{1, 1000});
   n.optional("policy_anchor", c.policy_anchor);
+  n.optional("policy_anchor_action", c.policy_anchor_action);
+  n.optional("critic_layer_norm", c.critic_layer_norm);
   n.optional("initial_replay_size", c.initial_replay_size, config::Range{1, 1e12});
   n.optional("warmup_transitions", c.warmup_transitions, config::Range{0, 1e12});
   n.optional("replay_capacity", c.replay_capacity, config::Range{1, 1e12});

@@ -76,6 +76,57 @@ void column_sums(const float* d, std::int64_t rows, std::int64_t cols, float* g)
     for (std::int64_t c = 0; c < cols; ++c) g[c] += d[r * cols + c];
 }
 
+// Layer normalisation of each row of z [rows, cols], the bias and activation left to the caller:
+// nhat = (z - mean) / sqrt(var + eps) (biased variance), z <- g * nhat.
+void layer_norm_forward(float* z, const float* g, std::int64_t rows, std::int64_t cols,
+                        float eps, float* nhat, float* inv_std) {
+  const float inv_n = 1.0f / static_cast<float>(cols);
+  for (std::int64_t r = 0; r < rows; ++r) {
+    float* zr = z + r * cols;
+    float* nr = nhat + r * cols;
+    float mean = 0.0f;
+    for (std::int64_t c = 0; c < cols; ++c) mean += zr[c];
+    mean *= inv_n;
+    float var = 0.0f;
+    for (std::int64_t c = 0; c < cols; ++c) var += (zr[c] - mean) * (zr[c] - mean);
+    const float is = 1.0f / std::sqrt(var * inv_n + eps);
+    inv_std[r] = is;
+    for (std::int64_t c = 0; c < cols; ++c) {
+      nr[c] = (zr[c] - mean) * is;
+      zr[c] = g[c] * nr[c];
+    }
+  }
+}
+
+// d: the gradient w.r.t. the normalisation's output y = g nhat + beta [rows, cols], replaced by
+// the gradient w.r.t. its input z: inv_std (d g - mean(d g) - nhat mean(d g nhat)) per row.
+// dg, dbeta (both or neither may be null): the gain's and bias's gradients, written.
+void layer_norm_backward(float* d, const float* nhat, const float* inv_std, const float* g,
+                         std::int64_t rows, std::int64_t cols, float* dg, float* dbeta) {
+  if (dg) {
+    std::fill(dg, dg + cols, 0.0f);
+    std::fill(dbeta, dbeta + cols, 0.0f);
+  }
+  const float inv_n = 1.0f / static_cast<float>(cols);
+  for (std::int64_t r = 0; r < rows; ++r) {
+    float* dr = d + r * cols;
+    const float* nr = nhat + r * cols;
+    float m1 = 0.0f, m2 = 0.0f;
+    for (std::int64_t c = 0; c < cols; ++c) {
+      if (dg) {
+        dg[c] += dr[c] * nr[c];
+        dbeta[c] += dr[c];
+      }
+      const float dn = dr[c] * g[c];
+      m1 += dn;
+      m2 += dn * nr[c];
+    }
+    m1 *= inv_n;
+    m2 *= inv_n;
+    for (std::int64_t c = 0; c < cols; ++c) dr[c] = inv_std[r] * (dr[c] * g[c] - m1 - nr[c] * m2);
+  }
+}
+
 float softplus(float x) {  // log(1 + e^x), stable
   return std::max(x, 0.0f) + std::log1p(std::exp(-std::abs(x)));
 }
@@ -109,10 +160,17 @@ const float* FusedSac::Spec::weight(const float* p, std::size_t l, int k) const 
 const float* FusedSac::Spec::bias(const float* p, std::size_t l, int k) const {
   return p + b_off[l] + k * widths[l + 1];
 }
+const float* FusedSac::Spec::norm_gain(const float* p, std::size_t l, int k) const {
+  return p + g_off[l] + k * widths[l + 1];
+}
+const float* FusedSac::Spec::norm_bias(const float* p, std::size_t l, int k) const {
+  return p + n_off[l] + k * widths[l + 1];
+}
 
 FusedSac::FusedSac(std::int64_t obs_dim, std::int64_t act_dim,
                    const std::vector<std::int64_t>& hidden, const std::string& activation,
-                   std::int64_t batch, double log_std_min, double log_std_max)
+                   std::int64_t batch, double log_std_min, double log_std_max,
+                   bool critic_layer_norm)
     : O_(obs_dim),
       A_(act_dim),
       B_(batch),
@@ -126,11 +184,12 @@ FusedSac::FusedSac(std::int64_t obs_dim, std::int64_t act_dim,
   sgemm_ = sym;
 
   auto build = [](Spec& s, std::int64_t in, const std::vector<std::int64_t>& h, std::int64_t out,
-                  bool linear, std::int64_t members) {
+                  bool linear, std::int64_t members, bool layer_norm) {
     s.widths = {in};
     s.widths.insert(s.widths.end(), h.begin(), h.end());
     s.widths.push_back(out);
     s.linear = linear;
+    s.layer_norm = layer_norm;
     s.members = members;
     std::int64_t at = 0;
     for (std::size_t l = 0; l + 1 < s.widths.size(); ++l) {
@@ -138,11 +197,17 @@ FusedSac::FusedSac(std::int64_t obs_dim, std::int64_t act_dim,
       at += members * s.widths[l] * s.widths[l + 1];
       s.b_off.push_back(at);
       at += members * s.widths[l + 1];
+      if (layer_norm && l + 2 < s.widths.size()) {
+        s.g_off.push_back(at);
+        at += members * s.widths[l + 1];
+        s.n_off.push_back(at);
+        at += members * s.widths[l + 1];
+      }
     }
     s.size = at;
   };
-  build(actor_, O_, hidden, 2 * A_, true, 1);
-  build(critic_, O_ + A_, hidden, 1, false, 2);
+  build(actor_, O_, hidden, 2 * A_, true, 1, false);
+  build(critic_, O_ + A_, hidden, 1, false, 2, critic_layer_norm);
 
   auto buffers = [&](const Spec& s) {
     Buffers b;
@@ -154,6 +219,12 @@ FusedSac::FusedSac(std::int64_t obs_dim, std::int64_t act_dim,
   anchor_h_ = buffers(actor_);
   ch_[0] = buffers(critic_);
   ch_[1] = buffers(critic_);
+  if (critic_layer_norm)
+    for (auto& cn : cn_) {
+      cn.nhat = buffers(critic_);
+      for (std::size_t l = 0; l < critic_.layers(); ++l)
+        cn.inv_std.emplace_back(static_cast<std::size_t>(B_));
+    }
   std::int64_t widest = 0;
   for (auto w : actor_.widths) widest = std::max(widest, w);
   for (auto w : critic_.widths) widest = std::max(widest, w);
@@ -184,7 +255,8 @@ void FusedSac::gemm(bool ta, bool tb, std::int64_t m, std::int64_t n, std::int64
   fn(&tB, &tA, &M, &N, &K, &alpha, b, &la, a, &lb, &beta, c, &lc);
 }
 
-void FusedSac::forward(const Spec& s, const float* p, int k, const float* x, Buffers& out) const {
+void FusedSac::forward(const Spec& s, const float* p, int k, const float* x, Buffers& out,
+                       NormCache* norms) const {
   const std::size_t L = s.layers();
   for (std::size_t l = 0; l < L; ++l) {
     const std::int64_t in = s.widths[l], o = s.widths[l + 1];
@@ -192,12 +264,22 @@ void FusedSac::forward(const Spec& s, const float* p, int k, const float* x, Buf
     // Z = X W^T (Linear) or X W.
     gemm(false, s.linear, B_, o, in, 1.0f, src, in, s.weight(p, l, k), s.linear ? in : o, 0.0f,
          out[l].data(), o);
-    bias_activation(out[l].data(), s.bias(p, l, k), B_, o, l + 1 < L, selu_);
+    if (s.layer_norm && l + 1 < L) {
+      // act(g nhat(Z + b) + beta).
+      bias_activation(out[l].data(), s.bias(p, l, k), B_, o, false, selu_);
+      layer_norm_forward(out[l].data(), s.norm_gain(p, l, k), B_, o,
+                         static_cast<float>(kLayerNormEps), norms->nhat[l].data(),
+                         norms->inv_std[l].data());
+      bias_activation(out[l].data(), s.norm_bias(p, l, k), B_, o, true, selu_);
+    } else {
+      bias_activation(out[l].data(), s.bias(p, l, k), B_, o, l + 1 < L, selu_);
+    }
   }
 }
 
 void FusedSac::backward(const Spec& s, const float* p, int k, const float* x, const Buffers& out,
-                        float* grad, std::int64_t c0, std::int64_t nc, float* dx, float dx_beta) {
+                        float* grad, std::int64_t c0, std::int64_t nc, float* dx, float dx_beta,
+                        const NormCache* norms) {
   float* dz = g1_.data();
   float* dh = g2_.data();
   for (std::size_t l = s.layers(); l-- > 0;) {
@@ -215,6 +297,13 @@ void FusedSac::backward(const Spec& s, const float* p, int k, const float* x, co
       // dH = dZ W (Linear) or dZ W^T, then through the activation of layer l - 1.
       gemm(false, !s.linear, B_, in, o, 1.0f, dz, o, w, s.linear ? in : o, 0.0f, dh, in);
       activation_grad(dh, out[l - 1].data(), B_ * in, selu_);
+      if (s.layer_norm) {
+        // Through layer l - 1's normalisation: its gain's and bias's gradients, then dZ.
+        float* gg = grad ? grad + (s.norm_gain(p, l - 1, k) - p) : nullptr;
+        float* gn = grad ? grad + (s.norm_bias(p, l - 1, k) - p) : nullptr;
+        layer_norm_backward(dh, norms->nhat[l - 1].data(), norms->inv_std[l - 1].data(),
+                            s.norm_gain(p, l - 1, k), B_, in, gg, gn);
+      }
       std::swap(dz, dh);
     } else if (dx) {
       // Columns [c0, c0 + nc) of dX only.
@@ -260,8 +349,8 @@ FusedSac::CriticResult FusedSac::critic_gradient(const float* actor, const float
   forward(actor_, actor, 0, batch.next, ah_);
   head(ah_.back().data(), eps_next);
   fill_input(batch.next, a_.data());
-  forward(critic_, targets, 0, x_.data(), ch_[0]);
-  forward(critic_, targets, 1, x_.data(), ch_[1]);
+  forward(critic_, targets, 0, x_.data(), ch_[0], &cn_[0]);
+  forward(critic_, targets, 1, x_.data(), ch_[1], &cn_[1]);
   const float* t0 = ch_[0].back().data();
   const float* t1 = ch_[1].back().data();
   for (std::int64_t b = 0; b < B_; ++b)
@@ -269,8 +358,8 @@ FusedSac::CriticResult FusedSac::critic_gradient(const float* actor, const float
 
   // Online critics and their loss.
   fill_input(batch.obs, batch.act);
-  forward(critic_, critics, 0, x_.data(), ch_[0]);
-  forward(critic_, critics, 1, x_.data(), ch_[1]);
+  forward(critic_, critics, 0, x_.data(), ch_[0], &cn_[0]);
+  forward(critic_, critics, 1, x_.data(), ch_[1], &cn_[1]);
   CriticResult r;
   const float inv_b = 1.0f / static_cast<float>(B_);
   for (int k = 0; k < 2; ++k) {
@@ -293,7 +382,7 @@ FusedSac::CriticResult FusedSac::critic_gradient(const float* actor, const float
   r.mean_q1 /= static_cast<double>(B_);
   for (int k = 0; k < 2; ++k) {
     std::copy(dq_[k].begin(), dq_[k].end(), g1_.begin());
-    backward(critic_, critics, k, x_.data(), ch_[k], critic_grad, 0, 0, nullptr, 0.0f);
+    backward(critic_, critics, k, x_.data(), ch_[k], critic_grad, 0, 0, nullptr, 0.0f, &cn_[k]);
   }
   return r;
 }
@@ -308,8 +397,8 @@ FusedSac::ActorResult FusedSac::actor_gradient(const float* actor, const float* 
     std::copy(obs + b * O_, obs + (b + 1) * O_, x_.data() + b * C);
     std::copy(a_.data() + b * A_, a_.data() + (b + 1) * A_, x_.data() + b * C + O_);
   }
-  forward(critic_, critics, 0, x_.data(), ch_[0]);
-  forward(critic_, critics, 1, x_.data(), ch_[1]);
+  forward(critic_, critics, 0, x_.data(), ch_[0], &cn_[0]);
+  forward(critic_, critics, 1, x_.data(), ch_[1], &cn_[1]);
   const float* q0 = ch_[0].back().data();
   const float* q1 = ch_[1].back().data();
   const float inv_b = 1.0f / static_cast<float>(B_);
@@ -327,22 +416,28 @@ FusedSac::ActorResult FusedSac::actor_gradient(const float* actor, const float* 
   for (int k = 0; k < 2; ++k) {
     std::copy(dq_[k].begin(), dq_[k].end(), g1_.begin());
     backward(critic_, critics, k, x_.data(), ch_[k], nullptr, O_, A_, da_.data(),
-             k == 0 ? 0.0f : 1.0f);
+             k == 0 ? 0.0f : 1.0f, &cn_[k]);
   }
-  // The anchor's pull: d/da of w S mean_b ||a - a_anchor||^2 / A, S = mean |min Q| (constant).
-  if (anchor != nullptr && anchor->actor != nullptr && anchor->weight > 0.0f) {
+  // The anchor's pull, w S mean_b ||x - a_anchor||^2 / A with S = mean |min Q| (constant), x the
+  // sampled action a (its gradient joins dL/da) or tanh(mu) (its gradient goes to mu alone).
+  const bool pull = anchor != nullptr && anchor->actor != nullptr && anchor->weight > 0.0f;
+  float pull_c = 0.0f;
+  const float* anchor_out = nullptr;
+  if (pull) {
     forward(actor_, anchor->actor, 0, obs, anchor_h_);
-    const float* out = anchor_h_.back().data();
+    anchor_out = anchor_h_.back().data();
     double scale = 0.0, dist = 0.0;
     for (std::int64_t b = 0; b < B_; ++b) scale += std::fabs(std::min(q0[b], q1[b]));
     scale /= static_cast<double>(B_);
-    const float c = static_cast<float>(2.0 * anchor->weight * scale) / static_cast<float>(B_ * A_);
+    pull_c = static_cast<float>(2.0 * anchor->weight * scale) / static_cast<float>(B_ * A_);
+    const float* out = ah_.back().data();
     for (std::int64_t b = 0; b < B_; ++b)
       for (std::int64_t i = 0; i < A_; ++i) {
         const std::int64_t j = b * A_ + i;
-        const float d = a_[j] - std::tanh(out[b * 2 * A_ + i]);
+        const float x = anchor->mean ? std::tanh(out[b * 2 * A_ + i]) : a_[j];
+        const float d = x - std::tanh(anchor_out[b * 2 * A_ + i]);
         dist += static_cast<double>(d) * d;
-        da_[j] += c * d;
+        if (!anchor->mean) da_[j] += pull_c * d;
       }
     r.anchor_distance = dist / static_cast<double>(B_ * A_);
     r.loss += anchor->weight * scale * r.anchor_distance;
@@ -357,6 +452,10 @@ FusedSac::ActorResult FusedSac::actor_gradient(const float* actor, const float* 
       const float gu = da_[j] * (1.0f - a * a) + ga * 2.0f * a;
       dout_[b * 2 * A_ + i] = gu;
       dout_[b * 2 * A_ + A_ + i] = mask_[j] * (gu * se_[j] - ga);
+      if (pull && anchor->mean) {
+        const float m = std::tanh(ah_.back()[static_cast<std::size_t>(b * 2 * A_ + i)]);
+        dout_[b * 2 * A_ + i] += pull_c * (m - std::tanh(anchor_out[b * 2 * A_ + i])) * (1.0f - m * m);
+      }
     }
   std::copy(dout_.begin(), dout_.end(), g1_.begin());
   backward(actor_, actor, 0, obs, ah_, actor_grad, 0, 0, nullptr, 0.0f);

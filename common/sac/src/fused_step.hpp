@@ -18,6 +18,9 @@
 
 namespace airhockey::sac::detail {
 
+/// The epsilon of the critics' layer normalisation (torch::nn::LayerNorm's default).
+constexpr double kLayerNormEps = 1e-5;
+
 /// One Adam step (PyTorch's formulation, no weight decay) on n floats in one pass:
 /// m <- b1 m + c1 g; v <- b2 v + c2 g^2; p <- p - step_size m / (sqrt(v) / sqrt_bc2 + eps)
 /// with c1 = 1 - b1, c2 = 1 - b2 (rounded from double, as LibTorch's scalars), step_size = lr / bc1.
@@ -31,7 +34,7 @@ class FusedSac {
  public:
   FusedSac(std::int64_t obs_dim, std::int64_t act_dim, const std::vector<std::int64_t>& hidden,
            const std::string& activation, std::int64_t batch, double log_std_min,
-           double log_std_max);
+           double log_std_max, bool critic_layer_norm = false);
 
   struct Batch {
     const float *obs, *act, *rew, *next, *term;  // [B, O], [B, A], [B], [B, O], [B]
@@ -45,10 +48,12 @@ class FusedSac {
     double mean_log_prob = 0;  // mean(log pi)
     double anchor_distance = 0;  // mean_b ||a - a_anchor||^2 / A (0 without an anchor)
   };
-  /// The pull towards an anchor policy: parameters in the actor's layout, weight w (w > 0).
+  /// The pull towards an anchor policy: parameters in the actor's layout, weight w (w > 0), on
+  /// the sampled action a or (mean) on tanh(mu) alone.
   struct Anchor {
     const float* actor = nullptr;
     float weight = 0.0f;
+    bool mean = false;
   };
 
   /// TD target y = r + gamma (1 - term) (min(Q1', Q2')(s', a') - alpha log pi(a'|s')), a' from
@@ -61,9 +66,8 @@ class FusedSac {
 
   /// Gradient of mean_b(alpha log pi(a|s) - min_k Q_k(s, a)), a = tanh(mu + sigma eps), w.r.t.
   /// the actor parameters (critics frozen), written into `actor_grad`. With an anchor (non-null,
-  /// weight
-  /// w > 0) the loss gains w * S * mean_b ||a - tanh(mu_anchor(s))||^2 / A, S = mean_b |min_k Q_k|
-  /// held constant.
+  /// weight w > 0) the loss gains w * S * mean_b ||a - tanh(mu_anchor(s))||^2 / A, S =
+  /// mean_b |min_k Q_k| held constant, a the sampled action or (Anchor::mean) tanh(mu).
   ActorResult actor_gradient(const float* actor, const float* critics, const float* obs,
                              const float* eps, float alpha, float* actor_grad,
                              const Anchor* anchor = nullptr);
@@ -74,23 +78,35 @@ class FusedSac {
  private:
   struct Spec {
     std::vector<std::int64_t> widths, w_off, b_off;
+    std::vector<std::int64_t> g_off, n_off;  // layer normalisation's gain and bias (hidden layers)
     bool linear = false;  // W stored [out, in] (torch::nn::Linear), else [in, out] per member
+    bool layer_norm = false;
     std::int64_t members = 1, size = 0;
     const float* weight(const float* p, std::size_t l, int k) const;
     const float* bias(const float* p, std::size_t l, int k) const;
+    const float* norm_gain(const float* p, std::size_t l, int k) const;
+    const float* norm_bias(const float* p, std::size_t l, int k) const;
     std::size_t layers() const { return widths.size() - 1; }
   };
   using Buffers = std::vector<std::vector<float>>;
+  // What the backward pass of a layer normalisation needs, per hidden layer: the normalised
+  // pre-activation nhat [B, out] and 1 / sqrt(var + eps) per row [B].
+  struct NormCache {
+    Buffers nhat, inv_std;
+  };
 
   void gemm(bool ta, bool tb, std::int64_t m, std::int64_t n, std::int64_t k, float alpha,
             const float* a, std::int64_t lda, const float* b, std::int64_t ldb, float beta,
             float* c, std::int64_t ldc) const;
-  void forward(const Spec& s, const float* p, int k, const float* x, Buffers& out) const;
+  // norms: required when s.layer_norm (written), else unused.
+  void forward(const Spec& s, const float* p, int k, const float* x, Buffers& out,
+               NormCache* norms = nullptr) const;
   // dz: gradient w.r.t. the last layer's output [B, out]; overwritten. grad (may be null): the
   // member's parameter gradient, written. dx (may be null): the gradient w.r.t. input columns
   // [c0, c0 + nc), [B, nc], added to dx * dx_beta.
   void backward(const Spec& s, const float* p, int k, const float* x, const Buffers& out,
-                float* grad, std::int64_t c0, std::int64_t nc, float* dx, float dx_beta);
+                float* grad, std::int64_t c0, std::int64_t nc, float* dx, float dx_beta,
+                const NormCache* norms = nullptr);
   // a = tanh(mu + exp(clamp(ls)) eps) and log pi from the actor's output [B, 2A].
   void head(const float* out, const float* eps);
 
@@ -101,6 +117,7 @@ class FusedSac {
   void* sgemm_ = nullptr;
   // Scratch.
   Buffers ah_, anchor_h_, ch_[2];
+  NormCache cn_[2];
   std::vector<float> x_, y_, dq_[2], g1_, g2_, a_, lp_, se_, mask_, da_, dout_;
 };
 

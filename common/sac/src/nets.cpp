@@ -47,7 +47,7 @@ torch::Tensor CriticImpl::forward(const torch::Tensor& obs, const torch::Tensor&
 
 TwinCriticImpl::TwinCriticImpl(std::int64_t obs_dim, std::int64_t act_dim,
                                const std::vector<std::int64_t>& hidden,
-                               const std::string& activation)
+                               const std::string& activation, bool layer_norm)
     : selu(activation == "selu") {
   if (activation != "selu" && activation != "relu")
     throw std::invalid_argument("unknown activation '" + activation + "'");
@@ -61,6 +61,10 @@ TwinCriticImpl::TwinCriticImpl(std::int64_t obs_dim, std::int64_t act_dim,
     auto b = torch::empty({2, 1, widths[l + 1]}).uniform_(-bound, bound);
     weights.push_back(register_parameter("w" + std::to_string(l), w));
     biases.push_back(register_parameter("b" + std::to_string(l), b));
+    if (layer_norm && l + 2 < widths.size()) {
+      norm_gains.push_back(register_parameter("g" + std::to_string(l), torch::ones({2, 1, widths[l + 1]})));
+      norm_biases.push_back(register_parameter("beta" + std::to_string(l), torch::zeros({2, 1, widths[l + 1]})));
+    }
   }
 }
 
@@ -68,18 +72,32 @@ torch::Tensor TwinCriticImpl::forward(const torch::Tensor& obs, const torch::Ten
   auto x = torch::cat({obs, act}, 1).unsqueeze(0).expand({2, obs.size(0), obs.size(1) + act.size(1)});
   for (std::size_t l = 0; l < weights.size(); ++l) {
     x = torch::baddbmm(biases[l], x, weights[l]);
-    if (l + 1 < weights.size()) x = selu ? torch::selu(x) : torch::relu(x);
+    if (l + 1 < weights.size()) {
+      if (!norm_gains.empty()) {
+        auto mean = x.mean(-1, true);
+        auto var = (x - mean).square().mean(-1, true);
+        x = (x - mean) * torch::rsqrt(var + kLayerNormEps) * norm_gains[l] + norm_biases[l];
+      }
+      x = selu ? torch::selu(x) : torch::relu(x);
+    }
   }
   return x.squeeze(2);
 }
 
 std::vector<float> TwinCriticImpl::member_parameters(int k) const {
   std::vector<float> out;
-  for (std::size_t l = 0; l < weights.size(); ++l)
-    for (const auto* t : {&weights[l], &biases[l]}) {
-      auto c = (*t)[k].detach().contiguous();
-      out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  auto append = [&](const torch::Tensor& t) {
+    auto c = t[k].detach().contiguous();
+    out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  };
+  for (std::size_t l = 0; l < weights.size(); ++l) {
+    append(weights[l]);
+    append(biases[l]);
+    if (l < norm_gains.size()) {
+      append(norm_gains[l]);
+      append(norm_biases[l]);
     }
+  }
   return out;
 }
 

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "fused_step.hpp"
+
 namespace airhockey::sac::detail {
 
 /// Linear layers of widths in -> hidden... -> out with `activation` ("selu"/"relu") between them
@@ -39,15 +41,21 @@ TORCH_MODULE(Critic);
 /// The twin critics as one module: every layer holds both critics' weights, W [2, in, out] and
 /// b [2, 1, out], evaluated with one batched matmul (half the tensor ops of two modules).
 /// (obs [B, obs_dim], act [B, act_dim]) -> Q [2, B] (row k is critic k). Initialised like
-/// torch::nn::Linear: W and b uniform in +-1/sqrt(in).
+/// torch::nn::Linear: W and b uniform in +-1/sqrt(in). With `layer_norm`, each hidden layer's
+/// linear map is followed by a layer normalisation with learned gain g and bias beta
+/// ([2, 1, out] each, starting at 1 and 0), before the activation:
+///   y = g * (z - mean(z)) / sqrt(var(z) + kLayerNormEps) + beta   (mean, biased var over the row).
+/// Parameters in registration order: w0, b0, (g0, beta0,) w1, b1, ... the fused step's layout.
 struct TwinCriticImpl : torch::nn::Module {
   TwinCriticImpl(std::int64_t obs_dim, std::int64_t act_dim,
-                 const std::vector<std::int64_t>& hidden, const std::string& activation);
+                 const std::vector<std::int64_t>& hidden, const std::string& activation,
+                 bool layer_norm = false);
   torch::Tensor forward(const torch::Tensor& obs, const torch::Tensor& act);
-  /// Parameters of critic k (0 or 1), flattened layer by layer (W then b).
+  /// Parameters of critic k (0 or 1), flattened layer by layer (W, b, then g and beta if any).
   std::vector<float> member_parameters(int k) const;
 
   std::vector<torch::Tensor> weights, biases;
+  std::vector<torch::Tensor> norm_gains, norm_biases;  // per hidden layer; empty without layer_norm
   bool selu;
 };
 TORCH_MODULE(TwinCritic);

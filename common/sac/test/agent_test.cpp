@@ -359,8 +359,9 @@ sac::Episode countdown_episode(const sac::SacConfig& c, std::size_t len, std::mt
 }
 
 // Mean |Q - Q*| over the chain's states after `steps` value-only steps with n-step targets.
-double countdown_error(std::int64_t n_step, std::int64_t steps) {
+double countdown_error(std::int64_t n_step, std::int64_t steps, bool layer_norm = false) {
   auto c = small_config();
+  c.critic_layer_norm = layer_norm;
   c.obs_dim = 12;
   c.gamma = 0.95;
   c.initial_alpha = 1e-8;  // the entropy term out of the targets
@@ -391,6 +392,61 @@ TEST(Agent, NStepTargetsPropagateTheReturnFaster) {
   std::printf("mean |Q - Q*| after 600 value steps on an 11-step chain: n=1 %.3f, n=5 %.3f\n", e1, e5);
   EXPECT_LT(e5, 0.25 * e1);
   EXPECT_LT(e5, 0.3);
+}
+
+// Critics with layer normalisation fit values too: on the same chain, the same n-step value steps
+// bring them as near Q* as the plain critics (within 2x), far nearer than where they start.
+TEST(Agent, LayerNormCriticsFitTheCountdownChain) {
+  const double plain = countdown_error(5, 600), norm = countdown_error(5, 600, true);
+  const double start = countdown_error(5, 0, true);
+  std::printf("mean |Q - Q*| on the 11-step chain, n=5: start %.3f, after 600 value steps plain %.3f, "
+              "layer norm %.3f\n", start, plain, norm);
+  EXPECT_LT(norm, 2.0 * plain + 0.05);
+  EXPECT_LT(norm, 0.1 * start);
+}
+
+// An agent with layer-norm critics takes a plain agent's actor and temperature alone (its own
+// fresh critics stay); asked for the critics too it refuses and changes nothing; its own
+// checkpoints round-trip and a plain agent refuses them.
+TEST(Agent, LayerNormCriticsTakeAPlainAgentsActorAlone) {
+  TempDir dir;
+  auto c = small_config();
+  Agent trained(c);
+  for (std::uint64_t e = 0; e < 6; ++e) trained.add_episode(random_episode(c, 50, 300 + e));
+  trained.update(80);
+  trained.save_checkpoint(dir.file("plain.pt"));
+
+  auto ln = c;
+  ln.critic_layer_norm = true;
+  ln.seed = 9;
+  Agent b(ln);
+  const auto actor0 = b.parameters(Net::Actor), critic0 = b.parameters(Net::Critic1);
+  const auto target0 = b.parameters(Net::Target2);
+  const double alpha0 = b.alpha();
+  EXPECT_GT(critic0.size(), trained.parameters(Net::Critic1).size());
+  EXPECT_THROW(b.load_networks(dir.file("plain.pt")), std::runtime_error);
+  EXPECT_TRUE(same(actor0, b.parameters(Net::Actor)));
+  EXPECT_DOUBLE_EQ(alpha0, b.alpha());
+  b.load_networks(dir.file("plain.pt"), true, false);
+  EXPECT_TRUE(same(trained.parameters(Net::Actor), b.parameters(Net::Actor)));
+  EXPECT_DOUBLE_EQ(trained.alpha(), b.alpha());
+  EXPECT_TRUE(same(critic0, b.parameters(Net::Critic1)));
+  EXPECT_TRUE(same(target0, b.parameters(Net::Target2)));
+
+  // Training moves the gains and biases too, and a checkpoint continues exactly.
+  for (std::uint64_t e = 0; e < 5; ++e) b.add_episode(random_episode(ln, 50, 400 + e));
+  b.update(50);
+  EXPECT_FALSE(same(critic0, b.parameters(Net::Critic1)));
+  b.save_checkpoint(dir.file("ln.pt"));
+  Agent r(ln);
+  r.load_checkpoint(dir.file("ln.pt"));
+  for (Net n : {Net::Actor, Net::Critic1, Net::Critic2, Net::Target1, Net::Target2})
+    EXPECT_TRUE(same(b.parameters(n), r.parameters(n))) << "net " << static_cast<int>(n);
+  Agent plain(c);
+  EXPECT_THROW(plain.load_checkpoint(dir.file("ln.pt")), std::runtime_error);
+  EXPECT_THROW(plain.load_networks(dir.file("ln.pt")), std::runtime_error);
+  plain.load_networks(dir.file("ln.pt"), false, false);
+  EXPECT_TRUE(same(b.parameters(Net::Actor), plain.parameters(Net::Actor)));
 }
 
 // The anchor pull keeps the fine-tuned actor near the pre-trained one: after the same updates
@@ -452,4 +508,46 @@ TEST(Agent, AnchorPullKeepsTheActorNearTheAnchor) {
   plain.save_checkpoint(dir.file("plain.pt"));
   restored.load_checkpoint(dir.file("plain.pt"));
   EXPECT_FALSE(restored.has_anchor_policy());
+}
+
+// The anchor on the sampled action also pulls the policy's spread towards 0, which the temperature
+// then fights; on the mean (policy_anchor_action: mean) it holds the mean action as well and leaves
+// the spread to the entropy term: the same updates on the same data end with more entropy and a
+// lower temperature.
+TEST(Agent, AnchorOnTheMeanLeavesTheSpreadToTheTemperature) {
+  struct Result {
+    double entropy, alpha, deviation;
+  };
+  auto run = [](const std::string& on, double weight) {
+    auto c = small_config();
+    c.policy_anchor.start = weight;
+    c.policy_anchor_action = on;
+    c.initial_alpha = 0.05;
+    Agent a(c);
+    a.set_anchor_policy();
+    std::mt19937_64 rng(9);
+    std::normal_distribution<float> N(0.0f, 1.0f);
+    std::vector<std::vector<float>> probes(50, std::vector<float>(5));
+    for (auto& o : probes)
+      for (auto& x : o) x = N(rng);
+    std::vector<std::vector<float>> before;
+    for (const auto& o : probes) before.push_back(a.act(o, true));
+    for (std::uint64_t e = 0; e < 6; ++e) a.add_episode(random_episode(c, 50, 300 + e));
+    a.update(500);
+    const auto s = a.update(50);
+    double d = 0;
+    for (std::size_t i = 0; i < probes.size(); ++i) {
+      const auto after = a.act(probes[i], true);
+      for (std::size_t k = 0; k < after.size(); ++k) d += std::abs(after[k] - before[i][k]);
+    }
+    return Result{s.entropy, a.alpha(), d / static_cast<double>(probes.size())};
+  };
+  const Result free = run("sampled", 0.0), sampled = run("sampled", 20.0), mean = run("mean", 20.0);
+  std::printf("after 550 updates: free entropy %.3f alpha %.4f |a - a0| %.4f; on the sample %.3f %.4f %.4f; "
+              "on the mean %.3f %.4f %.4f\n", free.entropy, free.alpha, free.deviation, sampled.entropy,
+              sampled.alpha, sampled.deviation, mean.entropy, mean.alpha, mean.deviation);
+  EXPECT_LT(mean.deviation, 0.3 * free.deviation);
+  EXPECT_LT(sampled.deviation, 0.3 * free.deviation);
+  EXPECT_GT(mean.entropy, sampled.entropy + 0.5);
+  EXPECT_LT(mean.alpha, sampled.alpha);
 }

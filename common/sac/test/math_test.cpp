@@ -178,6 +178,41 @@ TEST(TwinCritic, EachRowIsItsOwnMlp) {
   EXPECT_FALSE(torch::allclose(q[0], q[1]));  // independently initialised
 }
 
+// With critic_layer_norm each hidden layer of each member is torch's layer_norm (gain, bias)
+// of its linear map, before the activation; the gain and bias are the member's own.
+TEST(TwinCritic, LayerNormRowsAreNormalisedMlps) {
+  torch::manual_seed(5);
+  const std::vector<std::int64_t> hidden = {8, 6};
+  sd::TwinCritic twin(3, 2, hidden, "relu", true);
+  ASSERT_EQ(twin->norm_gains.size(), hidden.size());
+  {
+    torch::NoGradGuard no_grad;
+    for (std::size_t l = 0; l < hidden.size(); ++l) {
+      twin->norm_gains[l].uniform_(0.5, 1.5);
+      twin->norm_biases[l].uniform_(-0.5, 0.5);
+    }
+  }
+  auto obs = torch::randn({5, 3}) * 3.0, act = torch::randn({5, 2});
+  auto q = twin->forward(obs, act);
+  for (int k = 0; k < 2; ++k) {
+    auto x = torch::cat({obs, act}, 1);
+    for (std::size_t l = 0; l < twin->weights.size(); ++l) {
+      x = torch::matmul(x, twin->weights[l][k]) + twin->biases[l][k];
+      if (l + 1 < twin->weights.size()) {
+        const auto w = x.size(1);
+        x = torch::layer_norm(x, {w}, twin->norm_gains[l][k].reshape({w}),
+                              twin->norm_biases[l][k].reshape({w}), sd::kLayerNormEps);
+        x = torch::relu(x);
+      }
+    }
+    EXPECT_TRUE(torch::allclose(q[k], x.squeeze(1), 1e-5, 1e-6)) << "critic " << k;
+  }
+  // The parameter count: the plain critics' plus a gain and a bias per hidden unit and member.
+  sd::TwinCritic plain(3, 2, hidden, "relu", false);
+  EXPECT_EQ(sd::flat_parameters(*twin).size(), sd::flat_parameters(*plain).size() + 2 * 2 * (8 + 6));
+  EXPECT_EQ(twin->member_parameters(0).size(), sd::flat_parameters(*twin).size() / 2);
+}
+
 // The hand-written gradient step (fused_step.cpp, what Agent::update runs) against LibTorch
 // autograd on the same parameters, batch and noise: the critic and the actor gradients, both
 // activations, both critic losses, with the log-std clamp active on part of the batch.
@@ -192,12 +227,23 @@ struct FusedCase {
   sd::FlatGroup ag, cg, tg;
   torch::Tensor obs, act, rew, next, term, eps_next, eps;
 
-  FusedCase(const std::string& act_name, double lo, double hi)
-      : activation(act_name), ls_min(lo), ls_max(hi) {
+  bool layer_norm;
+
+  FusedCase(const std::string& act_name, double lo, double hi, bool norm = false)
+      : activation(act_name), ls_min(lo), ls_max(hi), layer_norm(norm) {
     torch::manual_seed(21);
     actor = sd::Actor(O, A, hidden, activation, ls_min, ls_max);
-    critics = sd::TwinCritic(O, A, hidden, activation);
-    targets = sd::TwinCritic(O, A, hidden, activation);  // not equal to the critics: harder
+    critics = sd::TwinCritic(O, A, hidden, activation, layer_norm);
+    targets = sd::TwinCritic(O, A, hidden, activation, layer_norm);  // not equal to the critics: harder
+    if (layer_norm) {
+      // Gains and biases away from their initial 1 and 0, so that their gradients are tested.
+      torch::NoGradGuard no_grad;
+      for (auto* net : {&critics, &targets})
+        for (std::size_t l = 0; l < (*net)->norm_gains.size(); ++l) {
+          (*net)->norm_gains[l].uniform_(0.5, 1.5);
+          (*net)->norm_biases[l].uniform_(-0.5, 0.5);
+        }
+    }
     ag = sd::flatten(actor->parameters(), true);
     cg = sd::flatten(critics->parameters(), true);
     auto tp = targets->parameters();
@@ -212,7 +258,7 @@ struct FusedCase {
     eps = torch::randn({B, A});
   }
   sd::FusedSac fused() const {
-    return sd::FusedSac(O, A, hidden, activation, B, ls_min, ls_max);
+    return sd::FusedSac(O, A, hidden, activation, B, ls_min, ls_max, layer_norm);
   }
 };
 
@@ -224,10 +270,11 @@ void expect_close(const torch::Tensor& got, const torch::Tensor& ref, const char
 }  // namespace
 
 TEST(FusedSac, CriticGradientMatchesAutograd) {
+  for (const bool norm : {false, true})
   for (const std::string act : {"selu", "relu"})
     for (const bool huber : {false, true}) {
-      SCOPED_TRACE(act + (huber ? " huber" : " mse"));
-      FusedCase c(act, -20.0, 2.0);
+      SCOPED_TRACE(act + (huber ? " huber" : " mse") + (norm ? " layer norm" : ""));
+      FusedCase c(act, -20.0, 2.0, norm);
       const float alpha = 0.7f, gamma = 0.99f, delta = 0.5f;
       torch::Tensor y;
       {
@@ -260,10 +307,12 @@ TEST(FusedSac, CriticGradientMatchesAutograd) {
 
 TEST(FusedSac, ActorGradientMatchesAutograd) {
   // Clamp bounds inside the initial log-std spread: rows on both sides of both bounds.
+  for (const bool norm : {false, true})
   for (const std::string act : {"selu", "relu"})
     for (const auto& [lo, hi] : {std::pair{-20.0, 2.0}, std::pair{-0.05, 0.05}}) {
-      SCOPED_TRACE(act + " clamp " + std::to_string(lo) + " " + std::to_string(hi));
-      FusedCase c(act, lo, hi);
+      SCOPED_TRACE(act + " clamp " + std::to_string(lo) + " " + std::to_string(hi) +
+                   (norm ? " layer norm" : ""));
+      FusedCase c(act, lo, hi, norm);
       const float alpha = 0.3f;
       for (auto& p : c.critics->parameters()) p.set_requires_grad(false);
       auto [mu, ls] = c.actor->forward(c.obs);
@@ -292,9 +341,10 @@ TEST(FusedSac, ActorGradientMatchesAutograd) {
 // The anchor's pull (policy_anchor) in the fused actor step against autograd: the loss gains
 // w * S * mean((a - tanh(mu_anchor))^2), S = mean |min Q| held constant.
 TEST(FusedSac, AnchorPullMatchesAutograd) {
+  for (const bool on_mean : {false, true})
   for (const std::string act : {"selu", "relu"})
     for (const float w : {0.5f, 4.0f}) {
-      SCOPED_TRACE(act + " w " + std::to_string(w));
+      SCOPED_TRACE(act + " w " + std::to_string(w) + (on_mean ? " on the mean" : " on the sample"));
       FusedCase c(act, -20.0, 2.0);
       torch::manual_seed(77);
       sd::Actor anchor(c.O, c.A, c.hidden, act, c.ls_min, c.ls_max);  // another policy
@@ -310,18 +360,19 @@ TEST(FusedSac, AnchorPullMatchesAutograd) {
         a_anchor = torch::tanh(std::get<0>(anchor->forward(c.obs)));
       }
       const auto scale = q_pi.abs().mean().detach();
-      auto loss = (alpha * lp - q_pi).mean() + w * scale * (a - a_anchor).pow(2).mean();
+      const auto pulled = on_mean ? torch::tanh(mu) : a;
+      auto loss = (alpha * lp - q_pi).mean() + w * scale * (pulled - a_anchor).pow(2).mean();
       c.ag.grad.zero_();
       loss.backward();
 
       auto fused = c.fused();
       auto grad = torch::full_like(c.ag.grad, -7.0f);
-      const sd::FusedSac::Anchor pull{anchor_g.data.data_ptr<float>(), w};
+      const sd::FusedSac::Anchor pull{anchor_g.data.data_ptr<float>(), w, on_mean};
       const auto r = fused.actor_gradient(c.ag.data.data_ptr<float>(), c.cg.data.data_ptr<float>(),
                                           c.obs.data_ptr<float>(), c.eps.data_ptr<float>(), alpha,
                                           grad.data_ptr<float>(), &pull);
       EXPECT_NEAR(r.loss, loss.item<double>(), 1e-5 * std::max(1.0, std::abs(loss.item<double>())));
-      EXPECT_NEAR(r.anchor_distance, (a - a_anchor).pow(2).mean().item<double>(), 1e-6);
+      EXPECT_NEAR(r.anchor_distance, (pulled - a_anchor).pow(2).mean().item<double>(), 1e-6);
       EXPECT_GT(r.anchor_distance, 1e-3);  // the two policies differ: the term is really there
       expect_close(grad, c.ag.grad, "actor gradient with the anchor");
     }

@@ -48,6 +48,10 @@ struct LearnerConfig {
   std::string initial_agent;
   /// With initial_agent: also its Adam states (moments, step counts), not fresh ones.
   bool initial_agent_optimiser_states = false;
+  /// With initial_agent: also its critics and target critics. false: its actor and temperature
+  /// alone under fresh critics, e.g. critics of another form (the SAC file's critic_layer_norm),
+  /// which the value-function pre-training then fits to the collected episodes.
+  bool initial_agent_critics = true;
   /// Or an exported policy alone (fresh critics, the SAC file's initial_alpha). At most one of the two.
   std::string initial_policy;
   /// Where the replay file, the ledger and the checkpoint live.

@@ -108,9 +108,14 @@ class Agent {
   /// policy. With `optimiser_states` also the three Adam states (moments and step counts), so that
   /// the first steps are scaled by the pre-training's gradient statistics rather than Adam's
   /// sign-like first steps. Counters, RNG states and the replay buffer stay this agent's own (a new
-  /// run, with this agent's learning rates). Throws std::runtime_error if the file is unreadable
-  /// or was written for other dimensions, layers, activation or scaling; then nothing changed.
-  void load_networks(const std::string& checkpoint_path, bool optimiser_states = false);
+  /// run, with this agent's learning rates). With `critics` false only the actor and the
+  /// temperature (and with `optimiser_states` their Adam states): the critics and targets stay
+  /// this agent's own, e.g. fresh critics of another form (SacConfig::critic_layer_norm) under a
+  /// pre-trained policy. Throws std::runtime_error if the file is unreadable or was written for
+  /// other dimensions, layers, activation or scaling, or, with `critics`, for critics of another
+  /// form; then nothing changed.
+  void load_networks(const std::string& checkpoint_path, bool optimiser_states = false,
+                     bool critics = true);
   /// Writes the policy alone (for inference with sac::Policy): dimensions, layers, activation,
   /// actor parameters. Atomic like save_checkpoint.
   void export_policy(const std::string& path) const;

@@ -71,10 +71,20 @@ struct SacConfig {
   /// m = n_step or fewer where the episode (or the stored run of consecutive transitions) ends.
   std::int64_t n_step = 1;
   /// Weight w of the pull towards the anchor policy (set_anchor_policy): the actor's loss gains
-  /// w * mean|min Q| * mean_b ||a - tanh(mu_anchor(s))||^2 / act_dim, with |min Q| taken on the
+  /// w * mean|min Q| * mean_b ||a - tanh(mu_anchor(s))||^2 / act_dim (a: policy_anchor_action),
+  /// with |min Q| taken on the
   /// batch and not differentiated (so that w is free of the returns' scale, as in TD3+BC).
   /// 0 (the default): no pull.
   ScheduleConfig policy_anchor;
+  /// Which action the anchor pulls: "sampled", a = tanh(mu + sigma eps) (the loss above; it
+  /// also shrinks sigma, so that the temperature climbs to hold the entropy), or "mean",
+  /// tanh(mu) alone (the log-std left to the entropy term).
+  std::string policy_anchor_action = "sampled";
+  /// Layer normalisation (learned gain and bias) after each hidden linear map of the critics,
+  /// before the activation (RLPD's critics: bounded values away from the data). Part of the
+  /// networks' form: a checkpoint of critics without it gives its actor and temperature only
+  /// (Agent::load_networks with critics false; the learner's initial_agent_critics).
+  bool critic_layer_norm = false;
 
   // Warm-up: no gradient step until the replay holds initial_replay_size transitions; only
   // the critics are trained until it holds more than warmup_transitions (MushroomRL's rule).
