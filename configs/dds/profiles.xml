@@ -242,6 +242,44 @@
       </rtps>
     </participant>
 
+    <!-- The lab profile's secured twin (`airhockey launch configs/launch/lab.yaml --dds-security DIR`
+         takes it): the lab transport and DDS Security, and discovery without servers: SIMPLE
+         over unicast to the lab hosts, as airhockey.participant.lan. Fast DDS 2.9.1's discovery
+         server cannot be secured: a secured `fastdds discovery` aborts on its first client
+         (SecurityManager::encode_rtps_message, assertion `receiving_list.size() > 0`), and with
+         RTPS protection off it fails every secured EDP endpoint (docs/deployment.md, "The secured
+         lab"). So a secured lab runs no server (lab.yaml's servers say when_secured: skip). -->
+    <participant profile_name="airhockey.participant.lab.secure">
+      <rtps>
+        <userTransports>
+          <transport_id>airhockey_lab_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4/></locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator><udpv4><address>10.217.0.1</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.2</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.3</address></udpv4></locator>
+            <locator><udpv4><address>10.217.0.4</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- The lab's discovery servers (run by the launcher: `fastdds discovery -x PROFILE@FILE`).
          The GUID prefixes are the ones `fastdds discovery -i 0` / `-i 1` would take. UDP on the
          lab interface only (no shared memory, so a killed server leaves nothing in /dev/shm).

@@ -18,6 +18,12 @@
 # with the profiles airhockey.discovery.primary / .backup of the same file, supervised like any
 # service. With UDP only nothing is left in /dev/shm, so the launcher skips its clean-up there
 # (it would run `fastdds shm clean`, which is not ours to run on a shared machine).
+#
+# Secured (DDS Security, docs/deployment.md "The secured lab"): the same commands with
+# `--dds-security /etc/airhockey/security` (the lab's folder of deploy/security/make-pki.sh, each
+# host holding its identities). Every service then takes airhockey.participant.lab.secure, which
+# discovers without servers (SIMPLE, unicast to the lab hosts): Fast DDS 2.9.1 cannot secure a
+# discovery server, so the servers say when_secured: skip.
 # Relative config paths are from the repository root (or the installed share folder).
 name: lab
 log_dir: logs/lab
@@ -34,6 +40,7 @@ services:
     executable: fastdds
     service_options: false
     args: [discovery, -x, "airhockey.discovery.primary@{dds_profiles}"]
+    when_secured: skip
     restart: always
     max_restarts: 1000
     restart_delay_s: 1.0
@@ -42,6 +49,7 @@ services:
     executable: fastdds
     service_options: false
     args: [discovery, -x, "airhockey.discovery.backup@{dds_profiles}"]
+    when_secured: skip
     restart: always
     max_restarts: 1000
     restart_delay_s: 1.0

@@ -4,7 +4,10 @@
 #   OUT/governance.xml, OUT/governance.p7s        the governance, signed by the permissions CA
 #   OUT/identities/<identity>/cert.pem, key.pem   one certificate per identity, signed by the identity CA
 #   OUT/identities/<identity>/permissions.p7s     its permissions (from the access table), signed
+#   OUT/identity_crl.pem                          the identity CA's revocation list (empty at first;
+#                                                 deploy/security/revoke.sh adds to it); every host needs it
 #   OUT/private/{identity_ca,permissions_ca}.key  the CAs' keys: keep them off the lab hosts
+#   OUT/private/ca/                               the identity CA's record of revocations (openssl ca)
 # The documents come from `airhockey security documents` (the access table in
 # common/dds/include/dds/access.hpp); the subjects are "/C=DE/O=AirHockeyLab/CN=<identity>".
 #
@@ -72,6 +75,27 @@ sign() {  # document -> S/MIME signed by the permissions CA
   openssl smime -sign -text -in "$1" -out "$2" -signer "$out/permissions_ca.pem" -inkey "$out/private/permissions_ca.key"
 }
 sign "$out/governance.xml" "$out/governance.p7s"
+
+# The revocation list: openssl ca's database of the identity CA, and a list valid as long as the
+# CA (a list past its next update fails every handshake, so it must not lapse before the CA).
+mkdir -p "$out/private/ca"
+: > "$out/private/ca/index.txt"
+echo 1000 > "$out/private/ca/crlnumber"
+cat > "$out/private/ca/ca.cnf" << CNF
+# openssl ca of the identity CA's revocation list (make-pki.sh, revoke.sh); AIRHOCKEY_PKI_DIR is
+# the security folder.
+[ ca ]
+default_ca = identity_ca
+[ identity_ca ]
+dir = \$ENV::AIRHOCKEY_PKI_DIR
+database = \$dir/private/ca/index.txt
+crlnumber = \$dir/private/ca/crlnumber
+certificate = \$dir/identity_ca.pem
+private_key = \$dir/private/identity_ca.key
+default_md = sha256
+default_crl_days = $days
+CNF
+AIRHOCKEY_PKI_DIR="$out" openssl ca -config "$out/private/ca/ca.cnf" -gencrl -out "$out/identity_crl.pem" 2> /dev/null
 
 count=0
 while read -r name subject; do

@@ -36,6 +36,22 @@
 //    and after the launcher has restarted them one started then discovers everyone;
 //  - StopsEverythingAndLeavesNothingBehind: every launcher stops cleanly, no process is left in
 //    any namespace, every namespace is removed, and nothing is left in /dev/shm.
+// Then the same lab secured (SecuredMultiHost: a PKI of deploy/security/make-pki.sh, `airhockey
+// launch ... --dds-security DIR`, so every service on airhockey.participant.lab.secure and no
+// discovery server):
+//  - EveryServiceIsFoundFromTheConsoleWithoutServers: the console's secured status sees every
+//    service on its host; neither server was started;
+//  - TopicsFlowBetweenHostsAtTheirRates: as above, secured (encrypted), same bounds;
+//  - SafetyLoopCompletes: 3 episodes and a homing from the learner host;
+//  - ParticipantsWithoutTheLabsCredentialsGetNothingAndCommandNothing: on the console, a
+//    participant without credentials and one with another lab's PKI receive no joint state and
+//    their velocity commands match no reader; `airhockey topics` there without credentials learns
+//    a plain writer's endpoint and none of the services';
+//  - ARevokedIdentityIsRefusedOnceItsServiceRestarts: deploy/security/revoke.sh revokes vision,
+//    its service killed cannot start again (the launcher gives up), and a stolen copy of its
+//    identity (with the old list), taken before, is refused after by the estimator restarted
+//    with the new list;
+//  - StopsEverythingAndLeavesNothingBehind.
 // Without the rights to make namespaces (not root, no CAP_SYS_ADMIN) every test is skipped with
 // the reason printed. The namespaces and processes are removed also when a test fails
 // (TearDownTestSuite, and the Lab destructor); namespaces of an earlier run of this test that was
@@ -69,6 +85,7 @@ struct HostSpec {
 const std::vector<HostSpec> kHosts{{"robot", "10.217.0.1"}, {"vision", "10.217.0.2"}, {"learner", "10.217.0.3"},
                                    {"ops", "10.217.0.4"}};
 const char* kLabParticipant = "airhockey.participant.lab";
+const char* kSecuredLabParticipant = "airhockey.participant.lab.secure";
 
 std::string source_dir() {
   const char* src = std::getenv("AIRHOCKEY_SOURCE_DIR");
@@ -249,7 +266,7 @@ std::string write_test_manifest(const launcher::Manifest& lab, const std::string
     for (std::size_t i = 0; i < e.args.size(); ++i) y << (i ? ", " : "") << yaml_quote(e.args[i]);
     y << "]\n    restart: " << e.restart << "\n    max_restarts: " << e.max_restarts
       << "\n    restart_delay_s: " << e.restart_delay_s << "\n    service_options: " << (e.service_options ? "true" : "false")
-      << "\n    hosts: [";
+      << "\n    when_secured: " << e.when_secured << "\n    hosts: [";
     for (std::size_t i = 0; i < e.hosts.size(); ++i) y << (i ? ", " : "") << e.hosts[i];
     y << "]\n";
   };
@@ -281,6 +298,7 @@ const std::map<std::string, std::string> kServiceHost{
 
 struct Lab {
   std::string dir, domain, manifest;
+  std::string security_dir;  // secured: the lab's PKI (make-pki.sh), else empty
   std::unique_ptr<Namespaces> net;
   std::map<std::string, testing::ProcessLog> launchers;  // by host
   std::set<std::string> shm_before;
@@ -306,9 +324,14 @@ struct Lab {
     if (exit_code) *exit_code = st ? (st->signal ? -st->signal : st->code) : -999;
     return p.output();
   }
-  std::vector<std::string> lab_args() const {
-    return {"--domain", domain, "--dds-profiles", source_dir() + "/configs/dds/profiles.xml", "--dds-participant",
-            kLabParticipant};
+  /// The options of a lab participant (secured: the lab profile's secured twin, the lab's folder,
+  /// and `identity` if given, else the program's own).
+  std::vector<std::string> lab_args(const std::string& identity = "") const {
+    std::vector<std::string> a{"--domain", domain, "--dds-profiles", source_dir() + "/configs/dds/profiles.xml",
+                               "--dds-participant", security_dir.empty() ? kLabParticipant : kSecuredLabParticipant};
+    if (!security_dir.empty()) a.insert(a.end(), {"--dds-security", security_dir});
+    if (!security_dir.empty() && !identity.empty()) a.insert(a.end(), {"--dds-identity", identity});
+    return a;
   }
   std::string status(const std::string& host, const std::string& name, int* exit_code, const std::vector<std::string>& expect,
                      double listen_s = 3.0) {
@@ -367,75 +390,105 @@ std::map<std::string, TopicLine> topic_lines(const std::string& out) {
   return m;
 }
 
-class MultiHost : public ::testing::Test {
+/// Runs a shell script's steps (make-pki.sh, revoke.sh) with the build's bin folder; fails the
+/// test with its output if it fails.
+void run_script(const std::vector<std::string>& argv, const std::string& what) {
+  std::vector<std::string> a{system_program("env"), "AIRHOCKEY_BIN_DIR=" + bin("")};
+  a.insert(a.end(), argv.begin(), argv.end());
+  std::string out;
+  const int code = run_command(a, &out);
+  if (code != 0) throw std::runtime_error(what + " failed (" + std::to_string(code) + "): " + out);
+}
+
+/// Sets up a lab (see the top): the namespaces, and `airhockey launch` on the three lab hosts,
+/// secured (a PKI of make-pki.sh with the tests' identities, `--dds-security`) or not. On the one
+/// reason to skip (not root) fills `skip_reason`; on a failed set-up as root `setup_error`.
+std::unique_ptr<Lab> start_lab(bool secured, std::string& skip_reason, std::string& setup_error) {
+  if (geteuid() != 0) {
+    skip_reason = "network namespaces need root (CAP_SYS_ADMIN, CAP_NET_ADMIN); running as uid " + std::to_string(geteuid());
+    return nullptr;
+  }
+  std::string out;
+  // As root the rest is this machine's set-up (deploy/install-deps.sh installs iproute2): a
+  // failure is a failure, never a skip.
+  if (run_command({"ip", "-V"}, &out) != 0) {
+    setup_error = "no 'ip' command (Debian package iproute2): " + out;
+    return nullptr;
+  }
+  if (run_command({"unshare", "--uts", "true"}, &out) != 0) {
+    setup_error = "cannot make a UTS namespace (unshare --uts) as root: " + out;
+    return nullptr;
+  }
+  remove_stale_namespaces();
+  auto l = std::make_unique<Lab>();
+  l->shm_before = testing::shm_files();
+  l->dir = testing::make_temp_dir();
+  l->domain = std::to_string(testing::unique_domain());
+  if (secured) {
+    l->security_dir = l->dir + "/pki";
+    try {
+      run_script({source_dir() + "/deploy/security/make-pki.sh", l->security_dir, "--test-identities", "--days", "30"},
+                 "make-pki.sh");
+    } catch (const std::exception& e) {
+      setup_error = e.what();
+      fs::remove_all(l->dir);
+      return nullptr;
+    }
+  }
+  const std::string prefix = "ah17-mh" + std::to_string(getpid());
+  try {
+    l->net = std::make_unique<Namespaces>(prefix);
+  } catch (const std::exception& e) {
+    setup_error = std::string("cannot build the namespace network as root: ") + e.what();
+    l->net.reset();
+    fs::remove_all(l->dir);
+    return nullptr;
+  }
+  const launcher::Manifest m = launcher::load_manifest(source_dir() + "/configs/launch/lab.yaml");
+  l->manifest = write_test_manifest(m, l->dir + "/lab_test.yaml");
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const char* host : {"robot", "vision", "learner"}) {
+    fs::create_directories(l->dir + "/" + host);
+    std::vector<std::string> argv{bin("airhockey"), "launch", l->manifest, "--host", host, "--domain", l->domain,
+                                  "--log-dir", l->dir + "/" + host};
+    if (secured) argv.insert(argv.end(), {"--dds-security", l->security_dir});
+    l->launchers.emplace(host, testing::start_logged(l->net->on(host, argv), l->dir, std::string("launch_") + host));
+  }
+  // Discovery across the hosts: the console's status sees every service (several tries: the
+  // services take a few seconds to start on a loaded machine).
+  std::vector<std::string> expect;
+  for (const auto& [name, host] : kServiceHost) expect.push_back(name);
+  for (int attempt = 0; attempt < 15; ++attempt) {
+    int code = -1;
+    l->status("ops", "status_startup", &code, expect, 1.5);
+    if (code == 0) {
+      l->discovery_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      break;
+    }
+  }
+  return l;
+}
+
+/// Stops the lab's launchers and removes the namespaces and the folder.
+void tear_down(std::unique_ptr<Lab>& lab) {
+  if (!lab) return;
+  for (auto& [host, p] : lab->launchers) p.process.signal(SIGINT);
+  for (auto& [host, p] : lab->launchers) p.process.stop(20s);
+  if (lab->net) lab->net->remove();
+  fs::remove_all(lab->dir);
+  lab.reset();
+}
+
+/// One lab for the suite: plain (MultiHost) or secured (SecuredMultiHost).
+template <bool kSecured>
+class LabSuite : public ::testing::Test {
  protected:
   static inline std::string skip_reason;  // the one reason to skip: not root
   static inline std::string setup_error;  // as root, a set-up that failed: every case fails
   static inline std::unique_ptr<Lab> lab;
 
-  static void SetUpTestSuite() {
-    if (geteuid() != 0) {
-      skip_reason = "network namespaces need root (CAP_SYS_ADMIN, CAP_NET_ADMIN); running as uid " + std::to_string(geteuid());
-      return;
-    }
-    std::string out;
-    // As root the rest is this machine's set-up (deploy/install-deps.sh installs iproute2): a
-    // failure is a failure, never a skip.
-    if (run_command({"ip", "-V"}, &out) != 0) {
-      setup_error = "no 'ip' command (Debian package iproute2): " + out;
-      return;
-    }
-    if (run_command({"unshare", "--uts", "true"}, &out) != 0) {
-      setup_error = "cannot make a UTS namespace (unshare --uts) as root: " + out;
-      return;
-    }
-    remove_stale_namespaces();
-    auto l = std::make_unique<Lab>();
-    l->shm_before = testing::shm_files();
-    l->dir = testing::make_temp_dir();
-    l->domain = std::to_string(testing::unique_domain());
-    const std::string prefix = "ah17-mh" + std::to_string(getpid());
-    try {
-      l->net = std::make_unique<Namespaces>(prefix);
-    } catch (const std::exception& e) {
-      setup_error = std::string("cannot build the namespace network as root: ") + e.what();
-      l->net.reset();
-      fs::remove_all(l->dir);
-      return;
-    }
-    const launcher::Manifest m = launcher::load_manifest(source_dir() + "/configs/launch/lab.yaml");
-    l->manifest = write_test_manifest(m, l->dir + "/lab_test.yaml");
-    const auto t0 = std::chrono::steady_clock::now();
-    for (const char* host : {"robot", "vision", "learner"}) {
-      fs::create_directories(l->dir + "/" + host);
-      l->launchers.emplace(host, testing::start_logged(l->net->on(host, {bin("airhockey"), "launch", l->manifest, "--host",
-                                                                         host, "--domain", l->domain, "--log-dir",
-                                                                         l->dir + "/" + host}),
-                                                       l->dir, std::string("launch_") + host));
-    }
-    // Discovery across the hosts: the console's status sees every service (several tries: the
-    // services take a few seconds to start on a loaded machine).
-    std::vector<std::string> expect;
-    for (const auto& [name, host] : kServiceHost) expect.push_back(name);
-    for (int attempt = 0; attempt < 15; ++attempt) {
-      int code = -1;
-      l->status("ops", "status_startup", &code, expect, 1.5);
-      if (code == 0) {
-        l->discovery_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        break;
-      }
-    }
-    lab = std::move(l);
-  }
-
-  static void TearDownTestSuite() {
-    if (!lab) return;
-    for (auto& [host, p] : lab->launchers) p.process.signal(SIGINT);
-    for (auto& [host, p] : lab->launchers) p.process.stop(20s);
-    if (lab->net) lab->net->remove();
-    fs::remove_all(lab->dir);
-    lab.reset();
-  }
+  static void SetUpTestSuite() { lab = start_lab(kSecured, skip_reason, setup_error); }
+  static void TearDownTestSuite() { tear_down(lab); }
 
   void SetUp() override {
     if (!skip_reason.empty()) GTEST_SKIP() << skip_reason;
@@ -443,6 +496,8 @@ class MultiHost : public ::testing::Test {
     ASSERT_TRUE(lab && lab->net) << "the lab was not set up";
   }
 };
+class MultiHost : public LabSuite<false> {};
+class SecuredMultiHost : public LabSuite<true> {};
 
 TEST_F(MultiHost, DiscoveryGoesOnlyThroughTheServers) {
   // SIMPLE discovery's multicast port of the domain (RTPS: 7400 + 250 d); no lab process opens it.
@@ -532,12 +587,14 @@ TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
   }
 }
 
-TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) {
-  const std::string out = lab->run_on("ops", [&] {
+/// Every topic the running set publishes reaches a probe on the console, from the host that
+/// writes it, at its rate.
+void check_topic_rates(Lab& lab, const std::string& log_name) {
+  const std::string out = lab.run_on("ops", [&] {
     std::vector<std::string> a{bin("airhockey-multihost-probe"), "--listen-s", "5"};
-    for (const auto& x : lab->lab_args()) a.push_back(x);
+    for (const auto& x : lab.lab_args("monitor")) a.push_back(x);
     return a;
-  }(), 40s, "probe_rates");
+  }(), 40s, log_name);
   std::printf("%s", out.c_str());
   const auto topics = topic_lines(out);
   // What the running set publishes without an episode (the safety loop below adds the actions and
@@ -570,6 +627,8 @@ TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) {
   for (const auto& [name, host] : kServiceHost)
     EXPECT_NE(topics.at("airhockey/ops/heartbeat").sources.find(name), std::string::npos) << name << " sends no heartbeat";
 }
+
+TEST_F(MultiHost, TopicsFlowBetweenHostsAtTheirRates) { check_topic_rates(*lab, "probe_rates"); }
 
 TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) {
   // The probe on the robot host follows the safety status; the client on the learner host plays
@@ -720,21 +779,194 @@ TEST_F(MultiHost, DiscoveryServersKilledAndRestarted) {
   EXPECT_TRUE(all) << "after the servers returned, a newcomer did not find every service\n" << table << lab->logs();
 }
 
-TEST_F(MultiHost, StopsEverythingAndLeavesNothingBehind) {
-  for (auto& [host, p] : lab->launchers) p.process.signal(SIGINT);
-  for (auto& [host, p] : lab->launchers) {
+/// Stops every launcher: each exits 0, or 4 (a service gave up) for the hosts in `gave_up`.
+void stop_and_check_nothing_left(Lab& lab, const std::set<std::string>& gave_up = {}) {
+  for (auto& [host, p] : lab.launchers) p.process.signal(SIGINT);
+  for (auto& [host, p] : lab.launchers) {
     const auto st = p.process.wait_for(30s);
     ASSERT_TRUE(st.has_value()) << host << " launcher did not stop\n" << p.output();
-    EXPECT_TRUE(st->success()) << host << ": " << st->describe() << "\n" << p.output();
+    if (gave_up.count(host)) EXPECT_TRUE(!st->signal && st->code == 4) << host << ": " << st->describe() << "\n" << p.output();
+    else EXPECT_TRUE(st->success()) << host << ": " << st->describe() << "\n" << p.output();
     EXPECT_NE(p.output().find("all services stopped"), std::string::npos) << p.output();
   }
-  const auto left = lab->net->pids();
+  const auto left = lab.net->pids();
   EXPECT_TRUE(left.empty()) << left.size() << " processes left in the namespaces";
-  const auto killed = lab->net->remove();
+  const auto killed = lab.net->remove();
   EXPECT_TRUE(killed.empty());
-  EXPECT_TRUE(lab->net->existing().empty()) << "namespaces left: " << join(lab->net->existing());
-  const auto shm_left = testing::shm_files_left(lab->shm_before);
+  EXPECT_TRUE(lab.net->existing().empty()) << "namespaces left: " << join(lab.net->existing());
+  const auto shm_left = testing::shm_files_left(lab.shm_before);
   EXPECT_TRUE(shm_left.empty()) << "left in /dev/shm: " << join({shm_left.begin(), shm_left.end()});
+}
+
+TEST_F(MultiHost, StopsEverythingAndLeavesNothingBehind) { stop_and_check_nothing_left(*lab); }
+
+// ---- The secured lab: the same manifest with --dds-security (docs/deployment.md, "The secured
+// lab"). Every service takes airhockey.participant.lab.secure; the discovery servers are not
+// started (when_secured: skip; Fast DDS 2.9.1 cannot secure them).
+
+TEST_F(SecuredMultiHost, EveryServiceIsFoundFromTheConsoleWithoutServers) {
+  ASSERT_GT(lab->discovery_s, 0) << "the console never saw every secured service\n" << lab->logs();
+  std::printf("secured lab: launchers started to `airhockey status` on the console seeing all %zu services: %.1f s\n",
+              kServiceHost.size(), lab->discovery_s);
+  int code = -1;
+  const std::string table = lab->status("ops", "status_secured", &code, {}, 3.0);
+  std::printf("%s", table.c_str());
+  const auto alive = alive_hosts(table);
+  for (const auto& [name, host] : kServiceHost) {
+    ASSERT_TRUE(alive.count(name)) << name << " not alive\n" << table;
+    EXPECT_EQ(alive.at(name), host) << name;
+  }
+  for (const char* server : {"discovery_primary", "discovery_backup"}) {
+    const std::string host = std::string(server) == "discovery_primary" ? "robot" : "learner";
+    EXPECT_NE(lab->launchers.at(host).output().find(std::string(server) + ": not started (when_secured: skip"),
+              std::string::npos)
+        << lab->launchers.at(host).output();
+    EXPECT_EQ(lab->started_pid(host, server), -1) << server << " was started in a secured lab";
+  }
+}
+
+TEST_F(SecuredMultiHost, TopicsFlowBetweenHostsAtTheirRates) { check_topic_rates(*lab, "probe_rates_secured"); }
+
+TEST_F(SecuredMultiHost, SafetyLoopCompletes) {
+  std::vector<std::string> client{bin("airhockey-safety-client"), "--scenario", "campaign", "--episodes", "3", "--steps",
+                                  "300", "--home-every", "3"};
+  for (const auto& x : lab->lab_args()) client.push_back(x);  // the safety_client identity (its program's)
+  int code = -1;
+  const std::string out = lab->run_on("learner", client, 120s, "safety_client_secured", &code);
+  std::printf("secured safety loop across hosts: %s", testing::result_line(out).c_str());
+  EXPECT_EQ(code, 0) << out << lab->logs();
+  EXPECT_EQ(testing::result_value(out, "episodes"), 3.0) << out;
+  EXPECT_EQ(testing::result_value(out, "homes_ok"), 1.0) << out;
+  EXPECT_EQ(testing::result_value(out, "nonfinite"), 0.0) << out;
+  EXPECT_EQ(testing::result_value(out, "over_limit"), 0.0) << out;
+  EXPECT_GT(testing::result_value(out, "commands"), 0.0) << out;
+}
+
+TEST_F(SecuredMultiHost, ParticipantsWithoutTheLabsCredentialsGetNothingAndCommandNothing) {
+  const std::string profiles = source_dir() + "/configs/dds/profiles.xml";
+  const auto peer = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> a{bin("airhockey-dds-peer"), "--domain", lab->domain, "--dds-profiles", profiles};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  // A secured participant of this lab: a reference that the topics are there to be had.
+  int code = -1;
+  std::string out = lab->run_on("ops", peer({"--role", "sub", "--topic", "airhockey/robot/joint_state", "--count", "500",
+                                             "--timeout-s", "15", "--dds-participant", kSecuredLabParticipant,
+                                             "--dds-security", lab->security_dir, "--dds-identity", "monitor"}),
+                                30s, "lab_subscriber", &code);
+  EXPECT_GE(testing::result_value(out, "received"), 500.0) << "the lab's own monitor got no joint states\n" << out;
+  // Without credentials (the plain profile of several hosts, SIMPLE to the lab hosts), and with
+  // another lab's (a PKI of its own, whose 'safety' may command the arm there).
+  const std::string other = lab->dir + "/other_pki";
+  ASSERT_NO_THROW(run_script({source_dir() + "/deploy/security/make-pki.sh", other, "--days", "30"}, "make-pki.sh (other)"));
+  const std::vector<std::pair<std::string, std::vector<std::string>>> intruders{
+      {"no credentials", {"--dds-participant", "airhockey.participant.lan"}},
+      {"another lab's", {"--dds-participant", kSecuredLabParticipant, "--dds-security", other}}};
+  for (const auto& [who, how] : intruders) {
+    std::vector<std::string> sub{"--role", "sub", "--topic", "airhockey/robot/joint_state", "--count", "100", "--timeout-s", "6"};
+    std::vector<std::string> pub{"--role",         "pub", "--topic", "airhockey/robot/joint_velocity_command", "--count", "50",
+                                 "--rate-hz",      "50",  "--wait-readers", "1", "--wait-readers-s", "6"};
+    sub.insert(sub.end(), how.begin(), how.end());
+    pub.insert(pub.end(), how.begin(), how.end());
+    if (who == "another lab's") {
+      sub.insert(sub.end(), {"--dds-identity", "monitor"});
+      pub.insert(pub.end(), {"--dds-identity", "safety"});
+    }
+    out = lab->run_on("ops", peer(sub), 30s, "intruder_sub", &code);
+    EXPECT_EQ(testing::result_value(out, "received"), 0.0) << who << ": joint states reached it\n" << out;
+    out = lab->run_on("ops", peer(pub), 30s, "intruder_pub", &code);
+    EXPECT_NE(code, 0) << who << ": its velocity commands matched a reader\n" << out;
+    EXPECT_NE(out.find("no reader matched"), std::string::npos) << who << "\n" << out;
+    std::printf("%s: 0 joint states, its commands matched no reader\n", who.c_str());
+  }
+  // Discovery without credentials: `airhockey topics` on the console with the plain profile that
+  // announces itself to the lab hosts the way the services do (SIMPLE, unicast) learns every
+  // plain endpoint there is (the control: a plain writer on the vision host) and no endpoint of a
+  // lab service (those are told only to authenticated participants). A discovery server would
+  // learn nothing either: a Fast DDS server learns only from its clients, and no service of the
+  // secured lab is one (docs/deployment.md, "The secured lab").
+  auto plain = testing::start_logged(
+      lab->net->on("vision", peer({"--role", "pub", "--topic", "airhockey/safety/status", "--count", "1500", "--rate-hz", "100",
+                                   "--dds-participant", "airhockey.participant.lan"})),
+      lab->dir, "plain_control_pub");
+  std::this_thread::sleep_for(1s);
+  const std::string table = lab->run_on("ops", {bin("airhockey-topics"), "--listen-s", "5", "--domain", lab->domain,
+                                                "--dds-profiles", profiles, "--dds-participant", "airhockey.participant.lan"},
+                                        40s, "plain_topics", &code);
+  plain.process.stop(5s);
+  std::printf("what a participant without credentials learned by discovery:\n%s", table.c_str());
+  EXPECT_EQ(code, 0) << table;
+  const auto learned = topic_endpoints(table);
+  ASSERT_TRUE(learned.count("airhockey/safety/status")) << "the control's writer was not learned\n" << table;
+  EXPECT_EQ(learned.at("airhockey/safety/status").size(), 1u) << "only the control's, not the safety service's\n" << table;
+  for (const auto& [topic, endpoints] : learned)
+    for (const auto& e : endpoints)
+      for (const char* service : {"simulator@", "safety@", "reset@", "vision@", "estimator@", "health@", "test_agent@"})
+        EXPECT_EQ(e.find(service), std::string::npos) << "learned without credentials: " << topic << ": " << e << "\n" << table;
+}
+
+TEST_F(SecuredMultiHost, ARevokedIdentityIsRefusedOnceItsServiceRestarts) {
+  const std::string profiles = source_dir() + "/configs/dds/profiles.xml";
+  // Puck detections written on the console with the vision identity (as a stolen copy of its
+  // folder would), waiting up to 6 s for a reader: whether the lab takes them.
+  const auto publish_as_vision = [&](const std::string& folder, const std::string& name, int* code) {
+    return lab->run_on("ops",
+                       {bin("airhockey-dds-peer"), "--role", "pub", "--topic", "airhockey/vision/puck_detection", "--count",
+                        "100", "--rate-hz", "100", "--wait-readers", "1", "--wait-readers-s", "6", "--domain", lab->domain,
+                        "--dds-profiles", profiles, "--dds-participant", kSecuredLabParticipant, "--dds-security", folder,
+                        "--dds-identity", "vision"},
+                       30s, name, code);
+  };
+  // Before: the identity is the lab's; the estimator takes its detections. The copy of the folder
+  // as it is now stands for a stolen one (its revocation list the old, empty one).
+  const std::string stolen = lab->dir + "/stolen_pki";
+  fs::copy(lab->security_dir, stolen, fs::copy_options::recursive);
+  int code = -1;
+  std::string pub = publish_as_vision(stolen, "vision_before", &code);
+  EXPECT_EQ(code, 0) << "before the revocation the vision identity found no reader\n" << pub;
+
+  // Revoke it, then kill the vision service: the launcher restarts it with the new list, which
+  // refuses its own certificate, so it cannot start, and the launcher gives up.
+  ASSERT_NO_THROW(run_script({source_dir() + "/deploy/security/revoke.sh", lab->security_dir, "vision"}, "revoke.sh"));
+  const pid_t vision = lab->started_pid("vision", "vision");
+  ASSERT_GT(vision, 0) << lab->logs();
+  ASSERT_EQ(kill(vision, SIGKILL), 0);
+  EXPECT_TRUE(lab->launchers.at("vision").wait_for_output("vision exited with code 1; restart budget of 5 spent, giving up", 40s))
+      << lab->launchers.at("vision").output() << lab->logs();
+  EXPECT_NE(testing::read_file(lab->dir + "/vision/vision.log").find("cannot create a DDS participant"), std::string::npos)
+      << testing::read_file(lab->dir + "/vision/vision.log");
+
+  // A running service keeps the list it started with: the estimator restarts (killed here, as an
+  // operator restarts the lab's services after a revocation) and takes the new one.
+  const pid_t estimator = lab->started_pid("vision", "estimator");
+  ASSERT_GT(estimator, 0);
+  ASSERT_EQ(kill(estimator, SIGKILL), 0);
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (lab->started_pid("vision", "estimator") == estimator && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(100ms);
+  ASSERT_NE(lab->started_pid("vision", "estimator"), estimator) << lab->launchers.at("vision").output();
+  std::vector<std::string> expect{"estimator"};
+  bool estimator_back = false;
+  for (int attempt = 0; attempt < 10 && !estimator_back; ++attempt) {
+    lab->status("ops", "status_estimator_back", &code, expect, 1.5);
+    estimator_back = code == 0;
+  }
+  ASSERT_TRUE(estimator_back) << "the restarted estimator (not revoked) is not alive\n" << lab->logs();
+  std::string table = lab->status("ops", "status_revoked", &code, {}, 3.0);
+  EXPECT_FALSE(alive_hosts(table).count("vision")) << "the revoked vision is alive\n" << table;
+
+  // After: the stolen copy is refused by every reader (the estimator, with the new list).
+  pub = publish_as_vision(stolen, "vision_after", &code);
+  EXPECT_NE(code, 0) << "the revoked identity's detections found a reader\n" << pub;
+  EXPECT_NE(pub.find("no reader matched"), std::string::npos) << pub;
+  std::printf("revoked vision: its service could not restart (the launcher gave up); a stolen copy matched a reader "
+              "before the revocation and none after the estimator's restart\n");
+}
+
+TEST_F(SecuredMultiHost, StopsEverythingAndLeavesNothingBehind) {
+  // The vision host's launcher says that its (revoked) vision gave up: exit code 4.
+  stop_and_check_nothing_left(*lab, {"vision"});
 }
 
 }  // namespace

@@ -197,6 +197,8 @@ int run(int argc, char** argv) {
   po.domain_id = runtime::resolve_domain_id(options);
   po.profiles_file = runtime::resolve_dds_profiles(options);
   po.participant_profile = options.dds_participant_profile;
+  po.security_dir = options.dds_security_dir;
+  po.security_identity = options.dds_identity;
   po.service_name = options.name.empty() ? "multihost_probe" : options.name;
   dds::Participant participant(po);
 

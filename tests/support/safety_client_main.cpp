@@ -82,13 +82,22 @@ struct CampaignArgs {
   bool trace_homing = false;
 };
 
+/// The participant's DDS options beside the domain and the profiles file.
+struct DdsArgs {
+  std::string participant_profile = "airhockey.participant";
+  std::string security_dir;  ///< DDS Security folder (with a .secure profile); empty: plain
+  std::string identity;      ///< empty: the program's own (safety_client)
+};
+
 int run(const std::string& scenario, int domain, const std::string& profiles, int bench_actions,
-        const CampaignArgs& campaign = {}, const std::string& participant_profile = "airhockey.participant") {
+        const CampaignArgs& campaign = {}, const DdsArgs& dds_args = {}) {
   runtime::ShutdownSignal shutdown;
   dds::ParticipantOptions po;
   po.domain_id = domain;
   po.profiles_file = profiles;
-  po.participant_profile = participant_profile;
+  po.participant_profile = dds_args.participant_profile;
+  po.security_dir = dds_args.security_dir;
+  po.security_identity = dds_args.identity;
   po.service_name = "safety_client";
   dds::Participant participant(po);
   Observed obs;
@@ -412,13 +421,16 @@ int main(int argc, char** argv) {
   CLI::App app{"test client of airhockey-safety"};
   std::string scenario = "normal";
   int domain = 0, bench_actions = 2000;
-  std::string profiles, participant = "airhockey.participant";
+  std::string profiles;
+  airhockey::DdsArgs dds_args;
   app.add_option("--scenario", scenario)->check(CLI::IsMember({"normal", "late", "malformed", "unknown_episode", "out_of_order",
                                                                "stale_joint_state", "malformed_joint_state",
                                                                "constraint_violation", "bench", "campaign"}));
   app.add_option("--domain", domain);
   app.add_option("--dds-profiles", profiles);
-  app.add_option("--dds-participant", participant);
+  app.add_option("--dds-participant", dds_args.participant_profile);
+  app.add_option("--dds-security", dds_args.security_dir, "DDS Security folder (with a .secure participant profile)");
+  app.add_option("--dds-identity", dds_args.identity, "DDS Security identity (default: safety_client)");
   app.add_option("--bench-actions", bench_actions);
   airhockey::CampaignArgs campaign;
   app.add_option("--episodes", campaign.episodes);
@@ -428,5 +440,5 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   airhockey::runtime::ServiceOptions options;
   options.dds_profiles_file = profiles;
-  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions, campaign, participant);
+  return airhockey::run(scenario, domain, airhockey::runtime::resolve_dds_profiles(options), bench_actions, campaign, dds_args);
 }

@@ -140,6 +140,7 @@ SecurityFiles security_files(const std::string& dir, const std::string& identity
   f.identity_ca = dir + "/identity_ca.pem";
   f.permissions_ca = dir + "/permissions_ca.pem";
   f.governance = dir + "/governance.p7s";
+  f.identity_crl = dir + "/identity_crl.pem";
   const std::string id = dir + "/identities/" + identity;
   f.certificate = id + "/cert.pem";
   f.private_key = id + "/key.pem";

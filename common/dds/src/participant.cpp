@@ -112,6 +112,8 @@ bool apply_security(fastdds::dds::DomainParticipantQos& qos, const ParticipantOp
       throw DdsError("DDS Security: identity '" + identity + "' needs " + *path + " (" + name + "), which does not exist");
     props.emplace_back(name, "file://" + *path);  // Fast DDS 2.9 takes "file://" + the path
   }
+  if (std::filesystem::exists(files.identity_crl))
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_crl", "file://" + files.identity_crl);
   return true;
 }
 

@@ -137,6 +137,7 @@ TEST(SecurityDocuments, TheFolderLayout) {
   EXPECT_EQ(f.identity_ca, "/lab/security/identity_ca.pem");
   EXPECT_EQ(f.permissions_ca, "/lab/security/permissions_ca.pem");
   EXPECT_EQ(f.governance, "/lab/security/governance.p7s");
+  EXPECT_EQ(f.identity_crl, "/lab/security/identity_crl.pem");
   EXPECT_EQ(f.certificate, "/lab/security/identities/vision/cert.pem");
   EXPECT_EQ(f.private_key, "/lab/security/identities/vision/key.pem");
   EXPECT_EQ(f.permissions, "/lab/security/identities/vision/permissions.p7s");

@@ -26,6 +26,7 @@ void read_config(config::Node& node, ServiceEntry& entry) {
   node.optional("restart_delay_s", entry.restart_delay_s, config::Range{0.0, 600.0});
   node.optional("hosts", entry.hosts);
   node.optional("service_options", entry.service_options);
+  node.optional("when_secured", entry.when_secured, config::OneOf{{"run", "skip"}});
   if (entry.name.empty()) node.fail("name", "must not be empty");
   if (entry.executable.empty()) node.fail("executable", "must not be empty");
 }

@@ -12,8 +12,14 @@ namespace fs = std::filesystem;
 Supervisor::Supervisor(Manifest manifest, SupervisorOptions options, EventLog log)
     : manifest_(std::move(manifest)), options_(std::move(options)), log_(std::move(log)) {
   if (!log_) log_ = [](const std::string&) {};
-  for (const auto& entry : manifest_.services)
-    if (entry.runs_on(options_.host)) children_.push_back(Child{entry, Process{}, 0, false, std::nullopt, {}, false});
+  for (const auto& entry : manifest_.services) {
+    if (!entry.runs_on(options_.host)) continue;
+    if (!options_.dds_security_dir.empty() && entry.when_secured == "skip") {
+      log_(entry.name + ": not started (when_secured: skip; the set runs secured)");
+      continue;
+    }
+    children_.push_back(Child{entry, Process{}, 0, false, std::nullopt, {}, false});
+  }
 }
 
 Supervisor::~Supervisor() { stop_all(); }

@@ -470,6 +470,40 @@ TEST(Supervisor, ASecurityFolderSecuresEveryServicesOwnProfileAndLeavesOtherEntr
             (std::vector<std::string>{"/bin/sleep", "--dds-participant", "airhockey.participant.udp"}));
 }
 
+TEST(LabManifest, SecuredTheServersStayOutAndEveryServiceTakesTheSecuredLabProfile) {
+  // Fast DDS 2.9.1 cannot secure a discovery server: the secured lab discovers without them.
+  const Manifest m = load_manifest(source_dir() + "/configs/launch/lab.yaml");
+  SupervisorOptions options;
+  options.host = "robot";
+  options.dds_security_dir = "/etc/airhockey/security";
+  std::vector<std::string> log;
+  Supervisor secured(m, options, [&](const std::string& line) { log.push_back(line); });
+  std::vector<std::string> names;
+  for (const auto& s : secured.status()) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"simulator", "safety", "reset"}));
+  ASSERT_EQ(log.size(), 1u);
+  EXPECT_EQ(log[0], "discovery_primary: not started (when_secured: skip; the set runs secured)");
+  for (const auto& e : m.services_on("robot")) {
+    if (!e.service_options) continue;
+    const auto argv = secured.command_line(e);
+    const auto at = std::find(argv.begin(), argv.end(), "--dds-participant");
+    ASSERT_NE(at, argv.end()) << e.name;
+    EXPECT_EQ(*(at + 1), "airhockey.participant.lab.secure") << e.name;
+  }
+  // Plain, the server runs.
+  options.dds_security_dir.clear();
+  names.clear();
+  for (const auto& s : Supervisor(m, options).status()) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"discovery_primary", "simulator", "safety", "reset"}));
+  // The key is validated.
+  try {
+    config::load_config_string<Manifest>("name: x\nservices:\n  - {name: s, executable: e, when_secured: never}\n", "m.yaml");
+    FAIL() << "when_secured: never accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "services[0].when_secured");
+  }
+}
+
 TEST(LabManifest, AnUnknownHostIsAnErrorNamingTheHosts) {
   const Manifest m = load_manifest(source_dir() + "/configs/launch/lab.yaml");
   EXPECT_NO_THROW(check_host(m, "vision"));

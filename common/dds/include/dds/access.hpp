@@ -70,10 +70,13 @@ std::string permissions_xml(const Identity& identity, const DomainRange& domains
                             const Subject& subject = {});
 
 /// The security folder's layout (make-pki.sh writes it):
-///   DIR/identity_ca.pem  DIR/permissions_ca.pem  DIR/governance.p7s
+///   DIR/identity_ca.pem  DIR/permissions_ca.pem  DIR/governance.p7s  DIR/identity_crl.pem
 ///   DIR/identities/<identity>/{cert.pem,key.pem,permissions.p7s}
+/// identity_crl.pem, the identity CA's revocation list (deploy/security/revoke.sh), is taken
+/// when it exists: a participant then refuses revoked peers and cannot start with a revoked
+/// certificate of its own. A folder without it (made before 2026-12-25) revokes nothing.
 struct SecurityFiles {
-  std::string identity_ca, permissions_ca, governance;
+  std::string identity_ca, permissions_ca, governance, identity_crl;
   std::string certificate, private_key, permissions;
 };
 SecurityFiles security_files(const std::string& dir, const std::string& identity);

@@ -20,6 +20,9 @@
 //       hosts: []                      # empty: every host; else only on these host names
 //       service_options: true          # false: a program that is no airhockey service (the
 //                                      # discovery server) gets no --domain / --dds-participant
+//       when_secured: run              # run | skip: skip leaves it out of a secured launch
+//                                      # (--dds-security): lab.yaml's discovery servers, which
+//                                      # Fast DDS 2.9.1 cannot secure
 //
 // In `args`, "{root}" stands for the configuration root (the repository, or the installed
 // share folder) and "{dds_profiles}" for the resolved Fast DDS profiles file.
@@ -42,6 +45,7 @@ struct ServiceEntry {
   double restart_delay_s = 1.0;
   std::vector<std::string> hosts;
   bool service_options = true;
+  std::string when_secured = "run";  ///< "run" | "skip": left out when the set runs secured
 
   RestartPolicy restart_policy() const;
   bool runs_on(const std::string& host) const;
