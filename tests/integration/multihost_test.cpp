@@ -41,7 +41,8 @@
 // discovery server):
 //  - EveryServiceIsFoundFromTheConsoleWithoutServers: the console's secured status sees every
 //    service on its host; neither server was started;
-//  - TopicsFlowBetweenHostsAtTheirRates: as above, secured (encrypted), same bounds;
+//  - TopicsFromTheConsoleListsTheEndpointsOfEveryHost, TopicsFlowBetweenHostsAtTheirRates: as
+//    above, secured (encrypted), same bounds;
 //  - SafetyLoopCompletes: 3 episodes and a homing from the learner host;
 //  - ParticipantsWithoutTheLabsCredentialsGetNothingAndCommandNothing: on the console, a
 //    participant without credentials and one with another lab's PKI receive no joint state and
@@ -557,13 +558,14 @@ std::map<std::string, std::set<std::string>> topic_endpoints(const std::string& 
   return out;
 }
 
-TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
+/// `airhockey topics` on the console lists the writers and readers of every host.
+void check_endpoints_listed(Lab& lab, const std::string& log_name) {
   // `airhockey topics` listens to discovery: with the lab's servers it is a SUPER_CLIENT (a
   // server tells a CLIENT only of the endpoints of the topics the client uses itself).
   int code = -1;
   std::vector<std::string> argv{bin("airhockey-topics"), "--listen-s", "4"};
-  for (const auto& a : lab->lab_args()) argv.push_back(a);
-  const std::string table = lab->run_on("ops", argv, 40s, "topics_ops", &code);
+  for (const auto& a : lab.lab_args()) argv.push_back(a);
+  const std::string table = lab.run_on("ops", argv, 40s, log_name, &code);
   std::printf("%s", table.c_str());
   EXPECT_EQ(code, 0) << table;
   const auto endpoints = topic_endpoints(table);
@@ -578,6 +580,9 @@ TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
       {"airhockey/vision/puck_detection", "writer vision@vision"},
       {"airhockey/vision/puck_detection", "reader estimator@vision"},
       {"airhockey/estimation/world_state", "writer estimator@vision"},
+      {"airhockey/robot/joint_state", "reader test_agent@learner"},
+      {"airhockey/episode/control", "reader test_agent@learner"},
+      {"airhockey/episode/control", "reader safety@robot"},
       {"airhockey/learning/agent_action", "writer test_agent@learner"},
       {"airhockey/learning/agent_action", "reader safety@robot"},
       {"airhockey/ops/heartbeat", "reader health@learner"}};
@@ -586,6 +591,8 @@ TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
     EXPECT_TRUE(endpoints.at(topic).count(endpoint)) << topic << ": no '" << endpoint << "'\n" << table;
   }
 }
+
+TEST_F(MultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) { check_endpoints_listed(*lab, "topics_ops"); }
 
 /// Every topic the running set publishes reaches a probe on the console, from the host that
 /// writes it, at its rate.
@@ -638,7 +645,7 @@ TEST_F(MultiHost, SafetyLoopCompletesAndTheRobotHoldsWhileTheLearnerLinkIsDown) 
   auto guard = testing::start_logged(lab->net->on("robot", probe), lab->dir, "probe_guard");
   ASSERT_TRUE(guard.wait_for_output("READY", 20s)) << guard.output();
   std::vector<std::string> client{bin("airhockey-safety-client"), "--scenario", "campaign", "--episodes", "3", "--steps",
-                                  "300", "--home-every", "3", "--domain", lab->domain, "--dds-profiles",
+                                  "300", "--home-every", "3", "--control-readers", "5", "--domain", lab->domain, "--dds-profiles",
                                   source_dir() + "/configs/dds/profiles.xml", "--dds-participant", kLabParticipant};
   const auto t0 = std::chrono::steady_clock::now();
   auto loop = testing::start_logged(lab->net->on("learner", client), lab->dir, "safety_client");
@@ -825,11 +832,15 @@ TEST_F(SecuredMultiHost, EveryServiceIsFoundFromTheConsoleWithoutServers) {
   }
 }
 
+TEST_F(SecuredMultiHost, TopicsFromTheConsoleListsTheEndpointsOfEveryHost) {
+  check_endpoints_listed(*lab, "topics_ops_secured");
+}
+
 TEST_F(SecuredMultiHost, TopicsFlowBetweenHostsAtTheirRates) { check_topic_rates(*lab, "probe_rates_secured"); }
 
 TEST_F(SecuredMultiHost, SafetyLoopCompletes) {
   std::vector<std::string> client{bin("airhockey-safety-client"), "--scenario", "campaign", "--episodes", "3", "--steps",
-                                  "300", "--home-every", "3"};
+                                  "300", "--home-every", "3", "--control-readers", "5"};
   for (const auto& x : lab->lab_args()) client.push_back(x);  // the safety_client identity (its program's)
   int code = -1;
   const std::string out = lab->run_on("learner", client, 120s, "safety_client_secured", &code);

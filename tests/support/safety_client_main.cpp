@@ -80,6 +80,10 @@ JointArray pose_above_band(const JointArray& home, double dz) {
 struct CampaignArgs {
   int episodes = 200, steps = 500, home_every = 10;
   bool trace_homing = false;
+  /// The episode control's readers to wait for before the first start (safety, simulator and
+  /// agent; a lab set has also the estimator and the reset sequencer): a start sent before the
+  /// agent's reader matched is lost to it (volatile), and the episode never moves.
+  int control_readers = 3;
 };
 
 /// The participant's DDS options beside the domain and the profiles file.
@@ -164,8 +168,8 @@ int run(const std::string& scenario, int domain, const std::string& profiles, in
         std::fflush(stdout);
       }
     });
-    if (!control_writer->wait_for_readers(3, std::chrono::seconds(30))) {
-      std::cerr << "safety, simulator and agent did not all match the episode control within 30 s\n";
+    if (!control_writer->wait_for_readers(static_cast<std::size_t>(campaign.control_readers), std::chrono::seconds(30))) {
+      std::cerr << campaign.control_readers << " readers (safety, simulator, agent, ...) did not all match the episode control within 30 s\n";
       return 1;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -437,6 +441,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", campaign.steps);
   app.add_option("--home-every", campaign.home_every);
   app.add_flag("--trace-homing", campaign.trace_homing);
+  app.add_option("--control-readers", campaign.control_readers, "episode control readers to wait for (default 3)")
+      ->check(CLI::Range(1, 64));
   CLI11_PARSE(app, argc, argv);
   airhockey::runtime::ServiceOptions options;
   options.dds_profiles_file = profiles;
