@@ -1,8 +1,9 @@
 #pragma once
 // Helpers for integration tests that start real service processes over DDS.
 //  - unique_domain(): a DDS domain of the test process's own ($AIRHOCKEY_TEST_DOMAIN, else the first
-//    free id of 1..200 reserved with a lock file under /tmp), so that tests running at the same
-//    time, of one ctest run or of several, cannot share a domain;
+//    free id of 1..200 reserved with a lock file under /tmp, passing over domains a set that is not
+//    a test's has sockets on), so that tests running at the same time, of one ctest run or of
+//    several, cannot share a domain, with each other or with a user's set;
 //  - result_value(): a key of a peer's RESULT line; a missing or unreadable key fails the test;
 //  - ProcessLog: a started process whose output goes to a temporary log file we can read;
 //  - shm_files(), shm_files_left(): Fast DDS files in /dev/shm, to check that nothing is left
@@ -21,6 +22,7 @@
 #include <fstream>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -34,7 +36,31 @@ struct DomainLock {
   int fd = -1;  // the locked descriptor; closing it frees the id
 };
 
-/// Locks the first free id of [first, first + count), trying from first + start % count on.
+/// Whether a UDP socket of this network namespace is bound to a port of DDS domain `domain` (RTPS
+/// ports 7400 + 250 d .. + 249: its discovery and user-data ports): a set running on that domain
+/// that is not a test's (a user's campaign, `airhockey launch`), which holds no test lock.
+inline bool domain_in_use(int domain) {
+  const int low = 7400 + 250 * domain, high = low + 250;
+  for (const char* table : {"/proc/net/udp", "/proc/net/udp6"}) {
+    std::ifstream in(table);
+    std::string line;
+    std::getline(in, line);  // the header
+    while (std::getline(in, line)) {
+      // "  sl  local_address rem_address ...": local_address is ADDR:PORT in hex.
+      std::istringstream fields(line);
+      std::string slot, local;
+      if (!(fields >> slot >> local)) continue;
+      const auto colon = local.rfind(':');
+      if (colon == std::string::npos) continue;
+      const int port = static_cast<int>(std::strtol(local.c_str() + colon + 1, nullptr, 16));
+      if (port >= low && port < high) return true;
+    }
+  }
+  return false;
+}
+
+/// Locks the first free id of [first, first + count), trying from first + start % count on; an id
+/// whose domain is in use (domain_in_use(): a set that is not a test's) is passed over.
 /// flock() locks belong to the open file description: another process, or another call here,
 /// cannot lock the same id until this descriptor (and every copy a child inherited) is closed.
 inline DomainLock reserve_domain(int start, int first = 1, int count = 200) {
@@ -43,7 +69,7 @@ inline DomainLock reserve_domain(int start, int first = 1, int count = 200) {
     const std::string path = "/tmp/airhockey_test_domain_" + std::to_string(id) + ".lock";
     const int fd = ::open(path.c_str(), O_RDONLY | O_CREAT, 0666);
     if (fd < 0) continue;
-    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return {id, fd};
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0 && !domain_in_use(id)) return {id, fd};
     ::close(fd);
   }
   return {};

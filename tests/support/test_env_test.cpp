@@ -5,7 +5,10 @@
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <sys/mman.h>
+#include <sys/socket.h>
 
 #include <cmath>
 
@@ -89,6 +92,30 @@ TEST(TestEnv, DomainReservationsAliveAtOnceDiffer) {
   EXPECT_EQ(again.id, freed);
   ::close(again.fd);
   for (const auto& h : held) ::close(h.fd);
+}
+
+TEST(TestEnv, ADomainWithSocketsOfAnotherSetIsPassedOver) {
+  // A free id (reserved, then released), then a UDP socket on its participant-0 unicast port, as
+  // a user's set on that domain has: the next reservation starting there takes another id.
+  auto probe = testing::reserve_domain(static_cast<int>(getpid() % 200));
+  ASSERT_GE(probe.id, 1);
+  const int id = probe.id;
+  ::close(probe.fd);
+  ASSERT_FALSE(testing::domain_in_use(id));
+  const int sock = ::socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(sock, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = htons(static_cast<std::uint16_t>(7410 + 250 * id));
+  ASSERT_EQ(::bind(sock, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0) << "port " << 7410 + 250 * id;
+  EXPECT_TRUE(testing::domain_in_use(id));
+  const auto other = testing::reserve_domain(id - 1);  // tries `id` first
+  EXPECT_NE(other.id, id) << "a domain another set has sockets on was given to a test";
+  EXPECT_GE(other.id, 1);
+  ::close(other.fd);
+  ::close(sock);
+  EXPECT_FALSE(testing::domain_in_use(id));
 }
 
 TEST(TestEnv, ShmFilesALiveProcessMapsAreNotLeftBehind) {
