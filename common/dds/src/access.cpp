@@ -85,6 +85,16 @@ void topics_xml(std::ostringstream& o, const char* element, const std::vector<st
 }
 }  // namespace
 
+const std::vector<TopicProtection>& topic_protections() {
+  static const std::vector<TopicProtection> rules{
+      {t::kCameraFrame.name, "SIGN", "NONE",
+       "camera frames (900 KiB at 120 Hz): signed, not encrypted; encrypted they cost 3x the plain "
+       "exposure-to-reception time (docs/deployment.md, \"The secured camera path\")"},
+      {"*", "ENCRYPT", "ENCRYPT", "every other topic: submessage and payload encrypted"},
+  };
+  return rules;
+}
+
 std::string governance_xml(const DomainRange& domains) {
   std::ostringstream o;
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
@@ -93,20 +103,27 @@ std::string governance_xml(const DomainRange& domains) {
        "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd\">\n"
        "  <domain_access_rules>\n    <domain_rule>\n";
   domains_xml(o, domains, "      ");
+  // RTPS protection (the whole message, once more) is off: every topic's submessages are
+  // protected by their own rule below, and on the camera frames it doubled the encryption.
   o << "      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>\n"
        "      <enable_join_access_control>true</enable_join_access_control>\n"
        "      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>\n"
        "      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>\n"
-       "      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>\n"
-       "      <topic_access_rules>\n        <topic_rule>\n"
-       "          <topic_expression>*</topic_expression>\n"
-       "          <enable_discovery_protection>true</enable_discovery_protection>\n"
-       "          <enable_liveliness_protection>true</enable_liveliness_protection>\n"
-       "          <enable_read_access_control>true</enable_read_access_control>\n"
-       "          <enable_write_access_control>true</enable_write_access_control>\n"
-       "          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>\n"
-       "          <data_protection_kind>ENCRYPT</data_protection_kind>\n"
-       "        </topic_rule>\n      </topic_access_rules>\n"
+       "      <rtps_protection_kind>NONE</rtps_protection_kind>\n"
+       "      <topic_access_rules>\n";
+  // The first rule whose expression matches a topic applies to it.
+  for (const auto& r : topic_protections())
+    o << "        <!-- " << r.why << " -->\n"
+      << "        <topic_rule>\n"
+         "          <topic_expression>" << r.topic_expression << "</topic_expression>\n"
+         "          <enable_discovery_protection>true</enable_discovery_protection>\n"
+         "          <enable_liveliness_protection>true</enable_liveliness_protection>\n"
+         "          <enable_read_access_control>true</enable_read_access_control>\n"
+         "          <enable_write_access_control>true</enable_write_access_control>\n"
+         "          <metadata_protection_kind>" << r.metadata_protection << "</metadata_protection_kind>\n"
+         "          <data_protection_kind>" << r.data_protection << "</data_protection_kind>\n"
+         "        </topic_rule>\n";
+  o << "      </topic_access_rules>\n"
        "    </domain_rule>\n  </domain_access_rules>\n</dds>\n";
   return o.str();
 }

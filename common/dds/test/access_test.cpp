@@ -121,15 +121,37 @@ TEST(SecurityDocuments, PermissionsNameTheSubjectInRfc2253OrderAndDenyTheRest) {
   EXPECT_EQ(op.find("<subscribe>"), std::string::npos) << op;
 }
 
-TEST(SecurityDocuments, GovernanceRefusesUnauthenticatedAndEncryptsEverything) {
+TEST(SecurityDocuments, GovernanceRefusesUnauthenticatedSignsTheFramesAndEncryptsEveryOtherTopic) {
   const std::string g = access::governance_xml({0, 232});
   EXPECT_NE(g.find("<allow_unauthenticated_participants>false</allow_unauthenticated_participants>"), std::string::npos);
   EXPECT_NE(g.find("<enable_join_access_control>true</enable_join_access_control>"), std::string::npos);
-  for (const char* k : {"discovery_protection_kind", "liveliness_protection_kind", "rtps_protection_kind",
-                        "metadata_protection_kind", "data_protection_kind"})
+  for (const char* k : {"discovery_protection_kind", "liveliness_protection_kind"})
     EXPECT_NE(g.find(std::string("<") + k + ">ENCRYPT</" + k + ">"), std::string::npos) << k;
-  EXPECT_NE(g.find("<enable_read_access_control>true</enable_read_access_control>"), std::string::npos);
-  EXPECT_NE(g.find("<enable_write_access_control>true</enable_write_access_control>"), std::string::npos);
+  EXPECT_NE(g.find("<rtps_protection_kind>NONE</rtps_protection_kind>"), std::string::npos);
+  // One rule per entry of the table, in its order (the first match applies): the frames' rule
+  // before the catch-all, which encrypts.
+  const auto& rules = access::topic_protections();
+  ASSERT_EQ(rules.size(), 2u);
+  EXPECT_EQ(rules.front().topic_expression, "airhockey/vision/camera_frame");
+  EXPECT_EQ(rules.front().metadata_protection, "SIGN");
+  EXPECT_EQ(rules.front().data_protection, "NONE");
+  EXPECT_EQ(rules.back().topic_expression, "*");
+  EXPECT_EQ(rules.back().metadata_protection, "ENCRYPT");
+  EXPECT_EQ(rules.back().data_protection, "ENCRYPT");
+  std::size_t at = 0;
+  for (const auto& r : rules) {
+    const auto rule = g.find("<topic_expression>" + r.topic_expression + "</topic_expression>", at);
+    ASSERT_NE(rule, std::string::npos) << r.topic_expression << " missing or out of order";
+    const auto end = g.find("</topic_rule>", rule);
+    const std::string body = g.substr(rule, end - rule);
+    EXPECT_NE(body.find("<metadata_protection_kind>" + r.metadata_protection + "</metadata_protection_kind>"), std::string::npos)
+        << body;
+    EXPECT_NE(body.find("<data_protection_kind>" + r.data_protection + "</data_protection_kind>"), std::string::npos) << body;
+    EXPECT_NE(body.find("<enable_read_access_control>true</enable_read_access_control>"), std::string::npos) << body;
+    EXPECT_NE(body.find("<enable_write_access_control>true</enable_write_access_control>"), std::string::npos) << body;
+    at = end;
+  }
+  EXPECT_EQ(g.find("<topic_expression>", at), std::string::npos) << "a rule after the catch-all";
 }
 
 TEST(SecurityDocuments, TheFolderLayout) {

@@ -53,9 +53,21 @@ struct DomainRange {
   int max = 232;
 };
 
+/// How the governance protects a topic's samples on the wire; the first rule whose expression
+/// matches a topic applies to it.
+struct TopicProtection {
+  std::string topic_expression;     ///< a topic name, or "*"
+  std::string metadata_protection;  ///< NONE | SIGN | ENCRYPT: the submessage (SIGN: a GMAC over it, payload included)
+  std::string data_protection;      ///< NONE | SIGN | ENCRYPT: the payload alone
+  std::string why;                  ///< one line for people (a comment in the document)
+};
+/// The camera frames signed (integrity, no secrecy), then every other topic encrypted.
+const std::vector<TopicProtection>& topic_protections();
+
 /// The governance document: unauthenticated participants refused, join access control,
-/// discovery, liveliness and RTPS messages encrypted; every topic with read and write access
-/// control, its metadata and data encrypted.
+/// discovery and liveliness encrypted; every topic with read and write access control and
+/// protected as topic_protections() says; no RTPS-message protection on top (each submessage is
+/// protected by its topic's rule).
 std::string governance_xml(const DomainRange& domains);
 
 /// Validity of a permissions grant, as "YYYY-MM-DDThh:mm:ss" (UTC).
