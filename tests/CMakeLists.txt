@@ -109,17 +109,18 @@ endif()
 # The lab across hosts: network namespaces as the robot, vision, learner hosts and an
 # operator console, the lab manifest (configs/launch/lab.yaml) with its discovery servers, the
 # topics between hosts, `airhockey status` from the console, the safety loop with the learner's
-# link down for 2 s, the discovery servers killed and restarted. Needs root (skips, saying why,
-# without); about a minute and a half.
+# link down for 2 s, the discovery servers killed and restarted; then the same lab secured (DDS
+# Security, no servers: intruders, revocation). Needs root (skips, saying why, without); about
+# three and a half minutes.
 add_executable(airhockey-multihost-probe support/multihost_probe_main.cpp)
 target_link_libraries(airhockey-multihost-probe PRIVATE airhockey::dds airhockey::runtime airhockey_warnings)
-# In the default suite (RUN_SERIAL, about 80 s); -DAIRHOCKEY_MULTIHOST_TEST=OFF leaves it out.
+# In the default suite (RUN_SERIAL, about 210 s); -DAIRHOCKEY_MULTIHOST_TEST=OFF leaves it out.
 # Alone: `ctest -L multihost -V`.
 option(AIRHOCKEY_MULTIHOST_TEST "Register the multi-host namespace test" ON)
 if(AIRHOCKEY_MULTIHOST_TEST AND TARGET airhockey-simulator AND TARGET airhockey-safety AND TARGET airhockey-vision
    AND TARGET airhockey-estimator AND TARGET airhockey-reset)
   airhockey_add_test(multihost_integration_test SOURCES integration/multihost_test.cpp
-    LIBS airhockey_test_support LABELS "integration;multihost;slow" TIMEOUT 400)
+    LIBS airhockey_test_support LABELS "integration;multihost;slow" TIMEOUT 600)
   add_dependencies(multihost_integration_test airhockey airhockey-launch airhockey-status airhockey-health
     airhockey-multihost-probe airhockey-safety-client airhockey-test-agent airhockey-simulator airhockey-safety
     airhockey-reset airhockey-vision airhockey-estimator)
