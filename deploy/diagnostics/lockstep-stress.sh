@@ -300,7 +300,7 @@ capture() {  # $1: kind (watchdog, frozen, failed, hung, exit), $2: the detail
 }
 
 poll_pending() {  # $1: "all" at exit
-  local keep=() p d need log f cur
+  local keep=() p d need log f g cur
   cur=$(sniff_current)
   for p in ${PENDING[@]+"${PENDING[@]}"}; do
     IFS='|' read -r d need log <<<"$p"
@@ -308,6 +308,8 @@ poll_pending() {  # $1: "all" at exit
       f=$(printf '%s/sniff/win-%05d.txt' "$OUT" "$need")
       [[ -e $f ]] && ln -f "$f" "$d/"
       snapshot "$d" "-after" "$log"
+      # The windows before it are complete now: gzip them (up to ~50 MB a window raw).
+      for g in "$d"/win-*.txt; do [[ -f $g && ${g##*/} != "${f##*/}" ]] && nice gzip -f -1 "$g"; done
     else
       keep+=("$p")
     fi
