@@ -38,8 +38,8 @@
 # "generation": logs OUT/logs/<name>.<gen>.log).
 # OUT/stall-<n>/: reason.txt, the services' log tails, the chunk's log, `ss -uamp` of the whole
 # host and of this run's processes (skmem d = socket drops), /proc/net/snmp's Udp lines, the
-# sniff windows around it (the ones kept, the one being written, and the next one; gzipped at
-# exit), and the same tails and ss taken again when the next window starts (*-after.*).
+# sniff windows around it (the ones kept, the one being written, and the next one; gzipped once
+# complete), and the same tails and ss taken again when the next window starts (*-after.*).
 #
 # OUT/summary.txt is written every --summary-every s and at exit. Exit status: 0 no stall (of
 # any kind above), 1 a stall, 2 a usage or start-up error or a service that exited (no stall).
