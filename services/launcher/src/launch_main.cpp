@@ -8,8 +8,9 @@
 //   airhockey launch MANIFEST [--domain N] [--log-dir DIR] [--host NAME] [--dds-profiles XML]
 //                             [--dds-security DIR] [--duration-s S] [--status-after-s S]
 //
-// --dds-security DIR runs every service secured (DDS Security, docs/deployment.md): the lab's
-// security folder for each, and each one's participant profile replaced by its ".secure" twin.
+// --dds-security DIR (or $AIRHOCKEY_DDS_SECURITY_DIR) runs every service secured (DDS Security,
+// docs/deployment.md): the lab's security folder for each, each one's participant profile
+// replaced by its ".secure" twin, and the entries with `when_secured: skip` left out.
 //
 // On a lab of several hosts every machine runs the same manifest with its own --host (default:
 // the machine's host name): it starts the entries whose `hosts:` name that host (and those with
@@ -63,7 +64,9 @@ int main(int argc, char** argv) {
   app.add_option("--dds-profiles", dds_profiles, "Fast DDS profiles for every child (default: the manifest's dds_profiles)")
       ->check(CLI::ExistingFile);
   app.add_option("--dds-security", dds_security,
-                 "DDS Security folder (deploy/security/make-pki.sh): every service secured, its profile's .secure twin")
+                 "DDS Security folder (deploy/security/make-pki.sh): every service secured, its profile's .secure twin "
+                 "(default: $AIRHOCKEY_DDS_SECURITY_DIR, as the systemd units set it)")
+      ->envname("AIRHOCKEY_DDS_SECURITY_DIR")
       ->check(CLI::ExistingDirectory);
   app.add_option("--duration-s", duration_s, "stop everything after this long (0: run until Ctrl-C)")
       ->check(CLI::Range(0.0, 1e7));
