@@ -5,7 +5,7 @@
   --dds-profiles). Every data writer and reader is created from one of the four QoS classes:
 
     sensor_stream  best effort, volatile, keep last     joint states, frames, detections, estimates
-    command        reliable, volatile, keep all         actions, velocity commands, PA10 commands
+    command        reliable, volatile, writer keeps 32  actions, velocity commands, PA10 commands
     latched_state  reliable, transient local, last 1    heartbeats, statuses a late joiner needs
     event          reliable, volatile, keep all         episode control, summaries, reset requests
 
@@ -367,7 +367,13 @@
     <!-- command: none may be lost silently; a full history blocks the writer for at most 50 ms. -->
     <data_writer profile_name="command.writer">
       <topic>
-        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <!-- The last 32 (0.64 s at 50 Hz), not all: a reader that falls behind (a loaded tool,
+             the campaign's client) must never hold the writer back. Kept all, one slow reader
+             blocked the safety service's write() and made the writer announce ever longer
+             HEARTBEAT/GAP ranges to every reader at 100 Hz; the lock-step loop froze under load
+             and stayed frozen (docs/measurements/2026-12-25-stall-stress/). A reader that
+             loses commands sees it in header.seq. -->
+        <historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
         <resourceLimitsQos>
           <max_samples>2000</max_samples>
           <allocated_samples>64</allocated_samples>

@@ -7,7 +7,7 @@
 #   sudo deploy/diagnostics/lockstep-stress.sh --hours H [--load N] [--out DIR] [--domain D] [--build build]
 #        [--episodes 50] [--steps 300] [--home-every 5] [--chunk-timeout S] [--load-nice V]
 #        [--sniff-window 60] [--sniff-keep 5] [--no-sniff] [--summary-every 300] [--max-captures 10]
-#        [--inject-deaf N]
+#        [--inject-deaf N] [--dds-profiles FILE]
 #
 # What runs (as tests/integration/safety_closed_loop_test.cpp's start_loop, every participant
 # airhockey.participant.udp of configs/dds/profiles.xml):
@@ -67,6 +67,7 @@ while (($#)); do
     --out) OUT=${2:-}; shift 2 ;;
     --domain) DOMAIN=${2:-}; num --domain "$DOMAIN"; shift 2 ;;
     --build) BUILD=${2:-}; shift 2 ;;
+    --dds-profiles) PROFILES_ARG=${2:-}; shift 2 ;;
     --episodes) EPISODES=${2:-}; num --episodes "$EPISODES"; shift 2 ;;
     --steps) STEPS=${2:-}; num --steps "$STEPS"; shift 2 ;;
     --home-every) HOME_EVERY=${2:-}; num --home-every "$HOME_EVERY"; shift 2 ;;
@@ -91,7 +92,7 @@ BIN=$BUILD/bin
 for b in airhockey-simulator airhockey-safety airhockey-test-agent airhockey-safety-client; do
   [[ -x $BIN/$b ]] || die "$BIN/$b is missing (build it: cmake --build $BUILD)"
 done
-PROFILES=$ROOT/configs/dds/profiles.xml  # the services' default too (their source dir's)
+PROFILES=${PROFILES_ARG:-$ROOT/configs/dds/profiles.xml}  # the services' default too (their source dir's)
 SNIFFER=$ROOT/deploy/diagnostics/rtps-sniff.py
 if ((SNIFF)); then
   (($(id -u) == 0)) || die "rtps-sniff.py needs root (an AF_PACKET socket); run with sudo, or pass --no-sniff"
